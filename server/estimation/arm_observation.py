@@ -1,0 +1,79 @@
+"""What the arm fitness compares against (B lanes, V views), and numpy-side fitness helpers."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from server.estimation.arm_kernels import ORTHOGRAPHIC, TABLE, fitness_many, residuals_one
+from server.estimation.kinematics import ARM_RANGES_BY_SIDE
+
+
+@dataclass
+class ArmObservation:
+    """What the fitness compares against, for B lanes and V views.
+
+    target (B, V, 2, 2): elbow and wrist pixels per view; weight (B, V, 2): joint weights (0 for a
+    masked joint); lengths (B, 2): l1, l2; side (B,): 0 left, 1 right; per view: rot (B, V, 3, 3)
+    and trans (B, V, 3) take shoulder-relative points of the person frame into the view's camera
+    frame (trans is the shoulder's position; perspective only), anchor (B, V, 2) is the shoulder's
+    pixel (orthographic only), intrinsics (B, V, 4) fx, fy, cx, cy (perspective only); mode (V,).
+    """
+
+    target: np.ndarray
+    weight: np.ndarray
+    lengths: np.ndarray
+    side: np.ndarray
+    rot: np.ndarray
+    trans: np.ndarray
+    anchor: np.ndarray
+    intrinsics: np.ndarray
+    mode: np.ndarray
+
+    @property
+    def lanes(self) -> int:
+        return self.target.shape[0]
+
+    @property
+    def ranges(self) -> np.ndarray:
+        return ARM_RANGES_BY_SIDE[self.side]
+
+    def packed(self) -> tuple:
+        return (
+            np.ascontiguousarray(self.target, dtype=np.float64),
+            np.ascontiguousarray(self.weight, dtype=np.float64),
+            np.ascontiguousarray(self.lengths, dtype=np.float64),
+            np.ascontiguousarray(self.side, dtype=np.int64),
+            np.ascontiguousarray(self.rot, dtype=np.float64),
+            np.ascontiguousarray(self.trans, dtype=np.float64),
+            np.ascontiguousarray(self.anchor, dtype=np.float64),
+            np.ascontiguousarray(self.intrinsics, dtype=np.float64),
+            np.ascontiguousarray(self.mode, dtype=np.int64),
+        )
+
+    @classmethod
+    def orthographic(cls, target: np.ndarray, weight: np.ndarray, lengths: np.ndarray,
+                     side: np.ndarray, anchor: np.ndarray) -> ArmObservation:
+        """One orthographic view: target (B, 2, 2), weight (B, 2), anchor (B, 2)."""
+        b = target.shape[0]
+        return cls(target[:, None], weight[:, None], lengths, side,
+                   np.broadcast_to(np.eye(3), (b, 1, 3, 3)).copy(), np.zeros((b, 1, 3)),
+                   anchor[:, None], np.zeros((b, 1, 4)), np.array([ORTHOGRAPHIC]))  # fmt: skip
+
+    def residual_size(self) -> int:
+        return self.target.shape[1] * 4 + 2
+
+
+def fitness(cands: np.ndarray, obs: ArmObservation, prior: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+    """Fitness (B, N) of candidate joint vectors (B, N, 4); lower is better."""
+    cands = np.ascontiguousarray(cands, dtype=np.float64)
+    out = np.empty(cands.shape[:2])
+    fitness_many(cands, obs.packed(), TABLE, (float(prior[0]), float(prior[1])), out)
+    return out
+
+
+def residuals(g: np.ndarray, lane: int, packed: tuple, prior: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+    """Residual vector of one lane (for least-squares solvers)."""
+    g = np.ascontiguousarray(g, dtype=np.float64)
+    return residuals_one(g, lane, packed, TABLE, (float(prior[0]), float(prior[1])))

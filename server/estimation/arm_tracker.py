@@ -1,0 +1,91 @@
+"""Both arms of N people per frame, estimated together by one batched optimiser.
+
+Lane 2*i + s is person i's arm s (0 left, 1 right). A lane whose elbow and wrist are both masked
+is inactive this frame (its tracked state is kept); a missing shoulder is replaced by the other
+shoulder offset by the calibrated width, or by its last known position.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from server.estimation.arm_kernels import ORTHOGRAPHIC, PERSPECTIVE
+from server.estimation.arm_observation import ArmObservation
+from server.estimation.calibration import BodyCalibration
+from server.estimation.keypoints import Keypoints2D
+from server.estimation.kinematics import both_arms
+from server.estimation.optimisers import Optimiser
+from server.estimation.projection import Orthographic, Perspective
+
+
+@dataclass
+class ArmFrame:
+    angles: np.ndarray  # (N, 2, 4)
+    joints3d: np.ndarray  # (N, 2, 3, 3) about each person's shoulder midpoint
+    estimated: np.ndarray  # (N, 2) whether the arm was estimated from this frame
+    shoulders_ok: np.ndarray  # (N,) whether a shoulder position was available
+
+
+class ArmTracker:
+    def __init__(self, people: int, optimiser: Optimiser, projection: Orthographic | Perspective | None = None,
+                 joint_weights: tuple[float, float] = (1.0, 1.0)):  # fmt: skip
+        self.people = people
+        self.optimiser = optimiser
+        self.projection = projection or Orthographic()
+        self.joint_weights = np.asarray(joint_weights, dtype=float)
+        self.last_shoulders = np.full((people, 2, 2), np.nan)
+        self.angles = np.zeros((people, 2, 4))
+
+    def _shoulders(self, kp: Keypoints2D, calib: list[BodyCalibration]) -> tuple[np.ndarray, np.ndarray]:
+        arm, vis = kp.arm()
+        sh = arm[:, :, 0].copy()  # (N, 2, 2)
+        sv = vis[:, :, 0]
+        width = np.array([c.shoulder_width for c in calib])
+        for s, sign in ((0, 1.0), (1, -1.0)):
+            fill = ~sv[:, s] & sv[:, 1 - s]
+            sh[fill, s] = sh[fill, 1 - s] + np.stack([sign * width[fill], np.zeros(fill.sum())], -1)
+        known = np.isfinite(sh).all(-1)
+        sh = np.where(known[..., None], sh, self.last_shoulders)
+        ok = np.isfinite(sh).all(-1).all(-1)
+        self.last_shoulders = np.where(np.isfinite(sh), sh, self.last_shoulders)
+        return sh, ok
+
+    def observation(self, kp: Keypoints2D, calib: list[BodyCalibration],
+                    ) -> tuple[ArmObservation, np.ndarray, np.ndarray]:
+        arm, vis = kp.arm()
+        n = self.people
+        shoulders, ok = self._shoulders(kp, calib)
+        target = np.nan_to_num(arm[:, :, 1:].reshape(2 * n, 2, 2))
+        weight = (vis[:, :, 1:] * self.joint_weights).reshape(2 * n, 2).astype(float)
+        lengths = np.stack([[c.upper_arm, c.forearm] for c in calib], 0).transpose(0, 2, 1).reshape(2 * n, 2)
+        side = np.tile([0, 1], n)
+        anchor = np.nan_to_num(shoulders.reshape(2 * n, 2))
+        active = (weight.sum(-1) > 0) & np.repeat(ok, 2)
+        b = 2 * n
+        rot = np.broadcast_to(np.eye(3), (b, 1, 3, 3)).copy()
+        if isinstance(self.projection, Perspective):
+            p = self.projection
+            trans = p.anchor_3d(anchor)[:, None]
+            intr = np.broadcast_to([p.fx, p.fy, p.cx, p.cy], (b, 1, 4)).copy()
+            mode = np.array([PERSPECTIVE])
+        else:
+            trans, intr, mode = np.zeros((b, 1, 3)), np.zeros((b, 1, 4)), np.array([ORTHOGRAPHIC])
+        obs = ArmObservation(target[:, None], weight[:, None], lengths, side, rot, trans, anchor[:, None], intr, mode)
+        return obs, active, shoulders
+
+    def step(self, kp: Keypoints2D, calib: list[BodyCalibration], guide: np.ndarray | None = None) -> ArmFrame:
+        """Estimate one frame. kp has leading shape (N,); guide (N, 2, 4) is DTW-SSGA's step."""
+        obs, active, shoulders = self.observation(kp, calib)
+        best = self.optimiser.solve(obs, None if guide is None else guide.reshape(-1, 4), active)
+        angles = best.reshape(self.people, 2, 4)
+        self.angles = np.where(active.reshape(-1, 2)[..., None], angles, self.angles)
+        l1 = np.array([c.upper_arm for c in calib])
+        l2 = np.array([c.forearm for c in calib])
+        arms = both_arms(self.angles, l1, l2, np.zeros(self.people))  # each about its own shoulder
+        mid = shoulders.mean(axis=1, keepdims=True)  # (N, 1, 2)
+        offset = np.concatenate([shoulders - mid, np.zeros((self.people, 2, 1))], -1)
+        joints = arms + offset[:, :, None, :]
+        ok = np.isfinite(shoulders).all(-1).all(-1)
+        return ArmFrame(self.angles.copy(), joints, active.reshape(-1, 2), ok)

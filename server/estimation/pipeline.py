@@ -1,0 +1,134 @@
+"""Per-person estimation pipeline: keypoints in, pose events out.
+
+calibrating (T-pose) -> tracking: each frame the arm angles (SSGA, or DTW-SSGA when following a
+template), the 3D arm joints, the classified calisthenics pose. Bad input never raises: the event
+says what was wrong (`problem`, a stable code) and the state is kept.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from server.estimation.arm_tracker import ArmTracker
+from server.estimation.calibration import BodyCalibration, CalibrationError, TPoseCalibrator
+from server.estimation.dtw import OpenEndAligner, dtw
+from server.estimation.keypoints import NUM_JOINTS, Keypoints2D
+from server.estimation.optimisers import SSGA, SSGAConfig
+from server.estimation.poses import classify
+from server.estimation.projection import Orthographic, Perspective
+from server.estimation.templates import Template, load_template
+
+# A budget that keeps 16 phones at 30 frames/s within two cores; the thesis budget is the default
+# of SSGAConfig (300 agents, 900 iterations) and is what `taiso estimate` uses offline.
+REALTIME_SSGA = SSGAConfig(agents=100, iterations=250)
+
+
+@dataclass
+class PipelineConfig:
+    ssga: SSGAConfig = field(default_factory=SSGAConfig)
+    calibration_frames: int = 30  # 1 s at 30 fps of accepted T-pose frames
+    min_confidence: float = 0.3
+    intrinsics: tuple[float, float, float, float] | None = None  # fx, fy, cx, cy -> perspective
+
+
+@dataclass
+class PoseEvent:
+    t: float
+    status: str  # "calibrating" | "tracking" | "no_person" | "bad_input"
+    calibration_progress: float
+    angles: np.ndarray | None = None  # (2, 4) radians, left then right, SPEC §2 order
+    joints3d: np.ndarray | None = None  # (2, 3, 3) shoulder/elbow/wrist about the shoulder midpoint
+    pose: str | None = None
+    pose_confidence: float = 0.0
+    problem: str | None = None
+
+
+def keypoint_problem(keypoints: np.ndarray) -> str | None:
+    if keypoints.shape != (NUM_JOINTS, 3):
+        return "wrong_keypoint_count"
+    return None
+
+
+class PersonPipeline:
+    """One person seen by one camera."""
+
+    def __init__(self, config: PipelineConfig | None = None, seed: int = 0, template: str | None = None):
+        self.config = config or PipelineConfig()
+        self.seed = seed
+        c = self.config
+        projection = Perspective(*c.intrinsics) if c.intrinsics else Orthographic()
+        self.tracker = ArmTracker(1, SSGA(c.ssga, seed=seed), projection)
+        self.calibrator = TPoseCalibrator(c.calibration_frames)
+        self.calibration: BodyCalibration | None = None
+        self.template: Template | None = load_template(template) if template else None
+        self.aligner = OpenEndAligner(self.template.angles) if self.template else None
+        self.trajectory: list[np.ndarray] = []
+        self.times: list[float] = []
+        self.last_t = -math.inf
+        self.aligned_index = 0
+
+    def calibrate_with(self, calibration: BodyCalibration) -> None:
+        """Use a stored calibration (e.g. from the participant's record) and skip the T-pose."""
+        self.calibration = calibration
+
+    def recalibrate(self) -> None:
+        self.calibration = None
+        self.calibrator = TPoseCalibrator(self.config.calibration_frames)
+        self.tracker.optimiser.reset()
+
+    def _guide(self, t: float) -> np.ndarray | None:
+        """DTW-SSGA's template step for the time elapsed since the last frame (eq. 3.44)."""
+        if self.template is None or not self.trajectory:
+            return None
+        tpl = self.template.angles
+        steps = max(1, round((t - self.times[-1]) * self.template.fps))
+        m = self.aligned_index
+        nxt = min(m + steps, len(tpl) - 1)
+        return (tpl[nxt] - tpl[m])[None]
+
+    def push(self, keypoints: np.ndarray, t: float) -> PoseEvent:
+        progress = self.calibrator.progress if self.calibration is None else 1.0
+        keypoints = np.asarray(keypoints, dtype=float)
+        problem = keypoint_problem(keypoints)
+        if problem is None and not math.isfinite(t):
+            problem = "bad_timestamp"
+        if problem is None and t <= self.last_t:
+            problem = "out_of_order"
+        if problem is not None:
+            return PoseEvent(t, "bad_input", progress, problem=problem)
+        kp = Keypoints2D.from_triples(keypoints, self.config.min_confidence)
+        if not kp.visible[[5, 6]].any():
+            return PoseEvent(t, "no_person", progress, problem="no_shoulders")
+        self.last_t = t
+        if self.calibration is None:
+            try:
+                self.calibration = self.calibrator.push(kp)
+            except CalibrationError as exc:
+                return PoseEvent(t, "calibrating", progress, problem=exc.code)
+            progress = self.calibrator.progress
+            if self.calibration is None:
+                return PoseEvent(t, "calibrating", progress, problem=self.calibrator.last_problem)
+        frame = self.tracker.step(_batch(kp), [self.calibration], self._guide(t))
+        if not frame.shoulders_ok[0]:
+            return PoseEvent(t, "no_person", 1.0, problem="no_shoulders")
+        angles = frame.angles[0]
+        self.trajectory.append(angles)
+        self.times.append(t)
+        if self.aligner is not None:
+            self.aligned_index = self.aligner.push(angles)
+        pose, confidence, _ = classify(angles)
+        missing = None if frame.estimated[0].all() else "arm_not_visible"
+        return PoseEvent(t, "tracking", 1.0, angles, frame.joints3d[0], pose, confidence, missing)
+
+    def score(self, template: str) -> float:
+        """DTW between the trajectory so far and a template (lower is better)."""
+        if not self.trajectory:
+            raise ValueError("nothing estimated yet")
+        return dtw(np.array(self.trajectory), load_template(template).angles)
+
+
+def _batch(kp: Keypoints2D) -> Keypoints2D:
+    return Keypoints2D(kp.xy[None], kp.confidence[None], kp.visible[None])

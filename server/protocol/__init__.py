@@ -1,0 +1,1 @@
+"""Message and file schemas shared by every edge of the system (pydantic v2)."""
