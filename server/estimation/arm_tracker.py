@@ -15,7 +15,7 @@ from server.estimation.arm_kernels import ORTHOGRAPHIC, PERSPECTIVE
 from server.estimation.arm_observation import ArmObservation
 from server.estimation.calibration import BodyCalibration
 from server.estimation.keypoints import Keypoints2D
-from server.estimation.kinematics import both_arms
+from server.estimation.kinematics import T_POSE, both_arms
 from server.estimation.optimisers import Optimiser
 from server.estimation.projection import Orthographic, Perspective
 
@@ -37,6 +37,12 @@ class ArmTracker:
         self.joint_weights = np.asarray(joint_weights, dtype=float)
         self.last_shoulders = np.full((people, 2, 2), np.nan)
         self.angles = np.zeros((people, 2, 4))
+        self.started = np.zeros(people, dtype=bool)  # tracking began (from the T-pose)
+
+    def restart(self) -> None:
+        """Forget everything tracked (after a recalibration)."""
+        self.optimiser.reset()
+        self.started[:] = False
 
     def _shoulders(self, kp: Keypoints2D, calib: list[BodyCalibration]) -> tuple[np.ndarray, np.ndarray]:
         arm, vis = kp.arm()
@@ -78,6 +84,11 @@ class ArmTracker:
     def step(self, kp: Keypoints2D, calib: list[BodyCalibration], guide: np.ndarray | None = None) -> ArmFrame:
         """Estimate one frame. kp has leading shape (N,); guide (N, 2, 4) is DTW-SSGA's step."""
         obs, active, shoulders = self.observation(kp, calib)
+        begin = np.repeat(~self.started, 2) & active
+        if begin.any():
+            # Tracking starts right after the T-pose calibration: start the search there.
+            self.optimiser.start_near(np.tile(T_POSE, (self.people, 1)), begin)
+            self.started |= begin.reshape(-1, 2).any(-1)
         best = self.optimiser.solve(obs, None if guide is None else guide.reshape(-1, 4), active)
         angles = best.reshape(self.people, 2, 4)
         self.angles = np.where(active.reshape(-1, 2)[..., None], angles, self.angles)

@@ -130,6 +130,7 @@ ARM_RANGES: dict[str, np.ndarray] = {
     "right": np.array([[-HALF_PI, HALF_PI], [-HALF_PI, HALF_PI], [-0.75 * np.pi, 0.0], [-0.75 * np.pi, 0.0]]),
 }
 ARM_RANGES_BY_SIDE = np.stack([ARM_RANGES["left"], ARM_RANGES["right"]])  # (2, 4, 2)
+T_POSE = np.array([[0.0, 0.0, HALF_PI, 0.0], [0.0, 0.0, -HALF_PI, 0.0]])  # both arms, the calibration posture
 
 
 def arm_points(angles: np.ndarray, l1: np.ndarray, l2: np.ndarray, side: str) -> np.ndarray:

@@ -21,6 +21,7 @@ from scipy.optimize import least_squares
 
 from server.estimation.arm_kernels import TABLE, pso_kernel, ssga_kernel
 from server.estimation.arm_observation import ArmObservation, residuals
+from server.estimation.kinematics import ARM_RANGES_BY_SIDE
 
 
 class Optimiser(Protocol):
@@ -33,8 +34,15 @@ class Optimiser(Protocol):
         """Forget the tracked state (of the given lanes, or all)."""
         ...  # fmt: skip
 
+    def start_near(self, angles: np.ndarray, lanes: np.ndarray) -> None:
+        """Track the masked lanes (B,) from near these angles (B, 4), e.g. the calibration T-pose."""
+        ...  # fmt: skip
+
     @property
     def evaluations_per_frame(self) -> int: ...
+
+
+START_SPREAD = 0.15  # radians: the population spread when tracking starts from a known posture
 
 
 def _seed(rng: np.random.Generator) -> int:
@@ -48,7 +56,7 @@ class SSGAConfig:
     alpha: float = 0.1  # scale of the best-relative term of eq. 3.37 (radians)
     beta: float = 0.002  # base mutation step of eq. 3.37 (radians)
     init_noise: float = 0.05  # eq. 3.43's frame-to-frame noise (radians)
-    prior_behind: float = 0.02  # depth prior weights (per px^2 of depth, arm_fitness); 0 disables
+    prior_behind: float = 0.02  # depth prior weights (per px^2 of depth, arm_kernels); 0 disables
     prior_frontal: float = 0.0002
     guide_gain: float = 1.0  # beta_j of eq. 3.44 (same for every joint)
     refine: int = 0  # Levenberg-Marquardt steps on the best agent after the GA (0 = pure SSGA)
@@ -73,8 +81,17 @@ class SSGA:
         if self.fresh is not None:
             self.fresh[slice(None) if lanes is None else lanes] = True
 
-    def _ensure(self, obs: ArmObservation) -> None:
-        b, p = obs.lanes, self.config.agents
+    def start_near(self, angles: np.ndarray, lanes: np.ndarray) -> None:
+        self._ensure(len(angles))
+        ranges = ARM_RANGES_BY_SIDE[np.arange(len(angles)) % 2][lanes]
+        noise = self.rng.normal(0.0, START_SPREAD, (lanes.sum(), self.config.agents, 4))
+        around = angles[lanes][:, None, :] + noise
+        self.pop[lanes] = np.clip(around, ranges[:, None, :, 0], ranges[:, None, :, 1])
+        self.pop[lanes, 0] = np.clip(angles[lanes], ranges[..., 0], ranges[..., 1])
+        self.fresh[lanes] = False
+
+    def _ensure(self, lanes: int) -> None:
+        b, p = lanes, self.config.agents
         if self.pop is None or self.pop.shape[0] != b:
             self.pop = np.zeros((b, p, 4))
             self.fit = np.zeros((b, p))
@@ -84,7 +101,7 @@ class SSGA:
     def solve(self, obs: ArmObservation, guide: np.ndarray | None = None,
               active: np.ndarray | None = None) -> np.ndarray:
         cfg = self.config
-        self._ensure(obs)
+        self._ensure(obs.lanes)
         active = np.ones(obs.lanes, dtype=bool) if active is None else np.asarray(active, dtype=bool)
         ranges = obs.ranges
         lo, hi = ranges[..., 0][:, None, :], ranges[..., 1][:, None, :]
@@ -138,13 +155,21 @@ class PSO:
         if self.fresh is not None:
             self.fresh[slice(None) if lanes is None else lanes] = True
 
+    def _ensure(self, lanes: int) -> None:
+        if self.best is None or self.best.shape[0] != lanes:
+            self.best = np.zeros((lanes, 4))
+            self.fresh = np.ones(lanes, dtype=bool)
+
+    def start_near(self, angles: np.ndarray, lanes: np.ndarray) -> None:
+        self._ensure(len(angles))
+        self.best[lanes] = angles[lanes]
+        self.fresh[lanes] = False
+
     def solve(self, obs: ArmObservation, guide: np.ndarray | None = None,
               active: np.ndarray | None = None) -> np.ndarray:
         cfg = self.config
         b, p = obs.lanes, cfg.particles
-        if self.best is None or self.best.shape[0] != b:
-            self.best = np.zeros((b, 4))
-            self.fresh = np.ones(b, dtype=bool)
+        self._ensure(b)
         active = np.ones(b, dtype=bool) if active is None else np.asarray(active, dtype=bool)
         ranges = obs.ranges
         lo, hi = ranges[..., 0][:, None, :], ranges[..., 1][:, None, :]
@@ -178,6 +203,11 @@ class LeastSquaresIK:
 
     def reset(self, lanes: np.ndarray | None = None) -> None:
         self.best = None
+
+    def start_near(self, angles: np.ndarray, lanes: np.ndarray) -> None:
+        if self.best is None or self.best.shape[0] != len(angles):
+            self.best = ARM_RANGES_BY_SIDE[np.arange(len(angles)) % 2].mean(axis=-1)
+        self.best[lanes] = angles[lanes]
 
     def solve(self, obs: ArmObservation, guide: np.ndarray | None = None,
               active: np.ndarray | None = None) -> np.ndarray:

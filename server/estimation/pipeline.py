@@ -77,7 +77,7 @@ class PersonPipeline:
     def recalibrate(self) -> None:
         self.calibration = None
         self.calibrator = TPoseCalibrator(self.config.calibration_frames)
-        self.tracker.optimiser.reset()
+        self.tracker.restart()
 
     def _guide(self, t: float) -> np.ndarray | None:
         """DTW-SSGA's template step for the time elapsed since the last frame (eq. 3.44)."""

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from server.estimation.keypoints import JOINT, NUM_JOINTS
-from server.estimation.kinematics import both_arms
+from server.estimation.kinematics import T_POSE, both_arms
 from server.protocol.stream import (
     FORMAT_NAME,
     FORMAT_VERSION,
@@ -156,9 +156,6 @@ def to_stream(people: list[Rendered], cameras: list[Camera], fps: float = 30.0,
                 seen.append(PersonKeypoints(id=pid, keypoints=triples))
             frames.append(FrameLine(camera=cam.id, t=round(i / fps, 6), frame=i, people=seen))
     return header, frames
-
-
-T_POSE = np.array([[0.0, 0.0, np.pi / 2, 0.0], [0.0, 0.0, -np.pi / 2, 0.0]])
 
 
 def tpose_lead_in(first: np.ndarray, hold_s: float = 2.0, move_s: float = 1.0, fps: float = 30.0) -> np.ndarray:

@@ -15,6 +15,7 @@ from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic.json_schema import models_json_schema
 
 FORMAT_NAME = "taiso-keypoints"
 FORMAT_VERSION = 1
@@ -210,3 +211,19 @@ def frame_to_json(frame: FrameLine) -> str:
     for person in data["people"]:
         person["keypoints"] = [[_clean(v) for v in kp] for kp in person["keypoints"]]
     return json.dumps(data, separators=(",", ":"), allow_nan=False)
+
+
+def json_schema() -> dict:
+    """JSON Schema of a stream's lines (docs/stream-format.schema.json is generated from this)."""
+    _, schema = models_json_schema([(StreamHeader, "validation"), (FrameLine, "validation")],
+                                   ref_template="#/$defs/{model}")  # fmt: skip
+    return {
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "title": "Taiso keypoint stream (JSON Lines)",
+        "description": "The first line is a StreamHeader, every further line a FrameLine.",
+        **schema,
+    }
+
+
+if __name__ == "__main__":
+    print(json.dumps(json_schema(), indent=2, ensure_ascii=False))
