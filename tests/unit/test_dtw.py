@@ -31,7 +31,7 @@ def test_path_is_monotone_and_its_cost_is_the_distance():
     a, b = rng.normal(size=(20, 4)), rng.normal(size=(25, 4))
     dist, path = dtw_path(a, b)
     assert path[0] == (0, 0) and path[-1] == (19, 24)
-    assert all(0 <= i2 - i1 <= 1 and 0 <= j2 - j1 <= 1 for (i1, j1), (i2, j2) in zip(path, path[1:]))
+    assert all(0 <= i2 - i1 <= 1 and 0 <= j2 - j1 <= 1 for (i1, j1), (i2, j2) in zip(path, path[1:], strict=False))
     assert sum(np.linalg.norm(a[i] - b[j]) for i, j in path) == pytest.approx(dist)
 
 
@@ -52,4 +52,4 @@ def test_open_end_alignment_follows_a_performance_at_another_speed():
     performed = np.stack([np.sin(np.pi * t[::1] / 2), t / 2], -1)[:60]
     idx = [aligner.push(x) for x in performed]
     assert abs(idx[-1] - 30) <= 3
-    assert all(b >= a - 2 for a, b in zip(idx, idx[1:]))
+    assert all(b >= a - 2 for a, b in zip(idx, idx[1:], strict=False))

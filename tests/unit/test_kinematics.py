@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from server.estimation.kinematics import (
+    ARM_CHAINS,
     ARM_RANGES,
     arm_points,
     body_points,
@@ -11,7 +12,6 @@ from server.estimation.kinematics import (
     chain_frames,
     dh_matrix,
     full_body,
-    ARM_CHAINS,
 )
 
 L1, L2 = 0.30, 0.25
