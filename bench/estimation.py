@@ -77,14 +77,18 @@ def sampling(seeds: int) -> None:
 
 
 def dtw_matrix(seeds: int) -> None:
-    print("\n## Table 3.6: DTW of each estimated pose (σ=2 px) against each template")
-    mat = np.zeros((3, 3))
+    print("\n## Tables 3.5 and 3.6: DTW of each estimated pose (σ=2 px) against each template")
+    runs = np.zeros((seeds, 3, 3))
     for i, pose in enumerate(THESIS_POSES):
         for seed in range(seeds):
             case = make_case(pose, 2.0, 0.0, seed=300 + seed)
             est = run(case, SSGA(SSGAConfig(), seed=seed)).angles
             for j, tpl in enumerate(THESIS_POSES):
-                mat[i, j] += dtw(est, load_template(tpl).angles) / seeds
+                runs[seed, i, j] = dtw(est, load_template(tpl).angles)
+    diag = np.stack([runs[:, i, i] for i in range(3)], 1)
+    print(table([[f"{diag[:, i].mean():.2f} ± {diag[:, i].std():.2f}" for i in range(3)]], list(THESIS_POSES)))
+    print(f"(Table 3.5: mean ± std over {seeds} seeds; thesis 22.15 ± 11.99, 20.28 ± 12.40, 12.96 ± 3.48)")
+    mat = runs.mean(0)
     rows = [[f"prediction {p}"] + list(mat[i]) for i, p in enumerate(THESIS_POSES)]
     print(table(rows, ["", *THESIS_POSES]))
     off = mat[~np.eye(3, dtype=bool)]
