@@ -1,5 +1,5 @@
 """Compiled arm kernels: DH forward kinematics, the fitness of eqs. 3.36 / 4.21, and the inner
-loops of the SSGA (eq. 3.37), PSO (eqs. 2.1, 2.2) and a Levenberg-Marquardt polish.
+loops of the SSGA (eq. 3.37) and PSO (eqs. 2.1, 2.2).
 
 The SSGA evaluates one child at a time (steady state), so a numpy call per child would cost more
 in overhead than the arithmetic; these numba kernels walk the DH table of `kinematics` directly.
@@ -136,53 +136,6 @@ def residuals_one(g, lane, obs, table, prior):
     return res
 
 
-@numba.njit(cache=True, error_model="numpy")
-def refine_lm(g, lane, obs, table, prior, ranges, iterations, pts, res):
-    """Levenberg-Marquardt polish of one lane's best agent, inside the joint ranges.
-
-    The SSGA's fixed mutation scale (eq. 3.37) leaves about a pixel of residual; a monocular
-    view's depth cue (perspective foreshortening) is far smaller than that, so a few Gauss-Newton
-    steps from the GA's answer recover it. Numeric Jacobian, 4 parameters.
-    """
-    n = g.shape[0]
-    m = res.shape[0]
-    f = arm_residuals(g, lane, obs, table, prior, pts, res)
-    r0 = res.copy()
-    jac = np.empty((m, n))
-    trial = g.copy()
-    lam = 1e-3
-    for _ in range(iterations):
-        for j in range(n):
-            h = 1e-6
-            trial[:] = g
-            trial[j] += h
-            arm_residuals(trial, lane, obs, table, prior, pts, res)
-            for i in range(m):
-                jac[i, j] = (res[i] - r0[i]) / h
-        jtj = jac.T @ jac
-        jtr = jac.T @ r0
-        improved = False
-        for _ in range(6):
-            a = jtj.copy()
-            for j in range(n):
-                a[j, j] += lam * (jtj[j, j] + 1e-9)
-            step = np.linalg.solve(a, -jtr)
-            for j in range(n):
-                trial[j] = min(max(g[j] + step[j], ranges[lane, j, 0]), ranges[lane, j, 1])
-            ft = arm_residuals(trial, lane, obs, table, prior, pts, res)
-            if ft < f:
-                g[:] = trial
-                f = ft
-                r0[:] = res
-                lam = max(lam * 0.3, 1e-9)
-                improved = True
-                break
-            lam *= 10.0
-        if not improved:
-            break
-    return f
-
-
 @numba.njit(cache=True, error_model="numpy", inline="always")
 def _sift_down(heap, fit, lane, i):
     """Restore the max-heap (by fitness) below position i: heap[0] is always the worst agent."""
@@ -201,7 +154,7 @@ def _sift_down(heap, fit, lane, i):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def ssga_kernel(pop, fit, ranges, obs, table, prior, alpha, beta, iterations, refine, seed, active, best_out):
+def ssga_kernel(pop, fit, ranges, obs, table, prior, alpha, beta, iterations, seed, active, best_out):
     """SSGA (eq. 3.37) on every active lane; the worst agent is found through a max-heap, which
     replaces the O(agents) scan per iteration by O(log agents) and changes nothing else."""
     np.random.seed(seed)
@@ -238,8 +191,6 @@ def ssga_kernel(pop, fit, ranges, obs, table, prior, alpha, beta, iterations, re
             if f < fit[lane, best]:
                 best = worst
             _sift_down(heap, fit, lane, 0)
-        if refine > 0:
-            fit[lane, best] = refine_lm(pop[lane, best], lane, obs, table, prior, ranges, refine, pts, res)
         best_out[lane, :] = pop[lane, best]
 
 

@@ -59,7 +59,6 @@ class SSGAConfig:
     prior_behind: float = 0.02  # depth prior weights (per px^2 of depth, arm_kernels); 0 disables
     prior_frontal: float = 0.0002
     guide_gain: float = 1.0  # beta_j of eq. 3.44 (same for every joint)
-    refine: int = 0  # Levenberg-Marquardt steps on the best agent after the GA (0 = pure SSGA)
 
 
 class SSGA:
@@ -117,7 +116,7 @@ class SSGA:
             self.pop[tracked] = np.clip(self.pop[tracked] + step, lo[tracked], hi[tracked])
         prior = (cfg.prior_behind, cfg.prior_frontal)
         ssga_kernel(self.pop, self.fit, np.ascontiguousarray(ranges), obs.packed(), TABLE, prior,
-                    cfg.alpha, cfg.beta, cfg.iterations, cfg.refine, _seed(self.rng), active, self.best)
+                    cfg.alpha, cfg.beta, cfg.iterations, _seed(self.rng), active, self.best)
         self.fresh[active] = False
         # Put the best first so that the next frame's unperturbed elite is agent 0.
         order = np.argsort(self.fit, axis=1)
@@ -195,7 +194,6 @@ class LeastSquaresIK:
         self.prior = prior
         self.max_nfev = max_nfev
         self.best: np.ndarray | None = None
-        self.nfev = 0
 
     @property
     def evaluations_per_frame(self) -> int:
@@ -222,6 +220,5 @@ class LeastSquaresIK:
             x0 = np.clip(self.best[lane] + (0 if guide is None else guide[lane]), lo + 1e-9, hi - 1e-9)
             sol = least_squares(residuals, x0, bounds=(lo, hi), args=(lane, packed, self.prior),
                                 max_nfev=self.max_nfev, method="trf")
-            self.nfev += sol.nfev
             self.best[lane] = sol.x
         return self.best.copy()
