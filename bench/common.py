@@ -77,7 +77,7 @@ def run(case: Case, optimiser, every: int = 1, guided: bool = False) -> Run:
         f = tracker.step(kp, [calib], guide)
         elapsed += time.perf_counter() - t0
         if i >= case.start:
-            m = aligner.push(f.angles[0])
+            m = aligner.push(f.angles[0], i - prev if i > case.start else 1)
             out_a.append(f.angles[0])
             arms = f.joints3d[0].copy()
             arms -= arms[:, :1]  # about each shoulder

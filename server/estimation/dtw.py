@@ -68,8 +68,13 @@ def dtw_path(a: np.ndarray, b: np.ndarray) -> tuple[float, list[tuple[int, int]]
 
 
 @numba.njit(cache=True)
-def _advance(col, template, x, first):
-    """Next row of the accumulated cost: col is row i-1 (all inf before the first frame)."""
+def _advance(col, template, x, first, steps):
+    """Next row of the accumulated cost: col is row i-1 (all inf before the first frame).
+
+    One query frame may advance the template by 0..2*steps indices at no extra cost (steps is how
+    many template frames the query's sampling interval spans), or further through horizontal
+    moves that pay the local cost of every index they pass.
+    """
     m = template.shape[0]
     new = np.empty(m)
     for j in range(m):
@@ -77,10 +82,14 @@ def _advance(col, template, x, first):
         for k in range(template.shape[1]):
             d = x[k] - template[j, k]
             s += d * d
-        if j == 0:
-            best = 0.0 if first else col[0]
+        if first:
+            best = 0.0 if j == 0 else new[j - 1]
         else:
-            best = min(col[j], col[j - 1], new[j - 1])
+            best = np.inf
+            for k in range(max(0, j - 2 * steps), j + 1):
+                best = min(best, col[k])
+            if j > 0:
+                best = min(best, new[j - 1])
         new[j] = np.sqrt(s) + best
     return new
 
@@ -89,8 +98,10 @@ class OpenEndAligner:
     """Online open-end DTW: after each frame, the template index the performance has reached.
 
     The query (the frames so far) must be matched from its start; the template may end anywhere
-    (open end), so the index is argmin_j D(t, j), with D normalised by the path length proxy
-    (t + j) to avoid favouring early indices.
+    (open end), so the index is argmin_j D(t, j). Every path to (t, j) pays one local cost per query
+    frame (plus one per extra horizontal move), so the costs are comparable across j without a
+    length normalisation. Frames sampled sparsely say so with `steps`, so that the expected advance
+    is not paid for as a run of horizontal moves (which made the alignment lag by one interval).
     """
 
     def __init__(self, template: np.ndarray):
@@ -98,14 +109,14 @@ class OpenEndAligner:
         self.col: np.ndarray | None = None
         self.frames = 0
 
-    def push(self, x: np.ndarray) -> int:
+    def push(self, x: np.ndarray, steps: int = 1) -> int:
+        """Add the next performed frame; `steps` = template frames since the previous one."""
         x = np.ascontiguousarray(np.asarray(x, dtype=np.float64).ravel())
         first = self.col is None
         prev = np.full(len(self.template), np.inf) if first else self.col
-        self.col = _advance(prev, self.template, x, first)
+        self.col = _advance(prev, self.template, x, first, max(1, int(steps)))
         self.frames += 1
-        norm = self.col / (self.frames + np.arange(1, len(self.template) + 1))
-        return int(np.argmin(norm))
+        return int(np.argmin(self.col))
 
     def reset(self) -> None:
         self.col = None

@@ -79,12 +79,16 @@ class PersonPipeline:
         self.calibrator = TPoseCalibrator(self.config.calibration_frames)
         self.tracker.restart()
 
+    def _steps(self, t: float) -> int:
+        """Template frames spanned by the time since the last estimated frame."""
+        return max(1, round((t - self.times[-1]) * self.template.fps)) if self.times and self.template else 1
+
     def _guide(self, t: float) -> np.ndarray | None:
         """DTW-SSGA's template step for the time elapsed since the last frame (eq. 3.44)."""
         if self.template is None or not self.trajectory:
             return None
         tpl = self.template.angles
-        steps = max(1, round((t - self.times[-1]) * self.template.fps))
+        steps = self._steps(t)
         m = self.aligned_index
         nxt = min(m + steps, len(tpl) - 1)
         return (tpl[nxt] - tpl[m])[None]
@@ -115,10 +119,10 @@ class PersonPipeline:
         if not frame.shoulders_ok[0]:
             return PoseEvent(t, "no_person", 1.0, problem="no_shoulders")
         angles = frame.angles[0]
+        if self.aligner is not None:
+            self.aligned_index = self.aligner.push(angles, self._steps(t))
         self.trajectory.append(angles)
         self.times.append(t)
-        if self.aligner is not None:
-            self.aligned_index = self.aligner.push(angles)
         pose, confidence, _ = classify(angles)
         missing = None if frame.estimated[0].all() else "arm_not_visible"
         return PoseEvent(t, "tracking", 1.0, angles, frame.joints3d[0], pose, confidence, missing)
