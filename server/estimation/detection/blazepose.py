@@ -105,23 +105,19 @@ def iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return inter / np.maximum(union, 1e-9)
 
 
-def letterbox(image_bgr: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
-    """Detector input (1, 224, 224, 3) in [-1, 1], the scale and the (x, y) padding offset."""
+def letterbox(image_bgr: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Detector input (1, 224, 224, 3) in [-1, 1], the (x, y) scale and the (x, y) padding."""
     h, w = image_bgr.shape[:2]
     scale = DETECTOR_SIZE / max(h, w)
-    offset = (DETECTOR_SIZE - np.array([w, h]) * scale) / 2
-    m = np.array([[scale, 0, offset[0]], [0, scale, offset[1]]])
-    interp = cv2.INTER_AREA if scale < 1 else cv2.INTER_LINEAR
-    boxed = cv2.warpAffine(
-        image_bgr,
-        m,
-        (DETECTOR_SIZE, DETECTOR_SIZE),
-        flags=interp,
-        borderMode=cv2.BORDER_CONSTANT,
-        borderValue=0,
-    )
+    nw, nh = max(1, round(w * scale)), max(1, round(h * scale))
+    interp = cv2.INTER_AREA if scale < 1 else cv2.INTER_LINEAR  # area: no aliasing when shrinking
+    small = cv2.resize(image_bgr, (nw, nh), interpolation=interp)
+    left, top = (DETECTOR_SIZE - nw) // 2, (DETECTOR_SIZE - nh) // 2
+    boxed = cv2.copyMakeBorder(small, top, DETECTOR_SIZE - nh - top, left, DETECTOR_SIZE - nw - left,
+                               cv2.BORDER_CONSTANT, value=0)  # fmt: skip
+    scale_xy = np.array([nw / w, nh / h])
     rgb = cv2.cvtColor(boxed, cv2.COLOR_BGR2RGB).astype(np.float32)
-    return (rgb * (2 / 255) - 1)[None], scale, offset
+    return (rgb * (2 / 255) - 1)[None], scale_xy, np.array([left, top], dtype=float)
 
 
 @dataclass(frozen=True)
@@ -161,9 +157,7 @@ def weighted_nms(boxes: np.ndarray, points: np.ndarray, scores: np.ndarray) -> l
     return out
 
 
-def detect_people(
-    sess: ort.InferenceSession, image_bgr: np.ndarray, min_score: float
-) -> list[PersonDetection]:
+def detect_people(sess: ort.InferenceSession, image_bgr: np.ndarray, min_score: float) -> list[PersonDetection]:
     """People in the frame, best first (frame pixels)."""
     tensor, scale, offset = letterbox(image_bgr)
     raw, logits = sess.run(None, {sess.get_inputs()[0].name: tensor})
@@ -187,9 +181,7 @@ def detect_people(
 
 @dataclass(frozen=True)
 class Landmarks:
-    points: (
-        np.ndarray
-    )  # (39, 5): x, y (frame pixels), z (crop pixels), visibility, presence in [0, 1]
+    points: np.ndarray  # (39, 5): x, y (frame pixels), z (crop pixels), visibility, presence in [0, 1]
     presence: float  # probability that a person fills the crop
 
     def alignment(self) -> np.ndarray:
