@@ -57,7 +57,6 @@ class PersonPipeline:
 
     def __init__(self, config: PipelineConfig | None = None, seed: int = 0, template: str | None = None):
         self.config = config or PipelineConfig()
-        self.seed = seed
         c = self.config
         projection = Perspective(*c.intrinsics) if c.intrinsics else Orthographic()
         self.tracker = ArmTracker(1, SSGA(c.ssga, seed=seed), projection)
