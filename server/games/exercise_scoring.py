@@ -1,0 +1,55 @@
+"""Every game move is also an exercise: score a slice of a player's movement against a pose template.
+
+The slice is the player's estimated angle trajectory between two room times; the reference is the
+part of the pose template that the move asks for (e.g. rest → into the pose → hold, its first
+2.5 s). The DTW distance is the same as the exercise room's (lower is better); `quality` maps its
+mean cost per aligned frame to 0..1 for the game's encouragement points.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from server.estimation.dtw import dtw
+from server.estimation.templates import load_template
+
+QUALITY_SCALE = 0.8  # radians of mean cost per frame at which quality reaches 0
+
+
+@dataclass(frozen=True)
+class Sample:
+    t: float  # room time
+    angles: np.ndarray  # (2, 4)
+    pose: str | None  # the per-frame classification
+
+
+@dataclass(frozen=True)
+class ExerciseScore:
+    dtw_score: float
+    quality: float
+    pose_accuracy: float | None
+    frames: int
+
+
+def template_part(name: str, until_s: float) -> np.ndarray:
+    tpl = load_template(name)
+    return tpl.angles[: max(2, int(round(until_s * tpl.fps)))]
+
+
+def score_movement(samples: list[Sample], template: str, until_s: float,
+                   pose_window: tuple[float, float]) -> ExerciseScore | None:
+    """DTW of the samples against the template's first `until_s` seconds; pose accuracy is the share
+    of samples inside `pose_window` (room times) classified as the template's pose. None when the
+    player was not seen at all during the slice."""
+    if not samples:
+        return None
+    ref = template_part(template, until_s)
+    moved = np.array([s.angles for s in samples])
+    distance = dtw(moved, ref)
+    quality = float(np.clip(1.0 - distance / max(len(moved), len(ref)) / QUALITY_SCALE, 0.0, 1.0))
+    lo, hi = pose_window
+    inside = [s.pose == template for s in samples if lo <= s.t <= hi]
+    accuracy = sum(inside) / len(inside) if inside else None
+    return ExerciseScore(distance, quality, accuracy, len(samples))

@@ -1,0 +1,229 @@
+"""The room engine: lifecycle, paused players, staff pause, bad input, the hub adapter, the registry."""
+
+import json
+import math
+from datetime import UTC, datetime
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from server.db.results import ExerciseOutcome
+from server.estimation.pipeline import PoseEvent
+from server.estimation.poses import REST
+from server.games.engine import CALIBRATION_WAIT_S, GameConfigError, Phase
+from server.games.live_room import HUB_EVENT_KINDS, LiveGameRoom
+from server.games.registry import ROOM_FACTORIES, make_room
+from server.games.rhythm import RhythmRoom, RhythmSettings
+from server.games.simulation import Bots, Simulation, held_angles
+from server.i18n import catalogue
+from server.protocol.messages import FrameRef, RoomEvent, Snapshot, dump
+from server.realtime.room import PlayerInfo, PoseInput
+
+CHART = ("arms_up", "left_up", "right_up", "arms_side")
+
+
+def follower(room, slot, now):
+    track = getattr(room, "tracks", {}).get(slot)
+    if track is None or room.phase is not Phase.PLAY:
+        return REST
+    for gate in track.gates[:track.spawned]:
+        to_arrival = (gate.arrive_beat - track.beat) * 60.0 / track.tempo
+        if to_arrival >= -0.5:
+            return gate.pose if to_arrival <= 1.6 else REST
+    return REST
+
+
+def rhythm(players=(0,), gates=4, rounds=1):
+    room = RhythmRoom(RhythmSettings(gates=gates, chart=CHART[:gates], rounds=rounds))
+    sim = Simulation(room)
+    for slot in players:
+        sim.join(slot)
+    return room, sim, Bots(sim, {slot: follower for slot in players})
+
+
+def pose_input(slot, t, pose="arms_up", frame=0, status="tracking"):
+    ev = PoseEvent(t, status, 1.0, held_angles(pose), None, pose, 0.99)
+    return PoseInput(slot, FrameRef(camera="cam0", frame=frame, t=t), ev)
+
+
+def test_lifecycle_lobby_calibration_countdown_play_results_finished():
+    room, sim, bots = rhythm(rounds=2)
+    assert room.phase is Phase.LOBBY or room.phase is Phase.CALIBRATION
+    bots.run(bots.calibrate(0.0), 90.0)
+    phases = [e.data["phase"] for e in sim.kinds("phase_changed")]
+    assert phases == ["calibration", "countdown", "play", "results", "countdown", "play", "results", "finished"]
+    assert [e.data["seconds"] for e in sim.kinds("countdown")][:3] == [3, 2, 1]
+    assert [e.data["round"] for e in sim.kinds("round_result", 0)] == [1, 2]
+    assert all(e.data["cleared"] for e in sim.kinds("round_result", 0))
+    assert len(sim.outcomes) == 2 * len(CHART)
+
+
+def test_every_message_code_the_games_emit_is_in_both_catalogues():
+    room, sim, bots = rhythm()
+    t = bots.run(bots.calibrate(0.0), 12.0)
+    room.pause(t)
+    room.on_disconnect(0, t)
+    room.on_pose(pose_input(7, t), t)
+    bots.run(t, t + 5.0)
+    room.on_reconnect(0, t + 5.0)
+    room.resume(t + 5.0)
+    bots.run(t + 5.0, 60.0)
+    codes = {e.data[key] for e in sim.events for key in ("message", "code") if key in e.data}
+    assert {"game.paused.staff", "game.error.unknown_player", "game.round.cleared"} <= codes
+    for lang in ("en", "ja"):
+        assert codes <= set(catalogue(lang)), codes - set(catalogue(lang))
+
+
+def test_a_dropped_and_resumed_phone_pauses_only_that_players_track():
+    room, sim, bots = rhythm(players=(0, 1))
+    t = bots.run(bots.calibrate(0.0), 10.0)
+    assert room.phase is Phase.PLAY
+    beat1 = room.tracks[1].beat
+    room.on_disconnect(1, t)
+    t = bots.run(t, t + 10.0, slots=[0])
+    assert sim.kinds("player_paused", 1)[0].data["reason"] == "disconnected"
+    assert room.tracks[1].beat - beat1 < 0.2 and room.tracks[0].beat > 10  # player 0 went on
+    assert not sim.kinds("room_paused")
+    room.on_reconnect(1, t)
+    bots.run(t, 80.0)
+    assert sim.kinds("player_resumed", 1)
+    results = {e.slot: e.data for e in sim.kinds("round_result")}
+    assert results[0]["cleared"] and results[1]["cleared"]
+
+
+def test_a_player_who_is_not_seen_is_paused_and_comes_back():
+    room, sim, bots = rhythm()
+    t = bots.run(bots.calibrate(0.0), 10.0)
+    sim.until(t + 5.0)  # no frames for 5 s, the phone still connected
+    assert sim.kinds("player_paused", 0)[0].data["reason"] == "not_seen" and sim.kinds("room_paused")
+    bots.run(t + 5.0, 70.0)
+    assert sim.kinds("room_resumed") and sim.kinds("round_result", 0)[0].data["cleared"]
+
+
+def test_staff_pause_freezes_the_round_and_resume_counts_down():
+    room, sim, bots = rhythm()
+    t = bots.run(bots.calibrate(0.0), 10.0)
+    room.pause(t)
+    play_time = room.play_time
+    t = bots.run(t, t + 30.0)
+    assert room.play_time - play_time < 0.1 and sim.kinds("room_paused")[0].data["by"] == "staff"
+    room.resume(t)
+    t = bots.run(t, t + 2.0)
+    assert room.play_time - play_time < 0.1 and room.snapshot(t)[1]["countdown"] > 0  # resuming in 3 s
+    bots.run(t, 90.0)
+    assert sim.kinds("round_result", 0)[0].data["cleared"]
+
+
+def test_a_player_who_never_calibrates_does_not_stop_the_others():
+    room, sim, bots = rhythm(players=(0, 1))
+    t = bots.calibrate(0.0, slots=[0])
+    for second in range(int(t), int(t) + 80):
+        bots.run(second, second + 1, slots=[0])
+        bots.calibrate(second, slots=[1])
+    assert sim.kinds("sitting_out", 1) and sim.kinds("round_started")[0].data["players"] == [0]
+    assert sim.kinds("round_started")[0].data["at"] >= CALIBRATION_WAIT_S
+    assert sim.kinds("round_result", 0)[0].data["cleared"] and not sim.kinds("round_result", 1)
+
+
+def test_bad_input_is_reported_and_ignored():
+    room, sim, bots = rhythm(players=(0, 1))
+    t = bots.run(bots.calibrate(0.0), 8.0)
+    last = room.seats[0].last_t
+    room.on_pose(pose_input(9, t), t)  # not in the room
+    room.on_pose(pose_input(0, last - 2.0, status="bad_input"), t)  # the pipeline's own report: shown
+    assert room.seats[0].status == "bad_input" and room.seats[0].last_t == last
+    room.on_pose(pose_input(0, last - 1.0, frame=1), t)  # out of order
+    room.on_pose(pose_input(0, last + 3600.0, frame=2), t)  # an hour in the future
+    room.on_pose(pose_input(0, math.nan, frame=3), t)
+    room.on_pose(PoseInput(0, FrameRef(camera="cam0", frame=4, t=last + 0.01), object()), t)
+    room.on_pose(pose_input(0, last + 0.02, status="dancing"), t)
+    broken = PoseEvent(last + 0.03, "tracking", "half", np.full((2, 4), np.nan), None, "jumping", math.inf)
+    room.on_pose(PoseInput(0, FrameRef(camera="cam0", frame=5, t=last + 0.03), broken), t)
+    room.advance(math.nan)
+    room.on_disconnect(42, t)
+    room.on_leave(42, t)
+    sim.until(t)
+    codes = [e.data["code"] for e in sim.kinds("input_rejected")]
+    assert codes == ["game.error.unknown_player", "game.error.pose_out_of_order", "game.error.pose_from_future",
+                     "game.error.bad_pose_event", "game.error.bad_clock", "game.error.unknown_player"]
+    assert room.seats[0].rejected["bad_pose_event"] == 3 and room.unknown_inputs == 3
+    assert room.seats[0].pose is None  # the broken event's pose and angles were not taken
+    bots.run(t, 60.0)  # the game goes on for both
+    assert all(e.data["cleared"] for e in sim.kinds("round_result"))
+
+
+def test_rejections_are_rate_limited():
+    room, sim, _ = rhythm()
+    for i in range(300):
+        room.on_pose(pose_input(5, i / 30), i / 30)
+    sim.until(10.0)
+    assert 1 < len(sim.kinds("input_rejected")) <= 3 and room.unknown_inputs == 300
+
+
+def test_a_room_with_no_players_just_waits():
+    room = RhythmRoom()
+    for now in np.arange(0.0, 600.0, 7.3):
+        room.advance(float(now))
+    players, state = room.snapshot(600.0)
+    assert players == [] and state["phase"] == "lobby"
+    room.close(601.0)
+    events, outcomes = room.drain()
+    assert outcomes == [] and [e.kind for e in events] == ["phase_changed"]
+
+
+def test_a_leaving_player_ends_their_round_and_the_others_go_on():
+    room, sim, bots = rhythm(players=(0, 1))
+    t = bots.run(bots.calibrate(0.0), 14.0)
+    room.on_leave(1, t)
+    bots.run(t, 60.0, slots=[0])
+    assert sim.kinds("player_left", 1) and sim.kinds("round_result", 0)[0].data["cleared"]
+    room.on_pose(pose_input(1, 61.0), 61.0)
+    sim.until(61.0)
+    assert sim.kinds("input_rejected", 1)[-1].data["code"] == "game.error.player_left"
+
+
+def test_a_long_gap_in_the_clock_is_skipped_not_replayed():
+    room, sim, bots = rhythm()
+    t = bots.run(bots.calibrate(0.0), 10.0)
+    ticks = room.ticks
+    room.advance(t + 10_000.0)
+    assert room.ticks - ticks <= 61
+
+
+def test_the_hub_adapter_splits_events_and_stores_outcomes():
+    live = make_room("rhythm", session_id=5, seed=1, options={"gates": 2, "chart": CHART[:2], "rounds": 1})
+    live.epoch = datetime(2026, 1, 1, tzinfo=UTC)
+    sim = Simulation(live.room, collect=False)  # drive the inner room, read it through the adapter
+    live.on_join(PlayerInfo(0, 100, "Hana"), 0.0)
+    bots = Bots(sim, {0: follower})
+    bots.run(bots.calibrate(0.0), 40.0)
+    out = live.drain()
+    players, state = live.state(40.0)
+    assert players[0].participant == "Hana" and state["phase"] == "finished"
+    for kind, slot, data in out.events:  # every numbered room event is valid for the protocol
+        RoomEvent(seq=1, kind=kind, player=slot, data=data)
+    kinds = {kind for kind, _, _ in out.events}
+    assert {"player_joined", "calibrated", "exercise_result"} <= kinds <= HUB_EVENT_KINDS
+    snapshot = Snapshot(session=5, seq=1, t=40.0, game=live.game, players=players, game_state=state)
+    assert json.loads(dump(snapshot))["game_state"]["phase"] == "finished"  # strict JSON, as the hub sends it
+    game_kinds = [e["kind"] for e in state["events"]]
+    assert "round_result" in game_kinds and "gate_passed" in game_kinds
+    assert [e["game_seq"] for e in state["events"]] == sorted({e["game_seq"] for e in state["events"]})
+    assert len(out.outcomes) == 2 and all(isinstance(o, ExerciseOutcome) for o in out.outcomes)
+    assert out.outcomes[0].session_id == 5 and out.outcomes[0].participant_id == 100
+    assert out.outcomes[0].started_at > live.epoch and out.outcomes[0].template == CHART[0]
+
+
+def test_registry_and_factories():
+    live = ROOM_FACTORIES["whack_a_mole"](SimpleNamespace(id=3, seed=2, template=None))
+    assert isinstance(live, LiveGameRoom) and live.game == "whack_a_mole"
+    assert ROOM_FACTORIES["rhythm"](SimpleNamespace(id=4, seed=0)).game == "rhythm"
+    for game, options, code in [("chess", None, "game.error.unknown_game"),
+                                ("rhythm", {"speed": 3}, "game.error.unknown_option"),
+                                ("rhythm", {"tempo_bpm": 1000}, "game.error.tempo"),
+                                ("whack_a_mole", {"tempo_bpm": 0}, "game.error.tempo"),
+                                ("whack_a_mole", {"holes": [(5, 5)], "moles": 1}, "game.error.holes")]:
+        with pytest.raises(GameConfigError) as err:
+            make_room(game, 1, options=options)
+        assert err.value.code == code
