@@ -71,6 +71,13 @@ def test_calibration_measures_the_body_in_pixels():
     assert result.shoulder_width == pytest.approx(body.shoulder_width * px_per_m, rel=0.03)
 
 
+def test_calibration_completes_with_dropped_joints():
+    kps = render(np.repeat(T_POSE[None], 60, axis=0), [Camera()], noise_px=2.0, drop_rate=0.1, seed=5).keypoints[0]
+    cal = TPoseCalibrator(frames_needed=30)
+    results = [cal.push(Keypoints2D.from_triples(k)) for k in kps]
+    assert any(r is not None for r in results), "2 s of T-pose with 10 % dropped joints must calibrate"
+
+
 def test_calibration_is_robust_to_a_few_bad_frames():
     good = np.array([[106.0, 106.0, 88.0, 88.0, 134.0]] * 40)
     good += np.random.default_rng(0).normal(0, 0.5, good.shape)
@@ -83,12 +90,15 @@ def test_calibration_is_robust_to_a_few_bad_frames():
 
 def test_frames_that_are_no_t_pose_do_not_count():
     arms_down = render(np.repeat(REST_ANGLES[None], 5, axis=0), [Camera()]).keypoints[0]
-    assert tpose_measurements(Keypoints2D.from_triples(arms_down[0])) == (None, "not_a_tpose")
+    sample, problem = tpose_measurements(Keypoints2D.from_triples(arms_down[0]))
+    assert problem == "not_a_tpose" and np.isnan(sample).all()
     bent = render(load_template("pose3").angles[18:19], [Camera()]).keypoints[0]  # elbows bent most
     assert tpose_measurements(Keypoints2D.from_triples(bent[0]))[1] == "arms_not_straight"
     k = tpose_keypoints(1)[0].copy()
-    k[9, 2] = 0.0  # a wrist not seen
-    assert tpose_measurements(Keypoints2D.from_triples(k))[1] == "arm_joints_missing"
+    k[9, 2] = 0.0  # the left wrist not seen: the right arm and the shoulders still count
+    sample, problem = tpose_measurements(Keypoints2D.from_triples(k))
+    assert problem == "arm_joints_missing"
+    assert np.isnan(sample[[0, 2]]).all() and np.isfinite(sample[[1, 3, 4]]).all()
 
 
 def test_zero_length_arm_is_a_specific_error():
