@@ -8,10 +8,12 @@ import sys
 from contextlib import nullcontext
 from pathlib import Path
 
+from server.estimation.importers.calibration_toml import CalibrationFileError, cameras_by_id, read_calibration
+from server.estimation.multiview.estimate import MultiviewIssue
 from server.estimation.optimisers import SSGAConfig
-from server.estimation.stream_estimation import EstimationOptions, estimate_lines
+from server.estimation.stream_estimation import EstimationOptions, estimate_all_views, estimate_lines
 from server.estimation.templates import list_templates
-from server.protocol.stream import LineIssue, StreamError, iter_stream
+from server.protocol.stream import LineIssue, StreamError, iter_stream, read_stream
 
 
 def add_estimation_arguments(p: argparse.ArgumentParser) -> None:
@@ -23,6 +25,10 @@ def add_estimation_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--guide", metavar="TEMPLATE", choices=list_templates(),
                    help="follow this exercise template with DTW-SSGA")
     p.add_argument("--seed", type=int, default=0, help="random seed (same input + seed = same output)")
+    p.add_argument("--single-view", action="store_true",
+                   help="estimate every camera on its own even when the stream has two or more")
+    p.add_argument("--calibration", type=Path, metavar="FILE",
+                   help="camera calibration (anipose/Pose2Sim TOML) instead of self-calibration (two views)")
 
 
 def options_from(args: argparse.Namespace) -> EstimationOptions:
@@ -62,6 +68,9 @@ def run_estimation(args: argparse.Namespace, on_record) -> int:
     try:
         items = iter_stream(args.stream, progress.update)
         header = next(items)
+        if len(header.cameras) > 1 and not args.single_view:
+            progress.close()
+            return _run_all_views(args, options, on_record)
         for item in estimate_lines(header, items, options):
             if isinstance(item, LineIssue):
                 issues += 1
@@ -82,13 +91,33 @@ def run_estimation(args: argparse.Namespace, on_record) -> int:
     return 0
 
 
+def _run_all_views(args: argparse.Namespace, options, on_record) -> int:
+    """Two or more cameras: the whole stream at once through the two-view estimator."""
+    stream = read_stream(args.stream)
+    for issue in stream.issues:
+        print(f"taiso: {args.stream} line {issue.line}: skipped: {issue.reason}", file=sys.stderr)
+    calibration = None
+    if args.calibration is not None:
+        try:
+            calibration = cameras_by_id([c.id for c in stream.header.cameras], read_calibration(args.calibration))
+        except (OSError, CalibrationFileError) as exc:
+            print(f"taiso: {args.calibration}: {exc}; falling back to self-calibration", file=sys.stderr)
+    for item in estimate_all_views(stream, options, calibration):
+        if isinstance(item, MultiviewIssue):
+            print(f"taiso: {item.code}: {item.message}", file=sys.stderr)
+        else:
+            on_record(item)
+    return 0
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "estimate",
         help="estimate arm joint angles and 3D arm joints from a keypoint stream",
         description="Estimate both arms' joint angles (radians, SPEC §2 order) and the 3D positions "
-        "of shoulders, elbows and wrists for every frame and person of a keypoint stream. "
-        "Writes one JSON line per frame and person (docs/estimate-output.md).",
+        "of shoulders, elbows and wrists for every frame and person of a keypoint stream. With two "
+        "or more cameras, the second view corrects bad keypoints and triangulates the joints "
+        "(docs/multiview.md). Writes one JSON line per frame and person (docs/estimate-output.md).",
     )
     add_estimation_arguments(p)
     p.add_argument("-o", "--output", type=Path, help="output file (default: standard output)")

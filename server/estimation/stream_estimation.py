@@ -1,7 +1,9 @@
-"""Estimate every person of every camera in a keypoint stream (the core of `taiso estimate`).
+"""Estimate every person of a keypoint stream (the core of `taiso estimate`).
 
-Each (camera, person id) gets its own PersonPipeline; a person without an id is numbered by its
-position in the frame's list. Output records follow docs/estimate-output.md.
+One camera (or `--single-view`): each (camera, person id) gets its own PersonPipeline; a person
+without an id is numbered by its position in the frame's list. Two or more cameras: the two-view
+estimator of `multiview/` with the monocular pipeline as its fall-back. Output records follow
+docs/estimate-output.md.
 """
 
 from __future__ import annotations
@@ -11,16 +13,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from server.estimation.keypoints import SIDES
+from server.estimation.keypoints import ARM_JOINTS, SIDES
+from server.estimation.multiview.estimate import MultiviewConfig, MultiviewIssue, MultiviewRecord, estimate_multiview
 from server.estimation.optimisers import SSGAConfig
 from server.estimation.pipeline import PersonPipeline, PipelineConfig, PoseEvent
-from server.protocol.stream import (
-    FrameLine,
-    LineIssue,
-    StreamHeader,
-    keypoint_array,
-    keypoint_problem,
-)
+from server.estimation.poses import classify
+from server.protocol.stream import FrameLine, LineIssue, Stream, StreamHeader, keypoint_array, keypoint_problem
 
 JOINT_NAMES = ("shoulder", "elbow", "wrist")
 
@@ -98,3 +96,42 @@ def estimate_lines(header: StreamHeader, lines: Iterable[FrameLine | LineIssue],
             yield line
         else:
             yield from est.frame(line)
+
+
+def multiview_record(item: MultiviewRecord) -> dict:
+    """An output record (docs/estimate-output.md) for a record of the two-view estimator."""
+    rec: dict = {"camera": item.views[0], "frame": item.frame, "t": item.t, "person": item.person,
+                 "status": "tracking", "views": list(item.views)}  # fmt: skip
+    rec["angles"] = {side: _round(item.angles[s], 5) for s, side in enumerate(SIDES)}
+    if item.points3d is not None:
+        arms = item.points3d[ARM_JOINTS]  # (2 sides, 3 joints, 3), camera 1's frame, metres
+        origin = 0.5 * (arms[0, 0] + arms[1, 0])
+        rec["joints3d"] = {f"{side}_{joint}": _round(arms[s, j] - origin, 4)
+                           for s, side in enumerate(SIDES) for j, joint in enumerate(JOINT_NAMES)}  # fmt: skip
+        rec["units"] = "m"
+    pose, confidence, _ = classify(item.angles)
+    rec["pose"], rec["pose_confidence"] = pose, round(confidence, 3)
+    replaced = int(item.replaced.sum())
+    if replaced:
+        rec["corrected_keypoints"] = replaced
+    return rec
+
+
+def estimate_all_views(stream: Stream, options: EstimationOptions | None = None,
+                       calibration: dict | None = None) -> Iterator[dict | MultiviewIssue]:
+    """Every camera of a multi-camera stream: the two-view estimator (correction, triangulation,
+    angles against both views), and where it gives no angles (cameras not calibrated yet, or
+    never) the monocular pipeline on camera 1's corrected keypoints."""
+    options = options or EstimationOptions()
+    fallback = StreamEstimator(stream.header, options)
+    config = MultiviewConfig(ssga=options.ssga, seed=options.seed)
+    for item in estimate_multiview(stream, config, calibration):
+        if isinstance(item, MultiviewIssue):
+            yield item
+        elif item.angles is not None:
+            yield multiview_record(item)
+        else:
+            xy = item.keypoints[0]
+            triples = np.concatenate([xy, np.isfinite(xy).all(-1, keepdims=True).astype(float)], -1)
+            event = fallback.pipeline(item.views[0], item.person).push(triples, item.t)
+            yield event_record(item.views[0], item.frame, item.person, event)

@@ -53,7 +53,28 @@ def test_synth_then_estimate_round_trip(tmp_path):
     header = json.loads(stream.read_text().splitlines()[0])
     assert [c["id"] for c in header["cameras"]] == ["cam0", "cam1"]
     proc = taiso("score", stream, "--template", "pose3", *FAST)
-    assert proc.stdout.count("best match: pose3") == 2  # one per camera
+    assert proc.stdout.count("best match: pose3") == 1  # both cameras estimate one person
+
+
+def test_estimate_uses_both_cameras_of_a_two_camera_stream(tmp_path):
+    stream, out = tmp_path / "two.jsonl", tmp_path / "out.jsonl"
+    taiso("synth", "pose2", "-o", stream, "--cameras", "2", "--noise", "1", "--seed", "3", "--repeat", "2")
+    proc = taiso("estimate", stream, "-o", out, *FAST)
+    assert "self_calibrated" in proc.stderr
+    records = [json.loads(line) for line in out.read_text().splitlines()]
+    two_view = [r for r in records if r.get("views") == ["cam0", "cam1"]]
+    assert len(two_view) > 0.8 * len(records) and two_view[-1]["units"] == "m"
+    single = tmp_path / "single.jsonl"
+    taiso("estimate", stream, "-o", single, "--single-view", *FAST)
+    assert {json.loads(line)["camera"] for line in single.read_text().splitlines()} == {"cam0", "cam1"}
+
+
+def test_unreadable_calibration_file_falls_back_to_self_calibration(tmp_path):
+    bad = tmp_path / "calib.toml"
+    bad.write_text("[cam_1\nname = ")
+    proc = taiso("estimate", STREAMS / "pose3_wave_two_cameras.jsonl", "-o", tmp_path / "o.jsonl",
+                 "--calibration", bad, *FAST)  # fmt: skip
+    assert "falling back to self-calibration" in proc.stderr
 
 
 def test_malformed_stream_is_rejected_with_line_and_reason(tmp_path):

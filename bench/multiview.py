@@ -1,0 +1,397 @@
+"""Multi-view benchmark (issue 3): F and ESSAC against OpenCV, Fig. 4.8, self-calibration, the
+Table 4.4 protocol, two-view 3D accuracy, clock alignment and speed.
+
+Run: .venv/bin/python bench/multiview.py [--quick]
+Data: the thesis poses 1-3 rendered by server/estimation/synthetic.py into two cameras (SPEC §7:
+eq. 4.23 intrinsics, person 2 m in front of camera 0; camera 1 turned 15° about the vertical on a
+circle about the person and 0.3 m lower), with the renderer's noise and outliers (a joint moved
+24-80 px in a random direction). Every table prints our figure next to the named baseline,
+measured in the same process on the same data.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+
+import cv2
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+from bench.common import Case, errors, run, table  # noqa: E402
+from server.estimation import synthetic as S  # noqa: E402
+from server.estimation.dtw import dtw  # noqa: E402
+from server.estimation.keypoints import ARM_JOINTS  # noqa: E402
+from server.estimation.multiview import (  # noqa: E402
+    MultiviewConfig,
+    MultiviewRecord,
+    estimate_multiview,
+)
+from server.estimation.multiview.correction import correct  # noqa: E402
+from server.estimation.multiview.correspondences import (  # noqa: E402
+    CameraTrack,
+    camera_tracks,
+    estimate_offset,
+)
+from server.estimation.multiview.essac import essac  # noqa: E402
+from server.estimation.multiview.estimate import _fundamental  # noqa: E402
+from server.estimation.multiview.focal import bougnoux  # noqa: E402
+from server.estimation.multiview.fundamental import eight_point, sampson_distance  # noqa: E402
+from server.estimation.multiview.rig import Camera  # noqa: E402
+from server.estimation.multiview.triangulation import triangulate  # noqa: E402
+from server.estimation.multiview.two_view import ARM_BONES, TwoViewGeometry  # noqa: E402
+from server.estimation.optimisers import SSGA, SSGAConfig  # noqa: E402
+from server.estimation.templates import load_template  # noqa: E402
+from server.protocol.stream import Stream  # noqa: E402
+
+POSES = ("pose1", "pose2", "pose3")
+THESIS_44 = {"without": (21.12, 41.70, 188.08), "with": (15.11, 19.29, 23.78)}
+FOCAL = S.THESIS_FOCAL
+
+
+def cameras(yaw: float = 15.0) -> list[S.Camera]:
+    side = S.second_view(yaw)
+    return [S.Camera(), S.Camera(id="cam1", rotation=side.rotation, translation=side.translation + [0, 0.3, 0])]
+
+
+def rig(cams: list[S.Camera]) -> TwoViewGeometry:
+    mv = [Camera(K=c.matrix, width=c.width, height=c.height, R=c.rotation, t=c.translation) for c in cams]
+    return TwoViewGeometry.from_cameras(*mv)
+
+
+def pose_angles(pose: str, lead_in: bool) -> tuple[np.ndarray, int]:
+    tpl = load_template(pose).angles
+    if not lead_in:
+        return tpl, 0
+    lead = S.tpose_lead_in(tpl[0], 2.0)
+    return np.concatenate([lead, tpl]), len(lead)
+
+
+def correspondences(pose, frames, noise, outliers, seed, yaw=15.0):
+    """(T, 17, 2) pairs from `frames` template frames, clean pairs and the corruption mask."""
+    angles, _ = pose_angles(pose, lead_in=False)
+    idx = np.linspace(0, len(angles) - 1, frames).round().astype(int)
+    cams = cameras(yaw)
+    r = S.render(angles[idx], cams, noise_px=noise, outlier_rate=outliers, seed=seed)
+    corrupt = r.outlier[0] | r.outlier[1]
+    return r.keypoints[0, ..., :2], r.keypoints[1, ..., :2], r.clean[0], r.clean[1], corrupt, cams
+
+
+# --- 1. F estimation against OpenCV -------------------------------------------------------------
+def f_methods(pp):
+    def ours_8pt(p1, p2):
+        return eight_point(p1.reshape(-1, 2), p2.reshape(-1, 2)), None
+
+    def ours_essac(p1, p2):
+        res = essac(p1, p2, rng=np.random.default_rng(0))
+        return res.F, res.inliers.reshape(-1)
+
+    def ours_essac_focal(p1, p2):
+        res = essac(p1, p2, pp, pp, ARM_BONES, rng=np.random.default_rng(0))
+        return res.F, res.inliers.reshape(-1)
+
+    def opencv(method, **kw):
+        def fit(p1, p2):
+            F, mask = cv2.findFundamentalMat(p1.reshape(-1, 2), p2.reshape(-1, 2), method, **kw)
+            return F[:3], (None if mask is None or method == cv2.FM_8POINT else mask.ravel() > 0)
+
+        return fit
+
+    return {
+        "8-point (ours, all pairs)": ours_8pt,
+        "ESSAC (F only)": ours_essac,
+        "ESSAC (F + focal lengths)": ours_essac_focal,
+        "OpenCV FM_8POINT": opencv(cv2.FM_8POINT),
+        "OpenCV FM_RANSAC": opencv(cv2.FM_RANSAC, ransacReprojThreshold=3.0, confidence=0.99),
+        "OpenCV FM_LMEDS": opencv(cv2.FM_LMEDS, confidence=0.99),
+        "OpenCV USAC_MAGSAC": opencv(cv2.USAC_MAGSAC, ransacReprojThreshold=3.0, confidence=0.99),
+    }
+
+
+def bench_f(seeds: int) -> dict[str, float]:
+    pp = np.array([602.0, 602.0])
+    rows, times = [], {}
+    for name, fit in f_methods(pp).items():
+        stats = []
+        for seed in range(seeds):
+            p1, p2, c1, c2, corrupt, _ = correspondences(POSES[seed % 3], 40, 1.0, 0.2, seed)
+            t0 = time.perf_counter()
+            F, inl = fit(p1, p2)
+            ms = 1000 * (time.perf_counter() - t0)
+            bad = corrupt.reshape(-1)
+            noisy = sampson_distance(F, p1.reshape(-1, 2), p2.reshape(-1, 2))[~bad]
+            clean = sampson_distance(F, c1.reshape(-1, 2), c2.reshape(-1, 2))
+            if inl is None:
+                prec = rec = np.nan
+            else:
+                rejected = ~inl
+                prec = (rejected & bad).sum() / max(rejected.sum(), 1)
+                rec = (rejected & bad).sum() / max(bad.sum(), 1)
+            stats.append([np.median(noisy), np.median(clean), prec, rec, ms])
+        s = np.nanmedian(np.array(stats, dtype=float), axis=0)
+        times[name] = s[4]
+        rows.append([name, *[float(v) for v in s]])
+    print("\n## F from 40 frames, σ = 1 px, 20 % outliers (median over", seeds, "runs)")
+    print(table(rows, ["method", "Sampson true inliers px", "Sampson vs clean px", "precision", "recall", "ms"]))
+    return times
+
+
+# --- 2. Fig. 4.8: error against frames used ---------------------------------------------------
+def bench_frames(seeds: int) -> None:
+    counts = (10, 20, 30, 40, 60, 80, 120)
+    rows = []
+    for n in counts:
+        clean_err, essac_err = [], []
+        for seed in range(seeds):
+            pose = POSES[seed % 3]
+            angles, _ = pose_angles(pose, lead_in=False)
+            cams = cameras()
+            r = S.render(angles, cams, noise_px=1.0, outlier_rate=0.2, seed=seed)
+            q = S.render(angles, cams, noise_px=1.0, seed=seed)
+            c1, c2 = r.clean[0].reshape(-1, 2), r.clean[1].reshape(-1, 2)
+            step = max(1, len(angles) // n)
+            rows_ = np.arange(0, len(angles), step)[:n]
+            F8 = eight_point(q.keypoints[0, rows_, :, :2].reshape(-1, 2), q.keypoints[1, rows_, :, :2].reshape(-1, 2))
+            clean_err.append(np.median(sampson_distance(F8, c1, c2)))
+            try:
+                Fe = essac(r.keypoints[0, rows_, :, :2], r.keypoints[1, rows_, :, :2], rng=np.random.default_rng(0)).F
+                essac_err.append(np.median(sampson_distance(Fe, c1, c2)))
+            except ValueError:
+                essac_err.append(np.nan)
+        rows.append([n, float(np.median(clean_err)), float(np.nanmedian(essac_err))])
+    print("\n## Fig. 4.8: median Sampson error of all clean pairs against the frames used (σ = 1 px)")
+    print(table(rows, ["frames", "8-point, no outliers", "ESSAC, 20 % outliers"]))
+
+
+# --- 3. Self-calibration ---------------------------------------------------------------------
+def bench_focal(seeds: int) -> None:
+    rows = []
+    pp = np.array([602.0, 602.0])
+    for yaw in (15.0, 30.0):
+        for outliers in (0.0, 0.2):
+            es, bo, bo8 = [], [], []
+            for seed in range(seeds):
+                p1, p2, *_ = correspondences(POSES[seed % 3], 40, 1.0, outliers, seed, yaw)
+                res = essac(p1, p2, pp, pp, ARM_BONES, rng=np.random.default_rng(seed))
+                es.append([res.f1, res.f2])
+                cons = essac(p1, p2, rng=np.random.default_rng(seed)).F
+                bo.append(bougnoux(cons, pp, pp))
+                bo8.append(bougnoux(eight_point(p1.reshape(-1, 2), p2.reshape(-1, 2)), pp, pp))
+            for name, f in (("ESSAC", es), ("Bougnoux on ESSAC's F", bo), ("Bougnoux on 8-point F", bo8)):
+                err = np.abs(np.array(f, dtype=float) / FOCAL - 1) * 100
+                err = np.where(np.isfinite(err), err, np.inf)
+                rows.append(
+                    [f"{yaw:.0f}°", f"{outliers:.0%}", name, float(np.median(err)), float((err < 5).mean() * 100)]
+                )
+    print(f"\n## Focal length from 40 frames at σ = 1 px (truth {FOCAL} px; {seeds} runs, both cameras)")
+    print(table(rows, ["yaw", "outliers", "method", "median |error| %", "runs within 5 % (%)"]))
+
+
+# --- 4. Table 4.4 and 5. 3D accuracy -------------------------------------------------------------
+def stream_of(angles, cams, noise, outliers, seed):
+    r = S.render(angles, cams, noise_px=noise, outlier_rate=outliers, seed=seed)
+    header, lines = S.to_stream([r], cams)
+    return r, Stream(header, lines, [])
+
+
+def two_view(stream, ssga):
+    cfg = MultiviewConfig(ssga=ssga, offset=0.0)
+    return [i for i in estimate_multiview(stream, cfg) if isinstance(i, MultiviewRecord)]
+
+
+def corrected_case(pose, angles, start, r, records, cams) -> Case:
+    kp = np.full((len(angles), 17, 3), np.nan)
+    for rec in records:
+        xy = rec.keypoints[0]
+        kp[rec.frame, :, :2] = xy
+        kp[rec.frame, :, 2] = np.where(np.isfinite(xy).all(-1), 0.9, 0.0)
+    cam = cams[0]
+    return Case(pose, angles, start, kp, cam.to_camera(r.arms_world), cam, S.Body())
+
+
+def arm_error_pct(records, r, start, about_shoulder: bool) -> float:
+    rows = [x for x in records if x.points3d is not None and x.frame >= start]
+    if not rows:  # not calibrated (reported): no two-view 3D for this pose
+        return float("nan")
+    est = np.array([x.points3d[ARM_JOINTS] for x in rows])
+    truth = r.arms_world[[x.frame for x in rows]]
+    if about_shoulder:
+        est, truth = est - est[:, :, :1], truth - truth[:, :, :1]
+    return float(np.nanmedian(np.linalg.norm(est[:, :, 1:] - truth[:, :, 1:], axis=-1))) / S.Body().arm_length * 100
+
+
+def bench_table44(ssga: SSGAConfig, seeds: int) -> None:
+    cams = cameras()
+    dtws = {k: [] for k in ("without", "with", "two-view")}
+    fallbacks: list[str] = []
+    for outliers in (0.0, 0.1, 0.2):
+        level = {k: [] for k in dtws}
+        for pose in POSES:
+            angles, start = pose_angles(pose, lead_in=True)
+            truth = angles[start:]
+            for seed in range(seeds):
+                r, stream = stream_of(angles, cams, 2.0, outliers, seed)
+                cam = cams[0]
+                raw = Case(pose, angles, start, r.keypoints[0], cam.to_camera(r.arms_world), cam, S.Body())
+                level["without"].append(dtw(run(raw, SSGA(ssga, seed=seed)).angles, truth))
+                records = two_view(stream, None)
+                fixed = corrected_case(pose, angles, start, r, records, cams)
+                level["with"].append(dtw(run(fixed, SSGA(ssga, seed=seed)).angles, truth))
+                tv = [x for x in two_view(stream, ssga) if x.frame >= start]
+                if any(x.angles is None for x in tv):  # not calibrated: Taiso uses one view
+                    fallbacks.append(f"{pose} {outliers:.0%}")
+                    level["two-view"].append(level["with"][-1])
+                else:
+                    level["two-view"].append(dtw(np.nan_to_num(np.array([x.angles for x in tv])), truth))
+        for k in dtws:
+            dtws[k].append(float(np.mean(level[k])))
+    rows = [
+        ["thesis without correction", *THESIS_44["without"]],
+        ["thesis with correction", *THESIS_44["with"]],
+        ["ours without correction (1 view)", *dtws["without"]],
+        ["ours with correction (eqs. 4.7-4.10)", *dtws["with"]],
+        ["ours two-view (triangulation + SSGA on both)", *dtws["two-view"]],
+    ]
+    print(f"\n## Table 4.4: DTW of the angle trajectory, σ = 2 px (mean of poses 1-3 x {seeds} seeds)")
+    print(table(rows, ["", "0 % outliers", "10 %", "20 %"]))
+    if fallbacks:
+        print(
+            "two-view could not calibrate (degenerate / unreliable, reported) and used the corrected"
+            f" single view for: {', '.join(fallbacks)}"
+        )
+    w = dtws["with"]
+    print(
+        f"corrected 20 % / 0 %: {w[2] / w[0]:.2f} (target ≤ 1.5); two-view 20 % / 0 %: "
+        f"{dtws['two-view'][2] / dtws['two-view'][0]:.2f}"
+    )
+
+
+def bench_accuracy(ssga: SSGAConfig) -> None:
+    cams = cameras()
+    rows = []
+    for noise, outliers in ((0.0, 0.0), (2.0, 0.2)):
+        for pose in POSES:
+            angles, start = pose_angles(pose, lead_in=True)
+            r, stream = stream_of(angles, cams, noise, outliers, 0)
+            records = two_view(stream, None)
+            two, two_rel = arm_error_pct(records, r, start, False), arm_error_pct(records, r, start, True)
+            cam = cams[0]
+            raw = Case(pose, angles, start, r.keypoints[0], cam.to_camera(r.arms_world), cam, S.Body())
+            e = errors(raw, run(raw, SSGA(ssga, seed=0)))
+            mono = 0.5 * (e["elbow_med"] + e["wrist_med"])
+            rows.append([f"σ = {noise:.0f} px, {outliers:.0%} outliers", pose, two, two_rel, mono, mono / two_rel])
+    print("\n## 3D accuracy: median elbow/wrist error, % of arm length (nan: two-view not calibrated, reported)")
+    print(
+        table(
+            rows,
+            [
+                "condition",
+                "pose",
+                "two-view (camera frame)",
+                "two-view (about shoulder)",
+                "monocular SSGA (about shoulder)",
+                "mono / two-view",
+            ],
+        )
+    )
+
+
+# --- 6. Clock alignment ---------------------------------------------------------------------------
+def bench_offset(seeds: int) -> None:
+    rows = []
+    cams = cameras()
+    for pose in POSES:
+        for noise in (0.0, 2.0):
+            errs = []
+            for seed in range(seeds):
+                angles, _ = pose_angles(pose, lead_in=False)
+                _, stream = stream_of(angles, cams, noise, 0.1, seed)
+                tr = camera_tracks(stream)
+                a, b = tr["cam0"], tr["cam1"]
+                rng = np.random.default_rng(seed)
+                keep = rng.random(len(b.times)) > 0.2
+                jitter = rng.uniform(-0.003, 0.003, keep.sum())
+                b = CameraTrack(b.camera, b.times[keep] + 0.137 + jitter, b.frames[keep], b.keypoints[keep])
+                delta, _ = estimate_offset(a, b)
+                errs.append(abs(delta - 0.137) * 1000)
+            rows.append([pose, f"{noise:.0f}", float(np.median(errs)), float(np.max(errs))])
+    print("\n## Clock offset (true +137 ms; camera 1 drops 20 % of frames, ±3 ms stamp jitter, 10 % outliers)")
+    print(table(rows, ["pose", "σ px", "median |error| ms", "max |error| ms"]) + "  (one frame = 33 ms)")
+
+
+# --- 7. Speed --------------------------------------------------------------------------------------
+def bench_speed(times: dict[str, float]) -> None:
+    cams = cameras()
+    geometry = rig(cams)
+    F = _fundamental(geometry)
+    angles, _ = pose_angles("pose3", lead_in=False)
+    people = [
+        S.render(
+            angles, cams, position=(0.45 * i - 1.6, 0.0, 2.5 + 0.2 * (i % 2)), noise_px=2.0, outlier_rate=0.1, seed=i
+        )
+        for i in range(8)
+    ]
+    p1 = np.stack([p.keypoints[0, ..., :2] for p in people], axis=1)  # (T, 8, 17, 2)
+    p2 = np.stack([p.keypoints[1, ..., :2] for p in people], axis=1)
+    t_count = len(p1)
+    t0 = time.perf_counter()
+    fixed = correct(F, p1, p2, tau=6.0)
+    t_corr = (time.perf_counter() - t0) / t_count * 1000
+    t0 = time.perf_counter()
+    triangulate(geometry.P1, geometry.P2, fixed.p1, fixed.p2)
+    t_tri = (time.perf_counter() - t0) / t_count * 1000
+    t0 = time.perf_counter()
+    for k in range(t_count):
+        a, b = fixed.p1[k].reshape(-1, 2).T, fixed.p2[k].reshape(-1, 2).T
+        cv2.triangulatePoints(geometry.P1, geometry.P2, np.nan_to_num(a), np.nan_to_num(b))
+    t_cv = (time.perf_counter() - t0) / t_count * 1000
+    rows = [
+        ["correction (eqs. 4.7-4.10), 8 people x 17 joints", t_corr, ""],
+        ["triangulation (ours, batched DLT)", t_tri, f"OpenCV triangulatePoints per frame: {t_cv:.3f} ms"],
+        ["correction + triangulation", t_corr + t_tri, f"budget at 30 fps: 33 ms ({(t_corr + t_tri) / 33.3:.1%})"],
+        [
+            "F refit: ESSAC (F only), 40 frames",
+            times["ESSAC (F only)"],
+            f"OpenCV USAC_MAGSAC: {times['OpenCV USAC_MAGSAC']:.1f} ms",
+        ],
+        [
+            "F refit: ESSAC with focal lengths",
+            times["ESSAC (F + focal lengths)"],
+            f"OpenCV FM_RANSAC: {times['OpenCV FM_RANSAC']:.1f} ms",
+        ],
+    ]
+    print("\n## Speed (ms; per frame unless a refit)")
+    print(table(rows, ["step", "ms", "baseline"]))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="fewer seeds, smaller SSGA budget")
+    parser.add_argument(
+        "--sections",
+        default="frames,focal,offset,table44,accuracy",
+        help="comma-separated optional sections (F and speed always run)",
+    )
+    args = parser.parse_args()
+    seeds = 3 if args.quick else 9
+    ssga = SSGAConfig(agents=100, iterations=300) if args.quick else SSGAConfig()
+    sections = set(args.sections.split(","))
+    times = bench_f(seeds)
+    if "frames" in sections:
+        bench_frames(seeds)
+    if "focal" in sections:
+        bench_focal(seeds)
+    if "offset" in sections:
+        bench_offset(seeds)
+    bench_speed(times)
+    if "table44" in sections:
+        bench_table44(ssga, 1 if args.quick else 2)
+    if "accuracy" in sections:
+        bench_accuracy(ssga)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,1 @@
+"""Importers of other pose tools' output into Taiso keypoint streams."""

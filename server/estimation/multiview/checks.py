@@ -1,0 +1,80 @@
+"""Bad multi-camera input, detected before it can corrupt the geometry.
+
+- a frozen camera: it keeps sending frames but the keypoints stop changing (a hung capture
+  loop re-sending its last result); those frames are treated as missing, so the person falls
+  back to one view until the camera moves again;
+- keypoints outside the declared image: the camera's resolution in the header is not the one
+  the keypoints were measured in, so its principal point (the image centre) is unknown and
+  self-calibration must not use it;
+- swapped camera ids: after calibration, frames whose pairs fit Fᵀ much better than F came
+  from the other phone and are swapped back.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from .correspondences import CameraTrack
+from .fundamental import sampson_distance
+
+FROZEN_FRAMES = 5  # identical consecutive frames before a camera counts as frozen
+OUTSIDE_MARGIN = 0.1  # fraction of the image a keypoint may lie outside it (detector slack)
+OUTSIDE_SHARE = 0.05  # share of keypoints outside the declared image that raises the alarm
+SWAP_FRAMES = 3  # consecutive frames fitting Fᵀ better before a swap is believed
+SWAP_RATIO = 4.0
+
+
+def runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """[start, stop) index pairs of the True runs of a 1-D mask."""
+    edges = np.diff(np.concatenate([[0], mask.astype(int), [0]]))
+    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True))
+
+
+def frozen_frames(track: CameraTrack, min_run: int = FROZEN_FRAMES) -> np.ndarray:
+    """(N,) True for frames that repeat the previous keypoints exactly, in runs of at least
+    `min_run` repeats (a still person still jitters by a fraction of a pixel)."""
+    kp = track.keypoints
+    same = np.zeros(len(kp), bool)
+    if len(kp) > 1:
+        diff = np.abs(kp[1:] - kp[:-1])
+        seen = np.isfinite(kp[1:]).any(axis=(1, 2, 3))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            same[1:] = seen & (np.nanmax(diff.reshape(len(diff), -1), axis=1) < 1e-6)
+    out = np.zeros_like(same)
+    for start, stop in runs(same):
+        if stop - start >= min_run:
+            out[start:stop] = True
+    return out
+
+
+def outside_share(track: CameraTrack, width: int, height: int) -> float:
+    """Share of the track's keypoints lying outside the declared image (with the margin)."""
+    xy = track.keypoints.reshape(-1, 2)
+    xy = xy[np.isfinite(xy).all(-1)]
+    if not len(xy):
+        return 0.0
+    mx, my = OUTSIDE_MARGIN * width, OUTSIDE_MARGIN * height
+    out = (xy[:, 0] < -mx) | (xy[:, 0] > width + mx) | (xy[:, 1] < -my) | (xy[:, 1] > height + my)
+    return float(out.mean())
+
+
+def swapped_frames(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, tau: float) -> np.ndarray:
+    """(T,) True where the views' data fit Fᵀ (roles exchanged) far better than F.
+
+    p1, p2: (T, P, J, 2) time-aligned keypoints of the two camera ids.
+    """
+    t = len(p1)
+    direct = sampson_distance(F, p1.reshape(-1, 2), p2.reshape(-1, 2)).reshape(t, -1)
+    swapped = sampson_distance(F, p2.reshape(-1, 2), p1.reshape(-1, 2)).reshape(t, -1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        d, s = np.nanmedian(direct, axis=1), np.nanmedian(swapped, axis=1)
+    flag = (d > tau) & (s * SWAP_RATIO < d)
+    out = np.zeros(t, bool)
+    for start, stop in runs(flag):
+        if stop - start >= SWAP_FRAMES:
+            out[start:stop] = True
+    return out

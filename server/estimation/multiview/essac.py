@@ -1,0 +1,367 @@
+"""ESSAC: evolutionary sample consensus for F, with the two focal lengths (SPEC §6).
+
+Three stages, each evolutionary or polishing what evolution found:
+1. Consensus. A population of minimal sample sets (8 correspondence indices) evolves in steady
+   state: each generation breeds children from a tournament parent and the best set (index
+   crossover) and mutates indices, half of them drawn from the best set's current inliers; a
+   child replaces the worst member when it scores better. The score is the MSAC cost (Sampson
+   distance², truncated at the threshold) of the 8-point F over all correspondences, evaluated
+   for a whole generation in one batched SVD. The winner's inliers are refitted (8-point).
+2. Intrinsics. A (μ, λ) evolution strategy over (log f1, log f2): each candidate K1, K2 turns F
+   into E = K2ᵀ F K1, whose pose triangulates the inlier joints; the fitness is how much the
+   limbs' lengths vary across frames (a rigid bone has one length) plus the essential-matrix
+   cost. Bone constancy is what conditions the focal lengths: from F alone (Bougnoux) they are
+   nearly unobservable when the two optical axes almost meet, which is how phones are set up.
+3. Polish. Least squares over (f1, f2, R, t) of the inliers' Sampson distances and the bone
+   length deviations; F = K2⁻ᵀ [t]× R K1⁻¹ is then exactly consistent with a valid E.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from scipy.optimize import least_squares
+
+from .focal import essential_cost, skew
+from .fundamental import MIN_POINTS, eight_point, sampson_distance, spread_problem
+from .rig import intrinsics
+from .triangulation import bone_lengths, triangulate
+
+# Sampson distance of a true pair is about |N(0, σ)|: 3σ keeps 99.7 % of them.
+INLIER_SIGMAS = 3.0
+MIN_THRESHOLD = 1.0  # px; a floor for noise-free synthetic data
+BONE_WEIGHT = 10.0  # px per unit relative bone-length deviation in the polish (1 px per 10 %)
+# Focal lengths searched, as multiples of the larger image side (fields of view ~11° to ~140°).
+FOCAL_RANGE = (0.2, 5.0)
+MAX_POLISH_EVALUATIONS = 60  # least-squares evaluations of the polish (it starts close)
+MIN_MOTION = 10.0  # px, spread of the most-moving joint needed to calibrate
+
+
+@dataclass(frozen=True)
+class EssacResult:
+    F: np.ndarray  # (3, 3), x2ᵀ F x1 = 0
+    inliers: np.ndarray  # bool, shape of the input points without the last axis
+    sigma: float  # robust noise estimate of the inliers' Sampson distances, px
+    threshold: float  # inlier threshold used at the end (INLIER_SIGMAS σ), px
+    f1: float | None = None  # None when the focal lengths were not estimated
+    f2: float | None = None
+    R: np.ndarray | None = None  # view 2 relative to view 1: x2 ~ K2 (R X + t)
+    t: np.ndarray | None = None  # unit vector
+    evaluations: int = 0
+    # (σ1 − σ2)/σ2 of K2ᵀ F K1 for the consensus F at the final focal lengths: how far the 7-dof
+    # consensus was from a valid essential matrix (the returned F is valid by construction).
+    essential_cost: float | None = None
+
+
+def _msac(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, threshold: float) -> np.ndarray:
+    d = sampson_distance(F, p1, p2)
+    return np.minimum(np.nan_to_num(d, nan=threshold) ** 2, threshold**2).sum(axis=-1)
+
+
+def _score_sets(sets: np.ndarray, p1: np.ndarray, p2: np.ndarray, threshold: float) -> np.ndarray:
+    with np.errstate(all="ignore"):
+        cost = _msac(eight_point(p1[sets], p2[sets]), p1, p2, threshold)
+    return np.where(np.isfinite(cost), cost, np.inf)
+
+
+def _breed(parents: np.ndarray, best: np.ndarray, pool: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    """Children (λ, 8): crossover of each parent with the best set, then index mutation."""
+    lam, k = parents.shape
+    take = rng.random((lam, k)) < 0.5
+    children = np.where(take, parents, best[None, :])
+    mutate = rng.random((lam, k)) < 2.0 / k
+    guided = rng.random((lam, k)) < 0.5
+    fresh = np.where(guided, pool[rng.integers(0, len(pool), (lam, k))], rng.integers(0, n, (lam, k)))
+    children = np.where(mutate, fresh, children)
+    # Duplicate indices make the 8-point system singular: replace them at random.
+    children.sort(axis=1)
+    dup = np.zeros_like(children, dtype=bool)
+    dup[:, 1:] = children[:, 1:] == children[:, :-1]
+    children[dup] = rng.integers(0, n, dup.sum())
+    return children
+
+
+def consensus(
+    p1: np.ndarray,
+    p2: np.ndarray,
+    threshold: float,
+    rng: np.random.Generator,
+    population: int = 48,
+    children: int = 48,
+    generations: int = 40,
+    patience: int = 10,
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """Stage 1 on (N, 2) finite pairs: (F refitted on the inliers, inlier mask, evaluations)."""
+    n = len(p1)
+    sets = np.argsort(rng.random((population, n)), axis=1)[:, :MIN_POINTS]
+    cost = _score_sets(sets, p1, p2, threshold)
+    evaluations, stale = population, 0
+    for _ in range(generations):
+        best = sets[np.argmin(cost)]
+        with np.errstate(all="ignore"):
+            d = sampson_distance(eight_point(p1[best], p2[best]), p1, p2)
+        inl = np.flatnonzero(d < threshold)
+        pool = inl if len(inl) >= MIN_POINTS else np.arange(n)
+        a, b = rng.integers(0, population, (2, children))
+        parents = sets[np.where(cost[a] < cost[b], a, b)]
+        kids = _breed(parents, best, pool, n, rng)
+        kid_cost = _score_sets(kids, p1, p2, threshold)
+        evaluations += children
+        merged_sets = np.concatenate([sets, kids])
+        merged_cost = np.concatenate([cost, kid_cost])
+        keep = np.argsort(merged_cost, kind="stable")[:population]
+        stale = stale + 1 if merged_cost[keep[0]] >= cost.min() else 0
+        sets, cost = merged_sets[keep], merged_cost[keep]
+        if stale >= patience:
+            break
+    with np.errstate(all="ignore"):
+        F = eight_point(p1[sets[0]], p2[sets[0]])
+    for _ in range(3):  # local optimisation: refit on the consensus set
+        inliers = sampson_distance(F, p1, p2) < threshold
+        if inliers.sum() < MIN_POINTS:
+            break
+        F = eight_point(p1[inliers], p2[inliers])
+    return F, sampson_distance(F, p1, p2) < threshold, evaluations
+
+
+def _pose_from_F(
+    F: np.ndarray, K1: np.ndarray, K2: np.ndarray, p1: np.ndarray, p2: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    E = K2.T @ F @ K1
+    n1 = cv2.undistortPoints(p1.reshape(-1, 1, 2), K1, None).reshape(-1, 2)
+    n2 = cv2.undistortPoints(p2.reshape(-1, 1, 2), K2, None).reshape(-1, 2)
+    _, R, t, _ = cv2.recoverPose(E, n1, n2, np.eye(3))
+    return R, t.ravel()
+
+
+def _bone_spread(F, f1, f2, pp1, pp2, p1, p2, bones) -> float:
+    """Mean coefficient of variation of the bones' triangulated lengths over the frames."""
+    K1, K2 = intrinsics(f1, *(2 * pp1)), intrinsics(f2, *(2 * pp2))
+    ok = np.isfinite(p1).all(-1) & np.isfinite(p2).all(-1)
+    R, t = _pose_from_F(F, K1, K2, p1[ok], p2[ok])
+    X = triangulate(K1 @ np.eye(3, 4), K2 @ np.hstack([R, t[:, None]]), p1, p2)
+    lengths = bone_lengths(X, bones)
+    with np.errstate(all="ignore"):  # median/MAD: an outlier left on its epipolar line is ignored
+        median = np.nanmedian(lengths, axis=0)
+        spread = np.nanmedian(np.abs(lengths - median), axis=0) / median
+    value = float(np.nanmean(spread)) if np.isfinite(spread).any() else np.inf
+    return value if np.isfinite(value) else np.inf
+
+
+def evolve_focals(
+    F: np.ndarray,
+    pp1: np.ndarray,
+    pp2: np.ndarray,
+    p1: np.ndarray,
+    p2: np.ndarray,
+    bones: np.ndarray,
+    rng: np.random.Generator,
+    start: tuple[float, float],
+    mu: int = 3,
+    lam: int = 10,
+    generations: int = 15,
+) -> tuple[float, float, int]:
+    """Stage 2 on (T, J, 2) inlier tracks (outliers NaN): (f1, f2, evaluations)."""
+    mean = np.log(np.asarray(start, float))
+    step = 0.3
+    evaluations = 0
+
+    def fitness(logf: np.ndarray) -> float:
+        f1, f2 = np.exp(logf)
+        return _bone_spread(F, f1, f2, pp1, pp2, p1, p2, bones)
+
+    best_logf, best_fit = mean, fitness(mean)
+    for _ in range(generations):
+        cand = mean + step * rng.standard_normal((lam, 2))
+        fit = np.array([fitness(c) for c in cand])
+        evaluations += lam
+        order = np.argsort(fit)[:mu]
+        if fit[order[0]] < best_fit:
+            best_logf, best_fit = cand[order[0]], fit[order[0]]
+        new_mean = cand[order].mean(axis=0)
+        # Shrink the step as the parents cluster (a simple self-adaptation), never to zero.
+        step = max(0.02, 0.5 * step + 0.5 * float(cand[order].std(axis=0).mean()) * 1.5)
+        mean = new_mean
+    f1, f2 = np.exp(best_logf)
+    return float(f1), float(f2), evaluations
+
+
+def _unit(a: float, b: float) -> np.ndarray:
+    return np.array([np.cos(a) * np.cos(b), np.sin(b), np.sin(a) * np.cos(b)])
+
+
+def _model_F(x: np.ndarray, pp1: np.ndarray, pp2: np.ndarray) -> np.ndarray:
+    K1, K2 = intrinsics(np.exp(x[0]), *(2 * pp1)), intrinsics(np.exp(x[1]), *(2 * pp2))
+    R = cv2.Rodrigues(x[2:5])[0]
+    return np.linalg.inv(K2).T @ skew(_unit(x[5], x[6])) @ R @ np.linalg.inv(K1)
+
+
+def polish(
+    f1: float,
+    f2: float,
+    R: np.ndarray,
+    t: np.ndarray,
+    pp1: np.ndarray,
+    pp2: np.ndarray,
+    p1: np.ndarray,
+    p2: np.ndarray,
+    bones: np.ndarray,
+    scale: float = 2.0,
+    free_focals: bool = True,
+) -> tuple[float, float, np.ndarray, np.ndarray]:
+    """Stage 3 on (T, J, 2) inlier tracks: robust least squares over (f1, f2, R, t); `scale`
+    (px) is where the soft-L1 loss turns linear, so a few bad joints cannot drag the focals."""
+    ok = np.isfinite(p1).all(-1) & np.isfinite(p2).all(-1)
+    x0 = np.r_[
+        np.log(f1),
+        np.log(f2),
+        cv2.Rodrigues(R)[0].ravel(),
+        np.arctan2(t[2], t[0]),
+        np.arcsin(np.clip(t[1], -1, 1)),
+    ]
+    free = np.arange(7) if free_focals else np.arange(2, 7)
+
+    def residuals(xf: np.ndarray) -> np.ndarray:
+        x = x0.copy()
+        x[free] = xf
+        F = _model_F(x, pp1, pp2)
+        d = sampson_distance(F, p1[ok], p2[ok])
+        if len(bones) == 0:
+            return d
+        K1, K2 = intrinsics(np.exp(x[0]), *(2 * pp1)), intrinsics(np.exp(x[1]), *(2 * pp2))
+        Rx = cv2.Rodrigues(x[2:5])[0]
+        X = triangulate(K1 @ np.eye(3, 4), K2 @ np.hstack([Rx, _unit(x[5], x[6])[:, None]]), p1, p2)
+        lengths = bone_lengths(X, bones)
+        rel = lengths / np.nanmedian(lengths, axis=0) - 1.0
+        return np.concatenate([d, BONE_WEIGHT * np.nan_to_num(rel[np.isfinite(rel)])])
+
+    # Bounded: from a poor start an unbounded fit can run to f -> inf (the affine limit).
+    big = float(2 * max(pp1.max(), pp2.max()))
+    lo = np.r_[np.log(FOCAL_RANGE[0] * big), np.log(FOCAL_RANGE[0] * big), np.full(5, -np.inf)]
+    hi = np.r_[np.log(FOCAL_RANGE[1] * big), np.log(FOCAL_RANGE[1] * big), np.full(5, np.inf)]
+    x0 = np.clip(x0, lo + 1e-9, hi - 1e-9)
+    x = x0.copy()
+    x[free] = least_squares(
+        residuals, x0[free], bounds=(lo[free], hi[free]), loss="soft_l1", max_nfev=MAX_POLISH_EVALUATIONS, f_scale=scale
+    ).x
+    return float(np.exp(x[0])), float(np.exp(x[1])), cv2.Rodrigues(x[2:5])[0], _unit(x[5], x[6])
+
+
+def motion_problem(p1: np.ndarray, p2: np.ndarray, min_motion: float = MIN_MOTION) -> str | None:
+    """Why (T, J, 2) tracks are too still to calibrate from, or None.
+
+    The most-moving joint's robust spread (1.4826 x MAD over time) must reach `min_motion` px in
+    both views: a still person gives one pose, and confident outliers (single frames) do not
+    count as motion, unlike in a plain count of distinct points.
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        spread = []
+        for p in (p1, p2):
+            mad = np.nanmedian(np.abs(p - np.nanmedian(p, axis=0)), axis=0)  # (J, 2)
+            spread.append(float(np.nanmax(1.4826 * np.linalg.norm(mad, axis=-1))))
+    if not np.isfinite(spread).all() or min(spread) < min_motion:
+        return f"the person barely moves (largest joint spread {min(spread):.1f} px, need {min_motion:.0f} px)"
+    return None
+
+
+def robust_sigma(distances: np.ndarray) -> float:
+    """σ of |N(0, σ)| distances from their median (MAD), px."""
+    d = distances[np.isfinite(distances)]
+    return float(np.median(d) / 0.6745) if len(d) else float("nan")
+
+
+def essac(
+    p1: np.ndarray,
+    p2: np.ndarray,
+    pp1: np.ndarray | None = None,
+    pp2: np.ndarray | None = None,
+    bones: np.ndarray | None = None,
+    threshold: float | None = None,
+    rng: np.random.Generator | None = None,
+    focal_start: tuple[float, float] | None = None,
+    known_focals: tuple[float, float] | None = None,
+) -> EssacResult:
+    """F, inliers and (when principal points are given) focal lengths from tracks.
+
+    p1, p2: (..., 2) pixels, typically (T frames, J joints, 2) with NaN for missing joints.
+    bones: (B, 2) joint index pairs along the J axis (rigid limbs); needs (T, J, 2) input.
+    known_focals: the phones' focal lengths when they report them; then only R, t are fitted.
+    threshold: inlier Sampson distance in px; by default 8 px for the search, then INLIER_SIGMAS
+    times the noise estimated from the consensus set. Raises DegenerateCorrespondences when
+    the inliers cannot determine F (a person standing still, a near-planar pose).
+    """
+    from .fundamental import DegenerateCorrespondences
+
+    rng = np.random.default_rng(0) if rng is None else rng
+    p1, p2 = np.asarray(p1, float), np.asarray(p2, float)
+    ok = np.isfinite(p1).all(-1) & np.isfinite(p2).all(-1)
+    f1s, f2s = p1[ok], p2[ok]
+    if len(f1s) < 2 * MIN_POINTS:
+        raise DegenerateCorrespondences(f"only {len(f1s)} correspondences seen in both views (need {2 * MIN_POINTS})")
+    if p1.ndim == 3:
+        still = motion_problem(p1, p2)
+        if still is not None:
+            raise DegenerateCorrespondences(still)
+    search = 8.0 if threshold is None else threshold
+    F, inl, evaluations = consensus(f1s, f2s, search, rng)
+    sigma = robust_sigma(sampson_distance(F, f1s[inl], f2s[inl]))
+    final = threshold if threshold is not None else max(INLIER_SIGMAS * sigma, MIN_THRESHOLD)
+    for _ in range(2):
+        inl = sampson_distance(F, f1s, f2s) < final
+        F = eight_point(f1s[inl], f2s[inl])
+    problem = spread_problem(f1s[inl], f2s[inl])
+    if problem is not None:
+        raise DegenerateCorrespondences(problem)
+    inliers = np.zeros(ok.shape, dtype=bool)
+    inliers[ok] = sampson_distance(F, f1s, f2s) < final
+    if pp1 is None or pp2 is None:
+        return EssacResult(F=F, inliers=inliers, sigma=sigma, threshold=final, evaluations=evaluations)
+    pp1, pp2 = np.asarray(pp1, float), np.asarray(pp2, float)
+    bones = np.zeros((0, 2), int) if bones is None else np.asarray(bones)
+    track1 = np.where(inliers[..., None], p1, np.nan)
+    track2 = np.where(inliers[..., None], p2, np.nan)
+    start = focal_start or (float(2 * pp1.max()), float(2 * pp2.max()))  # ~53° field of view
+    if known_focals is not None:
+        f1, f2 = known_focals
+    elif len(bones) and p1.ndim == 3:
+        f1, f2, n_es = evolve_focals(F, pp1, pp2, track1, track2, bones, rng, start)
+        evaluations += n_es
+    else:
+        f1, f2 = start
+    if p1.ndim != 3:
+        bones = np.zeros((0, 2), int)
+    K1, K2 = intrinsics(f1, *(2 * pp1)), intrinsics(f2, *(2 * pp2))
+    R, t = _pose_from_F(F, K1, K2, f1s[inl], f2s[inl])
+    f1, f2, R, t = polish(
+        f1,
+        f2,
+        R,
+        t,
+        pp1,
+        pp2,
+        track1,
+        track2,
+        bones,
+        max(sigma, 0.5),
+        free_focals=known_focals is None,
+    )
+    K1, K2 = intrinsics(f1, *(2 * pp1)), intrinsics(f2, *(2 * pp2))
+    cost = float(essential_cost(F, f1, f2, pp1, pp2))
+    Fv = np.linalg.inv(K2).T @ skew(t) @ R @ np.linalg.inv(K1)
+    Fv /= np.linalg.norm(Fv)
+    return EssacResult(
+        F=Fv,
+        inliers=inliers,
+        sigma=sigma,
+        threshold=final,
+        f1=f1,
+        f2=f2,
+        R=R,
+        t=t,
+        evaluations=evaluations,
+        essential_cost=cost,
+    )

@@ -1,0 +1,53 @@
+"""Focal lengths from a fundamental matrix: Bougnoux's closed form and the essential-matrix cost.
+
+With square pixels and known principal points, F determines the two focal lengths unless the
+optical axes meet (coplanar axes make Bougnoux's denominator vanish). `essential_cost` is the
+Mendonça-Cipolla criterion ESSAC minimises: E = K2ᵀ F K1 is essential iff its two non-zero
+singular values are equal.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    x, y, z = v
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+def epipoles(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Right and left null vectors: F e1 = 0 and Fᵀ e2 = 0."""
+    U, _, Vt = np.linalg.svd(F)
+    return Vt[-1], U[:, -1]
+
+
+def bougnoux(F: np.ndarray, pp1: np.ndarray, pp2: np.ndarray) -> tuple[float, float]:
+    """Closed-form (f1, f2) from F (x2ᵀ F x1 = 0) and the principal points; NaN where the
+    squared focal comes out negative or the configuration is degenerate."""
+    e1, e2 = epipoles(F)
+    p1, p2 = np.append(pp1, 1.0), np.append(pp2, 1.0)
+    I = np.diag([1.0, 1.0, 0.0])
+
+    def squared(F: np.ndarray, e2: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> float:
+        num = p2 @ skew(e2) @ I @ F @ np.outer(p1, p1) @ F.T @ p2
+        den = p2 @ skew(e2) @ I @ F @ I @ F.T @ p2
+        return -num / den if abs(den) > 1e-300 else np.nan
+
+    f1sq, f2sq = squared(F, e2, p1, p2), squared(F.T, e1, p2, p1)
+    root = lambda v: float(np.sqrt(v)) if np.isfinite(v) and v > 0 else float("nan")  # noqa: E731
+    return root(f1sq), root(f2sq)
+
+
+def essential_cost(F: np.ndarray, f1: np.ndarray, f2: np.ndarray, pp1: np.ndarray, pp2: np.ndarray) -> np.ndarray:
+    """(σ1 − σ2) / σ2 of E = K2ᵀ F K1 for focal arrays of any (broadcast) shape; 0 = valid."""
+    f1, f2 = np.broadcast_arrays(np.asarray(f1, float), np.asarray(f2, float))
+    K1 = np.zeros(f1.shape + (3, 3))
+    K2 = np.zeros(f1.shape + (3, 3))
+    for K, f, pp in ((K1, f1, pp1), (K2, f2, pp2)):
+        K[..., 0, 0] = K[..., 1, 1] = f
+        K[..., 0, 2], K[..., 1, 2] = pp
+        K[..., 2, 2] = 1.0
+    E = np.swapaxes(K2, -1, -2) @ F @ K1
+    s = np.linalg.svd(E, compute_uv=False)
+    return (s[..., 0] - s[..., 1]) / np.maximum(s[..., 1], 1e-300)
