@@ -37,9 +37,11 @@ def main() -> None:
         t_ours = timed(lambda a=a, b=b: dtw(a, b, cost="squared"), reps)
         t_c = timed(lambda a=a, b=b: dtw_ndim.distance_fast(a, b), reps)
         t_py = timed(lambda a=a, b=b: dtw_ndim.distance(a, b), max(1, reps // 20)) if n <= 300 else float("nan")
-        rows.append([f"{n} x {int(n * 1.2)}", f"{abs(ours - theirs):.1e}", 1e3 * t_ours, 1e3 * t_c, 1e3 * t_py, t_c / t_ours])
-    print(table(rows, ["frames", "|ours - dtaidistance|", "ours ms", "dtaidistance C ms", "dtaidistance py ms",
-                       "speed ratio (C time / ours)"]))  # fmt: skip
+        diff = f"{abs(ours - theirs):.1e}"
+        rows.append([f"{n} x {int(n * 1.2)}", diff, 1e3 * t_ours, 1e3 * t_c, 1e3 * t_py, t_c / t_ours])
+    header = ["frames", "|ours - dtaidistance|", "ours ms", "dtaidistance C ms", "dtaidistance py ms",
+              "speed ratio (C time / ours)"]
+    print(table(rows, header))
     print("ours = server.estimation.dtw.dtw(cost='squared'); the thesis cost (sum of Euclidean distances) has no "
           "dtaidistance equivalent, so equality is checked on dtaidistance's convention.")
 

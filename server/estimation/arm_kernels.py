@@ -119,6 +119,14 @@ def arm_fitness(g, lane, obs, table, prior, pts, res):
 
 
 @numba.njit(cache=True, error_model="numpy")
+def arm_points_many(angles, lengths, side, table, out):
+    """Shoulder (0), elbow and wrist of N arms: angles (N, 4), lengths (N, 2), side (N,) -> out (N, 3, 3)."""
+    for i in range(angles.shape[0]):
+        out[i, 0, :] = 0.0
+        arm_joint_points(angles[i], lengths[i], side[i], table, out[i, 1:])
+
+
+@numba.njit(cache=True, error_model="numpy")
 def fitness_many(cands, obs, table, prior, out):
     b, n = cands.shape[0], cands.shape[1]
     pts = np.empty((2, 3))

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from server.estimation.arm_kernels import ORTHOGRAPHIC, TABLE, fitness_many, residuals_one
+from server.estimation.arm_kernels import ORTHOGRAPHIC, TABLE, arm_points_many, fitness_many, residuals_one
 from server.estimation.kinematics import ARM_RANGES_BY_SIDE
 
 
@@ -77,3 +77,18 @@ def residuals(g: np.ndarray, lane: int, packed: tuple, prior: tuple[float, float
     """Residual vector of one lane (for least-squares solvers)."""
     g = np.ascontiguousarray(g, dtype=np.float64)
     return residuals_one(g, lane, packed, TABLE, (float(prior[0]), float(prior[1])))
+
+
+def both_arm_points(angles: np.ndarray, l1: np.ndarray, l2: np.ndarray) -> np.ndarray:
+    """Compiled equivalent of `kinematics.both_arms` with zero shoulder width: (..., 2, 3, 3)
+    shoulder/elbow/wrist of each arm about its own shoulder, for angles (..., 2, 4) and lengths
+    (..., 2). Per-frame output paths use it: numpy's per-call overhead dwarfs 2 arms of arithmetic."""
+    angles = np.asarray(angles, dtype=np.float64)
+    lead = angles.shape[:-2]
+    flat = np.ascontiguousarray(angles.reshape(-1, 4))
+    lengths = np.stack(np.broadcast_arrays(np.asarray(l1, dtype=float), np.asarray(l2, dtype=float)), -1)
+    lengths = np.ascontiguousarray(np.broadcast_to(lengths, lead + (2, 2)).reshape(-1, 2))
+    side = np.tile(np.array([0, 1], dtype=np.int64), len(flat) // 2)
+    out = np.empty((len(flat), 3, 3))
+    arm_points_many(flat, lengths, side, TABLE, out)
+    return out.reshape(lead + (2, 3, 3))

@@ -12,10 +12,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from server.estimation.arm_kernels import ORTHOGRAPHIC, PERSPECTIVE
-from server.estimation.arm_observation import ArmObservation
+from server.estimation.arm_observation import ArmObservation, both_arm_points
 from server.estimation.calibration import BodyCalibration
 from server.estimation.keypoints import Keypoints2D
-from server.estimation.kinematics import T_POSE, both_arms
+from server.estimation.kinematics import T_POSE
 from server.estimation.optimisers import Optimiser
 from server.estimation.projection import Orthographic, Perspective
 
@@ -94,7 +94,7 @@ class ArmTracker:
         self.angles = np.where(active.reshape(-1, 2)[..., None], angles, self.angles)
         l1 = np.array([c.upper_arm for c in calib])
         l2 = np.array([c.forearm for c in calib])
-        arms = both_arms(self.angles, l1, l2, np.zeros(self.people))  # each about its own shoulder
+        arms = both_arm_points(self.angles, l1, l2)  # each about its own shoulder
         mid = shoulders.mean(axis=1, keepdims=True)  # (N, 1, 2)
         offset = np.concatenate([shoulders - mid, np.zeros((self.people, 2, 1))], -1)
         joints = arms + offset[:, :, None, :]

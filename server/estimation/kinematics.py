@@ -51,16 +51,12 @@ def dh_matrix(theta: np.ndarray, d: np.ndarray, a: np.ndarray, alpha: np.ndarray
     """Standard DH transform (eq. 3.19) for broadcastable inputs; returns (..., 4, 4)."""
     theta, d, a, alpha = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (theta, d, a, alpha)))
     ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha)
-    zero, one = np.zeros_like(theta), np.ones_like(theta)
-    return np.stack(
-        [
-            np.stack([ct, -st * ca, st * sa, a * ct], axis=-1),
-            np.stack([st, ct * ca, -ct * sa, a * st], axis=-1),
-            np.stack([zero, sa, ca, d], axis=-1),
-            np.stack([zero, zero, zero, one], axis=-1),
-        ],
-        axis=-2,
-    )
+    out = np.zeros(theta.shape + (4, 4))
+    out[..., 0, 0], out[..., 0, 1], out[..., 0, 2], out[..., 0, 3] = ct, -st * ca, st * sa, a * ct
+    out[..., 1, 0], out[..., 1, 1], out[..., 1, 2], out[..., 1, 3] = st, ct * ca, -ct * sa, a * st
+    out[..., 2, 1], out[..., 2, 2], out[..., 2, 3] = sa, ca, d
+    out[..., 3, 3] = 1.0
+    return out
 
 
 def chain_frames(chain: DHChain, q: np.ndarray, lengths: dict[str, np.ndarray]) -> np.ndarray:

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from server.estimation.kinematics import both_arms
+from server.estimation.arm_observation import both_arm_points
 from server.estimation.templates import CALISTHENICS_POSES, load_template
 
 REST = "rest"
@@ -24,7 +24,7 @@ MAX_DISTANCE = 0.6  # radians: farther than this from every pose -> "unknown"
 def limb_directions(angles: np.ndarray) -> np.ndarray:
     """Unit directions (..., 4, 3): left upper, left fore, right upper, right fore."""
     ones = np.ones(angles.shape[:-2] + (2,))
-    pts = both_arms(angles, ones, ones, np.zeros(angles.shape[:-2]))
+    pts = both_arm_points(angles, ones, ones)
     seg = np.concatenate([pts[..., :, 1, :] - pts[..., :, 0, :], pts[..., :, 2, :] - pts[..., :, 1, :]], -2)
     seg = seg[..., [0, 2, 1, 3], :]
     return seg / np.linalg.norm(seg, axis=-1, keepdims=True)
