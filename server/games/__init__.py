@@ -1,0 +1,1 @@
+"""Games: rooms, rules and the robot-ball hardware of boccia."""

@@ -1,0 +1,1 @@
+"""Boccia hardware (thesis §5.2): IR camera, ball tracking, fuzzy heading control, Sphero driver."""
