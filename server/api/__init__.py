@@ -1,0 +1,9 @@
+"""REST API routers, one module per resource."""
+
+from fastapi import APIRouter
+
+from server.api import auth, participants, sessions, staff, templates
+
+router = APIRouter()
+for module in (auth, staff, participants, sessions, templates):
+    router.include_router(module.router)

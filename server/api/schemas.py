@@ -1,0 +1,144 @@
+"""Request and response bodies of the REST API (the OpenAPI contract at /docs)."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Annotated, Literal
+
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field
+
+
+def _printable(value: str) -> str:
+    value = value.strip()
+    if not value:
+        raise ValueError("must not be blank")
+    if any(ord(c) < 32 or ord(c) == 127 for c in value):
+        raise ValueError("must not contain control characters")
+    return value
+
+
+Name = Annotated[str, Field(min_length=1, max_length=200), AfterValidator(_printable)]
+Role = Literal["admin", "caregiver"]
+
+
+class _In(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class _Out(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+
+
+class TokenOut(BaseModel):
+    access_token: str
+    token_type: Literal["bearer"] = "bearer"
+    expires_in: int
+
+
+class CentreOut(_Out):
+    id: int
+    name: str
+
+
+class StaffIn(_In):
+    username: Annotated[str, Field(min_length=3, max_length=100, pattern=r"^[A-Za-z0-9_.@-]+$")]
+    display_name: Name
+    password: Annotated[str, Field(min_length=8, max_length=256)]
+    role: Role
+
+
+class StaffOut(_Out):
+    id: int
+    centre_id: int
+    username: str
+    display_name: str
+    role: Role
+
+
+class ParticipantIn(_In):
+    display_name: Name
+    consent: bool = False
+
+
+class ParticipantPatch(_In):
+    display_name: Name | None = None
+    consent: bool | None = None
+
+
+class ParticipantOut(_Out):
+    id: int
+    centre_id: int
+    display_name: str
+    consent: bool
+    consent_at: datetime | None
+    calibration: dict | None
+
+
+class SessionIn(_In):
+    game: Annotated[str, Field(min_length=1, max_length=50)] = "exercise"
+    template: Annotated[str | None, Field(max_length=100)] = None
+    participants: Annotated[list[int], Field(min_length=1, max_length=32)]
+    seed: int | None = None
+
+
+class PlayerOut(BaseModel):
+    slot: int
+    participant_id: int
+    display_name: str
+    join_code: str
+    join_code_expires_at: datetime
+    join_url: str
+
+
+class SessionOut(BaseModel):
+    id: int
+    game: str
+    template: str | None
+    seed: int
+    status: str
+    created_at: datetime
+    ended_at: datetime | None
+    players: list[PlayerOut]
+    display_url: str
+
+
+class SessionCreated(SessionOut):
+    display_token: str = Field(description="shown once; the display subscribes with it")
+
+
+class ResultOut(_Out):
+    id: int
+    session_id: int
+    participant_id: int
+    template: str
+    dtw_score: float
+    pose_accuracy: float | None
+    duration_s: float
+    frames: int
+    started_at: datetime
+    ended_at: datetime
+
+
+class ProgressPoint(BaseModel):
+    session_id: int
+    ended_at: datetime
+    dtw_score: float
+    pose_accuracy: float | None
+    duration_s: float
+
+
+class ExerciseProgress(BaseModel):
+    template: str
+    count: int
+    best_dtw: float
+    latest_dtw: float
+    points: list[ProgressPoint]
+
+
+class SummaryOut(_Out):
+    session_id: int
+    players: int
+    exercises: int
+    mean_dtw: float | None
+    duration_s: float
+    created_at: datetime

@@ -1,0 +1,129 @@
+"""Game sessions: create one with its players (each gets a join code), read, end, results."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, HTTPException, Request
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from server.api.schemas import (
+    PlayerOut,
+    ResultOut,
+    SessionCreated,
+    SessionIn,
+    SessionOut,
+    SummaryOut,
+)
+from server.auth import DB, Actor, CurrentActor, not_found, readable_participant
+from server.db import results as results_db
+from server.db import sessions as sessions_db
+from server.db.models import GameSession, SessionSummary
+from server.realtime.estimation_link import exercise_templates
+
+router = APIRouter(prefix="/api/sessions", tags=["sessions"])
+
+
+def _bad_request(code: str, message: str) -> HTTPException:
+    return HTTPException(422,
+                         detail={"code": code, "message": message})
+
+
+def _out(request: Request, row: GameSession) -> dict:
+    base = str(request.base_url)
+    ws_base = "ws" + base[len("http"):] if base.startswith("http") else base
+    return dict(
+        id=row.id, game=row.game, template=row.template, seed=row.seed, status=row.status,
+        created_at=row.created_at, ended_at=row.ended_at, display_url=f"{ws_base}ws/display",
+        players=[PlayerOut(slot=p.slot, participant_id=p.participant_id,
+                           display_name=p.participant.display_name, join_code=p.join_code,
+                           join_code_expires_at=p.join_code_expires_at,
+                           join_url=f"{base}join?code={p.join_code}") for p in row.players])
+
+
+def _own_session(db: Session, actor: Actor, session_id: int) -> GameSession:
+    """Admins see their centre's sessions; caregivers the ones they created."""
+    row = sessions_db.load_session(db, session_id)
+    if row is None or row.centre_id != actor.centre_id or (
+            not actor.is_admin and row.created_by != actor.staff.id):
+        raise not_found("session")
+    return row
+
+
+@router.post("", response_model=SessionCreated, status_code=201)
+def create(body: SessionIn, request: Request, actor: CurrentActor,
+           db: DB) -> dict:
+    games = request.app.state.hub.games
+    if body.game not in games:
+        raise _bad_request("unknown_game", f"Unknown game; choose one of {sorted(games)}.")
+    if body.game == "exercise":
+        if body.template is None:
+            raise _bad_request("template_required", "Choose the exercise template to follow.")
+        if body.template not in exercise_templates():
+            raise _bad_request("unknown_template", "There is no exercise template of that name.")
+    if len(set(body.participants)) != len(body.participants):
+        raise _bad_request("duplicate_participant", "A participant can only play once.")
+    people = [readable_participant(db, actor, pid) for pid in body.participants]
+    settings = request.app.state.settings
+    row, token = sessions_db.create_session(
+        db, centre_id=actor.centre_id, created_by=actor.staff.id, game=body.game,
+        template=body.template, seed=settings.seed if body.seed is None else body.seed,
+        participants=people, code_ttl_s=settings.join_code_ttl_s)
+    row = sessions_db.load_session(db, row.id)
+    return {**_out(request, row), "display_token": token}
+
+
+@router.get("", response_model=list[SessionOut])
+def list_sessions(request: Request, actor: CurrentActor,
+                  db: DB) -> list[dict]:
+    query = select(GameSession.id).where(GameSession.centre_id == actor.centre_id)
+    if not actor.is_admin:
+        query = query.where(GameSession.created_by == actor.staff.id)
+    return [_out(request, _own_session(db, actor, sid))
+            for sid in db.scalars(query.order_by(GameSession.id))]
+
+
+@router.get("/{session_id}", response_model=SessionOut)
+def get(session_id: int, request: Request, actor: CurrentActor,
+        db: DB) -> dict:
+    return _out(request, _own_session(db, actor, session_id))
+
+
+@router.post("/{session_id}/players/{slot}/code", response_model=SessionOut)
+def renew_code(session_id: int, slot: int, request: Request,
+               actor: CurrentActor, db: DB) -> dict:
+    """A fresh join code for one player (the old one stops working)."""
+    row = _own_session(db, actor, session_id)
+    player = next((p for p in row.players if p.slot == slot), None)
+    if player is None:
+        raise not_found("player")
+    sessions_db.renew_join_code(db, player, request.app.state.settings.join_code_ttl_s)
+    return _out(request, sessions_db.load_session(db, session_id))
+
+
+@router.post("/{session_id}/end", response_model=SessionOut)
+async def end(session_id: int, request: Request, actor: CurrentActor,
+              db: DB) -> dict:
+    _own_session(db, actor, session_id)
+    if not await request.app.state.hub.end(session_id):
+        sessions_db.mark_ended(db, session_id)
+        if db.get(SessionSummary, session_id) is None:
+            results_db.write_summary(db, session_id, 0, 0.0)
+    db.expire_all()
+    return _out(request, _own_session(db, actor, session_id))
+
+
+@router.get("/{session_id}/results", response_model=list[ResultOut])
+def session_results(session_id: int, actor: CurrentActor,
+                    db: DB) -> list:
+    row = _own_session(db, actor, session_id)
+    return results_db.results_for_session(db, row.id)
+
+
+@router.get("/{session_id}/summary", response_model=SummaryOut)
+def summary(session_id: int, actor: CurrentActor,
+            db: DB) -> SessionSummary:
+    row = _own_session(db, actor, session_id)
+    found = db.get(SessionSummary, row.id)
+    if found is None:
+        raise not_found("summary")
+    return found

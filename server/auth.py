@@ -1,0 +1,132 @@
+"""Staff authentication (argon2 password hashes, opaque bearer tokens) and the access rules.
+
+Rules: admins manage their own centre; caregivers read only the participants assigned to them;
+nobody sees another centre's rows (they get 404, as if the row did not exist).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import secrets
+from collections.abc import Iterator
+from dataclasses import dataclass
+from datetime import timedelta
+from typing import Annotated
+
+from argon2 import PasswordHasher
+from argon2.exceptions import InvalidHashError, VerificationError
+from fastapi import Depends, HTTPException, Request, status
+from fastapi.security import OAuth2PasswordBearer
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from server.db.engine import aware
+from server.db.models import Assignment, AuthToken, Participant, Staff, utcnow
+
+ROLES = ("admin", "caregiver")
+_hasher = PasswordHasher()
+oauth2_scheme = OAuth2PasswordBearer(tokenUrl="/api/auth/token")
+
+
+def hash_password(password: str) -> str:
+    return _hasher.hash(password)
+
+
+def verify_password(password_hash: str, password: str) -> bool:
+    try:
+        return _hasher.verify(password_hash, password)
+    except (VerificationError, InvalidHashError):
+        return False
+
+
+def token_digest(token: str) -> str:
+    return hashlib.sha256(token.encode()).hexdigest()
+
+
+def issue_token(db: Session, staff: Staff, ttl_s: float) -> str:
+    token = secrets.token_urlsafe(32)
+    db.add(AuthToken(staff_id=staff.id, token_hash=token_digest(token),
+                     expires_at=utcnow() + timedelta(seconds=ttl_s)))
+    db.commit()
+    return token
+
+
+def authenticate(db: Session, username: str, password: str) -> Staff | None:
+    staff = db.scalar(select(Staff).where(Staff.username == username))
+    if staff is None:
+        _hasher.hash(password)  # same cost whether or not the user exists
+        return None
+    return staff if verify_password(staff.password_hash, password) else None
+
+
+def get_db(request: Request) -> Iterator[Session]:
+    with request.app.state.sessions() as db:
+        yield db
+
+
+@dataclass(frozen=True)
+class Actor:
+    """The logged-in staff member a request acts for."""
+
+    staff: Staff
+
+    @property
+    def centre_id(self) -> int:
+        return self.staff.centre_id
+
+    @property
+    def is_admin(self) -> bool:
+        return self.staff.role == "admin"
+
+
+def current_actor(token: Annotated[str, Depends(oauth2_scheme)], db: DB) -> Actor:
+    row = db.scalar(select(AuthToken).where(AuthToken.token_hash == token_digest(token)))
+    if row is None or aware(row.expires_at) < utcnow():
+        raise HTTPException(status.HTTP_401_UNAUTHORIZED,
+                            detail={"code": "token_invalid",
+                                    "message": "Please log in again."},
+                            headers={"WWW-Authenticate": "Bearer"})
+    staff = db.get(Staff, row.staff_id)
+    assert staff is not None  # cascade deletes tokens with their staff
+    return Actor(staff)
+
+
+def require_admin(actor: CurrentActor) -> Actor:
+    if not actor.is_admin:
+        raise forbidden()
+    return actor
+
+
+def forbidden() -> HTTPException:
+    return HTTPException(status.HTTP_403_FORBIDDEN,
+                         detail={"code": "forbidden",
+                                 "message": "Your account may not do this."})
+
+
+def not_found(what: str) -> HTTPException:
+    return HTTPException(status.HTTP_404_NOT_FOUND,
+                         detail={"code": f"{what}_not_found",
+                                 "message": f"No such {what} in your centre."})
+
+
+def readable_participant(db: Session, actor: Actor, participant_id: int) -> Participant:
+    """The participant if this actor may read them, else 404 (no hint that they exist)."""
+    person = db.get(Participant, participant_id)
+    if person is None or person.centre_id != actor.centre_id:
+        raise not_found("participant")
+    if not actor.is_admin and db.get(Assignment, (actor.staff.id, person.id)) is None:
+        raise not_found("participant")
+    return person
+
+
+def visible_participant_ids(db: Session, actor: Actor) -> list[int]:
+    query = select(Participant.id).where(Participant.centre_id == actor.centre_id)
+    if not actor.is_admin:
+        query = query.join(Assignment, Assignment.participant_id == Participant.id).where(
+            Assignment.staff_id == actor.staff.id)
+    return list(db.scalars(query))
+
+
+DB = Annotated[Session, Depends(get_db)]
+CurrentActor = Annotated[Actor, Depends(current_actor)]
+AdminActor = Annotated[Actor, Depends(require_admin)]

@@ -1,0 +1,69 @@
+"""Exercise results (written the moment an exercise ends), session summaries, progress queries."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from datetime import datetime
+
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session
+
+from server.db.models import ExerciseResult, SessionSummary
+
+
+@dataclass(frozen=True)
+class ExerciseOutcome:
+    """A finished exercise as the room reports it; becomes one `exercise_results` row."""
+
+    session_id: int
+    participant_id: int
+    template: str
+    dtw_score: float
+    pose_accuracy: float | None
+    duration_s: float
+    frames: int
+    started_at: datetime
+    ended_at: datetime
+
+
+def record_result(db: Session, outcome: ExerciseOutcome) -> int:
+    row = ExerciseResult(**outcome.__dict__)
+    db.add(row)
+    db.commit()
+    return row.id
+
+
+def write_summary(db: Session, session_id: int, players: int, duration_s: float) -> SessionSummary:
+    """Summarise a session from the results stored for it (idempotent: replaces an older one)."""
+    count, mean = db.execute(
+        select(func.count(ExerciseResult.id), func.avg(ExerciseResult.dtw_score))
+        .where(ExerciseResult.session_id == session_id)).one()
+    summary = db.get(SessionSummary, session_id) or SessionSummary(session_id=session_id)
+    summary.players = players
+    summary.exercises = int(count)
+    summary.mean_dtw = float(mean) if mean is not None else None
+    summary.duration_s = duration_s
+    db.add(summary)
+    db.commit()
+    return summary
+
+
+def results_for_participant(db: Session, participant_id: int,
+                            template: str | None = None) -> list[ExerciseResult]:
+    query = select(ExerciseResult).where(ExerciseResult.participant_id == participant_id)
+    if template is not None:
+        query = query.where(ExerciseResult.template == template)
+    return list(db.scalars(query.order_by(ExerciseResult.ended_at, ExerciseResult.id)))
+
+
+def results_for_session(db: Session, session_id: int) -> list[ExerciseResult]:
+    return list(db.scalars(select(ExerciseResult).where(ExerciseResult.session_id == session_id)
+                           .order_by(ExerciseResult.id)))
+
+
+def progress(db: Session, participant_id: int) -> dict[str, list[ExerciseResult]]:
+    """A participant's results per exercise template, oldest first."""
+    per_template: dict[str, list[ExerciseResult]] = {}
+    for row in results_for_participant(db, participant_id):
+        per_template.setdefault(row.template, []).append(row)
+    return per_template

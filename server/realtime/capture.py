@@ -1,0 +1,178 @@
+"""`/ws/capture`: a phone joins with a join code, then streams keypoints or camera pictures.
+
+Handshake problems (not a join, bad code, slot taken, other protocol version) close the socket
+with a documented close code; a bad message after joining gets an error and the phone goes on.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import math
+import time
+
+from fastapi import APIRouter, WebSocket
+from starlette.websockets import WebSocketDisconnect
+
+from server.db import sessions as sessions_db
+from server.protocol.errors import CloseCode, ErrorCode
+from server.protocol.messages import (
+    FrameRef,
+    JoinMessage,
+    KeypointsMessage,
+    LeaveMessage,
+    PingMessage,
+    Pong,
+    ProtocolError,
+    RecalibrateMessage,
+    Welcome,
+    decode_frame,
+    parse_capture,
+)
+from server.protocol.stream import keypoint_array, keypoint_problem
+from server.realtime.connection import Connection
+from server.realtime.hub import CameraFeed, CaptureInput, LiveSession, SessionHub, choose_person
+
+log = logging.getLogger(__name__)
+router = APIRouter()
+
+_GUESSES = (ErrorCode.JOIN_CODE_UNKNOWN, ErrorCode.JOIN_CODE_EXPIRED, ErrorCode.WRONG_PLAYER)
+_JOIN_REFUSALS = {
+    "unknown": ErrorCode.JOIN_CODE_UNKNOWN,
+    "expired": ErrorCode.JOIN_CODE_EXPIRED,
+    "ended": ErrorCode.SESSION_ENDED,
+}
+
+
+async def _receive(ws: WebSocket) -> str | bytes | None:
+    message = await ws.receive()
+    if message["type"] == "websocket.disconnect":
+        return None
+    return message.get("text") if message.get("text") is not None else message.get("bytes")
+
+
+async def _handshake(ws: WebSocket, hub: SessionHub, conn: Connection
+                     ) -> tuple[LiveSession, CameraFeed] | None:
+    raw = await _receive(ws)
+    if raw is None:
+        return None
+    ref: str | None = None
+    address = ws.client.host if ws.client else "?"
+    try:
+        if isinstance(raw, bytes):
+            raise ProtocolError(ErrorCode.NOT_JOINED, "send a join message before any picture",
+                                close_code=CloseCode.NOT_JOINED)
+        try:
+            msg = parse_capture(raw)
+        except ProtocolError as exc:
+            exc.close_code = (CloseCode.PROTOCOL_VERSION if exc.code == ErrorCode.PROTOCOL_VERSION
+                              else CloseCode.NOT_JOINED)
+            raise
+        ref = msg.id
+        if not isinstance(msg, JoinMessage):
+            raise ProtocolError(ErrorCode.NOT_JOINED, f"first message was {msg.type!r}",
+                                msg.id, CloseCode.NOT_JOINED)
+        if hub.join_guard.blocked(address):
+            raise ProtocolError(ErrorCode.TOO_MANY_ATTEMPTS, ref=msg.id,
+                                close_code=CloseCode.TOO_MANY_ATTEMPTS)
+        grant, refusal = await asyncio.to_thread(hub.with_db, sessions_db.find_join_code, msg.code)
+        live = await hub.get(grant.session_id) if grant is not None else None
+        if grant is None or live is None:
+            code = _JOIN_REFUSALS[refusal or "ended"]
+            close = (CloseCode.SESSION_ENDED if code == ErrorCode.SESSION_ENDED
+                     else CloseCode.AUTH_FAILED)
+            raise ProtocolError(code, ref=msg.id, close_code=close)
+        feed, resumed = await live.join(grant, msg, conn)
+    except ProtocolError as exc:
+        if exc.code in _GUESSES:
+            hub.join_guard.failed(address)
+        await conn.close(exc.close_code or CloseCode.NOT_JOINED, exc.to_message())
+        return None
+    except Exception as exc:  # e.g. the estimator cannot be built: say so, do not crash
+        log.exception("join failed")
+        await conn.close(CloseCode.INTERNAL_ERROR, ProtocolError(
+            ErrorCode.ESTIMATION_FAILED, type(exc).__name__, ref,
+            CloseCode.INTERNAL_ERROR).to_message())
+        return None
+    conn.send(Welcome(session=live.id, player=feed.slot, participant=grant.participant_name,
+                      camera=feed.camera.id, game=live.game, template=live.template,
+                      resume_token=feed.resume_token, resumed=resumed,
+                      grace_s=hub.settings.grace_s, max_frame_bytes=hub.settings.max_frame_bytes))
+    return live, feed
+
+
+def _keypoints_input(feed: CameraFeed, msg: KeypointsMessage, conn: Connection
+                     ) -> CaptureInput:
+    if msg.camera != feed.camera.id:
+        raise ProtocolError(ErrorCode.CAMERA_MISMATCH,
+                            f"joined as {feed.camera.id!r}, message names {msg.camera!r}", msg.id)
+    arrays = []
+    for i, person in enumerate(msg.people):
+        problem = keypoint_problem(person)
+        if problem is not None:
+            raise ProtocolError(ErrorCode.KEYPOINTS_SHAPE, f"people.{i}: {problem}", msg.id)
+        arrays.append(keypoint_array(person))
+    non_finite = sum(1 for p in msg.people for kp in p.keypoints for v in kp
+                     if v is not None and not math.isfinite(v))
+    if non_finite:
+        # Graceful degradation: the joints are masked by the estimator; the phone is told.
+        conn.send(ProtocolError(ErrorCode.KEYPOINTS_NOT_FINITE,
+                                f"{non_finite} values are NaN or infinite", msg.id).to_message())
+    return CaptureInput(ref=msg.id, frame=FrameRef(camera=msg.camera, frame=msg.frame, t=msg.t),
+                        keypoints=choose_person(arrays))
+
+
+def _frame_input(hub: SessionHub, feed: CameraFeed, data: bytes) -> CaptureInput:
+    header, jpeg = decode_frame(data, hub.settings.max_frame_bytes)
+    if header.camera != feed.camera.id:
+        raise ProtocolError(ErrorCode.CAMERA_MISMATCH,
+                            f"joined as {feed.camera.id!r}, frame names {header.camera!r}",
+                            header.id)
+    if not hub.detectors.available:
+        raise ProtocolError(ErrorCode.DETECTOR_UNAVAILABLE, hub.detectors.reason, header.id)
+    return CaptureInput(ref=header.id, frame=FrameRef(camera=header.camera, frame=header.frame,
+                                                      t=header.t), jpeg=jpeg)
+
+
+@router.websocket("/ws/capture")
+async def capture(ws: WebSocket) -> None:
+    hub: SessionHub = ws.app.state.hub
+    await ws.accept()
+    conn = Connection(ws)
+    joined = await _handshake(ws, hub, conn)
+    if joined is None:
+        await conn.wait_closed()
+        return
+    live, feed = joined
+    try:
+        while not conn.closed:
+            raw = await _receive(ws)
+            if raw is None:
+                break
+            try:
+                if isinstance(raw, bytes):
+                    live.submit(feed, _frame_input(hub, feed, raw))
+                    continue
+                msg = parse_capture(raw)
+                if isinstance(msg, KeypointsMessage):
+                    live.submit(feed, _keypoints_input(feed, msg, conn), msg)
+                elif isinstance(msg, PingMessage):
+                    conn.send(Pong(ref=msg.id, server_time=time.time()))
+                elif isinstance(msg, RecalibrateMessage):
+                    await live.recalibrate(feed)
+                elif isinstance(msg, LeaveMessage):
+                    await live.remove_feed(feed)
+                    feed.conn = None
+                    await conn.close(CloseCode.NORMAL)
+                    break
+                elif isinstance(msg, JoinMessage):
+                    raise ProtocolError(ErrorCode.ALREADY_JOINED, ref=msg.id)
+            except ProtocolError as exc:
+                conn.send(exc.to_message())
+    except WebSocketDisconnect:
+        pass
+    finally:
+        if feed.conn is conn:
+            live.disconnected(feed, conn)
+        await conn.wait_closed()
+

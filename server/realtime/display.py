@@ -1,0 +1,88 @@
+"""`/ws/display`: a big-screen display subscribes to one session with its display token and then
+receives snapshots at the session's snapshot rate. `last_seq` on re-subscribe replays the events
+it missed (from a bounded buffer)."""
+
+from __future__ import annotations
+
+import asyncio
+import time
+
+from fastapi import APIRouter, WebSocket
+from starlette.websockets import WebSocketDisconnect
+
+from server.db import sessions as sessions_db
+from server.protocol.errors import CloseCode, ErrorCode
+from server.protocol.messages import (
+    PingMessage,
+    Pong,
+    ProtocolError,
+    Subscribed,
+    SubscribeMessage,
+    parse_display,
+)
+from server.realtime.connection import Connection
+from server.realtime.hub import LiveSession, SessionHub
+
+router = APIRouter()
+
+
+async def _subscribe(ws: WebSocket, hub: SessionHub, conn: Connection) -> LiveSession | None:
+    message = await ws.receive()
+    if message["type"] == "websocket.disconnect":
+        return None
+    try:
+        raw = message.get("text")
+        if raw is None:
+            raise ProtocolError(ErrorCode.NOT_JOINED, "send a subscribe message first",
+                                close_code=CloseCode.NOT_JOINED)
+        try:
+            msg = parse_display(raw)
+        except ProtocolError as exc:
+            exc.close_code = (CloseCode.PROTOCOL_VERSION if exc.code == ErrorCode.PROTOCOL_VERSION
+                              else CloseCode.NOT_JOINED)
+            raise
+        if not isinstance(msg, SubscribeMessage):
+            raise ProtocolError(ErrorCode.NOT_JOINED, f"first message was {msg.type!r}", msg.id,
+                                CloseCode.NOT_JOINED)
+        valid = await asyncio.to_thread(hub.with_db, sessions_db.display_token_valid,
+                                        msg.session, msg.token)
+        live = await hub.get(msg.session) if valid else None
+        if live is None:
+            raise ProtocolError(ErrorCode.DISPLAY_TOKEN_INVALID, ref=msg.id,
+                                close_code=CloseCode.AUTH_FAILED)
+    except ProtocolError as exc:
+        await conn.close(exc.close_code or CloseCode.NOT_JOINED, exc.to_message())
+        return None
+    replayed = live.subscribe(conn, msg.last_seq)
+    conn.send(Subscribed(session=live.id, game=live.game, snapshot_hz=hub.settings.snapshot_hz,
+                         grace_s=hub.settings.grace_s, replayed=replayed))
+    return live
+
+
+@router.websocket("/ws/display")
+async def display(ws: WebSocket) -> None:
+    hub: SessionHub = ws.app.state.hub
+    await ws.accept()
+    conn = Connection(ws)
+    live = await _subscribe(ws, hub, conn)
+    if live is None:
+        await conn.wait_closed()
+        return
+    try:
+        while not conn.closed:
+            message = await ws.receive()
+            if message["type"] == "websocket.disconnect":
+                break
+            try:
+                msg = parse_display(message.get("text") or message.get("bytes") or b"")
+                if isinstance(msg, PingMessage):
+                    conn.send(Pong(ref=msg.id, server_time=time.time()))
+                else:
+                    raise ProtocolError(ErrorCode.ALREADY_JOINED, ref=msg.id)
+            except ProtocolError as exc:
+                conn.send(exc.to_message())
+    except WebSocketDisconnect:
+        pass
+    finally:
+        live.unsubscribe(conn)
+        await conn.wait_closed()

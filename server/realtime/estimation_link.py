@@ -1,0 +1,109 @@
+"""The server's door to `server/estimation/`: per-player pipelines, templates, the JPEG detector.
+
+The detector is resolved lazily so that a server without built detector models still runs (phones
+then send keypoints; camera pictures get a clear error).
+"""
+
+from __future__ import annotations
+
+import importlib
+import logging
+from collections.abc import Callable
+from typing import Any, Protocol
+
+import numpy as np
+
+from server.estimation.pipeline import REALTIME_SSGA, PersonPipeline, PipelineConfig
+from server.estimation.templates import list_templates
+from server.protocol.stream import CameraInfo
+
+log = logging.getLogger(__name__)
+
+
+class Pipeline(Protocol):
+    calibration: Any  # server.estimation.calibration.BodyCalibration once the T-pose is done
+
+    def push(self, keypoints: np.ndarray, t: float) -> Any: ...
+    def recalibrate(self) -> None: ...
+
+
+PipelineFactory = Callable[[str | None, int, CameraInfo], Pipeline]
+
+
+def realtime_pipeline(template: str | None, seed: int, camera: CameraInfo) -> Pipeline:
+    """A pipeline with the real-time optimiser budget; perspective when intrinsics are known."""
+    k = camera.intrinsics
+    config = PipelineConfig(ssga=REALTIME_SSGA,
+                            intrinsics=None if k is None else (k.fx, k.fy, k.cx, k.cy))
+    return PersonPipeline(config, seed=seed, template=template)
+
+
+def exercise_templates() -> list[str]:
+    """Templates an exercise session can follow (movements and held poses)."""
+    return list_templates()
+
+
+class PictureError(ValueError):
+    """A camera picture the detector could not use; `code` is the detector's machine code."""
+
+    def __init__(self, code: str, message: str):
+        super().__init__(message)
+        self.code = code
+
+
+class FrameDetectors:
+    """The 2D detector for camera pictures: one `Detector` per camera stream (it tracks people
+    between that stream's frames). `available` is False, with `reason`, when the detector models
+    are not built; then phones are told to send keypoints instead."""
+
+    def __init__(self, model: str = "full") -> None:
+        self._model = model
+        self._checked = False
+        self.reason: str | None = None
+
+    @property
+    def available(self) -> bool:
+        if not self._checked:
+            self._checked = True
+            try:
+                self.for_stream()
+            except Exception as exc:  # missing module or unbuilt models: degrade, never crash
+                self.reason = f"{type(exc).__name__}: {exc}"
+                log.warning("frame detector unavailable: %s", self.reason)
+        return self.reason is None
+
+    def for_stream(self) -> Any:
+        module = importlib.import_module("server.estimation.detector")
+        return module.Detector(model=self._model, threads=1)
+
+
+def detect_people(detector: Any, jpeg: bytes) -> list[np.ndarray]:
+    """(17, 3) keypoints of everyone the stream's detector sees in the picture."""
+    try:
+        people = detector.detect(jpeg)
+    except ValueError as exc:  # the detector's FrameError: undecodable, too large, ...
+        raise PictureError(getattr(exc, "code", "frame.unreadable"), str(exc)) from None
+    return [np.asarray(p.keypoints, dtype=float) for p in people]
+
+
+def warm_up(factory: PipelineFactory) -> None:
+    """Run a throwaway pipeline through a T-pose and a DTW once, so that compiling (or loading)
+    the numerical kernels does not stall the first session for seconds."""
+    from server.estimation import synthetic
+    from server.estimation.dtw import dtw
+
+    camera = synthetic.Camera()
+    keypoints = synthetic.render(synthetic.tpose_lead_in(3.0), [camera]).keypoints[0]
+    templates = exercise_templates()
+    pipeline = factory(templates[0] if templates else None, 0, camera.info())
+    for i, kp in enumerate(keypoints):
+        pipeline.push(kp, i / 30.0)
+    dtw(np.zeros((3, 2, 4)), np.ones((4, 2, 4)))
+
+
+def calibration_record(calibration: Any, camera: CameraInfo) -> dict:
+    """A participant's body calibration as stored (limb lengths in the camera's pixels)."""
+    return {"upper_arm": [float(v) for v in calibration.upper_arm],
+            "forearm": [float(v) for v in calibration.forearm],
+            "shoulder_width": float(calibration.shoulder_width), "frames": int(calibration.frames),
+            "units": "pixels", "camera": camera.model_dump(exclude_none=True)}

@@ -1,0 +1,1 @@
+from integration.serverkit import deployment  # noqa: F401  (fixture)

@@ -1,0 +1,302 @@
+"""Live sessions end to end: phones, displays, newest-only dropping, resume within the grace
+period, results written as they happen, ending a session, clean shutdown, recording."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+from sqlalchemy import select
+
+from integration.serverkit import (
+    CAMERA,
+    Deployment,
+    DisplayRecorder,
+    close_code,
+    join,
+    keypoints_message,
+    recv,
+    recv_until,
+    send,
+    synthetic_stream,
+)
+from server.db.engine import make_engine, session_factory
+from server.db.models import ExerciseResult, SessionSummary
+from server.protocol.errors import CloseCode
+from server.protocol.stream import read_stream
+from server.realtime.estimation_link import realtime_pipeline
+
+
+@pytest.fixture(scope="module")
+def stream() -> tuple:
+    return synthetic_stream("pose1")
+
+
+def _results(dep: Deployment, session_id: int) -> list[ExerciseResult]:
+    with session_factory(make_engine(dep.database_url))() as db:
+        return list(db.scalars(select(ExerciseResult)
+                               .where(ExerciseResult.session_id == session_id)))
+
+
+def _play(ws, frames: list) -> list[dict]:  # noqa: ANN001
+    """Send each frame after the previous one's ack (lockstep); return the feedback."""
+    feedback = []
+    for line in frames:
+        send(ws, keypoints_message(line))
+        while True:
+            msg = recv(ws)
+            if msg["type"] == "feedback":
+                feedback.append(msg)
+            if msg["type"] == "ack":
+                assert msg["frame"] == line.frame and msg["dropped"] == []
+                break
+    return feedback
+
+
+def test_phone_to_display_with_results_written_as_they_happen(deployment: Deployment,
+                                                              stream: tuple) -> None:
+    person = deployment.ada.participant("Live player")
+    game = deployment.ada.session([person["id"]])
+    display = DisplayRecorder(deployment.server, game)
+    ws, welcome = join(deployment.server, game["players"][0]["join_code"],
+                       camera=stream[0].cameras[0].model_dump(exclude_none=True))
+    assert welcome["player"] == 0 and welcome["template"] == "pose1" and not welcome["resumed"]
+    feedback = _play(ws, stream[1])
+    statuses = [f["status"] for f in feedback]
+    assert statuses[0] == "calibrating" and statuses[-1] == "tracking"
+    deadline = time.monotonic() + 10
+    while not (stored := deployment.ada.get(f"/api/participants/{person['id']}").json()[
+            "calibration"]) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert stored["units"] == "pixels" and stored["camera"]["id"] == "front"
+    assert len(stored["upper_arm"]) == 2 and all(v > 0 for v in stored["upper_arm"])
+    result = display.wait_for(lambda e: e["kind"] == "exercise_result")
+    # The repetition ended (template duration reached) while the phone is still connected:
+    rows = _results(deployment, game["id"])
+    assert len(rows) == 1 and rows[0].participant_id == person["id"]
+    assert rows[0].dtw_score == pytest.approx(result["data"]["dtw_score"])
+    assert 0.0 <= rows[0].pose_accuracy <= 1.0 and rows[0].frames == result["data"]["frames"]
+    kinds = [e["kind"] for e in display.events()]
+    assert kinds[:3] == ["player_joined", "calibrated", "exercise_started"]
+    seqs = [e["seq"] for e in display.events()]
+    assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))
+    last = display.wait_snapshot(lambda s: s["players"] and s["players"][0]["last_frame"] and s[
+        "players"][0]["last_frame"]["frame"] == stream[1][-1].frame)["players"][0]
+    assert last["exercises_done"] == 1 and last["status"] == "tracking"
+    ws.close()
+    display.close()
+
+
+def test_newest_only_when_the_server_falls_behind(deployment: Deployment, stream: tuple) -> None:
+    def slow_pipeline(template, seed, camera):  # noqa: ANN001, ANN202
+        real = realtime_pipeline(template, seed, camera)
+
+        class Slow:
+            def push(self, keypoints, t):  # noqa: ANN001, ANN202
+                time.sleep(0.02)  # an estimator slower than the phone's frame rate
+                return real.push(keypoints, t)
+
+            def recalibrate(self) -> None:
+                real.recalibrate()
+
+        return Slow()
+
+    server = deployment.fresh_server(pipeline_factory=slow_pipeline)
+    try:
+        person = deployment.ada.participant("Burst player")
+        game = deployment.ada.session([person["id"]])
+        ws, _ = join(server, game["players"][0]["join_code"])
+        frames = stream[1][:60]
+        for line in frames:  # a burst, no waiting
+            send(ws, keypoints_message(line))
+        acked, dropped = [], []
+        while len(acked) + len(dropped) < len(frames):
+            msg = recv_until(ws, "ack")
+            acked.append(msg["frame"])
+            dropped += msg["dropped"]
+            assert msg["dropped_total"] == len(dropped)
+        assert sorted(acked + dropped) == [f.frame for f in frames]  # each frame accounted once
+        assert dropped and acked[-1] == frames[-1].frame  # fell behind, kept the newest
+        ws.close()
+    finally:
+        server.stop()
+
+
+def test_phone_resumes_within_the_grace_period(deployment: Deployment, stream: tuple) -> None:
+    person = deployment.ada.participant("Resuming player")
+    game = deployment.ada.session([person["id"]])
+    code = game["players"][0]["join_code"]
+    display = DisplayRecorder(deployment.server, game)
+    ws, welcome = join(deployment.server, code)
+    calibration = _play(ws, stream[1][:50])
+    assert calibration[-1]["status"] == "tracking"
+    ws.close()
+    ws, again = join(deployment.server, code, resume_token=welcome["resume_token"])
+    assert again["resumed"] is True and again["resume_token"] == welcome["resume_token"]
+    after = _play(ws, stream[1][50:52])
+    assert after[0]["status"] == "tracking"  # no new T-pose: the place was kept
+    display.wait_for(lambda e: e["kind"] == "player_reconnected")
+    ws.close()
+    # Past the grace period (1 s in the tests) the player is gone and the repetition is stored.
+    display.wait_for(lambda e: e["kind"] == "player_left", timeout=10)
+    assert len(_results(deployment, game["id"])) == 1
+    display.close()
+
+
+def test_display_resumes_with_the_events_it_missed(deployment: Deployment,
+                                                   stream: tuple) -> None:
+    person = deployment.ada.participant("Watched player")
+    game = deployment.ada.session([person["id"]])
+    first = DisplayRecorder(deployment.server, game)
+    ws, _ = join(deployment.server, game["players"][0]["join_code"])
+    joined = first.wait_for(lambda e: e["kind"] == "player_joined")
+    first.close()
+    _play(ws, stream[1][:50])  # calibrates while no display is watching
+    second = DisplayRecorder(deployment.server, game, last_seq=joined["seq"])
+    assert second.subscribed["replayed"] >= 2
+    calibrated = second.wait_for(lambda e: e["kind"] == "calibrated")
+    assert calibrated["seq"] == joined["seq"] + 1
+    ws.close()
+    second.close()
+
+
+def test_ending_a_session_closes_sockets_and_writes_the_summary(deployment: Deployment,
+                                                                stream: tuple) -> None:
+    person = deployment.ada.participant("Ending player")
+    game = deployment.ada.session([person["id"]])
+    code = game["players"][0]["join_code"]
+    display = DisplayRecorder(deployment.server, game)
+    ws, _ = join(deployment.server, code)
+    _play(ws, stream[1][:80])  # calibrated and part-way through a repetition
+    ended = deployment.ada.post(f"/api/sessions/{game['id']}/end").json()
+    assert ended["status"] == "ended" and ended["ended_at"]
+    assert recv_until(ws, "error")["code"] == "session_ended"
+    assert close_code(ws) == CloseCode.SESSION_ENDED
+    display.wait_for(lambda e: e["kind"] == "session_ended")
+    display._thread.join(timeout=10)
+    assert display.close_code == CloseCode.SESSION_ENDED
+    rows = _results(deployment, game["id"])
+    assert len(rows) == 1 and rows[0].frames > 0  # the repetition in progress was scored
+    summary = deployment.ada.get(f"/api/sessions/{game['id']}/summary").json()
+    assert summary["exercises"] == 1 and summary["players"] == 1
+    ws2, reply = join(deployment.server, code)
+    assert reply["code"] == "session_ended" and close_code(ws2) == CloseCode.SESSION_ENDED
+
+
+def test_ping_and_leave(deployment: Deployment, stream: tuple) -> None:
+    person = deployment.ada.participant("Leaving player")
+    game = deployment.ada.session([person["id"]])
+    ws, _ = join(deployment.server, game["players"][0]["join_code"])
+    send(ws, {"type": "ping", "v": 1, "id": "p1"})
+    assert recv_until(ws, "pong")["ref"] == "p1"
+    _play(ws, stream[1][:70])
+    send(ws, {"type": "leave", "v": 1})
+    assert close_code(ws) == CloseCode.NORMAL
+    assert len(_results(deployment, game["id"])) == 1  # stored at once, session still open
+    assert deployment.ada.get(f"/api/sessions/{game['id']}").json()["status"] == "open"
+
+
+def test_clean_shutdown_stores_what_is_in_progress(deployment: Deployment, stream: tuple,
+                                                   tmp_path) -> None:  # noqa: ANN001
+    server = deployment.fresh_server(record_dir=tmp_path)
+    consenting = deployment.ada.participant("Recorded", consent=True)
+    private = deployment.ada.participant("Not recorded", consent=False)
+    game = deployment.ada.session([consenting["id"], private["id"]])
+    phones = [join(server, p["join_code"])[0] for p in game["players"]]
+    for ws in phones:
+        _play(ws, stream[1][:70])
+    server.stop()
+    for ws in phones:
+        assert recv_until(ws, "error")["code"] == "server_shutdown"
+        assert close_code(ws) == CloseCode.GOING_AWAY
+    assert len(_results(deployment, game["id"])) == 2
+    with session_factory(make_engine(deployment.database_url))() as db:
+        assert db.get(SessionSummary, game["id"]) is not None
+    files = sorted(tmp_path.glob("*.jsonl"))
+    assert len(files) == 1 and "player0" in files[0].name  # consent decides
+    recorded = read_stream(files[0])
+    assert recorded.header.cameras[0].id == CAMERA["id"] and not recorded.issues
+    assert [f.frame for f in recorded.frames] == [f.frame for f in stream[1][:70]]
+    assert recorded.frames[5].people == stream[1][5].people
+
+
+def test_replay_command_plays_a_stream_as_a_phone(deployment: Deployment, tmp_path,  # noqa: ANN001
+                                                  capsys) -> None:  # noqa: ANN001
+    import argparse
+
+    from server.commands import replay as replay_command
+    from server.protocol.stream import write_stream
+
+    header, frames = synthetic_stream("pose2", seed=3)
+    path = tmp_path / "phone.jsonl"
+    write_stream(path, header, frames[:40])
+    person = deployment.ada.participant("Replayed")
+    game = deployment.ada.session([person["id"]], template="pose2")
+    parser = argparse.ArgumentParser(prog="taiso")
+    replay_command.register(parser.add_subparsers(dest="command", required=True))
+    url = deployment.server.ws + "/ws/capture"
+    args = parser.parse_args(["replay", str(path), "--url", url, "--code",
+                              game["players"][0]["join_code"], "--speed", "8"])
+    assert args.func(args) == 0
+    out = capsys.readouterr().out
+    assert "sent 40, acknowledged" in out and "calibrating" in out
+    bad = parser.parse_args(["replay", str(path), "--url", url, "--code", "000000"])
+    assert bad.func(bad) == 1
+    assert "join_code_unknown" in capsys.readouterr().err
+
+
+def test_worker_processes_estimate_exactly_like_the_estimation_thread(
+        deployment: Deployment, stream: tuple) -> None:
+    pooled = deployment.fresh_server(estimation_processes=1)
+    try:
+        feedback, calibrations = [], []
+        for server in (deployment.server, pooled):
+            person = deployment.ada.participant("Pooled player")
+            game = deployment.ada.session([person["id"]], seed=5)
+            ws, _ = join(server, game["players"][0]["join_code"])
+            feedback.append(_play(ws, stream[1][:60]))
+            send(ws, {"type": "leave", "v": 1})
+            assert close_code(ws) == CloseCode.NORMAL
+            url = f"/api/participants/{person['id']}"
+            deadline = time.monotonic() + 10
+            while not deployment.ada.get(url).json()["calibration"] and time.monotonic() < deadline:
+                time.sleep(0.1)
+            calibrations.append(deployment.ada.get(url).json()["calibration"])
+        assert [f["status"] for f in feedback[0]].count("tracking") > 5
+        assert feedback[0] == feedback[1]  # same seed, same pipeline code: same angles
+        assert calibrations[0] and calibrations[0] == calibrations[1]
+    finally:
+        pooled.stop()
+
+
+def test_recalibrate_starts_a_new_t_pose(deployment: Deployment, stream: tuple) -> None:
+    person = deployment.ada.participant("Recalibrating player")
+    game = deployment.ada.session([person["id"]])
+    ws, _ = join(deployment.server, game["players"][0]["join_code"])
+    assert _play(ws, stream[1][:50])[-1]["status"] == "tracking"
+    send(ws, {"type": "recalibrate", "v": 1})
+    send(ws, keypoints_message(stream[1][50]))
+    prompt = recv_until(ws, "calibration")
+    assert prompt["prompt"] == "t_pose" and prompt["progress"] < 0.1
+    assert recv_until(ws, "feedback")["status"] == "calibrating"
+    ws.close()
+
+
+def test_a_player_who_left_can_join_again_afresh(deployment: Deployment, stream: tuple) -> None:
+    person = deployment.ada.participant("Returning player")
+    game = deployment.ada.session([person["id"]])
+    code = game["players"][0]["join_code"]
+    display = DisplayRecorder(deployment.server, game)
+    ws, _ = join(deployment.server, code)
+    _play(ws, stream[1][:60])
+    send(ws, {"type": "leave", "v": 1})
+    assert close_code(ws) == CloseCode.NORMAL
+    ws, welcome = join(deployment.server, code)
+    assert welcome["resumed"] is False
+    feedback = _play(ws, stream[1][:60])
+    assert feedback[0]["status"] == "calibrating" and feedback[-1]["status"] == "tracking"
+    left = display.wait_for(lambda e: e["kind"] == "player_left")
+    rejoined = display.wait_for(lambda e: e["kind"] == "player_joined" and e["seq"] > left["seq"])
+    display.wait_for(lambda e: e["kind"] == "calibrated" and e["seq"] > rejoined["seq"])
+    ws.close()
+    display.close()
