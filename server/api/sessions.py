@@ -100,6 +100,30 @@ def renew_code(session_id: int, slot: int, request: Request,
     return _out(request, sessions_db.load_session(db, session_id))
 
 
+def _pause(session_id: int, request: Request, actor: Actor, db: Session, paused: bool) -> dict:
+    _own_session(db, actor, session_id)
+    outcome = request.app.state.hub.pause(session_id, paused)
+    if outcome == "not_live":
+        raise HTTPException(409, detail={"code": "session_not_live",
+                                         "message": "No phone or display is connected to this session yet."})
+    if outcome == "not_pausable":
+        raise HTTPException(409, detail={"code": "not_pausable", "message": "This session's game cannot be paused."})
+    return _out(request, _own_session(db, actor, session_id))
+
+
+# async: the hub's rooms live on the event loop, so they are only touched from its thread.
+@router.post("/{session_id}/pause", response_model=SessionOut)
+async def pause(session_id: int, request: Request, actor: CurrentActor, db: DB) -> dict:
+    """Staff pause a live game (players keep their places; the round waits)."""
+    return _pause(session_id, request, actor, db, True)
+
+
+@router.post("/{session_id}/resume", response_model=SessionOut)
+async def resume(session_id: int, request: Request, actor: CurrentActor, db: DB) -> dict:
+    """Staff resume a paused game (after a short countdown)."""
+    return _pause(session_id, request, actor, db, False)
+
+
 @router.post("/{session_id}/end", response_model=SessionOut)
 async def end(session_id: int, request: Request, actor: CurrentActor,
               db: DB) -> dict:

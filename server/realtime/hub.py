@@ -27,6 +27,7 @@ from server.db import sessions as sessions_db
 from server.db.participants import save_calibration
 from server.db.sessions import SlotGrant
 from server.estimation.templates import load_template
+from server.games.registry import ROOM_FACTORIES
 from server.protocol.errors import CloseCode, ErrorCode, message_for
 from server.protocol.messages import (
     Ack,
@@ -413,6 +414,11 @@ class LiveSession:
                 tick = loop.time()
             if self.displays:
                 self._broadcast()
+            else:
+                self.room.state(self.now())  # a game's clock runs whether or not a display watches
+            outcomes = self._after_room()
+            if outcomes:
+                await self._store(outcomes)
 
     # ---- lifecycle -------------------------------------------------------------------------
     def _check_idle(self) -> None:
@@ -500,7 +506,7 @@ def _exercise_room(live: LiveSession) -> Room:
     return ExerciseRoom(live.id, load_template(live.template))
 
 
-GAMES: dict[str, RoomFactory] = {"exercise": _exercise_room}
+GAMES: dict[str, RoomFactory] = {"exercise": _exercise_room, **ROOM_FACTORIES}
 
 
 class SessionHub:
@@ -556,6 +562,17 @@ class SessionHub:
             live = LiveSession(self, row.id, row.game, row.template, row.seed, players)
             self.live[session_id] = live
             return live
+
+    def pause(self, session_id: int, paused: bool) -> str:
+        """Staff pause or resume a live game: "ok", "not_live" or "not_pausable"."""
+        live = self.live.get(session_id)
+        if live is None:
+            return "not_live"
+        action = getattr(live.room, "pause" if paused else "resume", None)
+        if action is None:
+            return "not_pausable"
+        action(live.now())
+        return "ok"
 
     async def end(self, session_id: int) -> bool:
         live = self.live.get(session_id)

@@ -1,0 +1,37 @@
+"""The games run live: a rhythm session through the real server, with staff pause and resume."""
+
+from __future__ import annotations
+
+import asyncio
+import subprocess
+import sys
+import threading
+
+from integration.serverkit import Deployment, DisplayRecorder
+from server.realtime.phone_client import replay
+
+
+def test_rhythm_game_runs_live_and_staff_can_pause_it(deployment: Deployment, tmp_path) -> None:
+    stream = tmp_path / "arms.jsonl"
+    subprocess.run([sys.executable, "-m", "server.cli", "synth", "arms_side", "-o", str(stream), "--noise", "1",
+                    "--repeat", "6"], check=True, capture_output=True)  # fmt: skip
+    ada = deployment.ada
+    person = ada.participant("Rhythm player")
+    r = ada.post("/api/sessions", json={"game": "rhythm", "participants": [person["id"]], "seed": 1})
+    assert r.status_code == 201, r.text
+    game = r.json()
+    assert ada.post(f"/api/sessions/{game['id']}/pause").json()["detail"]["code"] == "session_not_live"
+    display = DisplayRecorder(deployment.server, game)
+    phone = threading.Thread(target=lambda: asyncio.run(replay(
+        stream, deployment.server.ws + "/ws/capture", game["players"][0]["join_code"], speed=1.0)))
+    phone.start()
+    playing = display.wait_snapshot(lambda s: s["game_state"].get("phase") in ("countdown", "play"), timeout=60)
+    assert playing["game"] == "rhythm" and playing["players"]
+    paused = ada.post(f"/api/sessions/{game['id']}/pause")
+    assert paused.status_code == 200, paused.text
+    display.wait_snapshot(lambda s: s["game_state"].get("staff_paused") is True, timeout=10)
+    assert ada.post(f"/api/sessions/{game['id']}/resume").status_code == 200
+    display.wait_snapshot(lambda s: s["game_state"].get("staff_paused") is False, timeout=10)
+    phone.join(timeout=120)
+    assert ada.post(f"/api/sessions/{game['id']}/end").status_code == 200
+    display.close()
