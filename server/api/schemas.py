@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field
 
@@ -79,6 +79,8 @@ class SessionIn(_In):
     template: Annotated[str | None, Field(max_length=100)] = None
     participants: Annotated[list[int], Field(min_length=1, max_length=32)]
     seed: int | None = None
+    # Game settings, e.g. {"tempo_bpm": 60} (docs/games.md lists each game's); checked on creation.
+    options: Annotated[dict[str, Any] | None, Field(max_length=20)] = None
 
 
 class PlayerOut(BaseModel):

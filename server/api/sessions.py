@@ -18,6 +18,8 @@ from server.auth import DB, Actor, CurrentActor, not_found, readable_participant
 from server.db import results as results_db
 from server.db import sessions as sessions_db
 from server.db.models import GameSession, SessionSummary
+from server.games.engine import GameConfigError
+from server.games.registry import ROOMS, make_room
 from server.realtime.estimation_link import exercise_templates
 
 router = APIRouter(prefix="/api/sessions", tags=["sessions"])
@@ -60,13 +62,21 @@ def create(body: SessionIn, request: Request, actor: CurrentActor,
             raise _bad_request("template_required", "Choose the exercise template to follow.")
         if body.template not in exercise_templates():
             raise _bad_request("unknown_template", "There is no exercise template of that name.")
+    if body.game in ROOMS:
+        try:
+            make_room(body.game, 0, 0, body.options)
+        except (GameConfigError, TypeError, ValueError) as exc:
+            code = exc.code if isinstance(exc, GameConfigError) else "game.error.bad_option"
+            raise _bad_request(code, f"These game settings cannot be used: {exc}") from None
+    elif body.options:
+        raise _bad_request("options_not_supported", "This game has no settings.")
     if len(set(body.participants)) != len(body.participants):
         raise _bad_request("duplicate_participant", "A participant can only play once.")
     people = [readable_participant(db, actor, pid) for pid in body.participants]
     settings = request.app.state.settings
     row, token = sessions_db.create_session(
         db, centre_id=actor.centre_id, created_by=actor.staff.id, game=body.game,
-        template=body.template, seed=settings.seed if body.seed is None else body.seed,
+        template=body.template, seed=settings.seed if body.seed is None else body.seed, options=body.options,
         participants=people, code_ttl_s=settings.join_code_ttl_s)
     row = sessions_db.load_session(db, row.id)
     return {**_out(request, row), "display_token": token}

@@ -88,6 +88,7 @@ class GameSession(Base):
     game: Mapped[str] = mapped_column(String(50))
     template: Mapped[str | None] = mapped_column(String(100), nullable=True)
     seed: Mapped[int] = mapped_column(Integer, default=0)
+    options: Mapped[dict | None] = mapped_column(JSON, nullable=True)  # game settings (tempo, rounds, ...)
     status: Mapped[str] = mapped_column(String(20), default="open")  # open | ended
     display_token_hash: Mapped[str] = mapped_column(String(64))
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
@@ -127,6 +128,27 @@ class ExerciseResult(Base):
     frames: Mapped[int] = mapped_column(Integer)
     started_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))
     ended_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))
+    # Games only: the round, the reaction time (s) to the cue, and the game's 0..1 quality.
+    round: Mapped[int | None] = mapped_column(Integer, nullable=True)
+    reaction_time_s: Mapped[float | None] = mapped_column(Float, nullable=True)
+    quality: Mapped[float | None] = mapped_column(Float, nullable=True)
+
+
+class SyncResult(Base):
+    """Two players' rhythm-motion synchronisation over one round of a two-player game."""
+
+    __tablename__ = "sync_results"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    session_id: Mapped[int] = mapped_column(ForeignKey("sessions.id", ondelete="CASCADE"), index=True)
+    participant_a: Mapped[int] = mapped_column(ForeignKey("participants.id", ondelete="CASCADE"))
+    participant_b: Mapped[int] = mapped_column(ForeignKey("participants.id", ondelete="CASCADE"))
+    round: Mapped[int] = mapped_column(Integer)
+    correlation: Mapped[float | None] = mapped_column(Float, nullable=True)
+    lag_s: Mapped[float | None] = mapped_column(Float, nullable=True)
+    angle_dtw: Mapped[float | None] = mapped_column(Float, nullable=True)
+    beat_locking_a: Mapped[float | None] = mapped_column(Float, nullable=True)  # how each follows the beat
+    beat_locking_b: Mapped[float | None] = mapped_column(Float, nullable=True)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
 
 
 class SessionSummary(Base):

@@ -8,7 +8,7 @@ from datetime import datetime
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
-from server.db.models import ExerciseResult, SessionSummary
+from server.db.models import ExerciseResult, SessionSummary, SyncResult
 
 
 @dataclass(frozen=True)
@@ -24,10 +24,28 @@ class ExerciseOutcome:
     frames: int
     started_at: datetime
     ended_at: datetime
+    round: int | None = None  # games only
+    reaction_time_s: float | None = None
+    quality: float | None = None
 
 
-def record_result(db: Session, outcome: ExerciseOutcome) -> int:
-    row = ExerciseResult(**outcome.__dict__)
+@dataclass(frozen=True)
+class SyncOutcome:
+    """Two players' synchronisation over a round; becomes one `sync_results` row."""
+
+    session_id: int
+    participant_a: int
+    participant_b: int
+    round: int
+    correlation: float | None
+    lag_s: float | None
+    angle_dtw: float | None
+    beat_locking_a: float | None
+    beat_locking_b: float | None
+
+
+def record_result(db: Session, outcome: ExerciseOutcome | SyncOutcome) -> int:
+    row = (SyncResult if isinstance(outcome, SyncOutcome) else ExerciseResult)(**outcome.__dict__)
     db.add(row)
     db.commit()
     return row.id

@@ -29,12 +29,12 @@ def _new_join_code(db: Session, now: datetime) -> str:
 
 def create_session(db: Session, *, centre_id: int, created_by: int, game: str,
                    template: str | None, seed: int, participants: list[Participant],
-                   code_ttl_s: float) -> tuple[GameSession, str]:
+                   code_ttl_s: float, options: dict | None = None) -> tuple[GameSession, str]:
     """Create a session; returns it and its display token (only its hash is stored)."""
     token = secrets.token_urlsafe(24)
     now = utcnow()
     row = GameSession(centre_id=centre_id, created_by=created_by, game=game, template=template,
-                      seed=seed, display_token_hash=token_digest(token))
+                      seed=seed, options=options or None, display_token_hash=token_digest(token))
     db.add(row)
     for slot, person in enumerate(participants):
         code = _new_join_code(db, now)

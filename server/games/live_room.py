@@ -6,8 +6,8 @@ Everything the hub does not offer yet is bridged here and nowhere else:
 - event kinds: the protocol's `EventKind` lists only the exercise room's kinds; game events of
   other kinds are kept in `game_state["events"]` (the last EVENT_WINDOW, numbered by `game_seq`)
   instead of the numbered room events, and flow as room events as soon as the protocol knows them;
-- outcomes: a game outcome carries more than `ExerciseOutcome` (reaction time, round, quality);
-  those fields reach the displays through the `exercise_result` event only;
+- outcomes: game outcomes become `ExerciseOutcome`s (with round, reaction time and quality) and
+  each `sync_result` a `SyncOutcome`;
 - staff pause / resume and tempo: exposed as methods for the hub or REST layer to call.
 """
 
@@ -18,7 +18,7 @@ from datetime import datetime, timedelta
 from typing import Any, get_args
 
 from server.db.models import utcnow
-from server.db.results import ExerciseOutcome
+from server.db.results import ExerciseOutcome, SyncOutcome
 from server.games.engine import GameOutcome, GameRoom
 from server.protocol.messages import EventKind, PlayerState
 from server.realtime.room import PlayerInfo, PoseInput, RoomOutput
@@ -88,6 +88,8 @@ class LiveGameRoom:
             if ev.kind in HUB_EVENT_KINDS:
                 self._out.events.append((ev.kind, ev.slot, ev.data))  # type: ignore[arg-type]
             else:
+                if ev.kind == "sync_result":
+                    self._out.outcomes.append(self._sync(ev.data))
                 self._game_seq += 1
                 self._recent.append({"game_seq": self._game_seq, "kind": ev.kind, "player": ev.slot,
                                      "data": ev.data})
@@ -99,4 +101,12 @@ class LiveGameRoom:
             session_id=self.session_id, participant_id=o.participant_id, template=o.template,
             dtw_score=o.dtw_score, pose_accuracy=o.pose_accuracy, duration_s=o.duration_s,
             frames=o.frames, started_at=self.epoch + timedelta(seconds=o.started_at - origin),
-            ended_at=self.epoch + timedelta(seconds=o.ended_at - origin))
+            ended_at=self.epoch + timedelta(seconds=o.ended_at - origin),
+            round=o.round, reaction_time_s=o.reaction_time_s, quality=o.quality)
+
+    def _sync(self, data: dict[str, Any]) -> SyncOutcome:
+        a, b = (self.room.seats[slot].info.participant_id for slot in data["players"])
+        lock_a, lock_b = data["beat_locking"]
+        return SyncOutcome(session_id=self.session_id, participant_a=a, participant_b=b, round=data["round"],
+                           correlation=data["correlation"], lag_s=data["lag_s"], angle_dtw=data["angle_dtw"],
+                           beat_locking_a=lock_a, beat_locking_b=lock_b)

@@ -1,8 +1,7 @@
 """Game names → room classes, and hub-ready factories (`ROOM_FACTORIES`, same shape as hub.GAMES).
 
-The hub's `RoomFactory` takes its `LiveSession`; only `id` and `seed` are read here. Per-session
-options (tempo, rounds, …) are not stored with a session yet, so `make_room` takes them as a
-mapping and the factories use each game's defaults.
+The hub's `RoomFactory` takes its `LiveSession`; `id`, `seed` and the session's stored `options`
+(tempo, rounds, …; validated by `make_room` when the session is created) are read here.
 """
 
 from __future__ import annotations
@@ -25,6 +24,7 @@ ROOMS: dict[str, tuple[type[GameRoom], type]] = {
 class _Session(Protocol):
     id: int
     seed: int
+    options: dict | None
 
 
 def make_room(game: str, session_id: int, seed: int = 0, options: Mapping[str, Any] | None = None) -> LiveGameRoom:
@@ -41,7 +41,7 @@ def make_room(game: str, session_id: int, seed: int = 0, options: Mapping[str, A
 
 
 def _factory(game: str) -> Callable[[_Session], LiveGameRoom]:
-    return lambda live: make_room(game, live.id, live.seed)
+    return lambda live: make_room(game, live.id, live.seed, getattr(live, "options", None))
 
 
 ROOM_FACTORIES: dict[str, Callable[[_Session], LiveGameRoom]] = {name: _factory(name) for name in ROOMS}

@@ -107,13 +107,15 @@ def _feedback(feed: CameraFeed, ref: FrameRef, ev: Any) -> Feedback:
 
 class LiveSession:
     def __init__(self, hub: SessionHub, session_id: int, game: str, template: str | None,
-                 seed: int, players: dict[int, PlayerInfo]) -> None:
+                 seed: int, players: dict[int, PlayerInfo], options: dict | None = None) -> None:
         self.hub = hub
         self.id = session_id
         self.game = game
         self.template = template
         self.seed = seed
         self.players = players
+        self.options = options
+        self._unstored: deque[results_db.ExerciseOutcome | results_db.SyncOutcome] = deque()
         self.room: Room = hub.make_room(self)
         self.feeds: dict[tuple[int, str], CameraFeed] = {}
         self.displays: dict[Connection, int] = {}  # display -> last event seq sent to it
@@ -237,7 +239,8 @@ class LiveSession:
         if isinstance(feed.pipeline, RemotePipeline):
             await asyncio.get_running_loop().run_in_executor(self.hub.executor,
                                                              feed.pipeline.close)
-        await self._store(self._after_room())
+        self._after_room()
+        await self._store()
         self._check_idle()
 
     # ---- estimation ------------------------------------------------------------------------
@@ -309,7 +312,8 @@ class LiveSession:
             for group, events in zip(groups, results, strict=True):
                 for (feed, item), ev in zip(group, events, strict=True):
                     self._deliver(feed, item, ev, now)
-            await self._store(self._after_room())
+            self._after_room()
+            await self._store()
             await self._save_calibrations()
 
     async def _save_calibrations(self) -> None:
@@ -362,16 +366,17 @@ class LiveSession:
             conn.send(Calibration(prompt="done", progress=1.0,
                                   message="Thank you! Calibration is done."))
 
-    def _after_room(self) -> list[results_db.ExerciseOutcome]:
+    def _after_room(self) -> None:
+        """Number the room's new events; its outcomes wait in `_unstored` for `_store`."""
         out = self.room.drain()
         for kind, slot, data in out.events:
             self.event_seq += 1
             self.events.append(RoomEvent(seq=self.event_seq, kind=kind, player=slot, data=data))
-        return out.outcomes
+        self._unstored.extend(out.outcomes)
 
-    async def _store(self, outcomes: list[results_db.ExerciseOutcome]) -> None:
-        for outcome in outcomes:
-            await asyncio.to_thread(self.hub.with_db, results_db.record_result, outcome)
+    async def _store(self) -> None:
+        while self._unstored:
+            await asyncio.to_thread(self.hub.with_db, results_db.record_result, self._unstored.popleft())
 
     # ---- displays --------------------------------------------------------------------------
     def subscribe(self, conn: Connection, last_seq: int | None) -> int:
@@ -416,9 +421,8 @@ class LiveSession:
                 self._broadcast()
             else:
                 self.room.state(self.now())  # a game's clock runs whether or not a display watches
-            outcomes = self._after_room()
-            if outcomes:
-                await self._store(outcomes)
+            self._after_room()
+            await self._store()
 
     # ---- lifecycle -------------------------------------------------------------------------
     def _check_idle(self) -> None:
@@ -443,10 +447,10 @@ class LiveSession:
         self._closed = True
         self.hub.live.pop(self.id, None)
         self.room.close(self.now())
-        outcomes = self._after_room()
+        self._after_room()
         if ended:
             self.room_event("session_ended")
-        await self._store(outcomes)
+        await self._store()
         self._broadcast(final=True)
         final = ErrorMessage(code=error, message=message_for(error), fatal=True)
         conns = [f.conn for f in self.feeds.values() if f.conn] + list(self.displays)
@@ -559,7 +563,7 @@ class SessionHub:
                 return None
             players = {p.slot: PlayerInfo(p.slot, p.participant_id, p.participant.display_name)
                        for p in row.players}
-            live = LiveSession(self, row.id, row.game, row.template, row.seed, players)
+            live = LiveSession(self, row.id, row.game, row.template, row.seed, players, row.options)
             self.live[session_id] = live
             return live
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
-from server.db.results import ExerciseOutcome
+from server.db.results import ExerciseOutcome, SyncOutcome
 from server.protocol.messages import EventKind, FrameRef, PlayerState
 
 
@@ -35,7 +35,7 @@ class RoomOutput:
     """What happened since the last drain: events to number and fan out, outcomes to store."""
 
     events: list[tuple[EventKind, int | None, dict[str, Any]]] = field(default_factory=list)
-    outcomes: list[ExerciseOutcome] = field(default_factory=list)
+    outcomes: list[ExerciseOutcome | SyncOutcome] = field(default_factory=list)
 
 
 class Room(Protocol):

@@ -7,7 +7,11 @@ import subprocess
 import sys
 import threading
 
+from sqlalchemy import select
+
 from integration.serverkit import Deployment, DisplayRecorder
+from server.db.engine import make_engine, session_factory
+from server.db.models import ExerciseResult
 from server.realtime.phone_client import replay
 
 
@@ -17,7 +21,14 @@ def test_rhythm_game_runs_live_and_staff_can_pause_it(deployment: Deployment, tm
                     "--repeat", "6"], check=True, capture_output=True)  # fmt: skip
     ada = deployment.ada
     person = ada.participant("Rhythm player")
-    r = ada.post("/api/sessions", json={"game": "rhythm", "participants": [person["id"]], "seed": 1})
+    too_fast = ada.post("/api/sessions", json={"game": "rhythm", "participants": [person["id"]],
+                                               "options": {"tempo_bpm": 1000}})  # fmt: skip
+    assert too_fast.status_code == 422 and too_fast.json()["detail"]["code"] == "game.error.tempo"
+    unknown = ada.post("/api/sessions", json={"game": "rhythm", "participants": [person["id"]],
+                                             "options": {"volume": 11}})  # fmt: skip
+    assert unknown.status_code == 422 and unknown.json()["detail"]["code"] == "game.error.unknown_option"
+    r = ada.post("/api/sessions", json={"game": "rhythm", "participants": [person["id"]], "seed": 1,
+                                        "options": {"tempo_bpm": 50}})  # fmt: skip
     assert r.status_code == 201, r.text
     game = r.json()
     assert ada.post(f"/api/sessions/{game['id']}/pause").json()["detail"]["code"] == "session_not_live"
@@ -32,6 +43,10 @@ def test_rhythm_game_runs_live_and_staff_can_pause_it(deployment: Deployment, tm
     display.wait_snapshot(lambda s: s["game_state"].get("staff_paused") is True, timeout=10)
     assert ada.post(f"/api/sessions/{game['id']}/resume").status_code == 200
     display.wait_snapshot(lambda s: s["game_state"].get("staff_paused") is False, timeout=10)
+    assert playing["game_state"]["tempo_bpm"] == 50  # the session's tempo reached the room
     phone.join(timeout=120)
     assert ada.post(f"/api/sessions/{game['id']}/end").status_code == 200
     display.close()
+    with session_factory(make_engine(deployment.database_url))() as db:
+        rows = list(db.scalars(select(ExerciseResult).where(ExerciseResult.session_id == game["id"])))
+    assert rows and all(r.round is not None and r.quality is not None for r in rows)

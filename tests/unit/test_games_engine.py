@@ -227,3 +227,25 @@ def test_registry_and_factories():
         with pytest.raises(GameConfigError) as err:
             make_room(game, 1, options=options)
         assert err.value.code == code
+
+
+def test_the_hub_adapter_turns_a_sync_result_into_a_stored_outcome():
+    from server.db.results import SyncOutcome
+    from server.estimation.poses import REST
+    from server.games.whack_a_mole import COLUMN_POSES, ROW_POSES
+
+    def partner(room, slot, now):
+        mole = room.moles[-1] if room.moles and room.moles[-1].result is None else None
+        if room.phase is not Phase.PLAY or mole is None or room.pair is None or now - mole.popped_at < 0.8:
+            return REST
+        return COLUMN_POSES[mole.col] if slot == room.pair[0].slot else ROW_POSES[mole.row]
+
+    live = make_room("whack_a_mole", session_id=9, seed=0, options={"moles": 2, "rounds": 1})
+    sim = Simulation(live.room, collect=False)
+    live.on_join(PlayerInfo(0, 100, "Hana"), 0.0)
+    live.on_join(PlayerInfo(1, 101, "Kenji"), 0.0)
+    bots = Bots(sim, {0: partner, 1: partner})
+    bots.run(bots.calibrate(0.0), 60.0)
+    syncs = [o for o in live.drain().outcomes if isinstance(o, SyncOutcome)]
+    assert len(syncs) == 1 and (syncs[0].participant_a, syncs[0].participant_b) == (100, 101)
+    assert syncs[0].session_id == 9 and syncs[0].round == 1
