@@ -1,12 +1,15 @@
 """Error codes and WebSocket close codes of the Taiso protocol.
 
-Codes are stable machine identifiers (clients and the translation layer key on them); the English
-sentence is the default wording. Never rename a code: add a new one.
+Codes are stable machine identifiers (clients and the translation layer key on them); the
+sentences live in server/i18n (English and Japanese, key `error.CODE`). Never rename a code: add a
+new one.
 """
 
 from __future__ import annotations
 
 from enum import IntEnum, StrEnum
+
+from server.i18n import translate
 
 
 class ErrorCode(StrEnum):
@@ -37,36 +40,6 @@ class ErrorCode(StrEnum):
     SERVER_SHUTDOWN = "server_shutdown"
 
 
-MESSAGES: dict[ErrorCode, str] = {
-    ErrorCode.BAD_JSON: "The message is not valid JSON.",
-    ErrorCode.BAD_MESSAGE: "The message is missing a field or has a wrong value.",
-    ErrorCode.UNKNOWN_TYPE: "The message type is not known to this server.",
-    ErrorCode.PROTOCOL_VERSION: "This app speaks a different protocol version; please update it.",
-    ErrorCode.NOT_JOINED: "Join a session first.",
-    ErrorCode.ALREADY_JOINED: "This connection has already joined a session.",
-    ErrorCode.JOIN_CODE_UNKNOWN: "This join code is not valid. Check the code on the screen.",
-    ErrorCode.JOIN_CODE_EXPIRED: "This join code has expired. Ask the staff for a new one.",
-    ErrorCode.WRONG_PLAYER: "This join code belongs to another player.",
-    ErrorCode.TOO_MANY_ATTEMPTS: "Too many wrong join codes; please wait a minute and try again.",
-    ErrorCode.SLOT_TAKEN: "Another phone is already filming this player with this camera.",
-    ErrorCode.SESSION_ENDED: "This session has ended.",
-    ErrorCode.DISPLAY_TOKEN_INVALID: "This display token does not belong to this session.",
-    ErrorCode.CAMERA_MISMATCH: "The message names a different camera than the one that joined.",
-    ErrorCode.KEYPOINTS_SHAPE: "Keypoints must be 17 [x, y, confidence] triples.",
-    ErrorCode.KEYPOINTS_NOT_FINITE: "Some keypoints are not numbers; those joints are ignored.",
-    ErrorCode.TIMESTAMP_NOT_FINITE: "The timestamp is not a finite number.",
-    ErrorCode.FRAME_TOO_LARGE: "The camera picture is too large; send a smaller picture.",
-    ErrorCode.FRAME_HEADER: "The camera picture has no valid header.",
-    ErrorCode.FRAME_NOT_JPEG: "The camera picture is not a JPEG image.",
-    ErrorCode.FRAME_UNREADABLE: "The camera picture could not be read; it was skipped.",
-    ErrorCode.DETECTOR_UNAVAILABLE: (
-        "This server cannot read camera pictures yet (the pose models are not installed); "
-        "use the on-phone pose detection instead."
-    ),
-    ErrorCode.ESTIMATION_FAILED: "The movement could not be estimated for this frame.",
-    ErrorCode.REPLACED: "This player's camera was taken over by a reconnecting phone.",
-    ErrorCode.SERVER_SHUTDOWN: "The server is shutting down.",
-}
 
 
 class CloseCode(IntEnum):
@@ -85,5 +58,6 @@ class CloseCode(IntEnum):
     SESSION_ENDED = 4011
 
 
-def message_for(code: ErrorCode) -> str:
-    return MESSAGES[code]
+def message_for(code: ErrorCode, lang: str = "en") -> str:
+    """The sentence for an error code, from the translation layer (server/i18n, key error.CODE)."""
+    return translate(f"error.{code.value}", lang)

@@ -29,3 +29,12 @@ def test_language_negotiation():
     assert negotiate("ja-JP,ja;q=0.9,en;q=0.8") == "ja"
     assert negotiate("fr-FR,en;q=0.5,ja;q=0.7") == "ja"
     assert negotiate("de") == "en" and negotiate(None) == "en" and negotiate("ja;q=bad,en") == "en"
+
+
+def test_every_protocol_error_has_a_sentence_in_every_language():
+    from server.protocol.errors import ErrorCode, message_for
+
+    for code in ErrorCode:
+        for lang in LANGUAGES:
+            assert f"error.{code.value}" in catalogue(lang), (lang, code)
+        assert message_for(code, "ja") != message_for(code, "en")
