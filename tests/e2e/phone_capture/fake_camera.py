@@ -1,0 +1,57 @@
+"""The fake camera's video: /work/shared/data/sports2d/demo.mp4 (people walking in a park, 1768x994,
+30 fps) as a Y4M file that Chromium plays as the phone camera (`--use-file-for-fake-video-capture`).
+
+Made once with OpenCV into the user cache (`$XDG_CACHE_HOME/taiso/e2e/`), never into the repository.
+Y4M: a text header, then per frame `FRAME\\n` and the Y, U, V planes (4:2:0).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+DEMO_VIDEO = Path(os.environ.get("TAISO_DEMO_VIDEO") or
+                  Path(__file__).resolve().parents[4] / "shared" / "data" / "sports2d" / "demo.mp4")
+WIDTH, HEIGHT, FPS = 640, 360, 15
+
+
+def cache_dir() -> Path:
+    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return base / "taiso" / "e2e"
+
+
+def y4m_frame(bgr: np.ndarray) -> bytes:
+    yuv = cv2.cvtColor(bgr, cv2.COLOR_BGR2YUV_I420)  # (H * 3/2, W): Y, then U, then V
+    return b"FRAME\n" + yuv.tobytes()
+
+
+def demo_y4m() -> Path:
+    """The cached Y4M of the demo video (made on first use)."""
+    out = cache_dir() / f"demo-{WIDTH}x{HEIGHT}-{FPS}fps.y4m"
+    if out.is_file():
+        return out
+    if not DEMO_VIDEO.is_file():
+        raise FileNotFoundError(f"the demo video is missing: {DEMO_VIDEO}")
+    video = cv2.VideoCapture(str(DEMO_VIDEO))
+    step = max(1, round(video.get(cv2.CAP_PROP_FPS) / FPS))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    partial = out.with_suffix(".partial")
+    with partial.open("wb") as f:
+        f.write(f"YUV4MPEG2 W{WIDTH} H{HEIGHT} F{FPS}:1 Ip A1:1 C420jpeg\n".encode())
+        index = 0
+        while True:
+            ok, frame = video.read()
+            if not ok:
+                break
+            if index % step == 0:
+                f.write(y4m_frame(cv2.resize(frame, (WIDTH, HEIGHT), interpolation=cv2.INTER_AREA)))
+            index += 1
+    video.release()
+    if index == 0:
+        partial.unlink()
+        raise RuntimeError(f"OpenCV could not read {DEMO_VIDEO}")
+    partial.replace(out)
+    return out
