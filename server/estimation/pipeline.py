@@ -44,6 +44,7 @@ class PoseEvent:
     pose: str | None = None
     pose_confidence: float = 0.0
     problem: str | None = None
+    keypoints: np.ndarray | None = None  # (17, 3) the 2D input as used: masked joints are NaN
 
 
 def keypoint_problem(keypoints: np.ndarray) -> str | None:
@@ -103,20 +104,21 @@ class PersonPipeline:
         if problem is not None:
             return PoseEvent(t, "bad_input", progress, problem=problem)
         kp = Keypoints2D.from_triples(keypoints, self.config.min_confidence)
+        seen = np.concatenate([kp.xy, kp.confidence[:, None]], -1)
         if not kp.visible[[5, 6]].any():
-            return PoseEvent(t, "no_person", progress, problem="no_shoulders")
+            return PoseEvent(t, "no_person", progress, problem="no_shoulders", keypoints=seen)
         self.last_t = t
         if self.calibration is None:
             try:
                 self.calibration = self.calibrator.push(kp)
             except CalibrationError as exc:
-                return PoseEvent(t, "calibrating", progress, problem=exc.code)
+                return PoseEvent(t, "calibrating", progress, problem=exc.code, keypoints=seen)
             progress = self.calibrator.progress
             if self.calibration is None:
-                return PoseEvent(t, "calibrating", progress, problem=self.calibrator.last_problem)
+                return PoseEvent(t, "calibrating", progress, problem=self.calibrator.last_problem, keypoints=seen)
         frame = self.tracker.step(_batch(kp), [self.calibration], self._guide(t))
         if not frame.shoulders_ok[0]:
-            return PoseEvent(t, "no_person", 1.0, problem="no_shoulders")
+            return PoseEvent(t, "no_person", 1.0, problem="no_shoulders", keypoints=seen)
         angles = frame.angles[0]
         if self.aligner is not None:
             self.aligned_index = self.aligner.push(angles, self._steps(t))
@@ -124,7 +126,7 @@ class PersonPipeline:
         self.times.append(t)
         pose, confidence, _ = classify(angles)
         missing = None if frame.estimated[0].all() else "arm_not_visible"
-        return PoseEvent(t, "tracking", 1.0, angles, frame.joints3d[0], pose, confidence, missing)
+        return PoseEvent(t, "tracking", 1.0, angles, frame.joints3d[0], pose, confidence, missing, seen)
 
     def score(self, template: str) -> float:
         """DTW between the trajectory so far and a template (lower is better)."""

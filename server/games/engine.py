@@ -23,7 +23,7 @@ import numpy as np
 from server.estimation.poses import POSE_NAMES
 from server.games.exercise_scoring import ExerciseScore, Sample, score_movement
 from server.games.pose_hold import HoldConfig, PoseHold
-from server.protocol.messages import FrameRef, PlayerState
+from server.protocol.messages import FrameRef, PlayerState, Skeleton, skeleton
 from server.realtime.room import PlayerInfo, PoseInput
 
 TICK_HZ = 30.0
@@ -97,6 +97,7 @@ class Seat:
     pose: str | None = None
     pose_confidence: float = 0.0
     angles: np.ndarray | None = None
+    keypoints: Skeleton | None = None  # the latest 2D skeleton, for displays
     last_frame: FrameRef | None = None
     last_t: float | None = None  # capture clock of the last accepted frame
     last_now: float | None = None  # room clock when it arrived
@@ -136,6 +137,15 @@ def _number(value: Any) -> float:
     except (TypeError, ValueError):
         return 0.0
     return x if math.isfinite(x) else 0.0
+
+
+def _skeleton(values: Any) -> Skeleton | None:
+    """The wire skeleton of a pose event's keypoints; anything that is not (17, 3) numbers: None."""
+    try:
+        arr = np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        return None
+    return skeleton(arr) if arr.shape == (17, 3) else None
 
 
 def _finite_angles(values: Any) -> np.ndarray | None:
@@ -256,6 +266,7 @@ class GameRoom:
                              f"t advanced {t - seat.last_t:.2f} s in {now - seat.last_now:.2f} s")
                 return
         seat.last_t, seat.last_now, seat.last_frame = t, now, frame
+        seat.keypoints = _skeleton(getattr(ev, "keypoints", None))
         seat.status = status
         seat.calibration_progress = min(max(_number(getattr(ev, "calibration_progress", 0.0)), 0.0), 1.0)
         if status == "calibrating" and seat.calibrated:
@@ -312,7 +323,8 @@ class GameRoom:
                         status=s.status, calibration_progress=s.calibration_progress,
                         pose=s.pose, pose_confidence=s.pose_confidence,
                         angles=None if s.angles is None else s.angles.tolist(),
-                        score=s.points, exercises_done=s.exercises_done, last_frame=s.last_frame)
+                        score=s.points, exercises_done=s.exercises_done, last_frame=s.last_frame,
+                        keypoints=s.keypoints)
             for s in sorted(self.seats.values(), key=lambda s: s.slot)
         ]
         state = {

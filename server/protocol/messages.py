@@ -158,6 +158,22 @@ class Calibration(_Message):
 Angles = list[list[float | None]]  # (2 sides [left, right], 4 joint angles θ1..θ4), radians
 
 
+# A 2D skeleton as the server sees it: 17 COCO-17 joints as [x, y, confidence] in pixels of the
+# camera named by the frame, null for a joint that was not usable.
+Skeleton = list[list[float] | None]
+
+
+def skeleton(keypoints: Any) -> Skeleton | None:
+    """Wire form of a (17, 3) array (NaN rows -> null), or None."""
+    if keypoints is None:
+        return None
+    rows = []
+    for x, y, c in keypoints:
+        rows.append(None if not (math.isfinite(x) and math.isfinite(y)) else [round(float(x), 1),
+                                                                             round(float(y), 1), round(float(c), 2)])
+    return rows
+
+
 class Feedback(_Message):
     """The player's live result for one processed frame."""
 
@@ -171,6 +187,7 @@ class Feedback(_Message):
     pose_confidence: float = 0.0
     angles: Angles | None = None
     problem: str | None = None
+    keypoints: Skeleton | None = None
 
 
 class Pong(_Message):
@@ -186,6 +203,8 @@ class FrameRef(_Message):
     camera: str
     frame: int
     t: float
+    width: int | None = None  # the camera's image size, to draw `keypoints` (pixels) at any scale
+    height: int | None = None
 
 
 class PlayerState(_Message):
@@ -200,6 +219,7 @@ class PlayerState(_Message):
     score: float | None = None
     exercises_done: int = 0
     last_frame: FrameRef | None = None
+    keypoints: Skeleton | None = None  # the primary camera's latest 2D skeleton (see Skeleton)
 
 
 EventKind = Literal[

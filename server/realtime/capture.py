@@ -118,7 +118,8 @@ def _keypoints_input(feed: CameraFeed, msg: KeypointsMessage, conn: Connection
         # Graceful degradation: the joints are masked by the estimator; the phone is told.
         conn.send(ProtocolError(ErrorCode.KEYPOINTS_NOT_FINITE,
                                 f"{non_finite} values are NaN or infinite", msg.id).to_message())
-    return CaptureInput(ref=msg.id, frame=FrameRef(camera=msg.camera, frame=msg.frame, t=msg.t),
+    return CaptureInput(ref=msg.id, frame=FrameRef(camera=msg.camera, frame=msg.frame, t=msg.t,
+                                                   width=feed.camera.width, height=feed.camera.height),
                         keypoints=choose_person(arrays))
 
 
@@ -130,8 +131,9 @@ def _frame_input(hub: SessionHub, feed: CameraFeed, data: bytes) -> CaptureInput
                             header.id)
     if not hub.detectors.available:
         raise ProtocolError(ErrorCode.DETECTOR_UNAVAILABLE, hub.detectors.reason, header.id)
-    return CaptureInput(ref=header.id, frame=FrameRef(camera=header.camera, frame=header.frame,
-                                                      t=header.t), jpeg=jpeg)
+    return CaptureInput(ref=header.id, frame=FrameRef(camera=header.camera, frame=header.frame, t=header.t,
+                                                      width=feed.camera.width, height=feed.camera.height),
+                        jpeg=jpeg)
 
 
 @router.websocket("/ws/capture")

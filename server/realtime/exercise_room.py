@@ -22,7 +22,7 @@ from server.db.results import ExerciseOutcome
 from server.estimation.dtw import dtw
 from server.estimation.poses import classify
 from server.estimation.templates import Template
-from server.protocol.messages import FrameRef, PlayerState
+from server.protocol.messages import FrameRef, PlayerState, Skeleton, skeleton
 from server.realtime.room import PlayerInfo, PoseInput, RoomOutput
 
 
@@ -42,6 +42,7 @@ class _Player:
     pose: str | None = None
     pose_confidence: float = 0.0
     angles: list[list[float | None]] | None = None
+    keypoints: Skeleton | None = None
     last_frame: FrameRef | None = None
     score: float | None = None
     exercises_done: int = 0
@@ -93,6 +94,7 @@ class ExerciseRoom:
         player.status = ev.status
         player.calibration_progress = float(ev.calibration_progress)
         player.angles = _angles(ev.angles)
+        player.keypoints = skeleton(getattr(ev, "keypoints", None))
         player.last_frame = pose.frame
         player.pose_confidence = float(ev.pose_confidence)
         if ev.status == "calibrating":
@@ -146,7 +148,8 @@ class ExerciseRoom:
             PlayerState(slot=p.info.slot, participant=p.info.name, connected=p.connected,
                         status=p.status, calibration_progress=p.calibration_progress,
                         pose=p.pose, pose_confidence=p.pose_confidence, angles=p.angles,
-                        score=p.score, exercises_done=p.exercises_done, last_frame=p.last_frame)
+                        score=p.score, exercises_done=p.exercises_done, last_frame=p.last_frame,
+                        keypoints=p.keypoints)
             for p in sorted(self._players.values(), key=lambda p: p.info.slot)
         ]
         return players, {"template": self.template.name}

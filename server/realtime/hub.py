@@ -39,6 +39,7 @@ from server.protocol.messages import (
     ProtocolError,
     RoomEvent,
     Snapshot,
+    skeleton,
 )
 from server.protocol.stream import CameraInfo, FrameLine
 from server.realtime.connection import Connection
@@ -102,7 +103,8 @@ class CameraFeed:
 def _feedback(feed: CameraFeed, ref: FrameRef, ev: Any) -> Feedback:
     angles = None if ev.angles is None else np.asarray(ev.angles, dtype=float).tolist()
     return Feedback(camera=ref.camera, frame=ref.frame, t=ref.t, status=ev.status, pose=ev.pose,
-                    pose_confidence=float(ev.pose_confidence), angles=angles, problem=ev.problem)
+                    pose_confidence=float(ev.pose_confidence), angles=angles, problem=ev.problem,
+                    keypoints=skeleton(getattr(ev, "keypoints", None)))
 
 
 class LiveSession:

@@ -38,6 +38,8 @@ def test_rhythm_game_runs_live_and_staff_can_pause_it(deployment: Deployment, tm
     phone.start()
     playing = display.wait_snapshot(lambda s: s["game_state"].get("phase") in ("countdown", "play"), timeout=60)
     assert playing["game"] == "rhythm" and playing["players"]
+    skeleton, frame = playing["players"][0]["keypoints"], playing["players"][0]["last_frame"]
+    assert len(skeleton) == 17 and skeleton[5] is not None and 0 < skeleton[5][0] < frame["width"]
     paused = ada.post(f"/api/sessions/{game['id']}/pause")
     assert paused.status_code == 200, paused.text
     display.wait_snapshot(lambda s: s["game_state"].get("staff_paused") is True, timeout=10)

@@ -27,6 +27,7 @@ def test_calibrates_then_tracks_and_recognises_the_pose():
     pipe = PersonPipeline(PipelineConfig(ssga=FAST, intrinsics=(CAM.fx, CAM.fy, CAM.cx, CAM.cy)), seed=1)
     events = feed(pipe, kps)
     assert events[0].status == "calibrating" and 0 < events[10].calibration_progress < 1
+    assert events[0].keypoints.shape == (17, 3)  # the 2D skeleton as used, for live displays
     tracking = [e for e in events if e.status == "tracking"]
     assert len(tracking) > 0.6 * len(events)
     held = events[len(events) - 45]  # inside the 1 s hold of the template
