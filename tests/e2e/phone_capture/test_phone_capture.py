@@ -17,10 +17,12 @@ SEEN = "['calibrating', 'tracking'].includes(document.body.dataset.status)"
 
 
 def phone_seen(display: DisplayRecorder, camera: str = "main") -> dict:
-    """The display's first snapshot in which the server has estimated the phone's player."""
+    """The display's first snapshot in which the server has estimated the phone's player: its
+    frames reach the estimator and the display gets the player's skeleton (shoulders seen)."""
     return display.wait_snapshot(lambda s: any(
         p["connected"] and p["status"] in ("calibrating", "tracking") and p["last_frame"]
-        and p["last_frame"]["camera"] == camera for p in s["players"]), timeout=60)
+        and p["last_frame"]["camera"] == camera and p.get("keypoints")
+        and p["keypoints"][5] is not None and p["keypoints"][6] is not None for p in s["players"]), timeout=60)
 
 
 class SentMessages:
