@@ -29,11 +29,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--wait-for-db", type=float, default=0.0, metavar="SECONDS",
                    help="retry reaching the database this long before giving up (containers)")
     p.add_argument("--log-level", default="info")
+    tls = p.add_argument_group("https (phones may use their cameras only over https, or on localhost)")
+    tls.add_argument("--tls-cert", type=Path, metavar="FILE", help="TLS certificate (PEM)")
+    tls.add_argument("--tls-key", type=Path, metavar="FILE", help="its private key (PEM)")
+    tls.add_argument("--tls-self-signed", type=Path, metavar="DIR", nargs="?", const=Path("taiso-tls"),
+                     help="make (once) and use a self-signed certificate in DIR (default ./taiso-tls); "
+                          "each phone accepts it once")
     p.set_defaults(func=run)
 
 
 def make_server(app: FastAPI, settings: Settings, host: str, port: int,
-                log_level: str = "info") -> uvicorn.Server:
+                log_level: str = "info", tls: tuple[Path, Path] | None = None) -> uvicorn.Server:
     """uvicorn with Taiso's WebSocket limits, which tells phones and displays it is shutting down
     (and stores the exercises in progress) before uvicorn drops their sockets."""
     config = uvicorn.Config(app, host=host, port=port, log_level=log_level,
@@ -41,7 +47,9 @@ def make_server(app: FastAPI, settings: Settings, host: str, port: int,
                             ws_ping_interval=20.0, ws_ping_timeout=20.0,
                             # compressing 30 small messages/s per phone costs more server CPU
                             # than it saves on a centre's local network
-                            ws_per_message_deflate=False, timeout_graceful_shutdown=5)
+                            ws_per_message_deflate=False, timeout_graceful_shutdown=5,
+                            ssl_certfile=None if tls is None else str(tls[0]),
+                            ssl_keyfile=None if tls is None else str(tls[1]))
     return _GracefulServer(app, config)
 
 
@@ -86,7 +94,18 @@ def run(args: argparse.Namespace) -> int:
         return 1
     if args.record is not None:
         settings = dataclasses.replace(settings, record_dir=args.record)
-    server = make_server(create_app(settings), settings, args.host, args.port, args.log_level)
+    tls = None
+    if args.tls_self_signed is not None:
+        from server.tls import self_signed
+
+        tls = self_signed(args.tls_self_signed)
+        print(f"https with a self-signed certificate: {tls[0]}", file=sys.stderr)
+    elif args.tls_cert or args.tls_key:
+        if not (args.tls_cert and args.tls_key and args.tls_cert.is_file() and args.tls_key.is_file()):
+            print("error: --tls-cert and --tls-key must both name readable PEM files", file=sys.stderr)
+            return 2
+        tls = (args.tls_cert, args.tls_key)
+    server = make_server(create_app(settings), settings, args.host, args.port, args.log_level, tls)
     with contextlib.suppress(KeyboardInterrupt):  # uvicorn re-raises Ctrl-C after shutting down
         server.run()
     return 0
