@@ -14,7 +14,7 @@ from server.web.capture import BUILD_DIR
 GRACE_S = 30.0
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="package")  # sync Playwright runs an event loop: stop it after these tests
 def playwright_driver() -> Iterator[object]:
     if not (BUILD_DIR / "index.html").is_file():
         pytest.fail(f"the phone page is not built ({BUILD_DIR}): run scripts/setup")
