@@ -6,7 +6,7 @@ import { adviceFromFeedback, adviceFromKeypoints } from "./placement.js";
 import { drawCover } from "./picture.js";
 import { PoseOnPhone } from "./pose_on_phone.js";
 import { framesProducer, keypointsProducer, PacedSender } from "./sender.js";
-import { drawArms, drawKeypoints } from "./skeleton.js";
+import { drawKeypoints } from "./skeleton.js";
 
 const PLACED_FOR_MS = 2000; // placement good this long -> on to the T-pose
 const DEVICE_FAST_MS = 120; // on-phone detection at least ~8 a second -> the phone does it
@@ -253,8 +253,8 @@ export class CaptureSession {
     let drawn = false;
     if (this.mode === "device" && this.keypoints) {
       drawn = drawKeypoints(ctx, this.keypoints, width / this.picture.width);
-    } else if (this.mode === "frames" && this.feedback && this.feedback.angles) {
-      drawn = drawArms(ctx, this.feedback.angles, width / 2, height * 0.35, height * 0.4);
+    } else if (this.mode === "frames" && this.feedback && this.feedback.keypoints) {
+      drawn = drawKeypoints(ctx, this.feedback.keypoints, width / this.picture.width);
     }
     this.ui.seenBy.hidden = !drawn;
     this.frameLoop = requestAnimationFrame(() => this.#draw());
