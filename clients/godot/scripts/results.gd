@@ -1,0 +1,60 @@
+extends Control
+## Results: each player's score, the quality of their exercise, and a word of encouragement.
+## Never a ranking of who did worst: every line is praise.
+
+const Ui := preload("res://scripts/ui.gd")
+
+var session: Node
+var options := {}
+var _rows: VBoxContainer
+
+
+func _ready() -> void:
+	var page := Ui.column(36)
+	add_child(Ui.full(page))
+	page.add_child(Ui.label(tr("RESULTS_TITLE"), Ui.LARGE))
+	_rows = Ui.column(24)
+	page.add_child(_rows)
+	page.add_child(Ui.label(tr("RESULTS_THANKS"), Ui.MEDIUM, Ui.MUTED))
+	session.changed.connect(_refresh)
+	_refresh()
+
+
+func _refresh() -> void:
+	for child in _rows.get_children():
+		child.queue_free()
+	var slots: Array = session.players.keys()
+	slots.sort()
+	var games := ["rhythm", "whack_a_mole"]
+	for slot in slots.slice(0, 6):
+		var line := Ui.row(32)
+		var panel := Ui.panel()
+		panel.add_child(line)
+		_rows.add_child(panel)
+		var title := Ui.label(session.player_name(slot), Ui.LARGE, Ui.player_colour(slot))
+		title.custom_minimum_size = Vector2(480, 0)
+		line.add_child(title)
+		var score: String
+		if session.game in games:
+			score = tr("RESULTS_POINTS") % roundi(session.score_of(slot))
+		else:
+			score = tr("RESULTS_REPETITIONS") % int(session.players[slot].get("exercises_done", 0))
+		var score_label := Ui.label(score, Ui.LARGE, Ui.YELLOW)
+		score_label.custom_minimum_size = Vector2(380, 0)
+		line.add_child(score_label)
+		var quality: float = session.quality_of(slot)
+		var text := tr("RESULTS_QUALITY") % roundi(quality * 100) if quality >= 0 else ""
+		var quality_label := Ui.label(text, Ui.MEDIUM)
+		quality_label.custom_minimum_size = Vector2(400, 0)
+		line.add_child(quality_label)
+		var praise := Ui.label(tr(_praise(quality)), Ui.MEDIUM, Ui.GREEN)
+		praise.custom_minimum_size = Vector2(360, 0)
+		line.add_child(praise)
+
+
+static func _praise(quality: float) -> String:
+	if quality >= 0.75:
+		return "PRAISE_EXCELLENT"
+	if quality >= 0.4:
+		return "PRAISE_GOOD"
+	return "PRAISE_KEEP_GOING"
