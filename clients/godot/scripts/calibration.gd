@@ -33,7 +33,7 @@ func _refresh() -> void:
 		var progress := clampf(float(player.get("calibration_progress", 0.0)), 0.0, 1.0)
 		card["name"].text = player["participant"]
 		card["bar"].value = progress * 100
-		card["skeleton"].show_angles(player.get("angles"), Ui.player_colour(slot))
+		card["skeleton"].show_player(player, Ui.player_colour(slot))
 		if progress >= 1.0:
 			card["status"].text = tr("CALIBRATION_DONE")
 		elif player.get("status") == "no_person":

@@ -31,7 +31,7 @@ func _refresh() -> void:
 			_cards[slot] = _card(slot)
 		var card: Dictionary = _cards[slot]
 		card["name"].text = player["participant"]
-		card["skeleton"].show_angles(player.get("angles"), Ui.player_colour(slot))
+		card["skeleton"].show_player(player, Ui.player_colour(slot))
 		card["pose"].text = Ui.pose_text(player.get("pose"))
 		card["count"].text = tr("EXERCISE_DONE") % int(player.get("exercises_done", 0))
 		match player.get("status"):

@@ -48,7 +48,7 @@ func _refresh() -> void:
 			card["status"].text = tr("LOBBY_JOINED") % cameras.size()
 		else:
 			card["status"].text = tr("LOBBY_WAITING")
-		card["skeleton"].show_angles(player.get("angles"), Ui.player_colour(slot))
+		card["skeleton"].show_player(player, Ui.player_colour(slot))
 
 
 func _card(slot: int, code: String) -> Dictionary:
