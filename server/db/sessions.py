@@ -87,6 +87,12 @@ def display_token_valid(db: Session, session_id: int, token: str) -> bool:
         row.display_token_hash, token_digest(token))
 
 
+def join_codes(db: Session, session_id: int) -> list[str]:
+    """The current join code of every player slot of a session, in slot order."""
+    return list(db.scalars(select(SessionPlayer.join_code).where(SessionPlayer.session_id == session_id)
+                           .order_by(SessionPlayer.slot)))  # fmt: skip
+
+
 def load_session(db: Session, session_id: int) -> GameSession | None:
     return db.scalar(select(GameSession).where(GameSession.id == session_id).options(
         selectinload(GameSession.players).selectinload(SessionPlayer.participant)))

@@ -267,6 +267,7 @@ class Subscribed(_Message):
     snapshot_hz: float
     grace_s: float
     replayed: int = 0
+    join_codes: list[str] = Field(default_factory=list)  # one per player slot, for the lobby's QR codes
 
 
 ServerMessage = Annotated[

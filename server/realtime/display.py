@@ -53,9 +53,10 @@ async def _subscribe(ws: WebSocket, hub: SessionHub, conn: Connection) -> LiveSe
     except ProtocolError as exc:
         await conn.close(exc.close_code or CloseCode.NOT_JOINED, exc.to_message())
         return None
+    codes = await asyncio.to_thread(hub.with_db, sessions_db.join_codes, live.id)
     replayed = live.subscribe(conn, msg.last_seq)
     conn.send(Subscribed(session=live.id, game=live.game, snapshot_hz=hub.settings.snapshot_hz,
-                         grace_s=hub.settings.grace_s, replayed=replayed))
+                         grace_s=hub.settings.grace_s, replayed=replayed, join_codes=codes))
     return live
 
 

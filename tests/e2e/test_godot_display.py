@@ -45,7 +45,7 @@ def test_the_display_follows_a_live_session_from_lobby_to_results(deployment: De
     session = deployment.ada.session([p["id"] for p in people], template="pose2")
     codes = [p["join_code"] for p in session["players"]]
     display = Display(tmp_path, f"--server={deployment.server.ws}", f"--session={session['id']}",
-                      f"--token={session['display_token']}", f"--codes={','.join(codes)}", "--exit-on=results",
+                      f"--token={session['display_token']}", "--exit-on=results",
                       "--timeout=150")
     watcher = DisplayRecorder(deployment.server, session)  # what the server sent, to compare with
     display.wait_screen("lobby")

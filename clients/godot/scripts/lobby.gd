@@ -24,9 +24,11 @@ func _ready() -> void:
 	_refresh()
 
 
-## Join codes come from the display's settings (`codes=`, one per slot, from the session API).
+## Join codes come from the server's `subscribed` (one per slot), or the display's `codes=` setting.
 func _codes() -> Array:
 	var text := str(get_parent().get("settings").get("codes", ""))
+	if text.is_empty():
+		return session.join_codes.map(func(c): return str(c))
 	return Array(text.split(",", false)).map(func(c): return c.strip_edges())
 
 

@@ -8,6 +8,7 @@ signal changed
 const MAX_NAME := 24
 
 var game := ""
+var join_codes: Array = []  # one per player slot, from the server's `subscribed`
 var players := {}  # slot -> player state of the last snapshot (+ "cameras")
 var game_state := {}
 var results := {}  # slot -> {"repetitions", "quality_sum", "points"}
