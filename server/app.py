@@ -12,6 +12,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
 from server import api, dashboard, web
+from server.api import dashboard_data
 from server.db.engine import make_engine, migrate, session_factory
 from server.realtime import capture, display
 from server.realtime.estimation_link import PipelineFactory, realtime_pipeline
@@ -58,5 +59,6 @@ def create_app(settings: Settings | None = None,
     app.include_router(capture.router)
     app.include_router(display.router)
     app.include_router(web.router)
+    app.include_router(dashboard_data.router)  # read models of the dashboard (docs/dashboard.md)
     app.include_router(dashboard.router)  # /dashboard (server/dashboard, docs/dashboard.md)
     return app

@@ -1,0 +1,69 @@
+"""Read models the dashboard needs beyond the resource routers: the games a session can run, and
+the sessions one participant played in (paged in SQL, with their scores), for whoever may read
+that participant — a caregiver may not read a session staff ran, but may read that their
+participant played in it, and which game it was."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Annotated
+
+from fastapi import APIRouter, Query, Request
+from pydantic import BaseModel
+from sqlalchemy import func, select
+
+from server.auth import DB, CurrentActor, readable_participant
+from server.db.models import ExerciseResult, GameSession, SessionPlayer
+
+router = APIRouter(prefix="/api", tags=["dashboard data"])
+
+
+class ParticipantSession(BaseModel):
+    id: int
+    game: str
+    template: str | None
+    status: str
+    created_at: datetime
+    ended_at: datetime | None
+    exercises: int
+    mean_dtw: float | None
+    best_dtw: float | None
+    last_result_at: datetime | None
+
+
+class ParticipantSessionPage(BaseModel):
+    total: int
+    offset: int
+    limit: int
+    sessions: list[ParticipantSession]
+
+
+@router.get("/games", response_model=list[str])
+def games(request: Request, actor: CurrentActor) -> list[str]:
+    """The games `POST /api/sessions` accepts."""
+    return sorted(request.app.state.hub.games)
+
+
+@router.get("/participants/{participant_id}/sessions", response_model=ParticipantSessionPage)
+def participant_sessions(participant_id: int, actor: CurrentActor, db: DB,
+                         offset: Annotated[int, Query(ge=0)] = 0,
+                         limit: Annotated[int, Query(ge=1, le=100)] = 20) -> ParticipantSessionPage:
+    """The sessions this participant played, newest first, with their own results' scores."""
+    person = readable_participant(db, actor, participant_id)
+    played = select(SessionPlayer.session_id).where(SessionPlayer.participant_id == person.id)
+    total = db.scalar(select(func.count()).select_from(played.subquery())) or 0
+    scores = (select(ExerciseResult.session_id, func.count(ExerciseResult.id).label("n"),
+                     func.avg(ExerciseResult.dtw_score).label("mean"),
+                     func.min(ExerciseResult.dtw_score).label("best"),
+                     func.max(ExerciseResult.ended_at).label("last"))
+              .where(ExerciseResult.participant_id == person.id)
+              .group_by(ExerciseResult.session_id).subquery())
+    rows = db.execute(select(GameSession, scores.c.n, scores.c.mean, scores.c.best, scores.c.last)
+                      .outerjoin(scores, scores.c.session_id == GameSession.id)
+                      .where(GameSession.id.in_(played))
+                      .order_by(GameSession.created_at.desc(), GameSession.id.desc())
+                      .offset(offset).limit(limit)).all()
+    return ParticipantSessionPage(total=total, offset=offset, limit=limit, sessions=[
+        ParticipantSession(id=s.id, game=s.game, template=s.template, status=s.status, created_at=s.created_at,
+                           ended_at=s.ended_at, exercises=n or 0, mean_dtw=mean, best_dtw=best, last_result_at=last)
+        for s, n, mean, best, last in rows])

@@ -1,0 +1,79 @@
+"""What every dashboard page has: the signed-in person (from the API), their API client, the
+language and the templates; and the `page` decorator that turns a sign-out or an API refusal into
+the right page (sign-in again, "not found", "not allowed") instead of an error."""
+
+import functools
+import inspect
+from collections.abc import Awaitable, Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from fastapi import Request
+from fastapi.responses import HTMLResponse, RedirectResponse, Response
+from jinja2 import Environment, FileSystemLoader, select_autoescape
+
+from server.dashboard.api_client import ApiClient, ApiError, SignedOut
+from server.dashboard.i18n import error_text, language, translator
+
+TOKEN_COOKIE = "taiso_dashboard"
+PREFIX = "/dashboard"
+templates = Environment(loader=FileSystemLoader(Path(__file__).parent / "templates"),
+                        autoescape=select_autoescape(default=True, default_for_string=True))
+
+
+@dataclass
+class Page:
+    request: Request
+    api: ApiClient
+    me: dict
+    lang: str
+    t: Callable[..., str]
+
+    @property
+    def is_admin(self) -> bool:
+        return self.me["role"] == "admin"
+
+    def render(self, name: str, status: int = 200, **values: Any) -> HTMLResponse:
+        return render(self.request, name, status=status, me=self.me, **values)
+
+
+def render(request: Request, name: str, status: int = 200, **values: Any) -> HTMLResponse:
+    lang = language(request)
+    body = templates.get_template(name).render(t=translator(lang), lang=lang, prefix=PREFIX,
+                                               path=request.url.path, **values)
+    return HTMLResponse(body, status_code=status, headers={"Cache-Control": "no-store"})
+
+
+def signed_out(request: Request, expired: bool) -> RedirectResponse:
+    response = RedirectResponse(f"{PREFIX}/sign-in" + ("?expired=1" if expired else ""), status_code=303)
+    response.delete_cookie(TOKEN_COOKIE, path=PREFIX)
+    return response
+
+
+def page(handler: Callable[..., Awaitable[Response]]) -> Callable[..., Awaitable[Response]]:
+    """Route handler taking a Page first; its other parameters stay FastAPI's path/query ones."""
+    params = list(inspect.signature(handler).parameters.values())[1:]
+
+    @functools.wraps(handler)
+    async def wrapped(request: Request, **kwargs: Any) -> Response:
+        token = request.cookies.get(TOKEN_COOKIE)
+        if not token:
+            return signed_out(request, expired=False)
+        lang = language(request)
+        t = translator(lang)
+        me: dict | None = None
+        async with ApiClient(request.app, str(request.base_url), token) as api:
+            try:
+                me = await api.get("/api/me")
+                return await handler(Page(request, api, me, lang, t), **kwargs)
+            except SignedOut:
+                return signed_out(request, expired=True)
+            except ApiError as exc:
+                status = exc.status if exc.status in (403, 404) else 400
+                return render(request, "problem.html", status=status, me=me,
+                              message=error_text(t, exc.code))
+
+    request_param = inspect.Parameter("request", inspect.Parameter.POSITIONAL_OR_KEYWORD, annotation=Request)
+    wrapped.__signature__ = inspect.Signature([request_param, *params])  # type: ignore[attr-defined]
+    return wrapped

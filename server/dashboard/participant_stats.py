@@ -1,0 +1,112 @@
+"""What a caregiver reads off a participant's results: attendance per week and per day, the trend
+of their DTW scores (each session's best repetition), and chart series small enough to draw fast.
+
+Input is the REST API's result list (`GET /api/participants/{id}/results`). A day counts as
+attended when at least one exercise ended on it (UTC dates). Lower DTW distance is better.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from dataclasses import dataclass
+from datetime import date, datetime, timedelta
+from statistics import fmean
+
+MAX_POINTS = 120  # per series; more are averaged per day, then per week, 2 weeks, …
+TREND_SESSIONS = 3  # the latest sessions compared with the ones before them
+TREND_CHANGE = 0.05  # a smaller relative change counts as steady
+
+
+@dataclass(frozen=True)
+class Result:
+    session_id: int
+    template: str
+    dtw_score: float
+    pose_accuracy: float | None
+    duration_s: float
+    frames: int
+    started_at: datetime
+    ended_at: datetime
+
+    @classmethod
+    def from_api(cls, row: dict) -> Result:
+        return cls(session_id=int(row["session_id"]), template=str(row["template"]),
+                   dtw_score=float(row["dtw_score"]),
+                   pose_accuracy=None if row["pose_accuracy"] is None else float(row["pose_accuracy"]),
+                   duration_s=float(row["duration_s"]), frames=int(row["frames"]),
+                   started_at=datetime.fromisoformat(row["started_at"]),
+                   ended_at=datetime.fromisoformat(row["ended_at"]))
+
+
+def attended_days(results: list[Result]) -> set[date]:
+    return {r.ended_at.date() for r in results}
+
+
+def week_start(day: date) -> date:
+    return day - timedelta(days=day.weekday())
+
+
+def weekly_attendance(results: list[Result], today: date, weeks: int = 8) -> list[tuple[date, int]]:
+    """(Monday, days attended that week) for the last `weeks` weeks, oldest first."""
+    days = attended_days(results)
+    this_week = week_start(today)
+    out = []
+    for back in range(weeks - 1, -1, -1):
+        monday = this_week - timedelta(weeks=back)
+        out.append((monday, sum(1 for d in days if monday <= d < monday + timedelta(days=7))))
+    return out
+
+
+def trend(results: list[Result]) -> str:
+    """'improving' | 'steady' | 'declining' | 'unknown': the best repetition of the latest sessions
+    against the sessions before them, per exercise relative to its own level (scales differ)."""
+    changes = []
+    for points in _session_bests(results).values():
+        bests = [v for _, v in points]
+        if len(bests) < 2 * TREND_SESSIONS:
+            continue
+        before = fmean(bests[-2 * TREND_SESSIONS:-TREND_SESSIONS])
+        latest = fmean(bests[-TREND_SESSIONS:])
+        if before > 0:
+            changes.append((latest - before) / before)
+    if not changes:
+        return "unknown"
+    change = fmean(changes)
+    if change <= -TREND_CHANGE:
+        return "improving"
+    if change >= TREND_CHANGE:
+        return "declining"
+    return "steady"
+
+
+def _session_bests(results: list[Result]) -> dict[str, list[tuple[datetime, float]]]:
+    """Per exercise template, each session's best (lowest) DTW at the session's last result,
+    oldest first. The best repetition, because a session's first one includes moving into the
+    start pose (docs/dashboard.md)."""
+    best: dict[tuple[str, int], tuple[datetime, float]] = {}
+    for r in results:
+        key = (r.template, r.session_id)
+        t, v = best.get(key, (r.ended_at, r.dtw_score))
+        best[key] = (max(t, r.ended_at), min(v, r.dtw_score))
+    per_template: dict[str, list[tuple[datetime, float]]] = defaultdict(list)
+    for (template, _), point in best.items():
+        per_template[template].append(point)
+    return {name: sorted(points) for name, points in sorted(per_template.items())}
+
+
+def dtw_series(results: list[Result]) -> dict[str, list[tuple[datetime, float]]]:
+    """Per exercise template, each session's best DTW over time; averaged per day (then per
+    week, …) beyond MAX_POINTS, so that a page with thousands of sessions stays fast."""
+    return {name: _thin(points) for name, points in _session_bests(results).items()}
+
+
+def _thin(points: list[tuple[datetime, float]]) -> list[tuple[datetime, float]]:
+    """Means over buckets of 1 day, then 1, 2, 4, … weeks, until at most MAX_POINTS remain."""
+    days = 1
+    while len(points) > MAX_POINTS:
+        groups: dict[int, list[tuple[datetime, float]]] = defaultdict(list)
+        for t, v in points:
+            groups[t.date().toordinal() // days].append((t, v))
+        points = [(g[len(g) // 2][0], fmean(v for _, v in g)) for _, g in sorted(groups.items())]
+        days = 7 if days == 1 else days * 2
+    return points

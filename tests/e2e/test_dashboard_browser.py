@@ -1,0 +1,159 @@
+"""The dashboard in a real headless Chromium (Debian's, via Playwright) on a tablet-sized screen:
+a caregiver on a server seeded with six weeks of replayed sessions reads the trend off the chart,
+the calendar and the CSV; staff create a session and watch a replayed phone connect. Every page
+is photographed into docs/screenshots/dashboard-*.png."""
+
+from __future__ import annotations
+
+import asyncio
+import csv
+import threading
+from collections.abc import Iterator
+from datetime import datetime
+from pathlib import Path
+
+import pytest
+from integration.dashboardkit import staff_id
+from integration.serverkit import Deployment, deploy, fresh_database
+
+from e2e.dashboard_browser import shot, sign_in, tablet, with_chromium
+from e2e.dashboard_seed import TEMPLATE, Seeded, seed_weeks, synth
+from server.realtime.phone_client import replay
+
+pytestmark = pytest.mark.e2e
+NAME = "Hana <i>Tanaka</i>"
+
+
+@pytest.fixture(scope="module")
+def seeded(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Deployment, Seeded, dict]]:
+    tmp = tmp_path_factory.mktemp("dashboard")
+    with fresh_database("sqlite", str(tmp)) as url:
+        dep = deploy(url)
+        try:
+            carl = staff_id(dep, "carl")
+            hana, newcomer = dep.ada.participant(NAME), dep.ada.participant("Kenji Sato")
+            for person in (hana, newcomer):
+                assert dep.ada.put(f"/api/staff/{carl}/participants/{person['id']}").status_code == 204
+            yield dep, seed_weeks(dep, hana, tmp), newcomer
+        finally:
+            dep.server.stop()
+
+
+def _slope(values: list[float]) -> float:
+    n = len(values)
+    mx, my = (n - 1) / 2, sum(values) / n
+    return sum((i - mx) * (v - my) for i, v in enumerate(values)) / sum((i - mx) ** 2 for i in range(n))
+
+
+def test_caregiver_reads_the_seeded_trend_and_exports_the_csv(seeded, tmp_path: Path) -> None:  # noqa: ANN001
+    with_chromium(lambda browser: _caregiver(browser, *seeded, tmp_path))
+
+
+def _caregiver(chromium, dep: Deployment, seed: Seeded, newcomer: dict, tmp_path: Path) -> None:  # noqa: ANN001
+    base = dep.server.http
+    page = tablet(chromium)
+    page.goto(f"{base}/dashboard/participants")
+    assert page.url.endswith("/dashboard/sign-in")
+    shot(page, "sign-in")
+    sign_in(page, base, "carl", "not the password")
+    assert "not right" in page.inner_text("#sign-in-message")
+    sign_in(page, base, "carl")
+    page.wait_for_url("**/dashboard/participants")
+
+    row = page.locator(f'li.person[data-participant="{seed.participant["id"]}"]')
+    assert row.locator("a.name").inner_text() == NAME  # the markup is text, not tags
+    assert row.locator(".trend").get_attribute("data-trend") == "improving"
+    weeks = [int(d) for d in row.locator(".weeks li").evaluate_all("els => els.map(e => e.dataset.days)")]
+    assert weeks[-seed.weeks:] == [2] * seed.weeks  # two sessions a week, every seeded week
+    shot(page, "participants")
+
+    row.locator("a.name").click()
+    page.wait_for_selector("#dtw-chart")
+    assert page.inner_text("#participant-name") == NAME
+    points = page.locator("#dtw-chart .point").evaluate_all(
+        "els => els.map(e => [e.dataset.time, Number(e.dataset.value)])")
+    results = dep.carl.get(f"/api/participants/{seed.participant['id']}/results").json()
+    best: dict[int, float] = {}
+    for r in results:
+        best[r["session_id"]] = min(best.get(r["session_id"], float("inf")), r["dtw_score"])
+    assert [round(v, 3) for _, v in points] == [round(best[s["id"]], 3) for s in seed.sessions]
+    values = [v for _, v in points]
+    assert _slope(values) < 0 and sum(values[:2]) > sum(values[-2:])  # the noise shrank week by week
+    times = [datetime.fromisoformat(t) for t, _ in points]
+    assert (times[-1] - times[0]).days >= 7 * (seed.weeks - 1)
+    assert page.locator("svg.calendar .day.attended").count() == len(seed.sessions)
+    assert page.locator("#sessions-table tbody tr").count() == 10
+    assert page.locator("#sessions-table tbody tr td:nth-child(2)").all_inner_texts() == ["Follow the exercise"] * 10
+    assert page.locator(".trend").first.get_attribute("data-trend") == "improving"
+    shot(page, "participant")
+
+    with page.expect_download() as download:
+        page.click("#csv-link")
+    path = tmp_path / "results.csv"
+    download.value.save_as(path)
+    with path.open(newline="", encoding="utf-8") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == len(results) and {r["template"] for r in rows} == {TEMPLATE}
+    assert [(int(r["session_id"]), float(r["dtw_score"])) for r in rows] == [
+        (r["session_id"], r["dtw_score"]) for r in results]
+
+    page.click("a.lang[lang=ja]")
+    page.wait_for_selector("html[lang=ja]")
+    assert "セッションごとの一番良い動きのスコア" in page.content()
+    assert page.locator(".trend").first.inner_text().endswith("良くなっています")
+    shot(page, "participant-ja")
+    page.click("a.lang[lang=en]")
+
+    page.goto(f"{base}/dashboard/participants/{newcomer['id']}")
+    assert page.is_visible("#no-results")
+    shot(page, "participant-no-results")
+    page.context.close()
+
+
+def test_staff_create_a_session_and_see_a_replayed_phone_connect(seeded, tmp_path: Path) -> None:  # noqa: ANN001
+    dep, _, newcomer = seeded
+    with_chromium(lambda browser: _staff(browser, dep, newcomer, tmp_path))
+
+
+def _staff(chromium, dep: Deployment, newcomer: dict, tmp_path: Path) -> None:  # noqa: ANN001
+    base = dep.server.http
+    page = tablet(chromium)
+    sign_in(page, base, "ada")
+    page.wait_for_url("**/dashboard/participants")
+    page.click("nav a[href='/dashboard/manage/participants']")
+    page.wait_for_selector("#participants-table")
+    shot(page, "manage-participants")
+    page.click("nav a[href='/dashboard/manage/caregivers']")
+    page.wait_for_selector("section.caregiver")
+    shot(page, "manage-caregivers")
+    page.click("nav a[href='/dashboard/sessions']")
+    page.wait_for_selector("#sessions-list")
+    shot(page, "sessions")
+    page.click("#new-session")
+    page.select_option("#template", TEMPLATE)
+    page.check(f'input[name=participant][value="{newcomer["id"]}"]')
+    shot(page, "session-new")
+    page.click("#start-session")
+    page.wait_for_selector("#live-status >> text=Live status is on.")
+    assert "#" not in page.url  # the display token left the address bar (kept for this tab)
+    code = page.locator(".join-code").get_attribute("data-code")
+    assert code and page.locator(".qr svg").count() == 1
+    box = page.locator("dl.live[data-slot='0']")
+    assert box.locator(".phone").inner_text() == "Not connected" or box.get_attribute("data-connected") is None
+
+    stream = synth(tmp_path / "phone.jsonl", noise_px=1.0, seed=7)
+    done: dict[str, object] = {}
+    phone = threading.Thread(target=lambda: done.update(report=asyncio.run(
+        replay(stream, f"{dep.server.ws}/ws/capture", code, speed=1.0))), daemon=True)
+    phone.start()
+    page.wait_for_selector("dl.live[data-slot='0'][data-connected='true']")
+    assert box.locator(".phone").inner_text() == "Connected"
+    page.wait_for_selector("dl.live[data-slot='0'][data-status='tracking']")
+    page.wait_for_function("() => parseInt(document.querySelector(\"dl.live[data-slot='0'] .rate\").textContent) > 0")
+    shot(page, "session-live")
+    phone.join(timeout=60)
+    assert done["report"].acked > 0
+    page.wait_for_selector("dl.live[data-slot='0'][data-connected='false']")
+    page.click("#end-session")
+    page.wait_for_selector("#live-status >> text=This session has ended.")
+    page.context.close()
