@@ -107,9 +107,6 @@ def _feedback(feed: CameraFeed, ref: FrameRef, ev: Any) -> Feedback:
                     keypoints=skeleton(getattr(ev, "keypoints", None)))
 
 
-FINAL_SNAPSHOT_S = 0.3
-
-
 class LiveSession:
     def __init__(self, hub: SessionHub, session_id: int, game: str, template: str | None,
                  seed: int, players: dict[int, PlayerInfo], options: dict | None = None) -> None:
@@ -457,9 +454,6 @@ class LiveSession:
             self.room_event("session_ended")
         await self._store()
         self._broadcast(final=True)
-        # Some clients (Godot's WebSocketPeer) drop messages still queued when the close frame
-        # arrives: give the final snapshot a moment to be read before closing.
-        await asyncio.sleep(FINAL_SNAPSHOT_S)
         final = ErrorMessage(code=error, message=message_for(error), fatal=True)
         conns = [f.conn for f in self.feeds.values() if f.conn] + list(self.displays)
         await asyncio.gather(*(c.close(code, final) for c in conns), return_exceptions=True)
