@@ -95,8 +95,8 @@ func _handle(text: String) -> void:
 	match message["type"]:
 		"subscribed":
 			_attempt = 0
+			subscribed.emit(message)  # first: the lobby needs the join codes it brings
 			_set_state("live")
-			subscribed.emit(message)
 		"snapshot":
 			if not message.get("players") is Array or not message.get("events", []) is Array:
 				ignored.emit("a snapshot without a list of players or events")
