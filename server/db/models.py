@@ -15,6 +15,7 @@ from sqlalchemy import (
     ForeignKey,
     Integer,
     String,
+    Text,
     UniqueConstraint,
 )
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
@@ -132,6 +133,8 @@ class ExerciseResult(Base):
     round: Mapped[int | None] = mapped_column(Integer, nullable=True)
     reaction_time_s: Mapped[float | None] = mapped_column(Float, nullable=True)
     quality: Mapped[float | None] = mapped_column(Float, nullable=True)
+    # Range of motion during the exercise, degrees: {"left": {"theta2": [min, max], ...}, "right": {...}}.
+    range_of_motion: Mapped[dict | None] = mapped_column(JSON, nullable=True)
 
 
 class SyncResult(Base):
@@ -159,4 +162,45 @@ class SessionSummary(Base):
     exercises: Mapped[int] = mapped_column(Integer)
     mean_dtw: Mapped[float | None] = mapped_column(Float, nullable=True)
     duration_s: Mapped[float] = mapped_column(Float)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+
+
+class CaregiverNote(Base):
+    """A caregiver's or staff member's dated note about a participant (read with the participant's rules)."""
+
+    __tablename__ = "caregiver_notes"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    participant_id: Mapped[int] = mapped_column(
+        ForeignKey("participants.id", ondelete="CASCADE"), index=True)
+    author_id: Mapped[int | None] = mapped_column(
+        ForeignKey("staff.id", ondelete="SET NULL"), nullable=True)
+    text: Mapped[str] = mapped_column(Text)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+
+
+class BocciaThrow(Base):
+    """One boccia throw: where the ball stopped relative to the jack (None: off the court)."""
+
+    __tablename__ = "boccia_throws"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    session_id: Mapped[int] = mapped_column(ForeignKey("sessions.id", ondelete="CASCADE"), index=True)
+    participant_id: Mapped[int] = mapped_column(
+        ForeignKey("participants.id", ondelete="CASCADE"), index=True)
+    end_no: Mapped[int] = mapped_column(Integer)
+    throw_no: Mapped[int] = mapped_column(Integer)
+    ball: Mapped[str] = mapped_column(String(20))
+    distance_m: Mapped[float | None] = mapped_column(Float, nullable=True)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+
+
+class BocciaEnd(Base):
+    """The score of one boccia end: who won it and by how many points (no winner: a tie)."""
+
+    __tablename__ = "boccia_ends"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    session_id: Mapped[int] = mapped_column(ForeignKey("sessions.id", ondelete="CASCADE"), index=True)
+    end_no: Mapped[int] = mapped_column(Integer)
+    winner_participant_id: Mapped[int | None] = mapped_column(
+        ForeignKey("participants.id", ondelete="CASCADE"), nullable=True)
+    points: Mapped[int] = mapped_column(Integer)
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
