@@ -1,7 +1,7 @@
-"""Read models the dashboard needs beyond the resource routers: the games a session can run, and
-the sessions one participant played in (paged in SQL, with their scores), for whoever may read
-that participant — a caregiver may not read a session staff ran, but may read that their
-participant played in it, and which game it was."""
+"""Read models the dashboard needs beyond the resource routers: the games a session can run and
+the settings each takes, and the sessions one participant played in (paged in SQL, with their
+scores), for whoever may read that participant — a caregiver may not read a session staff ran,
+but may read that their participant played in it, and which game it was."""
 
 from __future__ import annotations
 
@@ -14,6 +14,8 @@ from sqlalchemy import func, select
 
 from server.auth import DB, CurrentActor, readable_participant
 from server.db.models import ExerciseResult, GameSession, SessionPlayer
+from server.games.registry import ROOMS
+from server.games.rhythm import MAX_BPM, MIN_BPM
 
 router = APIRouter(prefix="/api", tags=["dashboard data"])
 
@@ -38,10 +40,35 @@ class ParticipantSessionPage(BaseModel):
     sessions: list[ParticipantSession]
 
 
+class GameOption(BaseModel):
+    name: str
+    default: float
+    minimum: float
+    maximum: float
+    integer: bool
+
+
+# The settings staff may choose when creating a session, with the ranges the games' `validate`
+# accepts (tests/integration/test_dashboard_data_api.py holds the two together).
+_RANGES = {"tempo_bpm": (MIN_BPM, MAX_BPM), "gates": (1, 200), "moles": (1, 100), "rounds": (1, 20)}
+_OFFERED = {"rhythm": ("tempo_bpm", "gates", "rounds"), "whack_a_mole": ("tempo_bpm", "moles", "rounds")}
+
+
 @router.get("/games", response_model=list[str])
 def games(request: Request, actor: CurrentActor) -> list[str]:
     """The games `POST /api/sessions` accepts."""
     return sorted(request.app.state.hub.games)
+
+
+@router.get("/game-options", response_model=dict[str, list[GameOption]])
+def game_options(actor: CurrentActor) -> dict[str, list[GameOption]]:
+    """Per game, the `options` of `POST /api/sessions` offered to staff: default and allowed range."""
+    out = {}
+    for game, names in _OFFERED.items():
+        defaults = ROOMS[game][1]()
+        out[game] = [GameOption(name=n, default=getattr(defaults, n), minimum=_RANGES[n][0], maximum=_RANGES[n][1],
+                                integer=isinstance(getattr(defaults, n), int)) for n in names]
+    return out
 
 
 @router.get("/participants/{participant_id}/sessions", response_model=ParticipantSessionPage)

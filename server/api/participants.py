@@ -1,12 +1,17 @@
-"""Participants, their results and their progress per exercise (caregivers: assigned only)."""
+"""Participants, their results, their progress per exercise and the notes staff keep about them
+(caregivers: assigned only)."""
 
 from __future__ import annotations
 
-from fastapi import APIRouter
+from typing import Annotated
+
+from fastapi import APIRouter, Query
 from sqlalchemy import select
 
 from server.api.schemas import (
     ExerciseProgress,
+    NoteIn,
+    NoteOut,
     ParticipantIn,
     ParticipantOut,
     ParticipantPatch,
@@ -15,7 +20,7 @@ from server.api.schemas import (
 )
 from server.auth import DB, AdminActor, CurrentActor, readable_participant, visible_participant_ids
 from server.db import results as results_db
-from server.db.models import Participant, utcnow
+from server.db.models import CaregiverNote, Participant, Staff, utcnow
 
 router = APIRouter(prefix="/api/participants", tags=["participants"])
 
@@ -76,5 +81,33 @@ def participant_progress(participant_id: int, actor: CurrentActor,
             latest_dtw=rows[-1].dtw_score,
             points=[ProgressPoint(session_id=r.session_id, ended_at=r.ended_at,
                                   dtw_score=r.dtw_score, pose_accuracy=r.pose_accuracy,
-                                  duration_s=r.duration_s) for r in rows]))
+                                  duration_s=r.duration_s, range_of_motion=r.range_of_motion) for r in rows]))
     return out
+
+
+def _note_out(note: CaregiverNote, author: Staff | None) -> NoteOut:
+    return NoteOut(id=note.id, participant_id=note.participant_id, author_id=note.author_id,
+                   author_name=author.display_name if author else None, text=note.text, created_at=note.created_at)
+
+
+@router.get("/{participant_id}/notes", response_model=list[NoteOut])
+def notes(participant_id: int, actor: CurrentActor, db: DB,
+          offset: Annotated[int, Query(ge=0)] = 0,
+          limit: Annotated[int, Query(ge=1, le=100)] = 20) -> list[NoteOut]:
+    """Notes about the participant, newest first; readable by whoever may read the participant."""
+    person = readable_participant(db, actor, participant_id)
+    rows = db.execute(select(CaregiverNote, Staff).outerjoin(Staff, Staff.id == CaregiverNote.author_id)
+                      .where(CaregiverNote.participant_id == person.id)
+                      .order_by(CaregiverNote.created_at.desc(), CaregiverNote.id.desc())
+                      .offset(offset).limit(limit)).all()
+    return [_note_out(note, author) for note, author in rows]
+
+
+@router.post("/{participant_id}/notes", response_model=NoteOut, status_code=201)
+def add_note(participant_id: int, body: NoteIn, actor: CurrentActor, db: DB) -> NoteOut:
+    """A dated note by the signed-in staff member; the text is stored as written (shown escaped)."""
+    person = readable_participant(db, actor, participant_id)
+    note = CaregiverNote(participant_id=person.id, author_id=actor.staff.id, text=body.text)
+    db.add(note)
+    db.commit()
+    return _note_out(note, actor.staff)

@@ -17,6 +17,17 @@ def _printable(value: str) -> str:
     return value
 
 
+def _note_text(value: str) -> str:
+    """A note keeps its line breaks (as \\n, whatever the browser sent) and tabs; other control
+    characters and blank notes are refused."""
+    value = value.replace("\r\n", "\n").replace("\r", "\n").strip()
+    if not value:
+        raise ValueError("must not be blank")
+    if any((ord(c) < 32 and c not in "\n\t") or ord(c) == 127 for c in value):
+        raise ValueError("must not contain control characters")
+    return value
+
+
 Name = Annotated[str, Field(min_length=1, max_length=200), AfterValidator(_printable)]
 Role = Literal["admin", "caregiver"]
 
@@ -97,6 +108,7 @@ class SessionOut(BaseModel):
     game: str
     template: str | None
     seed: int
+    options: dict[str, Any] | None = None
     status: str
     created_at: datetime
     ended_at: datetime | None
@@ -106,6 +118,23 @@ class SessionOut(BaseModel):
 
 class SessionCreated(SessionOut):
     display_token: str = Field(description="shown once; the display subscribes with it")
+
+
+Bounds = Annotated[list[float], Field(min_length=2, max_length=2)]
+
+
+class ArmRange(BaseModel):
+    """[min, max] in degrees of each angle over an exercise (5th / 95th percentile); None when the
+    angle was tracked in too few frames."""
+
+    theta2: Bounds | None = None
+    theta3: Bounds | None = None
+    theta4: Bounds | None = None
+
+
+class RangeOfMotion(BaseModel):
+    left: ArmRange
+    right: ArmRange
 
 
 class ResultOut(_Out):
@@ -119,6 +148,7 @@ class ResultOut(_Out):
     frames: int
     started_at: datetime
     ended_at: datetime
+    range_of_motion: RangeOfMotion | None = None
 
 
 class ProgressPoint(BaseModel):
@@ -127,6 +157,7 @@ class ProgressPoint(BaseModel):
     dtw_score: float
     pose_accuracy: float | None
     duration_s: float
+    range_of_motion: RangeOfMotion | None = None
 
 
 class ExerciseProgress(BaseModel):
@@ -135,6 +166,22 @@ class ExerciseProgress(BaseModel):
     best_dtw: float
     latest_dtw: float
     points: list[ProgressPoint]
+
+
+NoteText = Annotated[str, Field(min_length=1, max_length=2000), AfterValidator(_note_text)]
+
+
+class NoteIn(_In):
+    text: NoteText
+
+
+class NoteOut(_Out):
+    id: int
+    participant_id: int
+    author_id: int | None
+    author_name: str | None = Field(description="the author's display name; None once the account is gone")
+    text: str
+    created_at: datetime
 
 
 class SummaryOut(_Out):

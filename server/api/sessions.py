@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, HTTPException, Request
-from sqlalchemy import select
-from sqlalchemy.orm import Session
+from typing import Annotated
+
+from fastapi import APIRouter, HTTPException, Query, Request, Response
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session, selectinload
 
 from server.api.schemas import (
     PlayerOut,
@@ -17,12 +19,13 @@ from server.api.schemas import (
 from server.auth import DB, Actor, CurrentActor, not_found, readable_participant
 from server.db import results as results_db
 from server.db import sessions as sessions_db
-from server.db.models import GameSession, SessionSummary
+from server.db.models import GameSession, SessionPlayer, SessionSummary
 from server.games.engine import GameConfigError
 from server.games.registry import ROOMS, make_room
 from server.realtime.estimation_link import exercise_templates
 
 router = APIRouter(prefix="/api/sessions", tags=["sessions"])
+MAX_PAGE = 100  # sessions per page of GET /api/sessions
 
 
 def _bad_request(code: str, message: str) -> HTTPException:
@@ -34,7 +37,7 @@ def _out(request: Request, row: GameSession) -> dict:
     base = str(request.base_url)
     ws_base = "ws" + base[len("http"):] if base.startswith("http") else base
     return dict(
-        id=row.id, game=row.game, template=row.template, seed=row.seed, status=row.status,
+        id=row.id, game=row.game, template=row.template, seed=row.seed, options=row.options, status=row.status,
         created_at=row.created_at, ended_at=row.ended_at, display_url=f"{ws_base}ws/display",
         players=[PlayerOut(slot=p.slot, participant_id=p.participant_id,
                            display_name=p.participant.display_name, join_code=p.join_code,
@@ -83,13 +86,23 @@ def create(body: SessionIn, request: Request, actor: CurrentActor,
 
 
 @router.get("", response_model=list[SessionOut])
-def list_sessions(request: Request, actor: CurrentActor,
-                  db: DB) -> list[dict]:
-    query = select(GameSession.id).where(GameSession.centre_id == actor.centre_id)
+def list_sessions(request: Request, response: Response, actor: CurrentActor, db: DB,
+                  offset: Annotated[int, Query(ge=0)] = 0,
+                  limit: Annotated[int, Query(ge=1, le=MAX_PAGE)] = 50) -> list[dict]:
+    """One page of the sessions one may see, newest first (two queries whatever the page size).
+    `X-Total-Count` has the number of all of them; `Link: <...>; rel="next"` the next page's URL."""
+    visible = GameSession.centre_id == actor.centre_id
     if not actor.is_admin:
-        query = query.where(GameSession.created_by == actor.staff.id)
-    return [_out(request, _own_session(db, actor, sid))
-            for sid in db.scalars(query.order_by(GameSession.id))]
+        visible = visible & (GameSession.created_by == actor.staff.id)
+    total = db.scalar(select(func.count(GameSession.id)).where(visible)) or 0
+    rows = db.scalars(select(GameSession).where(visible)
+                      .options(selectinload(GameSession.players).selectinload(SessionPlayer.participant))
+                      .order_by(GameSession.id.desc()).offset(offset).limit(limit))
+    response.headers["X-Total-Count"] = str(total)
+    if offset + limit < total:
+        following = request.url.include_query_params(offset=offset + limit, limit=limit)
+        response.headers["Link"] = f'<{following}>; rel="next"'
+    return [_out(request, row) for row in rows]
 
 
 @router.get("/{session_id}", response_model=SessionOut)

@@ -2,7 +2,8 @@
 person's token, so that every access rule is the API's own (server/auth.py) and none is repeated.
 
 Requests go through httpx's ASGI transport to the same FastAPI app, with the browser's base URL,
-so links the API builds (join and display URLs) point where the browser can reach them.
+so links the API builds (join and display URLs) point where the browser can reach them, and with
+the browser's address, so the API's sign-in limit counts each tablet as itself.
 """
 
 from __future__ import annotations
@@ -18,11 +19,11 @@ class SignedOut(Exception):
 
 
 class ApiError(Exception):
-    """An API refusal other than 401 (404 for rows one may not see, 403, 409, 422)."""
+    """An API refusal other than 401 (404 for rows one may not see, 403, 409, 422, 429)."""
 
-    def __init__(self, status: int, code: str, message: str):
+    def __init__(self, status: int, code: str, message: str, retry_after: str | None = None):
         super().__init__(message)
-        self.status, self.code, self.message = status, code, message
+        self.status, self.code, self.message, self.retry_after = status, code, message, retry_after
 
 
 def _error(response: httpx.Response) -> ApiError:
@@ -33,15 +34,15 @@ def _error(response: httpx.Response) -> ApiError:
     if not isinstance(detail, dict):
         detail = {}
     return ApiError(response.status_code, str(detail.get("code", "unexpected")),
-                    str(detail.get("message", response.text[:200])))
+                    str(detail.get("message", response.text[:200])), response.headers.get("retry-after"))
 
 
 class ApiClient:
     """One request's view of the API, acting for the token's owner."""
 
-    def __init__(self, app: FastAPI, base_url: str, token: str | None = None):
+    def __init__(self, app: FastAPI, base_url: str, token: str | None = None, client_address: str = "unknown"):
         headers = {"Authorization": f"Bearer {token}"} if token else {}
-        self._client = httpx.AsyncClient(transport=httpx.ASGITransport(app=app),
+        self._client = httpx.AsyncClient(transport=httpx.ASGITransport(app=app, client=(client_address, 0)),
                                          base_url=base_url.rstrip("/"), headers=headers)
 
     async def __aenter__(self) -> ApiClient:
@@ -50,13 +51,22 @@ class ApiClient:
     async def __aexit__(self, *exc: object) -> None:
         await self._client.aclose()
 
-    async def call(self, method: str, path: str, **kw: Any) -> Any:
+    async def _send(self, method: str, path: str, **kw: Any) -> httpx.Response:
         response = await self._client.request(method, path, **kw)
         if response.status_code == 401:
             raise SignedOut()
         if response.status_code >= 400:
             raise _error(response)
+        return response
+
+    async def call(self, method: str, path: str, **kw: Any) -> Any:
+        response = await self._send(method, path, **kw)
         return None if response.status_code == 204 else response.json()
+
+    async def page(self, path: str, **kw: Any) -> tuple[list, int]:
+        """One page of a paged list and the total its `X-Total-Count` header gives."""
+        response = await self._send("GET", path, **kw)
+        return response.json(), int(response.headers.get("x-total-count", "0"))
 
     async def get(self, path: str, **kw: Any) -> Any:
         return await self.call("GET", path, **kw)

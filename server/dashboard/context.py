@@ -38,11 +38,12 @@ class Page:
         return render(self.request, name, status=status, me=self.me, **values)
 
 
-def render(request: Request, name: str, status: int = 200, **values: Any) -> HTMLResponse:
+def render(request: Request, name: str, status: int = 200, headers: dict[str, str] | None = None,
+           **values: Any) -> HTMLResponse:
     lang = language(request)
     body = templates.get_template(name).render(t=translator(lang), lang=lang, prefix=PREFIX,
                                                path=request.url.path, **values)
-    return HTMLResponse(body, status_code=status, headers={"Cache-Control": "no-store"})
+    return HTMLResponse(body, status_code=status, headers={"Cache-Control": "no-store", **(headers or {})})
 
 
 def signed_out(request: Request, expired: bool) -> RedirectResponse:
@@ -63,7 +64,8 @@ def page(handler: Callable[..., Awaitable[Response]]) -> Callable[..., Awaitable
         lang = language(request)
         t = translator(lang)
         me: dict | None = None
-        async with ApiClient(request.app, str(request.base_url), token) as api:
+        address = request.client.host if request.client else "unknown"
+        async with ApiClient(request.app, str(request.base_url), token, client_address=address) as api:
             try:
                 me = await api.get("/api/me")
                 return await handler(Page(request, api, me, lang, t), **kwargs)

@@ -1,5 +1,6 @@
 """What a caregiver reads off a participant's results: attendance per week and per day, the trend
-of their DTW scores (each session's best repetition), and chart series small enough to draw fast.
+of their DTW scores (each session's best repetition), the range of motion of each arm's θ2–θ4 per
+session, and chart series small enough to draw fast.
 
 Input is the REST API's result list (`GET /api/participants/{id}/results`). A day counts as
 attended when at least one exercise ended on it (UTC dates). Lower DTW distance is better.
@@ -12,6 +13,8 @@ from dataclasses import dataclass
 from datetime import date, datetime, timedelta
 from statistics import fmean
 
+ARMS = ("left", "right")
+ANGLES = ("theta2", "theta3", "theta4")
 MAX_POINTS = 120  # per series; more are averaged per day, then per week, 2 weeks, …
 TREND_SESSIONS = 3  # the latest sessions compared with the ones before them
 TREND_CHANGE = 0.05  # a smaller relative change counts as steady
@@ -27,6 +30,7 @@ class Result:
     frames: int
     started_at: datetime
     ended_at: datetime
+    range_of_motion: dict | None = None  # {"left": {"theta2": [lo, hi] | None, ...}, "right": ...}, degrees
 
     @classmethod
     def from_api(cls, row: dict) -> Result:
@@ -35,7 +39,8 @@ class Result:
                    pose_accuracy=None if row["pose_accuracy"] is None else float(row["pose_accuracy"]),
                    duration_s=float(row["duration_s"]), frames=int(row["frames"]),
                    started_at=datetime.fromisoformat(row["started_at"]),
-                   ended_at=datetime.fromisoformat(row["ended_at"]))
+                   ended_at=datetime.fromisoformat(row["ended_at"]),
+                   range_of_motion=row.get("range_of_motion"))
 
 
 def attended_days(results: list[Result]) -> set[date]:
@@ -98,6 +103,52 @@ def dtw_series(results: list[Result]) -> dict[str, list[tuple[datetime, float]]]
     """Per exercise template, each session's best DTW over time; averaged per day (then per
     week, …) beyond MAX_POINTS, so that a page with thousands of sessions stays fast."""
     return {name: _thin(points) for name, points in _session_bests(results).items()}
+
+
+Bounds = tuple[float, float]
+
+
+def session_ranges(results: list[Result]) -> list[tuple[datetime, dict[str, dict[str, Bounds]]]]:
+    """Per session (oldest first, at its last result): each arm's angles' [min, max] in degrees.
+
+    A session's range of an angle is the widest among its exercises' best repetitions (one per
+    exercise template, lowest DTW, as in the DTW chart): the best repetition, because a session's
+    first one includes moving from the T-pose into the start pose; the widest over templates,
+    because each exercise moves other joints (an angle an exercise does not use hardly moves)."""
+    best: dict[tuple[int, str], Result] = {}
+    last: dict[int, datetime] = {}
+    for r in results:
+        last[r.session_id] = max(last.get(r.session_id, r.ended_at), r.ended_at)
+        if r.range_of_motion is None:
+            continue
+        key = (r.session_id, r.template)
+        if key not in best or r.dtw_score < best[key].dtw_score:
+            best[key] = r
+    ranges: dict[int, dict[str, dict[str, Bounds]]] = {}
+    for (session_id, _), r in sorted(best.items()):
+        arms = ranges.setdefault(session_id, {arm: {} for arm in ARMS})
+        for arm in ARMS:
+            for angle in ANGLES:
+                bounds = ((r.range_of_motion or {}).get(arm) or {}).get(angle)
+                if bounds is None:
+                    continue
+                lo, hi = float(bounds[0]), float(bounds[1])
+                old = arms[arm].get(angle)
+                if old is None or hi - lo > old[1] - old[0]:
+                    arms[arm][angle] = (lo, hi)
+    return sorted(((last[s], arms) for s, arms in ranges.items()), key=lambda item: item[0])
+
+
+def range_series(ranges: list[tuple[datetime, dict[str, dict[str, Bounds]]]],
+                 arm: str) -> dict[str, list[tuple[datetime, float]]]:
+    """Per angle of one arm, each session's span (max − min, degrees) over time, thinned like
+    the DTW series; angles never measured are left out."""
+    out = {}
+    for angle in ANGLES:
+        points = [(t, arms[arm][angle][1] - arms[arm][angle][0]) for t, arms in ranges if angle in arms[arm]]
+        if points:
+            out[angle] = _thin(points)
+    return out
 
 
 def _thin(points: list[tuple[datetime, float]]) -> list[tuple[datetime, float]]:

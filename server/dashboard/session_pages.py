@@ -1,11 +1,13 @@
-"""Staff pages to run a session: the list, a form (game, exercise, players), and the run page with
-each player's join code and QR code, the display link and the live status of phones and players.
+"""Staff pages to run a session: the list (paged by the API), a form (game, exercise, players, the
+game's settings such as tempo, with their ranges), and the run page with each player's join code
+and QR code, the display link and the live status of phones and players.
 
 The live status comes from the display WebSocket (docs/protocol.md) with the session's display
 token; the token is shown once, at creation, so it travels in the run page's URL fragment (never
 sent to the server, kept by the browser for reloads of that tab).
 """
 
+import math
 from urllib.parse import quote
 
 import segno
@@ -15,9 +17,13 @@ from markupsafe import Markup
 
 from server.dashboard.api_client import ApiError
 from server.dashboard.context import PREFIX, Page, page
+from server.dashboard.i18n import error_text
 
 router = APIRouter(prefix=PREFIX, include_in_schema=False)
 SESSIONS_PER_PAGE = 20
+# A game's refusal of a setting (server/games, `GameConfigError.code`) -> the setting it is about.
+OPTION_OF_ERROR = {"game.error.tempo": "tempo_bpm", "game.error.gates": "gates", "game.error.moles": "moles",
+                   "game.error.rounds": "rounds"}
 
 
 def qr_svg(url: str) -> Markup:
@@ -28,18 +34,40 @@ def qr_svg(url: str) -> Markup:
 @router.get("/sessions")
 @page
 async def sessions(p: Page, page_no: int = 1) -> Response:
-    rows = sorted(await p.api.get("/api/sessions"), key=lambda s: s["id"], reverse=True)
-    pages = max(1, -(-len(rows) // SESSIONS_PER_PAGE))
-    page_no = min(max(1, page_no), pages)
-    shown = rows[(page_no - 1) * SESSIONS_PER_PAGE:page_no * SESSIONS_PER_PAGE]
+    page_no = max(1, page_no)
+    shown, total = await p.api.page("/api/sessions", params={"offset": (page_no - 1) * SESSIONS_PER_PAGE,
+                                                             "limit": SESSIONS_PER_PAGE})
+    pages = max(1, -(-total // SESSIONS_PER_PAGE))
+    if page_no > pages:  # past the end: show the last page
+        return RedirectResponse(f"{PREFIX}/sessions?page_no={pages}", status_code=303)
     return p.render("sessions.html", sessions=shown, page_no=page_no, pages=pages)
 
 
-async def _form(p: Page, status: int = 200, error: str | None = None) -> Response:
-    return p.render("session_new.html", status=status, error=error,
-                    games=await p.api.get("/api/games"),
+async def _form(p: Page, status: int = 200, error: str | None = None, option: dict | None = None,
+                chosen: dict | None = None) -> Response:
+    """The form; `error` a catalogue key (`error.CODE`: an API code), `option` the setting it is about."""
+    message = None
+    if error and option:
+        message = p.t(error, label=p.t(f"option.{option['name']}"), minimum=f"{option['minimum']:g}",
+                      maximum=f"{option['maximum']:g}")
+    elif error:
+        message = error_text(p.t, error.removeprefix("error.")) if error.startswith("error.") else p.t(error)
+    return p.render("session_new.html", status=status, error=message, chosen=chosen or {},
+                    games=await p.api.get("/api/games"), options=await p.api.get("/api/game-options"),
                     templates=await p.api.get("/api/templates"),
                     people=await p.api.get("/api/participants"))
+
+
+def _number(raw: str, integer: bool) -> float | int:
+    """A typed setting (a decimal comma accepted); ValueError unless finite, and whole for counts."""
+    value = float(raw.replace(",", "."))
+    if not math.isfinite(value):
+        raise ValueError(raw)
+    if integer:
+        if not value.is_integer():
+            raise ValueError(raw)
+        return int(value)
+    return value
 
 
 @router.get("/sessions/new")
@@ -56,17 +84,33 @@ async def create_session(p: Page) -> Response:
         chosen = [int(v) for v in form.getlist("participant")]
     except ValueError:
         chosen = []
+    game = str(form.get("game", "exercise"))
+    typed = {k: str(v).strip() for k, v in form.items() if k.startswith(f"{game}.") and str(v).strip()}
+    typed["game"] = game
     if not chosen:
-        return await _form(p, 422, "session.error.no_players")
-    body = {"game": str(form.get("game", "exercise")), "participants": chosen}
+        return await _form(p, 422, "session.error.no_players", chosen=typed)
+    body: dict = {"game": game, "participants": chosen}
     if form.get("template"):
         body["template"] = str(form["template"])
+    offered = {o["name"]: o for o in (await p.api.get("/api/game-options")).get(game, [])}
+    options = {}
+    for name, option in offered.items():
+        raw = typed.get(f"{game}.{name}")
+        if raw is None:
+            continue
+        try:
+            options[name] = _number(raw, option["integer"])
+        except ValueError:
+            return await _form(p, 422, "session.error.option", option, typed)
+    if options:
+        body["options"] = options
     try:
         created = await p.api.post("/api/sessions", json=body)
     except ApiError as exc:
         if exc.status != 422:
             raise
-        return await _form(p, 422, f"error.{exc.code}")
+        option = offered.get(OPTION_OF_ERROR.get(exc.code, ""))
+        return await _form(p, 422, "session.error.option" if option else f"error.{exc.code}", option, typed)
     return RedirectResponse(f"{PREFIX}/sessions/{created['id']}#display={quote(created['display_token'])}",
                             status_code=303)
 

@@ -8,7 +8,7 @@ from datetime import datetime
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
-from server.db.models import ExerciseResult, SessionSummary, SyncResult
+from server.db.models import BocciaEnd, BocciaThrow, ExerciseResult, SessionSummary, SyncResult
 
 
 @dataclass(frozen=True)
@@ -27,6 +27,8 @@ class ExerciseOutcome:
     round: int | None = None  # games only
     reaction_time_s: float | None = None
     quality: float | None = None
+    # degrees, {"left": {"theta2": [min, max], ...}, "right": ...} (server/estimation/range_of_motion.py)
+    range_of_motion: dict | None = None
 
 
 @dataclass(frozen=True)
@@ -44,8 +46,37 @@ class SyncOutcome:
     beat_locking_b: float | None
 
 
-def record_result(db: Session, outcome: ExerciseOutcome | SyncOutcome) -> int:
-    row = (SyncResult if isinstance(outcome, SyncOutcome) else ExerciseResult)(**outcome.__dict__)
+@dataclass(frozen=True)
+class BocciaThrowOutcome:
+    """One boccia ball where it stopped; becomes one `boccia_throws` row (distance None: dead)."""
+
+    session_id: int
+    participant_id: int
+    end_no: int
+    throw_no: int
+    ball: str
+    distance_m: float | None
+    created_at: datetime
+
+
+@dataclass(frozen=True)
+class BocciaEndOutcome:
+    """The score of one boccia end; becomes one `boccia_ends` row (no winner: nobody scored, or a tie)."""
+
+    session_id: int
+    end_no: int
+    winner_participant_id: int | None
+    points: int
+    created_at: datetime
+
+
+Outcome = ExerciseOutcome | SyncOutcome | BocciaThrowOutcome | BocciaEndOutcome
+_ROWS = {ExerciseOutcome: ExerciseResult, SyncOutcome: SyncResult, BocciaThrowOutcome: BocciaThrow,
+         BocciaEndOutcome: BocciaEnd}
+
+
+def record_result(db: Session, outcome: Outcome) -> int:
+    row = _ROWS[type(outcome)](**outcome.__dict__)
     db.add(row)
     db.commit()
     return row.id

@@ -20,6 +20,8 @@ import numpy as np
 
 from server.estimation.keypoints import JOINT, NUM_JOINTS
 from server.estimation.kinematics import T_POSE, both_arms
+from server.estimation.poses import REST_ANGLES
+from server.games.boccia_rules import ThrowParams
 from server.protocol.stream import (
     FORMAT_NAME,
     FORMAT_VERSION,
@@ -164,3 +166,51 @@ def tpose_lead_in(first: np.ndarray, hold_s: float = 2.0, move_s: float = 1.0, f
     n = int(round(move_s * fps))
     u = (0.5 - 0.5 * np.cos(np.pi * (np.arange(1, n + 1) / (n + 1))))[:, None, None]
     return np.concatenate([hold, T_POSE * (1 - u) + np.asarray(first) * u])
+
+
+def throw_swing(strength: float, aim_rad: float = 0.0, arm: str = "right", fps: float = 30.0,
+                back_rad: float = 0.6, forward_rad: float = 0.9, before_s: float = 0.5,
+                after_s: float = 0.8) -> np.ndarray:
+    """An underarm boccia throw (T, 2, 4) from rest and back to rest: the arm swings back (theta2
+    down, 0.8 s), then forward past the body with the peak angular velocity that
+    `throw_from_arm_angles` reads as `strength` (0..1), and over the first half of the forward
+    swing changes theta3 by `aim_rad` (+ = the player's left on either arm, as the rules read it)."""
+    p = ThrowParams()
+    peak = p.min_peak_rad_s + float(np.clip(strength, 0.0, 1.0)) * (p.max_peak_rad_s - p.min_peak_rad_s)
+    travel, h = back_rad + forward_rad, 1.0 / fps
+    # a cosine ease of `travel` over D s sampled every h peaks, in central differences centred on its
+    # middle, at travel * sin(pi h / D) / (2 h): choose D for that to be `peak`, the middle on a frame
+    swing_s = np.pi * h / np.arcsin(min(1.0, 2 * h * peak / travel))
+    middle = round((before_s + 0.8 + swing_s / 2) * fps) / fps
+    start = middle - swing_s / 2
+    a = 0 if arm == "left" else 1
+    out_to_side = 0.35 if a == 0 else -0.35  # the arm a little out, so either aim fits theta3's range
+
+    def ease(u: np.ndarray) -> np.ndarray:
+        return 0.5 - 0.5 * np.cos(np.pi * np.clip(u, 0.0, 1.0))
+
+    t = np.arange(int(round((start + swing_s + after_s) * fps)) + 1) / fps
+    out = np.repeat(REST_ANGLES[None], len(t), axis=0).astype(float)
+    back = ease((t - before_s) / (start - before_s))
+    home = 1.0 - ease((t - start - swing_s) / after_s)
+    out[:, a, 1] = (-back_rad * back + travel * ease((t - start) / swing_s)) * home
+    aim = aim_rad * ease(2 * (t - start) / swing_s)
+    out[:, a, 2] = REST_ANGLES[a, 2] + (out_to_side * back + aim) * home
+    return out
+
+
+def scaled_motion(angles: np.ndarray, scale: float) -> np.ndarray:
+    """The trajectory (T, 2, 4) with every angle's excursion from its first posture times `scale`:
+    the same exercise done with a smaller (scale < 1) or wider range of motion."""
+    angles = np.asarray(angles, dtype=float)
+    return angles[0] + scale * (angles - angles[0])
+
+
+def throwing_trajectory(swings: list[tuple[float, float, str]], gap_s: float = 1.0, fps: float = 30.0) -> np.ndarray:
+    """A player who calibrates (T-pose lead-in), then makes each (strength, aim, arm) swing with
+    `gap_s` at rest between them: the input of a recorded boccia stream."""
+    rest = np.repeat(REST_ANGLES[None], int(round(gap_s * fps)), axis=0)
+    parts = [tpose_lead_in(REST_ANGLES, fps=fps), rest]
+    for strength, aim, arm in swings:
+        parts += [throw_swing(strength, aim, arm, fps), rest]
+    return np.concatenate(parts)

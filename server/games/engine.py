@@ -81,6 +81,7 @@ class GameOutcome:
     frames: int
     started_at: float
     ended_at: float
+    range_of_motion: dict | None = None  # degrees, from the scored slice
 
 
 @dataclass
@@ -563,7 +564,8 @@ class GameRoom:
         started, ended = samples[0].t, samples[-1].t
         outcome = GameOutcome(seat.slot, seat.info.participant_id, job.round, job.template,
                               result.dtw_score, result.pose_accuracy, job.reaction_time_s,
-                              result.quality, ended - started, result.frames, started, ended)
+                              result.quality, ended - started, result.frames, started, ended,
+                              result.range_of_motion)
         self._outcomes.append(outcome)
         seat.exercises_done += 1
         self.emit("exercise_result", seat.slot, template=job.template, round=job.round,

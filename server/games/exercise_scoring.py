@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from server.estimation.dtw import dtw
+from server.estimation.range_of_motion import range_of_motion
 from server.estimation.templates import load_template
 
 QUALITY_SCALE = 0.8  # radians of mean cost per frame at which quality reaches 0
@@ -31,6 +32,7 @@ class ExerciseScore:
     quality: float
     pose_accuracy: float | None
     frames: int
+    range_of_motion: dict | None = None  # degrees, server/estimation/range_of_motion.py
 
 
 def template_part(name: str, until_s: float) -> np.ndarray:
@@ -52,4 +54,4 @@ def score_movement(samples: list[Sample], template: str, until_s: float,
     lo, hi = pose_window
     inside = [s.pose == template for s in samples if lo <= s.t <= hi]
     accuracy = sum(inside) / len(inside) if inside else None
-    return ExerciseScore(distance, quality, accuracy, len(samples))
+    return ExerciseScore(distance, quality, accuracy, len(samples), range_of_motion(s.angles for s in samples))

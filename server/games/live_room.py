@@ -102,7 +102,8 @@ class LiveGameRoom:
             dtw_score=o.dtw_score, pose_accuracy=o.pose_accuracy, duration_s=o.duration_s,
             frames=o.frames, started_at=self.epoch + timedelta(seconds=o.started_at - origin),
             ended_at=self.epoch + timedelta(seconds=o.ended_at - origin),
-            round=o.round, reaction_time_s=o.reaction_time_s, quality=o.quality)
+            round=o.round, reaction_time_s=o.reaction_time_s, quality=o.quality,
+            range_of_motion=o.range_of_motion)
 
     def _sync(self, data: dict[str, Any]) -> SyncOutcome:
         a, b = (self.room.seats[slot].info.participant_id for slot in data["players"])

@@ -21,6 +21,7 @@ from server.db.models import utcnow
 from server.db.results import ExerciseOutcome
 from server.estimation.dtw import dtw
 from server.estimation.poses import classify
+from server.estimation.range_of_motion import range_of_motion
 from server.estimation.templates import Template
 from server.protocol.messages import FrameRef, PlayerState, Skeleton, skeleton
 from server.realtime.room import PlayerInfo, PoseInput, RoomOutput
@@ -136,7 +137,7 @@ class ExerciseRoom:
             session_id=self.session_id, participant_id=player.info.participant_id,
             template=self.template.name, dtw_score=score, pose_accuracy=accuracy,
             duration_s=duration, frames=frames, started_at=player.started_at,
-            ended_at=utcnow()))
+            ended_at=utcnow(), range_of_motion=range_of_motion(player.trajectory)))
         self._emit("exercise_result", player.info.slot, template=self.template.name,
                    dtw_score=score, pose_accuracy=accuracy, frames=frames, duration_s=duration)
         player.started_at = player.t_first = player.t_last = None

@@ -1,6 +1,7 @@
 """The dashboard in a real headless Chromium (Debian's, via Playwright) on a tablet-sized screen:
-a caregiver on a server seeded with six weeks of replayed sessions reads the trend off the chart,
-the calendar and the CSV; staff create a session and watch a replayed phone connect. Every page
+a caregiver on a server seeded with six weeks of replayed sessions reads the trends off the DTW
+and range-of-motion charts, the calendar and the CSV, and adds a note; staff create a rhythm
+session with its tempo and an exercise session, and watch a replayed phone connect. Every page
 is photographed into docs/screenshots/dashboard-*.png."""
 
 from __future__ import annotations
@@ -18,10 +19,14 @@ from integration.serverkit import Deployment, deploy, fresh_database
 
 from e2e.dashboard_browser import shot, sign_in, tablet, with_chromium
 from e2e.dashboard_seed import TEMPLATE, Seeded, seed_weeks, synth
+from server.estimation.range_of_motion import range_of_motion
+from server.estimation.synthetic import scaled_motion
+from server.estimation.templates import load_template
 from server.realtime.phone_client import replay
 
 pytestmark = pytest.mark.e2e
 NAME = "Hana <i>Tanaka</i>"
+NOTE = "Knee <b>sore</b> today & tired;\nkeep the arms low."
 
 
 @pytest.fixture(scope="module")
@@ -43,6 +48,25 @@ def _slope(values: list[float]) -> float:
     n = len(values)
     mx, my = (n - 1) / 2, sum(values) / n
     return sum((i - mx) * (v - my) for i, v in enumerate(values)) / sum((i - mx) ** 2 for i in range(n))
+
+
+def _expected_theta3_spans(results: list[dict], arm: str) -> list[float]:
+    """Each session's θ3 span (max − min) of its best repetition, oldest session first."""
+    best: dict[int, dict] = {}
+    for r in results:
+        old = best.get(r["session_id"])
+        if r["range_of_motion"] and (old is None or r["dtw_score"] < old["dtw_score"]):
+            best[r["session_id"]] = r
+    spans = []
+    for session_id in sorted(best, key=lambda s: max(x["ended_at"] for x in results if x["session_id"] == s)):
+        lo, hi = best[session_id]["range_of_motion"][arm]["theta3"]
+        spans.append(hi - lo)
+    return spans
+
+
+def _true_theta3_span(arm: str, scale: float) -> float:
+    lo, hi = range_of_motion(scaled_motion(load_template(TEMPLATE).angles, scale))[arm]["theta3"]
+    return hi - lo
 
 
 def test_caregiver_reads_the_seeded_trend_and_exports_the_csv(seeded, tmp_path: Path) -> None:  # noqa: ANN001
@@ -85,6 +109,33 @@ def _caregiver(chromium, dep: Deployment, seed: Seeded, newcomer: dict, tmp_path
     assert page.locator("#sessions-table tbody tr").count() == 10
     assert page.locator("#sessions-table tbody tr td:nth-child(2)").all_inner_texts() == ["Follow the exercise"] * 10
     assert page.locator(".trend").first.get_attribute("data-trend") == "improving"
+
+    # range of motion: θ3 (raising the arms sideways) widens week by week, as the streams were made
+    for arm in ("left", "right"):
+        spans = page.locator(f'#rom-{arm} .series[data-series="θ3 raise sideways"] .point').evaluate_all(
+            "els => els.map(e => Number(e.dataset.value))")
+        assert [round(v, 2) for v in spans] == [round(v, 2) for v in _expected_theta3_spans(results, arm)]
+        assert len(spans) == len(seed.sessions) and _slope(spans) > 0
+        assert sum(spans[-2:]) / 2 > sum(spans[:2]) / 2 + 20, spans  # degrees wider in the last week
+        # and close to the truth the streams were rendered from (the template's θ3 range, scaled)
+        truth = [_true_theta3_span(arm, s) for s in seed.motion_scale for _ in range(len(spans) // seed.weeks)]
+        assert all(abs(v - t) < 30 for v, t in zip(spans, truth, strict=True)), (spans, truth)
+        assert all(abs(v - t) < 10 for v, t in zip(spans[-2:], truth[-2:], strict=True)), (spans, truth)
+        assert page.locator(f"#rom-{arm} + ul.legend li").count() == 3  # θ2, θ3, θ4, each its own marker
+    assert page.locator("#rom-table tbody tr").count() == 10
+    page.click("#rom-table-box summary")
+    assert page.is_visible("#rom-table")
+    page.click("#rom-table-box summary")
+
+    # a note, written with markup: stored as text, shown as text
+    page.fill("#note-text", NOTE)
+    page.click("#add-note")
+    page.wait_for_selector("#notes-list li")
+    assert page.inner_text("#notes-list li .text") == NOTE
+    assert page.locator("#notes-list li .text b").count() == 0
+    assert dep.carl.get("/api/me").json()["display_name"] in page.inner_text("#notes-list li .meta")
+    assert [n["text"] for n in dep.carl.get(f"/api/participants/{seed.participant['id']}/notes").json()] == [NOTE]
+    page.goto(page.url.split("#")[0])
     shot(page, "participant")
 
     with page.expect_download() as download:
@@ -96,6 +147,10 @@ def _caregiver(chromium, dep: Deployment, seed: Seeded, newcomer: dict, tmp_path
     assert len(rows) == len(results) and {r["template"] for r in rows} == {TEMPLATE}
     assert [(int(r["session_id"]), float(r["dtw_score"])) for r in rows] == [
         (r["session_id"], r["dtw_score"]) for r in results]
+    for row, result in zip(rows, results, strict=True):
+        for arm in ("left", "right"):
+            lo, hi = result["range_of_motion"][arm]["theta3"]
+            assert (float(row[f"{arm}_theta3_min"]), float(row[f"{arm}_theta3_max"])) == (lo, hi)
 
     page.click("a.lang[lang=ja]")
     page.wait_for_selector("html[lang=ja]")
@@ -129,7 +184,30 @@ def _staff(chromium, dep: Deployment, newcomer: dict, tmp_path: Path) -> None:  
     page.click("nav a[href='/dashboard/sessions']")
     page.wait_for_selector("#sessions-list")
     shot(page, "sessions")
+
+    # a rhythm session at a slower tempo: the game's settings, with their ranges, only for that game
     page.click("#new-session")
+    page.wait_for_url("**/dashboard/sessions/new")
+    page.wait_for_load_state("load")  # the style sheet hides the other games' settings
+    assert not page.is_visible("#rhythm-tempo_bpm")
+    page.select_option("#game", "rhythm")
+    assert page.is_visible("#rhythm-tempo_bpm") and not page.is_visible("#whack_a_mole-moles")
+    assert page.inner_text("#rhythm-tempo_bpm-range") == "From 30 to 120 (standard: 60)"
+    page.fill("#rhythm-tempo_bpm", "50")
+    page.fill("#rhythm-rounds", "2")
+    page.check(f'input[name=participant][value="{newcomer["id"]}"]')
+    shot(page, "session-new-rhythm")
+    page.click("#start-session")
+    page.wait_for_selector("#session-options")
+    assert page.inner_text("#session-options") == "Tempo (beats per minute) 50, Rounds 2"
+    rhythm_id = int(page.url.rstrip("/").rsplit("/", 1)[1])
+    assert dep.ada.get(f"/api/sessions/{rhythm_id}").json()["options"] == {"tempo_bpm": 50.0, "rounds": 2}
+    page.click("#end-session")
+    page.wait_for_selector("#live-status >> text=This session has ended.")
+
+    page.click("nav a[href='/dashboard/sessions']")
+    page.click("#new-session")
+    assert page.input_value("#game") == "exercise"  # the plain exercise is the default
     page.select_option("#template", TEMPLATE)
     page.check(f'input[name=participant][value="{newcomer["id"]}"]')
     shot(page, "session-new")
@@ -156,4 +234,8 @@ def _staff(chromium, dep: Deployment, newcomer: dict, tmp_path: Path) -> None:  
     page.wait_for_selector("dl.live[data-slot='0'][data-connected='false']")
     page.click("#end-session")
     page.wait_for_selector("#live-status >> text=This session has ended.")
+    page.click(".tools button[type=submit]")  # sign out: the cookie goes, the token is revoked
+    page.wait_for_url("**/dashboard/sign-in")
+    page.goto(f"{base}/dashboard/sessions")
+    assert page.url.endswith("/dashboard/sign-in")
     page.context.close()

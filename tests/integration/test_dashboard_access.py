@@ -1,14 +1,18 @@
 """The dashboard's pages against a live server: each role sees only what the API lets it read
-(even by guessing URLs), CSV export, staff pages, escaping of names, language choice."""
+(even by guessing URLs), CSV export, notes, staff pages with game settings, escaping of names and
+notes, language choice."""
 
 from __future__ import annotations
 
 import csv
 import io
 import re
+from datetime import UTC, datetime, timedelta
 
 from integration.dashboardkit import dashboard, staff_id
 from integration.serverkit import Deployment
+from server.db.engine import make_engine, session_factory
+from server.db.results import ExerciseOutcome, record_result
 
 
 def _assign(dep: Deployment, name: str) -> dict:
@@ -75,10 +79,97 @@ def test_a_participant_without_results(deployment: Deployment) -> None:
     page = carl.get(f"/dashboard/participants/{person['id']}")
     assert page.status_code == 200
     assert 'id="no-results"' in page.text and 'id="dtw-chart"' not in page.text
-    assert 'data-trend="unknown"' in page.text
+    assert 'data-trend="unknown"' in page.text and 'id="rom-left"' not in page.text and 'id="no-notes"' in page.text
     rows = list(csv.reader(io.StringIO(carl.get(f"/dashboard/participants/{person['id']}/results.csv").text)))
     assert rows == [["session_id", "template", "started_at", "ended_at", "dtw_score", "pose_accuracy",
-                     "duration_s", "frames"]]
+                     "duration_s", "frames", *(f"{arm}_theta{k}_{b}" for arm in ("left", "right")
+                                               for k in (2, 3, 4) for b in ("min", "max"))]]
+
+
+def test_range_of_motion_chart_table_and_csv(deployment: Deployment) -> None:
+    person = _assign(deployment, "Ranged Rin")
+    session = deployment.ada.session([person["id"]], template="arms_up")
+    start = datetime(2026, 3, 2, 10, tzinfo=UTC)
+    with session_factory(make_engine(deployment.database_url))() as db:
+        for k, (hi, right_seen) in enumerate(((60.0, True), (90.0, False), (120.0, True))):
+            right = ({"theta2": [-1.0, 2.0], "theta3": [-hi, -5.0], "theta4": None} if right_seen
+                     else dict.fromkeys(("theta2", "theta3", "theta4")))
+            rom = {"left": {"theta2": [-2.0, 3.0], "theta3": [5.0, hi], "theta4": [1.0, 9.0]}, "right": right}
+            at = start + timedelta(days=7 * k)
+            record_result(db, ExerciseOutcome(session_id=session["id"], participant_id=person["id"],
+                                              template="arms_up", dtw_score=80.0 - k, pose_accuracy=0.9,
+                                              duration_s=3.0, frames=90, started_at=at, ended_at=at,
+                                              range_of_motion=rom))
+    # one session, so one point per angle: the widest of its exercises' best repetitions (here: the last, DTW 78)
+    page = dashboard(deployment.server.http, "carl").get(f"/dashboard/participants/{person['id']}").text
+    assert 'id="rom-left"' in page and 'id="rom-right"' in page
+    left = re.search(r'<svg id="rom-left".*?</svg>', page, re.S).group(0)
+    assert re.findall(r'data-series="([^"]+)"', left) == ["θ2 swing forward", "θ3 raise sideways", "θ4 bend the elbow"]
+    assert re.findall(r'data-value="([\d.]+)"', left) == ["5.0000", "115.0000", "8.0000"]
+    assert "5° to 120° (115°)" in page  # the table, the charts' text alternative
+    rows = list(csv.DictReader(io.StringIO(dashboard(deployment.server.http, "carl").get(
+        f"/dashboard/participants/{person['id']}/results.csv").text)))
+    assert [r["left_theta3_max"] for r in rows] == ["60.0", "90.0", "120.0"]
+    assert [r["right_theta3_min"] for r in rows] == ["-60.0", "", "-120.0"] and rows[0]["right_theta4_min"] == ""
+
+
+def test_notes_on_the_participant_page(deployment: Deployment) -> None:
+    mine = _assign(deployment, "Noted Nana")
+    other = deployment.ada.participant("Unnoted Umi")
+    carl = dashboard(deployment.server.http, "carl")
+    text = '<img src=x onerror="alert(1)"> slept badly & tired\nsecond line'
+    r = carl.post(f"/dashboard/participants/{mine['id']}/notes", data={"text": text})
+    assert r.status_code == 303 and r.headers["location"] == f"/dashboard/participants/{mine['id']}#notes"
+    page = carl.get(f"/dashboard/participants/{mine['id']}").text
+    assert "<img src=x" not in page
+    assert "&lt;img src=x onerror=&#34;alert(1)&#34;&gt; slept badly &amp; tired\nsecond line" in page
+    blank = carl.post(f"/dashboard/participants/{mine['id']}/notes", data={"text": "   "})
+    assert blank.status_code == 422 and "Please write the note first." in blank.text
+    long = carl.post(f"/dashboard/participants/{mine['id']}/notes", data={"text": "y" * 2001})
+    assert long.status_code == 422 and "up to 2000 characters" in long.text and "y" * 2001 in long.text  # kept
+    assert len(deployment.carl.get(f"/api/participants/{mine['id']}/notes").json()) == 1
+    # not for someone else's participant, nor another centre's admin, nor without the sign-in cookie
+    assert carl.post(f"/dashboard/participants/{other['id']}/notes", data={"text": "hi"}).status_code == 404
+    bob = dashboard(deployment.server.http, "bob")
+    assert bob.post(f"/dashboard/participants/{mine['id']}/notes", data={"text": "hi"}).status_code == 404
+    cross_site = dashboard(deployment.server.http)  # a form on another site: SameSite=Strict sends no cookie
+    r = cross_site.post(f"/dashboard/participants/{mine['id']}/notes", data={"text": "forged"})
+    assert r.status_code == 303 and r.headers["location"] == "/dashboard/sign-in"
+    assert [n["text"] for n in deployment.ada.get(f"/api/participants/{mine['id']}/notes").json()] == [text]
+    ja = dashboard(deployment.server.http, "carl", lang="ja")
+    assert "メモを書いてから保存してください。" in ja.post(f"/dashboard/participants/{mine['id']}/notes",
+                                                          data={"text": ""}).text
+
+
+def test_game_settings_in_the_session_form(deployment: Deployment) -> None:
+    person = _assign(deployment, "Tempo Taro")
+    ada = dashboard(deployment.server.http, "ada")
+    form = ada.get("/dashboard/sessions/new").text
+    assert 'name="rhythm.tempo_bpm"' in form and 'min="30" max="120"' in form
+    assert "From 30 to 120 (standard: 60)" in form
+    assert 'name="whack_a_mole.moles"' in form and 'min="1" max="100"' in form
+    base = {"game": "rhythm", "participant": str(person["id"])}
+    r = ada.post("/dashboard/sessions", data={**base, "rhythm.tempo_bpm": "55", "rhythm.gates": "12",
+                                              "whack_a_mole.moles": "abc"})  # another game's field: not sent
+    assert r.status_code == 303
+    session_id = int(r.headers["location"].split("#")[0].rsplit("/", 1)[1])
+    assert deployment.ada.get(f"/api/sessions/{session_id}").json()["options"] == {"tempo_bpm": 55.0, "gates": 12}
+    assert "Tempo (beats per minute) 55, Gates per round 12" in ada.get(f"/dashboard/sessions/{session_id}").text
+    too_fast = ada.post("/dashboard/sessions", data={**base, "rhythm.tempo_bpm": "300"})
+    assert too_fast.status_code == 422
+    assert "Tempo (beats per minute): please enter a number from 30 to 120." in too_fast.text
+    assert 'value="300"' in too_fast.text and '<option value="rhythm" selected>' in too_fast.text  # kept
+    ja = dashboard(deployment.server.http, "ada", lang="ja")
+    text = ja.post("/dashboard/sessions", data={**base, "rhythm.rounds": "0"}).text
+    assert "ラウンド数：1 から 20 までの数を入力してください。" in text
+    nan = ada.post("/dashboard/sessions", data={**base, "rhythm.tempo_bpm": "nan"})
+    assert nan.status_code == 422 and "from 30 to 120" in nan.text
+    for bad in ({"rhythm.gates": "2.5"}, {"rhythm.gates": "many"}, {"rhythm.gates": "inf"}):
+        r = ada.post("/dashboard/sessions", data={**base, **bad})
+        assert r.status_code == 422 and "Gates per round: please enter a number from 1 to 200." in r.text
+    plain = ada.post("/dashboard/sessions", data={"game": "exercise", "template": "pose1",
+                                                  "participant": str(person["id"]), "rhythm.tempo_bpm": "50"})
+    assert plain.status_code == 303  # settings of a game not chosen are ignored
 
 
 def test_names_with_markup_are_escaped_everywhere(deployment: Deployment) -> None:

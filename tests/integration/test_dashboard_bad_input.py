@@ -1,5 +1,6 @@
-"""Bad input at the dashboard: wrong passwords (rate limit), expired or forged sign-ins, a
-participant with thousands of sessions (pagination, thinned charts, complete CSV)."""
+"""Bad input at the dashboard: wrong passwords (the API's rate limit, seen by the form), expired,
+forged or signed-out sign-ins, a participant with thousands of sessions (pagination, thinned
+charts, complete CSV), bad notes and bad game settings."""
 
 from __future__ import annotations
 
@@ -8,10 +9,12 @@ import io
 import re
 import time
 
+import httpx
+
 from integration.dashboardkit import bulk_sessions, dashboard, staff_id
 from integration.serverkit import PASSWORD, Deployment
+from server.api.sign_in_limit import SignInLimit
 from server.dashboard.participant_stats import MAX_POINTS
-from server.dashboard.sign_in_limit import SignInLimit
 
 
 def test_wrong_passwords_are_refused_then_rate_limited(deployment: Deployment) -> None:
@@ -22,21 +25,28 @@ def test_wrong_passwords_are_refused_then_rate_limited(deployment: Deployment) -
             r = client.post("/dashboard/sign-in", data={"username": "carl", "password": "wrong password"})
             assert r.status_code == 401 and "not right" in r.text and "taiso_dashboard" not in client.cookies
         r = client.post("/dashboard/sign-in", data={"username": "carl", "password": PASSWORD})
-        assert r.status_code == 429 and "wait one minute" in r.text
+        assert r.status_code == 429 and "wait one minute" in r.text and 1 <= int(r.headers["Retry-After"]) <= 60
         assert "taiso_dashboard" not in client.cookies
-        assert client.post("/dashboard/sign-in", data={"username": "", "password": ""}).status_code == 429
+        # one limiter: the API refuses the same name too (the form and the API share it)
+        api = httpx.post(f"{server.http}/api/auth/token", data={"username": "carl", "password": PASSWORD})
+        assert api.status_code == 429
     finally:
         server.stop()
 
 
-def test_limit_forgets_refusals_after_its_window() -> None:
-    now = [0.0]
-    limit = SignInLimit(failures=2, window_s=60.0, clock=lambda: now[0])
-    limit.failed("a")
-    limit.failed("a")
-    assert limit.blocked("a") and not limit.blocked("b")
-    now[0] = 61.0
-    assert not limit.blocked("a")
+def test_signing_out_revokes_the_token_behind_the_cookie(deployment: Deployment) -> None:
+    client = dashboard(deployment.server.http, "carl")
+    token = client.cookies["taiso_dashboard"]
+    bearer = {"Authorization": f"Bearer {token}"}
+    assert httpx.get(f"{deployment.server.http}/api/me", headers=bearer).status_code == 200
+    r = client.post("/dashboard/sign-out")
+    assert r.status_code == 303 and r.headers["location"] == "/dashboard/sign-in"
+    assert "taiso_dashboard" not in client.cookies
+    assert httpx.get(f"{deployment.server.http}/api/me", headers=bearer).status_code == 401
+    copied = dashboard(deployment.server.http)  # someone who kept a copy of the cookie
+    copied.cookies.set("taiso_dashboard", token, path="/dashboard")
+    assert copied.get("/dashboard/participants").headers["location"] == "/dashboard/sign-in?expired=1"
+    assert copied.post("/dashboard/sign-out").status_code == 303  # signing out twice is harmless
 
 
 def test_an_expired_sign_in_leads_back_to_the_sign_in_page(deployment: Deployment) -> None:
@@ -89,3 +99,10 @@ def test_thousands_of_sessions_are_paged_and_thinned(deployment: Deployment) -> 
     ada = dashboard(deployment.server.http, "ada")
     listing = ada.get("/dashboard/sessions").text
     assert len(re.findall(r'<td><a href="/dashboard/sessions/\d+">', listing)) == 20 and "Page 1 of" in listing
+    pages = int(re.search(r"Page 1 of (\d+)", listing).group(1))  # the API's total, paged by the API
+    assert pages >= count // 20
+    last_list = ada.get("/dashboard/sessions", params={"page_no": pages}).text
+    assert f"Page {pages} of {pages}" in last_list and '<td><a href="/dashboard/sessions/' in last_list
+    beyond = ada.get("/dashboard/sessions", params={"page_no": pages + 5})
+    assert beyond.status_code == 303 and beyond.headers["location"].endswith(f"?page_no={pages}")
+    assert 'id="no-rom"' in first  # these rows were written without ranges of motion: said, not drawn

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 import re
 from datetime import UTC, datetime, timedelta
 
@@ -9,7 +10,9 @@ import httpx
 import pytest
 from sqlalchemy import func, select
 
+from integration.dashboardkit import bulk_sessions
 from integration.serverkit import PASSWORD, Api, Deployment, admin_cli
+from server.api.sign_in_limit import SignInLimit
 from server.db.engine import make_engine, session_factory
 from server.db.models import Participant, Staff
 from server.db.results import ExerciseOutcome, record_result
@@ -184,3 +187,140 @@ def test_admin_cli_refuses_bad_bootstrap_input(deployment: Deployment) -> None:
     assert admin_cli(url, "create-user", "--centre", "Sunrise Centre", "--username", "shorty",
                      "--password-env", "NO_SUCH_VARIABLE") == 2  # empty password
     assert Api(deployment.server.http, "ada").get("/api/me").status_code == 200
+
+
+def _login_from(server: object, address: str, username: str, password: str) -> httpx.Response:
+    """POST /api/auth/token as if from `address` (the app in-process; the live server sees only 127.0.0.1)."""
+    async def go() -> httpx.Response:
+        transport = httpx.ASGITransport(app=server.app, client=(address, 50000))  # type: ignore[attr-defined]
+        async with httpx.AsyncClient(transport=transport, base_url="http://taiso.test") as client:
+            return await client.post("/api/auth/token", data={"username": username, "password": password})
+    return asyncio.run(go())
+
+
+def test_refused_sign_ins_are_limited_per_address_and_per_user_name(deployment: Deployment) -> None:
+    server = deployment.fresh_server()  # its own limiter
+    try:
+        for _ in range(SignInLimit().failures):
+            assert _login_from(server, "10.0.0.1", "carl", "wrong password").status_code == 401
+        limited = _login_from(server, "10.0.0.1", "carl", PASSWORD)  # right password, not even checked
+        assert limited.status_code == 429 and limited.json()["detail"]["code"] == "too_many_sign_ins"
+        assert 1 <= int(limited.headers["Retry-After"]) <= 60
+        assert _login_from(server, "10.0.0.2", "carl", PASSWORD).status_code == 429  # the user name waits
+        assert _login_from(server, "10.0.0.1", "ada", PASSWORD).status_code == 429  # and the address
+        assert _login_from(server, "10.0.0.2", "ada", PASSWORD).status_code == 200  # others go on
+        client = httpx.Client(base_url=server.http)  # over real HTTP, names varied: the address is limited
+        for k in range(SignInLimit().failures):
+            assert client.post("/api/auth/token", data={"username": f"guess{k}", "password": "x"}).status_code == 401
+        r = client.post("/api/auth/token", data={"username": "bob", "password": PASSWORD})
+        assert r.status_code == 429 and int(r.headers["Retry-After"]) >= 1
+    finally:
+        server.stop()
+
+
+def test_the_limit_forgets_refusals_after_its_window() -> None:
+    now = [0.0]
+    limit = SignInLimit(failures=2, window_s=60.0, clock=lambda: now[0])
+    limit.failed("a", "carl")
+    now[0] = 10.0
+    limit.failed("b", "Carl ")  # user names count case- and space-insensitively
+    assert limit.retry_after("c", "carl") == 50 and limit.retry_after("c", "ada") is None
+    assert limit.retry_after("a", "ada") is None  # one refusal from "a" only
+    now[0] = 59.2
+    assert limit.retry_after("c", "carl") == 1  # the first refusal leaves the window in 0.8 s
+    now[0] = 60.5
+    assert limit.retry_after("c", "carl") is None
+
+
+def test_signing_out_revokes_only_that_token(deployment: Deployment) -> None:
+    leaving, staying = Api(deployment.server.http, "carl"), Api(deployment.server.http, "carl")
+    assert leaving.client.delete("/api/auth/token").status_code == 204
+    gone = leaving.get("/api/me")
+    assert gone.status_code == 401 and gone.json()["detail"]["code"] == "token_invalid"
+    assert leaving.client.delete("/api/auth/token").status_code == 401
+    assert staying.get("/api/me").status_code == 200
+    assert httpx.delete(f"{deployment.server.http}/api/auth/token").status_code == 401
+
+
+def test_sessions_are_paged_with_thousands_of_them(deployment: Deployment) -> None:
+    person = deployment.ada.participant("Many Sessions")
+    bulk_sessions(deployment, person["id"], 2000)
+    first = deployment.ada.get("/api/sessions")
+    total = int(first.headers["X-Total-Count"])
+    ids = [s["id"] for s in first.json()]
+    assert total >= 2000 and len(ids) == 50 and ids == sorted(ids, reverse=True)  # newest first
+    assert len(first.content) < 60_000  # one page, not the centre's 2000 sessions
+    following = re.fullmatch(r'<([^>]+)>; rel="next"', first.headers["Link"]).group(1)
+    assert "offset=50" in following and "limit=50" in following
+    second = httpx.get(following, headers=deployment.ada.client.headers).json()
+    assert len(second) == 50 and max(s["id"] for s in second) < min(ids)
+    last = deployment.ada.get("/api/sessions", params={"offset": total - 7, "limit": 100})
+    assert len(last.json()) == 7 and "Link" not in last.headers
+    for bad in ({"limit": 101}, {"limit": 0}, {"offset": -1}):
+        assert deployment.ada.get("/api/sessions", params=bad).status_code == 422
+    mine = deployment.carl.get("/api/sessions", params={"limit": 100})
+    assert int(mine.headers["X-Total-Count"]) == len(mine.json()) < 100  # only the ones carl created
+    assert deployment.bob.get("/api/sessions").headers["X-Total-Count"] == "0"
+
+
+def test_game_options_are_the_ranges_the_games_accept(deployment: Deployment) -> None:
+    person = deployment.ada.participant("Option Olga")
+    offered = deployment.carl.get("/api/game-options").json()
+    assert {o["name"] for o in offered["rhythm"]} == {"tempo_bpm", "gates", "rounds"}
+    for game, options in offered.items():
+        for o in options:
+            for value, ok in ((o["minimum"], True), (o["maximum"], True), (o["default"], True),
+                              (o["minimum"] - 1, False), (o["maximum"] + 1, False)):
+                r = deployment.ada.post("/api/sessions", json={"game": game, "participants": [person["id"]],
+                                                               "options": {o["name"]: value}})
+                assert (r.status_code == 201) is ok, (game, o, value, r.text)
+                if not ok:
+                    assert r.json()["detail"]["code"].startswith("game.error.")
+                else:
+                    assert r.json()["options"] == {o["name"]: value}
+                    deployment.ada.post(f"/api/sessions/{r.json()['id']}/end")
+
+
+def test_notes_follow_the_participants_access_rules(deployment: Deployment) -> None:
+    mine, other = deployment.ada.participant("Noted Nao"), deployment.ada.participant("Not Carl's Noriko")
+    carl = _staff_id(deployment, "carl")
+    assert deployment.ada.put(f"/api/staff/{carl}/participants/{mine['id']}").status_code == 204
+    text = '<script>alert(1)</script> walked well\r\nsecond line'
+    r = deployment.carl.post(f"/api/participants/{mine['id']}/notes", json={"text": text})
+    assert r.status_code == 201
+    note = r.json()
+    assert note["text"] == '<script>alert(1)</script> walked well\nsecond line'  # stored as text, line ends as \n
+    assert note["author_name"] == deployment.carl.get("/api/me").json()["display_name"]
+    r = deployment.ada.post(f"/api/participants/{mine['id']}/notes", json={"text": "Admin's note"})
+    assert r.status_code == 201
+    assert [n["text"] for n in deployment.carl.get(f"/api/participants/{mine['id']}/notes").json()] == [
+        "Admin's note", note["text"]]  # newest first
+    for who, pid in ((deployment.carl, other["id"]), (deployment.bob, mine["id"]), (deployment.carl, 999999)):
+        assert who.get(f"/api/participants/{pid}/notes").status_code == 404
+        assert who.post(f"/api/participants/{pid}/notes", json={"text": "sneaky"}).status_code == 404
+    for bad in ("", "   \n ", "x" * 2001, "bell\x07"):
+        r = deployment.carl.post(f"/api/participants/{mine['id']}/notes", json={"text": bad})
+        assert r.status_code == 422 and r.json()["detail"]["code"] == "invalid_request"
+    assert deployment.carl.post(f"/api/participants/{mine['id']}/notes", json={"text": "x" * 2000}).status_code == 201
+    assert len(deployment.carl.get(f"/api/participants/{mine['id']}/notes", params={"limit": 2}).json()) == 2
+    assert deployment.carl.get(f"/api/participants/{mine['id']}/notes", params={"limit": 101}).status_code == 422
+    assert all(n["text"] != "sneaky" for n in deployment.ada.get(f"/api/participants/{other['id']}/notes").json())
+
+
+def test_results_and_progress_carry_the_range_of_motion(deployment: Deployment) -> None:
+    person = deployment.ada.participant("Moving Mika")
+    session = deployment.ada.session([person["id"]])
+    rom = {"left": {"theta2": [-3.0, 4.5], "theta3": [8.0, 120.5], "theta4": None},
+           "right": {"theta2": [-2.0, 3.0], "theta3": [-119.0, -9.5], "theta4": [-20.0, -1.0]}}
+    at = datetime(2026, 2, 1, 10, tzinfo=UTC)
+    with session_factory(make_engine(deployment.database_url))() as db:
+        for k, value in enumerate((rom, None)):
+            record_result(db, ExerciseOutcome(
+                session_id=session["id"], participant_id=person["id"], template="arms_up", dtw_score=50.0 + k,
+                pose_accuracy=0.5, duration_s=3.0, frames=90, started_at=at, ended_at=at + timedelta(minutes=k + 1),
+                range_of_motion=value))
+    results = deployment.ada.get(f"/api/participants/{person['id']}/results").json()
+    assert [r["range_of_motion"] for r in results] == [rom, None]
+    assert deployment.ada.get(f"/api/sessions/{session['id']}/results").json()[0]["range_of_motion"] == rom
+    points = deployment.ada.get(f"/api/participants/{person['id']}/progress").json()[0]["points"]
+    assert [p["range_of_motion"] for p in points] == [rom, None]
