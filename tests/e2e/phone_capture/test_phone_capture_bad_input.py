@@ -18,7 +18,7 @@ pytestmark = pytest.mark.e2e
 
 
 def unused_code(live) -> str:  # noqa: ANN001
-    taken = {p["join_code"] for s in live.ada.get("/api/sessions").json() for p in s["players"]}
+    taken = {p["join_code"] for s in live.ada.get("/api/sessions?limit=100").json() for p in s["players"]}
     return next(c for c in (f"{n:06d}" for n in range(100_000, 1_000_000, 7919)) if c not in taken)
 
 
