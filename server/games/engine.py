@@ -34,6 +34,7 @@ CALIBRATION_WAIT_S = 20.0  # players who calibrated wait this long for the other
 HELP_EVERY_S = 30.0  # a "please help" event for staff while someone cannot calibrate
 NOT_SEEN_S = 2.0  # no tracked frame for this long: the player is paused ("not_seen")
 FUTURE_TOLERANCE_S = 1.0  # a frame's clock may run ahead of the server's by this much
+FUTURE_RESYNC = 3  # this many "from the future" frames in a row: the phone's clock jumped, follow it
 MAX_CATCH_UP_S = 2.0  # a longer gap in `now` is skipped, not replayed (acts as a pause)
 REPORT_EVERY_S = 5.0  # at most one input_rejected event per player and code in this time
 SAMPLES_S = 20.0  # movement history kept per player for exercise scoring
@@ -102,6 +103,7 @@ class Seat:
     last_frame: FrameRef | None = None
     last_t: float | None = None  # capture clock of the last accepted frame
     last_now: float | None = None  # room clock when it arrived
+    future_streak: int = 0  # consecutive frames rejected as from the future
     last_seen: float | None = None  # room clock of the last tracked frame
     samples: deque[Sample] = field(default_factory=lambda: deque(maxlen=int(SAMPLES_S * 60)))
     points: float = 0.0
@@ -263,9 +265,13 @@ class GameRoom:
                 self._reject(seat.slot, "pose_out_of_order", f"t={t} after t={seat.last_t}")
                 return
             if t - seat.last_t > (now - seat.last_now) + FUTURE_TOLERANCE_S:
-                self._reject(seat.slot, "pose_from_future",
-                             f"t advanced {t - seat.last_t:.2f} s in {now - seat.last_now:.2f} s")
-                return
+                seat.future_streak += 1
+                if seat.future_streak < FUTURE_RESYNC:  # one odd frame is dropped ...
+                    self._reject(seat.slot, "pose_from_future",
+                                 f"t advanced {t - seat.last_t:.2f} s in {now - seat.last_now:.2f} s")
+                    return
+                # ... but a clock that stays ahead (a burst after a stall, a reset clock) is followed
+        seat.future_streak = 0
         seat.last_t, seat.last_now, seat.last_frame = t, now, frame
         seat.keypoints = _skeleton(getattr(ev, "keypoints", None))
         seat.status = status

@@ -11,7 +11,7 @@ import pytest
 from server.db.results import ExerciseOutcome
 from server.estimation.pipeline import PoseEvent
 from server.estimation.poses import REST
-from server.games.engine import CALIBRATION_WAIT_S, GameConfigError, Phase
+from server.games.engine import CALIBRATION_WAIT_S, FUTURE_RESYNC, GameConfigError, Phase
 from server.games.live_room import HUB_EVENT_KINDS, LiveGameRoom
 from server.games.registry import ROOM_FACTORIES, make_room
 from server.games.rhythm import RhythmRoom, RhythmSettings
@@ -151,6 +151,22 @@ def test_bad_input_is_reported_and_ignored():
     assert room.seats[0].pose is None  # the broken event's pose and angles were not taken
     bots.run(t, 60.0)  # the game goes on for both
     assert all(e.data["cleared"] for e in sim.kinds("round_result"))
+
+
+def test_a_clock_that_jumps_ahead_for_good_is_followed_after_a_few_frames():
+    """A burst after a network stall (or a phone clock reset) puts every later frame 'in the
+    future' of the last accepted one: after FUTURE_RESYNC frames the room follows the new clock
+    instead of rejecting the player for the rest of the session."""
+    room, sim, bots = rhythm(players=(0,))
+    t = bots.run(bots.calibrate(0.0), 8.0)
+    last = room.seats[0].last_t
+    jumped = [last + 5.0 + i / 30 for i in range(10)]
+    for i, ti in enumerate(jumped):
+        room.on_pose(pose_input(0, ti, frame=1000 + i), t + i / 30)
+    assert room.seats[0].rejected["pose_from_future"] == FUTURE_RESYNC - 1
+    assert room.seats[0].last_t == jumped[-1]
+    room.on_pose(pose_input(0, last + 3600.0, frame=2000), t + 0.5)  # one odd frame is still dropped
+    assert room.seats[0].last_t == jumped[-1]
 
 
 def test_rejections_are_rate_limited():
