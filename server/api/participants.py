@@ -9,6 +9,7 @@ from fastapi import APIRouter, Query
 from sqlalchemy import select
 
 from server.api.schemas import (
+    BocciaThrowOut,
     ExerciseProgress,
     NoteIn,
     NoteOut,
@@ -68,6 +69,13 @@ def participant_results(participant_id: int, actor: CurrentActor, db: DB,
                         template: str | None = None) -> list:
     person = readable_participant(db, actor, participant_id)
     return results_db.results_for_participant(db, person.id, template)
+
+
+@router.get("/{participant_id}/boccia-throws", response_model=list[BocciaThrowOut])
+def participant_boccia_throws(participant_id: int, actor: CurrentActor, db: DB) -> list:
+    """Every boccia throw of this participant, oldest first (distance None: off the court)."""
+    person = readable_participant(db, actor, participant_id)
+    return results_db.boccia_throws_for_participant(db, person.id)
 
 
 @router.get("/{participant_id}/progress", response_model=list[ExerciseProgress])

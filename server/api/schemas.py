@@ -191,3 +191,28 @@ class SummaryOut(_Out):
     mean_dtw: float | None
     duration_s: float
     created_at: datetime
+
+
+class BocciaThrowOut(_Out):
+    id: int
+    session_id: int
+    participant_id: int
+    end_no: int
+    throw_no: int
+    ball: str
+    distance_m: float | None = Field(description="where the ball stopped from the jack; None: off the court")
+    created_at: datetime
+
+
+class BocciaEndOut(_Out):
+    id: int
+    session_id: int
+    end_no: int
+    winner_participant_id: int | None = Field(description="whose ball was closest on the winning side; None: a tie")
+    points: int
+    created_at: datetime
+
+
+class BocciaResultsOut(BaseModel):
+    throws: list[BocciaThrowOut]
+    ends: list[BocciaEndOut]

@@ -9,6 +9,7 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session, selectinload
 
 from server.api.schemas import (
+    BocciaResultsOut,
     PlayerOut,
     ResultOut,
     SessionCreated,
@@ -164,6 +165,14 @@ def session_results(session_id: int, actor: CurrentActor,
                     db: DB) -> list:
     row = _own_session(db, actor, session_id)
     return results_db.results_for_session(db, row.id)
+
+
+@router.get("/{session_id}/boccia", response_model=BocciaResultsOut)
+def session_boccia(session_id: int, actor: CurrentActor, db: DB) -> dict:
+    """A boccia session's throws (distance to the jack) and ends (points, winner); empty for other games."""
+    row = _own_session(db, actor, session_id)
+    throws, ends = results_db.boccia_for_session(db, row.id)
+    return {"throws": throws, "ends": ends}
 
 
 @router.get("/{session_id}/summary", response_model=SummaryOut)

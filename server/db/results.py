@@ -110,6 +110,19 @@ def results_for_session(db: Session, session_id: int) -> list[ExerciseResult]:
                            .order_by(ExerciseResult.id)))
 
 
+def boccia_for_session(db: Session, session_id: int) -> tuple[list[BocciaThrow], list[BocciaEnd]]:
+    """A boccia session's throws and ends, in the order they were played."""
+    throws = db.scalars(select(BocciaThrow).where(BocciaThrow.session_id == session_id)
+                        .order_by(BocciaThrow.end_no, BocciaThrow.throw_no, BocciaThrow.id))
+    ends = db.scalars(select(BocciaEnd).where(BocciaEnd.session_id == session_id).order_by(BocciaEnd.end_no))
+    return list(throws), list(ends)
+
+
+def boccia_throws_for_participant(db: Session, participant_id: int) -> list[BocciaThrow]:
+    return list(db.scalars(select(BocciaThrow).where(BocciaThrow.participant_id == participant_id)
+                           .order_by(BocciaThrow.created_at, BocciaThrow.id)))
+
+
 def progress(db: Session, participant_id: int) -> dict[str, list[ExerciseResult]]:
     """A participant's results per exercise template, oldest first."""
     per_template: dict[str, list[ExerciseResult]] = {}

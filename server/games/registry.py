@@ -10,6 +10,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import fields
 from typing import Any, Protocol
 
+from server.games.boccia import BocciaRoom, BocciaSettings, LiveBocciaRoom
 from server.games.engine import GameConfigError, GameRoom
 from server.games.live_room import LiveGameRoom
 from server.games.rhythm import RhythmRoom, RhythmSettings
@@ -18,7 +19,9 @@ from server.games.whack_a_mole import MoleSettings, WhackAMoleRoom
 ROOMS: dict[str, tuple[type[GameRoom], type]] = {
     "rhythm": (RhythmRoom, RhythmSettings),
     "whack_a_mole": (WhackAMoleRoom, MoleSettings),
+    "boccia": (BocciaRoom, BocciaSettings),
 }
+ADAPTERS: dict[str, type[LiveGameRoom]] = {"boccia": LiveBocciaRoom}  # rooms with outcomes of their own
 
 
 class _Session(Protocol):
@@ -37,7 +40,7 @@ def make_room(game: str, session_id: int, seed: int = 0, options: Mapping[str, A
     if set(options) - known:
         raise GameConfigError("game.error.unknown_option", f"{sorted(set(options) - known)}; known: {sorted(known)}")
     settings = settings_cls(**options)
-    return LiveGameRoom(room_cls(settings, seed=seed), session_id)
+    return ADAPTERS.get(game, LiveGameRoom)(room_cls(settings, seed=seed), session_id)
 
 
 def _factory(game: str) -> Callable[[_Session], LiveGameRoom]:

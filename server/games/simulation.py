@@ -6,8 +6,8 @@ real classifier (server.estimation.poses), so games see what the pipeline would 
 `pipeline_events` runs keypoints (synthetic or a recorded stream) through the real PersonPipeline.
 `Simulation` feeds a room the frames of several players in time order, the room clock being the
 capture clock plus a fixed latency. `Bots` close the loop: each frame a policy looks at the room
-(as a player looks at the screen) and picks the pose to move towards. Used by the tests and
-bench/games.py.
+(as a player looks at the screen) and picks the pose to move towards; `Throwers` swing a boccia
+throw when it is their turn. Used by the tests, bench/games.py and `taiso boccia --sim`.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ import numpy as np
 
 from server.estimation.pipeline import PersonPipeline, PipelineConfig, PoseEvent
 from server.estimation.poses import MAX_DISTANCE, POSE_NAMES, REST, REST_ANGLES, SHARPNESS, classify, pose_distances
+from server.estimation.synthetic import throw_swing
 from server.estimation.templates import load_template
 from server.games.engine import GameRoom
 from server.protocol.messages import FrameRef
@@ -192,3 +193,52 @@ class Bots:
 
 def still(room: GameRoom, slot: int, now: float) -> str:
     return REST
+
+
+Aim = Callable[[GameRoom, int], tuple[float, float, str]]  # (strength 0..1, aim radians, arm) of a throw
+
+
+class Throwers:
+    """Simulated boccia players: at rest until the room says it is their throw (`room.turn`, stage
+    `throw`), then one swing (server.estimation.synthetic.throw_swing) of the strength and aim their
+    `aim` policy picks; a swing the room did not take is simply made again."""
+
+    def __init__(self, sim: Simulation, aims: dict[int, Aim], noise_rad: float = 0.01, seed: int = 0,
+                 fps: float = FPS):
+        self.sim, self.aims, self.noise, self.fps = sim, aims, noise_rad, fps
+        self.rng = np.random.default_rng(seed)
+        self.queue: dict[int, list[np.ndarray]] = {slot: [] for slot in aims}
+        self.frame = dict.fromkeys(aims, 0)
+        self.swings = dict.fromkeys(aims, 0)
+
+    def calibrate(self, start: float, seconds: float = 1.0) -> float:
+        n = int(round(seconds * self.fps))
+        for i in range(n):
+            for slot in self.aims:
+                t = start + i / self.fps
+                self._send(slot, t, PoseEvent(t, "calibrating", (i + 1) / (n + 1)))
+        self.sim.drain()
+        return start + n / self.fps
+
+    def run(self, start: float, end: float, until: Callable[[], bool] | None = None) -> float:
+        """Frames from `start` to `end` (or until `until()`); returns the next frame time."""
+        room, t = self.sim.room, start
+        while t < end and not (until and until()):
+            turn = getattr(room, "turn", None) if getattr(room, "stage", None) == "throw" else None
+            for slot in self.aims:
+                queue = self.queue[slot]
+                if not queue and turn is not None and turn.seat.slot == slot:
+                    strength, aim, arm = self.aims[slot](room, slot)
+                    queue.extend(throw_swing(strength, aim, arm, self.fps))
+                    self.swings[slot] += 1
+                angles = (queue.pop(0) if queue else REST_ANGLES) + self.rng.normal(0.0, self.noise, (2, 4))
+                pose, conf = classify_many(angles[None])[0]
+                self._send(slot, t, PoseEvent(t, "tracking", 1.0, angles, None, pose, conf))
+            self.sim.drain()
+            t += 1.0 / self.fps
+        return t
+
+    def _send(self, slot: int, t: float, ev: PoseEvent) -> None:
+        self.frame[slot] += 1
+        self.sim.room.on_pose(PoseInput(slot, FrameRef(camera="cam0", frame=self.frame[slot], t=t), ev),
+                              t + self.sim.latency_s)
