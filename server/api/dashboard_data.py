@@ -42,16 +42,18 @@ class ParticipantSessionPage(BaseModel):
 
 class GameOption(BaseModel):
     name: str
-    default: float
-    minimum: float
-    maximum: float
+    default: int | float  # counts stay integers in the JSON
+    minimum: int | float
+    maximum: int | float
     integer: bool
 
 
 # The settings staff may choose when creating a session, with the ranges the games' `validate`
 # accepts (tests/integration/test_dashboard_data_api.py holds the two together).
-_RANGES = {"tempo_bpm": (MIN_BPM, MAX_BPM), "gates": (1, 200), "moles": (1, 100), "rounds": (1, 20)}
-_OFFERED = {"rhythm": ("tempo_bpm", "gates", "rounds"), "whack_a_mole": ("tempo_bpm", "moles", "rounds")}
+_RANGES = {"tempo_bpm": (MIN_BPM, MAX_BPM), "gates": (1, 200), "moles": (1, 100), "rounds": (1, 20),
+           "ends": (1, 12), "balls_per_side": (1, 6)}
+_OFFERED = {"rhythm": ("tempo_bpm", "gates", "rounds"), "whack_a_mole": ("tempo_bpm", "moles", "rounds"),
+            "boccia": ("ends", "balls_per_side")}
 
 
 @router.get("/games", response_model=list[str])
