@@ -6,9 +6,11 @@ snapshot that reflects it (p50, p99; a snapshot reflects the newest frame estima
 messages the server dropped (newest-only policy), server CPU (psutil, whole process), and whether
 the lag grows over the run (first vs last third: an unbounded queue would make it grow).
 Target (issue 5): p99 <= 50 ms at 16 phones on this 2-core machine. The phones and the display
-run in this process and share the two cores with the server.
+run in this process and share the two cores with the server. Each (estimation processes, snapshot
+rate) pair gets its own server; one thread at 30 Hz, the earlier default, is the baseline.
 
-    .venv/bin/python bench/server_load.py [--phones 8 16 32] [--seconds 10]
+    .venv/bin/python bench/server_load.py [--phones 8 16 32] [--seconds 10] [--processes 0 2]
+        [--snapshot-hz 30 60]
 """
 
 from __future__ import annotations
@@ -53,8 +55,9 @@ def bootstrap(url: str) -> None:
                                          role="admin", password_env="TAISO_BENCH_PASSWORD"))
 
 
-def start_server(url: str, port: int, processes: int) -> subprocess.Popen:
-    env = {**os.environ, "DATABASE_URL": url, "TAISO_ESTIMATION_PROCESSES": str(processes)}
+def start_server(url: str, port: int, processes: int, snapshot_hz: float) -> subprocess.Popen:
+    env = {**os.environ, "DATABASE_URL": url, "TAISO_ESTIMATION_PROCESSES": str(processes),
+           "TAISO_SNAPSHOT_HZ": str(snapshot_hz)}
     proc = subprocess.Popen([str(Path(sys.executable).parent / "taiso"), "serve", "--port",
                              str(port), "--log-level", "warning"], env=env)
     deadline = time.monotonic() + 60
@@ -206,15 +209,17 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--processes", type=int, nargs="+", default=[0, 2],
                         help="TAISO_ESTIMATION_PROCESSES values to compare (0 = one thread)")
+    parser.add_argument("--snapshot-hz", type=float, nargs="+", default=[30.0, 60.0],
+                        help="TAISO_SNAPSHOT_HZ values to compare")
     args = parser.parse_args()
     rows = []
     capacity = estimator_capacity()
     with tempfile.TemporaryDirectory() as tmp:
         url = f"sqlite:///{tmp}/bench.db"
         bootstrap(url)
-        for processes in args.processes:
+        for processes, hz in [(p, hz) for p in args.processes for hz in args.snapshot_hz]:
             port = free_port()
-            server = start_server(url, port, processes)
+            server = start_server(url, port, processes, hz)
             base = f"http://127.0.0.1:{port}"
             try:
                 token = httpx.post(base + "/api/auth/token", data={
@@ -222,17 +227,18 @@ def main() -> None:
                 procs = [psutil.Process(server.pid)]
                 for n in args.phones:
                     row = asyncio.run(run_level(base, token, n, args.seconds, procs))
-                    rows.append({"processes": processes, **row})
+                    rows.append({"processes": processes, "hz": hz, **row})
             finally:
                 server.terminate()
                 server.wait(timeout=30)
     print(f"\nserver load: {args.seconds:.0f} s per level, {RATE_HZ:.0f} messages/s per phone, "
           f"one display, loopback, {os.cpu_count()} cores (clients share them)")
-    print(f"{'procs':>5} {'phones':>6} {'sent':>6} {'acked':>6} {'dropped':>7} {'drop %':>6} {'p50 ms':>7} "
-          f"{'p99 ms':>7} {'p99/target':>10} {'lag 1st/3rd ms':>15} {'server CPU %':>12} {'client CPU %':>12}")
+    print(f"{'procs':>5} {'snap Hz':>7} {'phones':>6} {'sent':>6} {'acked':>6} {'dropped':>7} {'drop %':>6} "
+          f"{'p50 ms':>7} {'p99 ms':>7} {'p99/target':>10} {'lag 1st/3rd ms':>15} {'server CPU %':>12} "
+          f"{'client CPU %':>12}")
     for r in rows:
-        print(f"{r['processes']:>5} {r['phones']:>6} {r['sent']:>6} {r['acked']:>6} {r['dropped']:>7} "
-              f"{100 * r['dropped'] / max(r['sent'], 1):>6.1f} {r['p50']:>7.1f} {r['p99']:>7.1f} "
+        print(f"{r['processes']:>5} {r['hz']:>7.0f} {r['phones']:>6} {r['sent']:>6} {r['acked']:>6} "
+              f"{r['dropped']:>7} {100 * r['dropped'] / max(r['sent'], 1):>6.1f} {r['p50']:>7.1f} {r['p99']:>7.1f} "
               f"{r['p99'] / TARGET_P99_MS:>10.2f} "
               f"{r['first_third_p50']:>6.1f}/{r['last_third_p50']:<8.1f} {r['cpu']:>12.0f} {r['client_cpu']:>12.0f}")
     print(f"target: p99 <= {TARGET_P99_MS:.0f} ms at 16 phones (ratio <= 1.00); 'lag' compares "
@@ -240,8 +246,8 @@ def main() -> None:
           "(growth = a queue).")
     print(f"estimator capacity measured here first: {capacity:.0f} tracked frames/s per core "
           f"(16 phones need {16 * RATE_HZ:.0f}/s, 32 need {32 * RATE_HZ:.0f}/s)")
-    print("procs 0 = one estimation thread in the server (baseline); server CPU includes its "
-          f"worker processes. Load average during the run: {os.getloadavg()[0]:.2f}")
+    print("procs 0 at 30 Hz = one estimation thread, the previous default (baseline); server CPU "
+          f"includes its worker processes. Load average during the run: {os.getloadavg()[0]:.2f}")
 
 
 if __name__ == "__main__":

@@ -17,6 +17,13 @@ def _int(name: str, default: int) -> int:
     return int(raw) if raw else default
 
 
+def default_estimation_processes() -> int:
+    """One estimation worker per core (at most four) when there is more than one core: the
+    estimator then never holds the server's GIL, which keeps display latency low (bench/server_load.py)."""
+    cores = os.cpu_count() or 1
+    return min(cores, 4) if cores > 1 else 0
+
+
 @dataclass(frozen=True)
 class Settings:
     """All knobs of `taiso serve`. Environment names are the field names upper-cased, prefixed
@@ -38,6 +45,7 @@ class Settings:
     event_buffer: int = 2000
     seed: int = 0
     # Worker processes for the estimator (0: one estimation thread in the server process).
+    # `from_env` defaults to `default_estimation_processes()`; 0 here keeps embedded uses light.
     estimation_processes: int = 0
 
     @classmethod
@@ -56,7 +64,7 @@ class Settings:
             "seed": _int("TAISO_SEED", cls.seed),
             "event_buffer": _int("TAISO_EVENT_BUFFER", cls.event_buffer),
             "estimation_processes": _int("TAISO_ESTIMATION_PROCESSES",
-                                         cls.estimation_processes),
+                                         default_estimation_processes()),
         }
         values.update(overrides)
         return cls(**values)

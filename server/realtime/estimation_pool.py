@@ -117,13 +117,6 @@ class EstimationPool:
             return []
         return items[0][0].worker.call("push_many", [(p.key, kp, t) for p, kp, t in items])
 
-    def group(self, pipelines: list[RemotePipeline]) -> list[list[int]]:
-        """Indices of `pipelines` grouped by the worker that owns them."""
-        groups: dict[int, list[int]] = {}
-        for i, p in enumerate(pipelines):
-            groups.setdefault(id(p.worker), []).append(i)
-        return list(groups.values())
-
     def close(self) -> None:
         for w in self.workers:
             if w.process.is_alive():

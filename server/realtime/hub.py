@@ -131,6 +131,7 @@ class LiveSession:
         self._closed = False
         self._idle_epoch = 0
         self._calibrated: list[CameraFeed] = []
+        self._lane_tasks: set[asyncio.Task] = set()
         self._tasks = [asyncio.create_task(self._estimate_loop()),
                        asyncio.create_task(self._snapshot_loop())]
 
@@ -248,7 +249,7 @@ class LiveSession:
     # ---- estimation ------------------------------------------------------------------------
     def _estimate_batch(self, batch: list[tuple[CameraFeed, CaptureInput]]) -> list[Any]:
         """Runs on an estimation thread: detect (pictures), then push through the pipelines —
-        in one round trip when they live in a worker process. Errors are returned, not raised:
+        in one round trip to the lane's worker process when they live in one. Errors are returned, not raised:
         a bad frame must never stop the session."""
         keypoints: list[np.ndarray | Exception] = []
         for feed, item in batch:
@@ -284,39 +285,45 @@ class LiveSession:
                 out[i] = exc
         return out
 
-    def _groups(self, batch: list[tuple[CameraFeed, CaptureInput]]
-                ) -> list[list[tuple[CameraFeed, CaptureInput]]]:
-        """Batch items by the worker process owning their pipeline (one group without workers)."""
-        pool = self.hub.pool
-        if pool is None:
-            return [batch]
-        pipelines = [feed.pipeline for feed, _ in batch]
-        if not all(isinstance(p, RemotePipeline) for p in pipelines):
-            return [batch]
-        return [[batch[i] for i in idx] for idx in pool.group(pipelines)]  # type: ignore[arg-type]
+    def _lane(self, feed: CameraFeed) -> int:
+        """The estimator a feed's frames run on: its worker process, or the one estimation thread."""
+        pipeline = feed.pipeline
+        return id(pipeline.worker) if isinstance(pipeline, RemotePipeline) else 0
 
     async def _estimate_loop(self) -> None:
-        loop = asyncio.get_running_loop()
+        """Hand each idle lane (a worker process, or the estimation thread) the newest pending
+        input of its feeds. Lanes run independently: a frame never waits for another lane's batch."""
+        busy: set[int] = set()
         while not self._closed:
             await self._wake.wait()
             self._wake.clear()
-            batch = []
+            lanes: dict[int, list[tuple[CameraFeed, CaptureInput]]] = {}
             for feed in list(self.feeds.values()):
-                if feed.pending is not None:
-                    batch.append((feed, feed.pending))
+                if feed.pending is not None and (lane := self._lane(feed)) not in busy:
+                    lanes.setdefault(lane, []).append((feed, feed.pending))
                     feed.pending = None
-            if not batch:
-                continue
-            groups = self._groups(batch)
-            results = await asyncio.gather(*(
-                loop.run_in_executor(self.hub.executor, self._estimate_batch, g) for g in groups))
+            for lane, batch in lanes.items():
+                busy.add(lane)
+                task = asyncio.create_task(self._estimate_lane(lane, batch, busy))
+                self._lane_tasks.add(task)
+                task.add_done_callback(self._lane_tasks.discard)
+
+    async def _estimate_lane(self, lane: int, batch: list[tuple[CameraFeed, CaptureInput]],
+                             busy: set[int]) -> None:
+        try:
+            events = await asyncio.get_running_loop().run_in_executor(
+                self.hub.executor, self._estimate_batch, batch)
             now = self.now()
-            for group, events in zip(groups, results, strict=True):
-                for (feed, item), ev in zip(group, events, strict=True):
-                    self._deliver(feed, item, ev, now)
+            for (feed, item), ev in zip(batch, events, strict=True):
+                self._deliver(feed, item, ev, now)
             self._after_room()
             await self._store()
             await self._save_calibrations()
+        except Exception:  # a failed batch loses its frames, never the session
+            log.exception("estimation batch failed in session %s", self.id)
+        finally:
+            busy.discard(lane)
+            self._wake.set()  # input that arrived meanwhile
 
     async def _save_calibrations(self) -> None:
         """Store the body calibration of players whose T-pose just completed."""
@@ -447,6 +454,8 @@ class LiveSession:
         if self._closed:
             return
         self._closed = True
+        for task in self._lane_tasks:  # estimates still in flight are not delivered any more
+            task.cancel()
         self.hub.live.pop(self.id, None)
         self.room.close(self.now())
         self._after_room()

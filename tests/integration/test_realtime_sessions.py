@@ -4,6 +4,7 @@ period, results written as they happen, ending a session, clean shutdown, record
 from __future__ import annotations
 
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 from sqlalchemy import select
@@ -265,6 +266,28 @@ def test_worker_processes_estimate_exactly_like_the_estimation_thread(
         assert [f["status"] for f in feedback[0]].count("tracking") > 5
         assert feedback[0] == feedback[1]  # same seed, same pipeline code: same angles
         assert calibrations[0] and calibrations[0] == calibrations[1]
+    finally:
+        pooled.stop()
+
+
+def test_two_worker_lanes_serve_four_players_at_once(deployment: Deployment, stream: tuple) -> None:
+    """Each worker process takes its own players' frames independently (one lane per worker):
+    four phones in lockstep on two workers all get every frame estimated, none dropped."""
+    pooled = deployment.fresh_server(estimation_processes=2)
+    try:
+        people = [deployment.ada.participant(f"Lane player {i}") for i in range(4)]
+        game = deployment.ada.session([p["id"] for p in people], seed=3)
+        phones = [join(pooled, slot["join_code"])[0] for slot in game["players"]]
+        with ThreadPoolExecutor(len(phones)) as pool:
+            feedback = list(pool.map(lambda ws: _play(ws, stream[1][:60]), phones))
+        hub = pooled.app.state.hub
+        (live,) = [s for s in hub.live.values() if s.id == game["id"]]
+        assert len({live._lane(feed) for feed in live.feeds.values()}) == 2
+        for ws in phones:
+            ws.close()
+        for player in feedback:  # lockstep: the last frame's feedback follows its ack
+            assert [f["frame"] for f in player] == [line.frame for line in stream[1][:59]]
+            assert [f["status"] for f in player].count("tracking") > 5
     finally:
         pooled.stop()
 
