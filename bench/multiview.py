@@ -1,5 +1,5 @@
 """Multi-view benchmark (issue 3): F and ESSAC against OpenCV, Fig. 4.8, self-calibration, the
-Table 4.4 protocol, two-view 3D accuracy, clock alignment and speed.
+Table 4.4 protocol, two-view 3D accuracy, 3D with 2-4 cameras, clock alignment and speed.
 
 Run: .venv/bin/python bench/multiview.py [--quick]
 Data: the thesis poses 1-3 rendered by server/estimation/synthetic.py into two cameras (SPEC §7:
@@ -111,9 +111,18 @@ def f_methods(pp):
     }
 
 
+def timed(fn, *args, **kwargs) -> float:
+    """Milliseconds one call takes."""
+    t0 = time.perf_counter()
+    fn(*args, **kwargs)
+    return 1000 * (time.perf_counter() - t0)
+
+
 def bench_f(seeds: int) -> dict[str, float]:
     pp = np.array([602.0, 602.0])
     rows, times = [], {}
+    warm = correspondences(POSES[0], 40, 1.0, 0.2, 0)
+    essac(warm[0], warm[1])  # numba's compiled kernel loads on first use: not part of a refit
     for name, fit in f_methods(pp).items():
         stats = []
         for seed in range(seeds):
@@ -134,6 +143,21 @@ def bench_f(seeds: int) -> dict[str, float]:
         s = np.nanmedian(np.array(stats, dtype=float), axis=0)
         times[name] = s[4]
         rows.append([name, *[float(v) for v in s]])
+    # Refits timed interleaved with MAGSAC case by case (a shared machine's load hits both alike):
+    # the same cameras, 40 other frames, cold and seeded by the last fit; 3 rounds.
+    cold, seeded, magsac = [], [], []
+    for _ in range(3):
+        for seed in range(seeds):
+            p1, p2, *_ = correspondences(POSES[seed % 3], 40, 1.0, 0.2, seed)
+            q1, q2, *_ = correspondences(POSES[seed % 3], 40, 1.0, 0.2, seed + 100)
+            last = essac(p1, p2, rng=np.random.default_rng(0)).F
+            magsac.append(timed(cv2.findFundamentalMat, q1.reshape(-1, 2), q2.reshape(-1, 2), cv2.USAC_MAGSAC, 3.0))
+            cold.append(timed(essac, q1, q2, rng=np.random.default_rng(1)))
+            seeded.append(timed(essac, q1, q2, rng=np.random.default_rng(1), previous=last))
+    times["ESSAC refit"], times["ESSAC seeded"] = float(np.median(cold)), float(np.median(seeded))
+    times["ratio cold"] = float(np.median(np.array(cold) / np.array(magsac)))
+    times["ratio seeded"] = float(np.median(np.array(seeded) / np.array(magsac)))
+    times["MAGSAC refit"] = float(np.median(magsac))
     print("\n## F from 40 frames, σ = 1 px, 20 % outliers (median over", seeds, "runs)")
     print(table(rows, ["method", "Sampson true inliers px", "Sampson vs clean px", "precision", "recall", "ms"]))
     return times
@@ -223,12 +247,21 @@ def arm_error_pct(records, r, start, about_shoulder: bool) -> float:
     return float(np.nanmedian(np.linalg.norm(est[:, :, 1:] - truth[:, :, 1:], axis=-1))) / S.Body().arm_length * 100
 
 
+def dtw_measures(est: np.ndarray, truth: np.ndarray) -> tuple[float, float]:
+    """(both arms, per arm) DTW of (T, 2, 4) radian trajectories: Euclidean local cost summed
+    along the warping path (eqs. 3.40-3.42) over the 8-vector of both arms, and over each arm's
+    θ1-θ4 4-vector averaged over the two arms (the thesis plots and predicts per arm)."""
+    per_arm = 0.5 * sum(dtw(est[:, s], truth[:, s]) for s in range(2))
+    return dtw(est, truth), per_arm
+
+
 def bench_table44(ssga: SSGAConfig, seeds: int) -> None:
     cams = cameras()
-    dtws = {k: [] for k in ("without", "with", "two-view")}
+    kinds = ("without", "with", "two-view")
+    dtws = {(k, m): [] for k in kinds for m in range(2)}
     fallbacks: list[str] = []
     for outliers in (0.0, 0.1, 0.2):
-        level = {k: [] for k in dtws}
+        level = {k: [] for k in kinds}
         for pose in POSES:
             angles, start = pose_angles(pose, lead_in=True)
             truth = angles[start:]
@@ -236,37 +269,39 @@ def bench_table44(ssga: SSGAConfig, seeds: int) -> None:
                 r, stream = stream_of(angles, cams, 2.0, outliers, seed)
                 cam = cams[0]
                 raw = Case(pose, angles, start, r.keypoints[0], cam.to_camera(r.arms_world), cam, S.Body())
-                level["without"].append(dtw(run(raw, SSGA(ssga, seed=seed)).angles, truth))
+                level["without"].append(dtw_measures(run(raw, SSGA(ssga, seed=seed)).angles, truth))
                 records = two_view(stream, None)
                 fixed = corrected_case(pose, angles, start, r, records, cams)
-                level["with"].append(dtw(run(fixed, SSGA(ssga, seed=seed)).angles, truth))
+                level["with"].append(dtw_measures(run(fixed, SSGA(ssga, seed=seed)).angles, truth))
                 tv = [x for x in two_view(stream, ssga) if x.frame >= start]
                 if any(x.angles is None for x in tv):  # not calibrated: Taiso uses one view
                     fallbacks.append(f"{pose} {outliers:.0%}")
                     level["two-view"].append(level["with"][-1])
                 else:
-                    level["two-view"].append(dtw(np.nan_to_num(np.array([x.angles for x in tv])), truth))
-        for k in dtws:
-            dtws[k].append(float(np.mean(level[k])))
-    rows = [
-        ["thesis without correction", *THESIS_44["without"]],
-        ["thesis with correction", *THESIS_44["with"]],
-        ["ours without correction (1 view)", *dtws["without"]],
-        ["ours with correction (eqs. 4.7-4.10)", *dtws["with"]],
-        ["ours two-view (triangulation + SSGA on both)", *dtws["two-view"]],
-    ]
-    print(f"\n## Table 4.4: DTW of the angle trajectory, σ = 2 px (mean of poses 1-3 x {seeds} seeds)")
-    print(table(rows, ["", "0 % outliers", "10 %", "20 %"]))
+                    level["two-view"].append(dtw_measures(np.nan_to_num(np.array([x.angles for x in tv])), truth))
+        for k in kinds:
+            for m in range(2):
+                dtws[(k, m)].append(float(np.mean([v[m] for v in level[k]])))
+    frames = ", ".join(f"{p} {len(load_template(p).angles)}" for p in POSES)
+    names = ("both arms: 8-vector (θ1-θ4 left and right)", "per arm: θ1-θ4 4-vector, mean of the arms")
+    for m, name in enumerate(names):
+        rows = [
+            ["thesis without correction", *THESIS_44["without"]],
+            ["thesis with correction", *THESIS_44["with"]],
+            ["ours without correction (1 view)", *dtws[("without", m)]],
+            ["ours with correction (eqs. 4.7-4.10)", *dtws[("with", m)]],
+            ["ours two-view (triangulation + SSGA on both)", *dtws[("two-view", m)]],
+        ]
+        print(f"\n## Table 4.4, DTW {name}: Euclidean cost in radians summed along the warping path over the "
+              f"template frames ({frames}), σ = 2 px, mean of poses 1-3 x {seeds} seeds")  # fmt: skip
+        print(table(rows, ["", "0 % outliers", "10 %", "20 %"]))
+        w, tv = dtws[("with", m)], dtws[("two-view", m)]
+        print(f"corrected 20 % / 0 %: {w[2] / w[0]:.2f} (target ≤ 1.5); two-view 20 % / 0 %: {tv[2] / tv[0]:.2f}")
     if fallbacks:
         print(
             "two-view could not calibrate (degenerate / unreliable, reported) and used the corrected"
             f" single view for: {', '.join(fallbacks)}"
         )
-    w = dtws["with"]
-    print(
-        f"corrected 20 % / 0 %: {w[2] / w[0]:.2f} (target ≤ 1.5); two-view 20 % / 0 %: "
-        f"{dtws['two-view'][2] / dtws['two-view'][0]:.2f}"
-    )
 
 
 def bench_accuracy(ssga: SSGAConfig) -> None:
@@ -297,6 +332,46 @@ def bench_accuracy(ssga: SSGAConfig) -> None:
             ],
         )
     )
+
+
+# --- 5b. More cameras ------------------------------------------------------------------------------
+LAYOUT = ((15.0, 0.3), (-20.0, 0.1), (35.0, -0.2))  # cameras 2-4: yaw (°) and height offset (m)
+
+
+def camera_rig(n: int) -> list[S.Camera]:
+    out = [S.Camera()]
+    for i, (yaw, dy) in enumerate(LAYOUT[: n - 1], start=1):
+        side = S.second_view(yaw)
+        out.append(S.Camera(id=f"cam{i}", rotation=side.rotation, translation=side.translation + [0, dy, 0]))
+    return out
+
+
+def bench_cameras(seeds: int) -> None:
+    """3D error with 2, 3 and 4 cameras at σ = 2 px + 20 % outliers, self-calibrated and with the
+    true calibration (the same person and keypoints of the first cameras each time)."""
+    rows = []
+    for pose in POSES:
+        angles, start = pose_angles(pose, lead_in=True)
+        for calibrated in (False, True):
+            cells = []
+            for n in (2, 3, 4):
+                errs, used = [], []
+                for seed in range(seeds):
+                    cams = camera_rig(n)
+                    r, stream = stream_of(angles, cams, 2.0, 0.2, seed)
+                    calib = None
+                    if calibrated:
+                        calib = {c.id: Camera(K=c.matrix, width=c.width, height=c.height, R=c.rotation,
+                                              t=c.translation) for c in cams}  # fmt: skip
+                    items = list(estimate_multiview(stream, MultiviewConfig(ssga=None, offset=0.0), calib))
+                    records = [i for i in items if isinstance(i, MultiviewRecord)]
+                    errs.append(arm_error_pct(records, r, start, False))
+                    used.append(sum(getattr(i, "status", None) == "3d" for i in items))
+                cells.append(f"{np.nanmedian(errs):.2f} ({np.median(used):.0f})")
+            rows.append([pose, "calibration file" if calibrated else "self-calibrated", *cells])
+    print(f"\n## 3D with more cameras: median elbow/wrist error, % of arm length, σ = 2 px, 20 % outliers "
+          f"(median of {seeds} seeds; in brackets the cameras used for 3D)")  # fmt: skip
+    print(table(rows, ["pose", "geometry", "2 cameras", "3 cameras", "4 cameras"]))
 
 
 # --- 6. Clock alignment ---------------------------------------------------------------------------
@@ -353,12 +428,17 @@ def bench_speed(times: dict[str, float]) -> None:
         ["triangulation (ours, batched DLT)", t_tri, f"OpenCV triangulatePoints per frame: {t_cv:.3f} ms"],
         ["correction + triangulation", t_corr + t_tri, f"budget at 30 fps: 33 ms ({(t_corr + t_tri) / 33.3:.1%})"],
         [
-            "F refit: ESSAC (F only), 40 frames",
-            times["ESSAC (F only)"],
-            f"OpenCV USAC_MAGSAC: {times['OpenCV USAC_MAGSAC']:.1f} ms",
+            "F refit: ESSAC (F only), 40 new frames",
+            times["ESSAC refit"],
+            f"OpenCV USAC_MAGSAC: {times['MAGSAC refit']:.1f} ms (ESSAC / MAGSAC = {times['ratio cold']:.1f})",
         ],
         [
-            "F refit: ESSAC with focal lengths",
+            "F refit: ESSAC (F only) seeded by the previous F",
+            times["ESSAC seeded"],
+            f"ESSAC / MAGSAC = {times['ratio seeded']:.1f}",
+        ],
+        [
+            "self-calibration: ESSAC with focal lengths",
             times["ESSAC (F + focal lengths)"],
             f"OpenCV FM_RANSAC: {times['OpenCV FM_RANSAC']:.1f} ms",
         ],
@@ -372,7 +452,7 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="fewer seeds, smaller SSGA budget")
     parser.add_argument(
         "--sections",
-        default="frames,focal,offset,table44,accuracy",
+        default="frames,focal,offset,table44,accuracy,cameras",
         help="comma-separated optional sections (F and speed always run)",
     )
     args = parser.parse_args()
@@ -391,6 +471,8 @@ def main() -> None:
         bench_table44(ssga, 1 if args.quick else 2)
     if "accuracy" in sections:
         bench_accuracy(ssga)
+    if "cameras" in sections:
+        bench_cameras(seeds)
 
 
 if __name__ == "__main__":

@@ -28,7 +28,8 @@ def add_estimation_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--single-view", action="store_true",
                    help="estimate every camera on its own even when the stream has two or more")
     p.add_argument("--calibration", type=Path, metavar="FILE",
-                   help="camera calibration (anipose/Pose2Sim TOML) instead of self-calibration (two views)")
+                   help="camera calibration (anipose/Pose2Sim TOML) instead of self-calibration (two or more "
+                   "cameras; cameras matched by name, else in order)")
 
 
 def options_from(args: argparse.Namespace) -> EstimationOptions:
@@ -92,7 +93,8 @@ def run_estimation(args: argparse.Namespace, on_record) -> int:
 
 
 def _run_all_views(args: argparse.Namespace, options, on_record) -> int:
-    """Two or more cameras: the whole stream at once through the two-view estimator."""
+    """Two or more cameras: the whole stream at once through the multi-view estimator; its
+    issues (each camera's status among them) go to standard error."""
     stream = read_stream(args.stream)
     for issue in stream.issues:
         print(f"taiso: {args.stream} line {issue.line}: skipped: {issue.reason}", file=sys.stderr)
@@ -116,8 +118,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="estimate arm joint angles and 3D arm joints from a keypoint stream",
         description="Estimate both arms' joint angles (radians, SPEC §2 order) and the 3D positions "
         "of shoulders, elbows and wrists for every frame and person of a keypoint stream. With two "
-        "or more cameras, the second view corrects bad keypoints and triangulates the joints "
-        "(docs/multiview.md). Writes one JSON line per frame and person (docs/estimate-output.md).",
+        "or more cameras, every camera that calibrates (self-calibration, or --calibration) corrects "
+        "the others' bad keypoints and the joints are triangulated from all views that see them; "
+        "each camera's status is reported on standard error (docs/multiview.md). Writes one JSON "
+        "line per frame and person (docs/estimate-output.md).",
     )
     add_estimation_arguments(p)
     p.add_argument("-o", "--output", type=Path, help="output file (default: standard output)")

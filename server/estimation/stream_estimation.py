@@ -1,8 +1,9 @@
 """Estimate every person of a keypoint stream (the core of `taiso estimate`).
 
 One camera (or `--single-view`): each (camera, person id) gets its own PersonPipeline; a person
-without an id is numbered by its position in the frame's list. Two or more cameras: the two-view
-estimator of `multiview/` with the monocular pipeline as its fall-back. Output records follow
+without an id is numbered by its position in the frame's list. Two or more cameras: the multi-view
+estimator of `multiview/` (every camera that calibrates) with the monocular pipeline on the
+reference camera as its fall-back. Output records follow
 docs/estimate-output.md.
 """
 
@@ -99,12 +100,12 @@ def estimate_lines(header: StreamHeader, lines: Iterable[FrameLine | LineIssue],
 
 
 def multiview_record(item: MultiviewRecord) -> dict:
-    """An output record (docs/estimate-output.md) for a record of the two-view estimator."""
+    """An output record (docs/estimate-output.md) for a record of the multi-view estimator."""
     rec: dict = {"camera": item.views[0], "frame": item.frame, "t": item.t, "person": item.person,
                  "status": "tracking", "views": list(item.views)}  # fmt: skip
     rec["angles"] = {side: _round(item.angles[s], 5) for s, side in enumerate(SIDES)}
     if item.points3d is not None:
-        arms = item.points3d[ARM_JOINTS]  # (2 sides, 3 joints, 3), camera 1's frame, metres
+        arms = item.points3d[ARM_JOINTS]  # (2 sides, 3 joints, 3), reference camera's frame, metres
         origin = 0.5 * (arms[0, 0] + arms[1, 0])
         rec["joints3d"] = {f"{side}_{joint}": _round(arms[s, j] - origin, 4)
                            for s, side in enumerate(SIDES) for j, joint in enumerate(JOINT_NAMES)}  # fmt: skip
@@ -119,9 +120,9 @@ def multiview_record(item: MultiviewRecord) -> dict:
 
 def estimate_all_views(stream: Stream, options: EstimationOptions | None = None,
                        calibration: dict | None = None) -> Iterator[dict | MultiviewIssue]:
-    """Every camera of a multi-camera stream: the two-view estimator (correction, triangulation,
-    angles against both views), and where it gives no angles (cameras not calibrated yet, or
-    never) the monocular pipeline on camera 1's corrected keypoints."""
+    """Every camera of a multi-camera stream: the multi-view estimator (correction, triangulation,
+    angles against every view that saw the person), and where it gives no angles (no camera
+    calibrated for 3D) the monocular pipeline on the reference camera's corrected keypoints."""
     options = options or EstimationOptions()
     fallback = StreamEstimator(stream.header, options)
     config = MultiviewConfig(ssga=options.ssga, seed=options.seed)

@@ -61,14 +61,18 @@ def outside_share(track: CameraTrack, width: int, height: int) -> float:
     return float(out.mean())
 
 
-def swapped_frames(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, tau: float) -> np.ndarray:
+def swapped_frames(
+    F: np.ndarray, p1: np.ndarray, p2: np.ndarray, tau: float, p2_swapped: np.ndarray | None = None
+) -> np.ndarray:
     """(T,) True where the views' data fit Fᵀ (roles exchanged) far better than F.
 
-    p1, p2: (T, P, J, 2) time-aligned keypoints of the two camera ids.
+    p1, p2: (T, P, J, 2) time-aligned keypoints of the two camera ids, p2's people matched to
+    p1's under F; p2_swapped: the same matched under the exchanged roles (default p2).
     """
     t = len(p1)
+    p2_swapped = p2 if p2_swapped is None else p2_swapped
     direct = sampson_distance(F, p1.reshape(-1, 2), p2.reshape(-1, 2)).reshape(t, -1)
-    swapped = sampson_distance(F, p2.reshape(-1, 2), p1.reshape(-1, 2)).reshape(t, -1)
+    swapped = sampson_distance(F, p2_swapped.reshape(-1, 2), p1.reshape(-1, 2)).reshape(t, -1)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         d, s = np.nanmedian(direct, axis=1), np.nanmedian(swapped, axis=1)

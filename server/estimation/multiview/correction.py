@@ -1,12 +1,15 @@
-"""Keypoint correction by the epipolar constraint (thesis eqs. 4.7-4.10).
+"""Keypoint correction by the epipolar constraint (thesis eqs. 4.7-4.10), for two or more views.
 
 Frame by frame (the recursion needs the corrected past), vectorised over every other axis
-(people, joints): a pair whose Sampson distance is below τ is kept; otherwise each point is
-tested against the other view's constant-velocity prediction and whichever fails is replaced
-by its own prediction p̂_t = p̂_{t-1} + (p̂_{t-1} - p̂_{t-2}). A joint missing in one view is
-filled the same way. Predictions coast at constant velocity for `coast` frames, then hold, and
-give up (NaN) after `max_gap` frames without a confirmed point, so a lost joint never drifts
-off across the image.
+(people, joints). Two views (the thesis): a pair whose Sampson distance is below τ is kept;
+otherwise each point is tested against the other view's constant-velocity prediction and
+whichever fails is replaced by its own prediction p̂_t = p̂_{t-1} + (p̂_{t-1} - p̂_{t-2}). With three
+or more views a point is judged by the views that see it: it is kept when it passes the gate
+against at least half of them, else it is the bad one (one wrong point fails against every
+other view, a right point only against the wrong one). A point that only one other view sees
+falls back to the two-view rule. A joint missing in a view another view sees is filled by the
+prediction. Predictions coast at constant velocity for `coast` frames, then hold, and give up
+(NaN) after `max_gap` frames without a confirmed point, so a lost joint never drifts off.
 """
 
 from __future__ import annotations
@@ -26,44 +29,69 @@ class Correction:
     replaced2: np.ndarray
 
 
+@dataclass(frozen=True)
+class ViewsCorrection:
+    points: np.ndarray  # (V, T, ..., 2) corrected points
+    replaced: np.ndarray  # (V, T, ...) bool: replaced by the prediction (or filled)
+
+
 def _predict(prev: np.ndarray, prev2: np.ndarray, streak: np.ndarray, coast: int) -> np.ndarray:
     velocity = np.where(np.isfinite(prev2) & (streak[..., None] < coast), prev - prev2, 0.0)
     return prev + velocity
 
 
+def correct_views(
+    points: np.ndarray,
+    fundamentals: dict[tuple[int, int], np.ndarray],
+    taus: dict[tuple[int, int], float],
+    coast: int = 3,
+    max_gap: int = 10,
+) -> ViewsCorrection:
+    """Correct (V, T, ..., 2) tracks. fundamentals[(v, w)] (v < w) relates view v to view w
+    (x_wᵀ F x_v = 0) with gate taus[(v, w)] px; a pair without an F casts no vote."""
+    p = np.asarray(points, float)
+    views, frames = p.shape[:2]
+    shape = p.shape[2:-1]
+    q = np.full_like(p, np.nan)
+    replaced = np.zeros(p.shape[:-1], bool)
+    streak = np.zeros((views,) + shape, int)
+    nan = np.full(p.shape[2:], np.nan)
+    pairs = [(v, w) for (v, w) in fundamentals if v != w]
+
+    def dist(v: int, w: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Sampson distance of a point a in view v and b in view w."""
+        F = fundamentals[(v, w)] if (v, w) in fundamentals else fundamentals[(w, v)].T
+        return sampson_distance(F, a.reshape(-1, 2), b.reshape(-1, 2)).reshape(shape)
+
+    for t in range(frames):
+        pred = np.stack([
+            _predict(q[v, t - 1] if t >= 1 else nan, q[v, t - 2] if t >= 2 else nan, streak[v], coast)
+            for v in range(views)
+        ])  # fmt: skip
+        seen = np.isfinite(p[:, t]).all(-1)  # (V, ...)
+        support = np.zeros((views,) + shape, int)  # observations this point agrees with
+        observers = np.zeros((views,) + shape, int)  # other views seeing the joint
+        rescue = np.zeros((views,) + shape, bool)  # agrees with a partner's prediction
+        with np.errstate(invalid="ignore"):
+            for v, w in pairs:
+                tau = taus[(v, w)]
+                agree = dist(v, w, p[v, t], p[w, t]) < tau
+                support[v] += agree
+                support[w] += agree
+                observers[v] += seen[w]
+                observers[w] += seen[v]
+                # Two-view rule (used where only one other view sees the joint).
+                rescue[v] |= seen[w] & (dist(v, w, p[v, t], pred[w]) < tau)
+                rescue[w] |= seen[v] & (dist(v, w, pred[v], p[w, t]) < tau)
+        ok = (observers == 0) | np.where(observers >= 2, 2 * support >= observers, (support >= 1) | rescue)
+        q[:, t] = np.where(ok[..., None], p[:, t], pred)
+        replaced[:, t] = ~ok & np.isfinite(pred).all(-1)
+        streak = np.where(ok, 0, streak + 1)
+        q[:, t][streak > max_gap] = np.nan
+    return ViewsCorrection(q, replaced)
+
+
 def correct(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, tau: float, coast: int = 3, max_gap: int = 10) -> Correction:
     """Correct (T, ..., 2) tracks seen by two views related by F (x2ᵀ F x1 = 0); τ in px."""
-    p1, p2 = np.asarray(p1, float), np.asarray(p2, float)
-    q1, q2 = np.full_like(p1, np.nan), np.full_like(p2, np.nan)
-    r1 = np.zeros(p1.shape[:-1], bool)
-    r2 = np.zeros(p2.shape[:-1], bool)
-    shape = p1.shape[1:-1]
-    streak1, streak2 = np.zeros(shape, int), np.zeros(shape, int)
-    nan = np.full(p1.shape[1:], np.nan)
-    flat = (-1, 2)
-    for t in range(len(p1)):
-        prev1, prev2 = (q1[t - 1], q2[t - 1]) if t >= 1 else (nan, nan)
-        old1, old2 = (q1[t - 2], q2[t - 2]) if t >= 2 else (nan, nan)
-        pred1 = _predict(prev1, old1, streak1, coast)
-        pred2 = _predict(prev2, old2, streak2, coast)
-
-        def dist(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-            return sampson_distance(F, a.reshape(flat), b.reshape(flat)).reshape(shape)
-
-        # A point the other view does not observe is kept: a prediction may fill a gap, but
-        # it is too weak to overrule an observation.
-        blind1 = ~np.isfinite(p2[t]).all(-1)
-        blind2 = ~np.isfinite(p1[t]).all(-1)
-        with np.errstate(invalid="ignore"):
-            pair = dist(p1[t], p2[t]) < tau
-            ok1 = pair | blind1 | (dist(p1[t], pred2) < tau)
-            ok2 = pair | blind2 | (dist(pred1, p2[t]) < tau)
-        q1[t] = np.where(ok1[..., None], p1[t], pred1)
-        q2[t] = np.where(ok2[..., None], p2[t], pred2)
-        r1[t] = ~ok1 & np.isfinite(pred1).all(-1)
-        r2[t] = ~ok2 & np.isfinite(pred2).all(-1)
-        streak1 = np.where(ok1, 0, streak1 + 1)
-        streak2 = np.where(ok2, 0, streak2 + 1)
-        q1[t][streak1 > max_gap] = np.nan
-        q2[t][streak2 > max_gap] = np.nan
-    return Correction(p1=q1, p2=q2, replaced1=r1, replaced2=r2)
+    fixed = correct_views(np.stack([p1, p2]), {(0, 1): F}, {(0, 1): tau}, coast, max_gap)
+    return Correction(fixed.points[0], fixed.points[1], fixed.replaced[0], fixed.replaced[1])

@@ -5,15 +5,20 @@ Three stages, each evolutionary or polishing what evolution found:
    state: each generation breeds children from a tournament parent and the best set (index
    crossover) and mutates indices, half of them drawn from the best set's current inliers; a
    child replaces the worst member when it scores better. The score is the MSAC cost (Sampson
-   distance², truncated at the threshold) of the 8-point F over all correspondences, evaluated
-   for a whole generation in one batched SVD. The winner's inliers are refitted (8-point).
-2. Intrinsics. A (μ, λ) evolution strategy over (log f1, log f2): each candidate K1, K2 turns F
-   into E = K2ᵀ F K1, whose pose triangulates the inlier joints; the fitness is how much the
-   limbs' lengths vary across frames (a rigid bone has one length) plus the essential-matrix
-   cost. Bone constancy is what conditions the focal lengths: from F alone (Bougnoux) they are
-   nearly unobservable when the two optical axes almost meet, which is how phones are set up.
+   distance², truncated at the threshold) of the 8-point F over all correspondences; a whole
+   generation's solves and scores are two compiled passes (`kernels`). It stops when the best
+   cost stops improving; a refit can seed the population from the previous F's inliers. The
+   winner's inliers are refitted (8-point).
+2. Intrinsics. A (μ, λ) evolution strategy over (log f1, log f2): each candidate K1, K2 gives
+   candidate poses (of E = K2ᵀ F K1, and of the body plane's homography: a person facing both
+   phones is nearly planar, which leaves two poses fitting about equally); each triangulates
+   the inlier joints, and the fitness is how much the limbs' lengths vary across frames for the
+   most rigid pose (a rigid bone has one length). Bone constancy is what conditions the focal
+   lengths: from F alone (Bougnoux) they are nearly unobservable when the two optical axes
+   almost meet, which is how phones are set up.
 3. Polish. Least squares over (f1, f2, R, t) of the inliers' Sampson distances and the bone
-   length deviations; F = K2⁻ᵀ [t]× R K1⁻¹ is then exactly consistent with a valid E.
+   length deviations (kept only if its limbs are not less rigid than its start's); F = K2⁻ᵀ
+   [t]× R K1⁻¹ is then exactly consistent with a valid E.
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ from scipy.optimize import least_squares
 
 from .focal import essential_cost, skew
 from .fundamental import MIN_POINTS, eight_point, sampson_distance, spread_problem
+from .kernels import minimal_eight_point, msac_costs
 from .rig import intrinsics
 from .triangulation import bone_lengths, triangulate
 
@@ -38,6 +44,7 @@ BONE_WEIGHT = 10.0  # px per unit relative bone-length deviation in the polish (
 FOCAL_RANGE = (0.2, 5.0)
 MAX_POLISH_EVALUATIONS = 60  # least-squares evaluations of the polish (it starts close)
 MIN_MOTION = 10.0  # px, spread of the most-moving joint needed to calibrate
+SAMPSON_SLACK = 1.1  # how much worse an epipolar fit the more rigid of two poses may have
 
 
 @dataclass(frozen=True)
@@ -56,15 +63,9 @@ class EssacResult:
     essential_cost: float | None = None
 
 
-def _msac(F: np.ndarray, p1: np.ndarray, p2: np.ndarray, threshold: float) -> np.ndarray:
-    d = sampson_distance(F, p1, p2)
-    return np.minimum(np.nan_to_num(d, nan=threshold) ** 2, threshold**2).sum(axis=-1)
-
-
 def _score_sets(sets: np.ndarray, p1: np.ndarray, p2: np.ndarray, threshold: float) -> np.ndarray:
-    with np.errstate(all="ignore"):
-        cost = _msac(eight_point(p1[sets], p2[sets]), p1, p2, threshold)
-    return np.where(np.isfinite(cost), cost, np.inf)
+    """MSAC cost (B,) of the 8-point F of each sample set (B, 8): two compiled passes."""
+    return msac_costs(minimal_eight_point(p1, p2, sets), p1, p2, float(threshold))
 
 
 def _breed(parents: np.ndarray, best: np.ndarray, pool: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
@@ -92,17 +93,32 @@ def consensus(
     population: int = 48,
     children: int = 48,
     generations: int = 40,
-    patience: int = 10,
+    patience: int = 6,
+    tolerance: float = 0.01,
+    previous: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, int]:
-    """Stage 1 on (N, 2) finite pairs: (F refitted on the inliers, inlier mask, evaluations)."""
+    """Stage 1 on (N, 2) finite pairs: (F refitted on the inliers, inlier mask, evaluations).
+
+    Stops after `generations`, or when the best cost has improved by less than `tolerance`
+    threshold² for `patience` generations (the outliers' constant share of the cost makes a
+    relative test stop too early). `previous` (an F of the same cameras, e.g. the last
+    fit) seeds half of the first population from its inliers: a refit starts near the answer.
+    """
+    p1, p2 = np.ascontiguousarray(p1, dtype=float), np.ascontiguousarray(p2, dtype=float)
     n = len(p1)
     sets = np.argsort(rng.random((population, n)), axis=1)[:, :MIN_POINTS]
+    if previous is not None:
+        pool = np.flatnonzero(sampson_distance(previous, p1, p2) < threshold)
+        if len(pool) >= 2 * MIN_POINTS:
+            half = population // 2
+            sets[:half] = np.argsort(rng.random((half, len(pool))), axis=1)[:, :MIN_POINTS]
+            sets[:half] = pool[sets[:half]]
     cost = _score_sets(sets, p1, p2, threshold)
     evaluations, stale = population, 0
     for _ in range(generations):
         best = sets[np.argmin(cost)]
         with np.errstate(all="ignore"):
-            d = sampson_distance(eight_point(p1[best], p2[best]), p1, p2)
+            d = sampson_distance(minimal_eight_point(p1, p2, best[None])[0], p1, p2)
         inl = np.flatnonzero(d < threshold)
         pool = inl if len(inl) >= MIN_POINTS else np.arange(n)
         a, b = rng.integers(0, population, (2, children))
@@ -113,12 +129,11 @@ def consensus(
         merged_sets = np.concatenate([sets, kids])
         merged_cost = np.concatenate([cost, kid_cost])
         keep = np.argsort(merged_cost, kind="stable")[:population]
-        stale = stale + 1 if merged_cost[keep[0]] >= cost.min() else 0
+        stale = stale + 1 if merged_cost[keep[0]] > cost.min() - tolerance * threshold**2 else 0
         sets, cost = merged_sets[keep], merged_cost[keep]
         if stale >= patience:
             break
-    with np.errstate(all="ignore"):
-        F = eight_point(p1[sets[0]], p2[sets[0]])
+    F = minimal_eight_point(p1, p2, sets[:1])[0]
     for _ in range(3):  # local optimisation: refit on the consensus set
         inliers = sampson_distance(F, p1, p2) < threshold
         if inliers.sum() < MIN_POINTS:
@@ -137,18 +152,75 @@ def _pose_from_F(
     return R, t.ravel()
 
 
-def _bone_spread(F, f1, f2, pp1, pp2, p1, p2, bones) -> float:
-    """Mean coefficient of variation of the bones' triangulated lengths over the frames."""
-    K1, K2 = intrinsics(f1, *(2 * pp1)), intrinsics(f2, *(2 * pp2))
+def plane_homography(p1: np.ndarray, p2: np.ndarray) -> np.ndarray | None:
+    """The homography (LMedS) that best maps view 1's inlier points to view 2's, or None."""
     ok = np.isfinite(p1).all(-1) & np.isfinite(p2).all(-1)
-    R, t = _pose_from_F(F, K1, K2, p1[ok], p2[ok])
+    if ok.sum() < MIN_POINTS:
+        return None
+    H, _ = cv2.findHomography(p1[ok].reshape(-1, 1, 2), p2[ok].reshape(-1, 1, 2), cv2.LMEDS)
+    return H
+
+
+def candidate_poses(F, H, K1, K2, p1, p2) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(R, unit t) candidates for view 2: the pose of E = K2ᵀ F K1 and those of the plane
+    homography H that keep the points in front of both cameras.
+
+    A person facing both phones is nearly a plane, and a plane's two views fit two poses (the
+    homography's two decompositions) about equally well: F from a near-planar person mixes them
+    (measured: 13-20° of rotation error, t off by 40-85°), while one decomposition is within ~1°.
+    Which pose is right is decided by the limbs' rigidity (`_pose_spread`).
+    """
+    ok = np.isfinite(p1).all(-1) & np.isfinite(p2).all(-1)
+    a, b = p1[ok].reshape(-1, 1, 2), p2[ok].reshape(-1, 1, 2)
+    cands = [_pose_from_F(F, K1, K2, a, b)]
+    if H is None:
+        return cands
+    n1 = cv2.undistortPoints(a, K1, None)
+    n2 = cv2.undistortPoints(b, K2, None)
+    _, Rs, ts, normals = cv2.decomposeHomographyMat(np.linalg.inv(K2) @ H @ K1, np.eye(3))
+    visible = cv2.filterHomographyDecompByVisibleRefpoints(Rs, normals, n1.astype(np.float32), n2.astype(np.float32))
+    for i in range(len(Rs)) if visible is None else visible.ravel():
+        t = np.asarray(ts[i], float).ravel()
+        if np.linalg.norm(t) > 1e-9:
+            cands.append((np.asarray(Rs[i], float), t / np.linalg.norm(t)))
+    return cands
+
+
+def _nanmedian0(x: np.ndarray) -> np.ndarray:
+    """Median over axis 0 ignoring NaN (NaN where none is finite); np.nanmedian costs ~0.3 ms
+    a call on small arrays, and the focal search makes thousands of calls."""
+    ordered = np.sort(x, axis=0)  # NaN sorts last
+    n = np.isfinite(x).sum(axis=0)
+    lo = np.take_along_axis(ordered, np.maximum((n - 1) // 2, 0)[None], axis=0)[0]
+    hi = np.take_along_axis(ordered, np.maximum(n // 2, 0)[None], axis=0)[0]
+    return np.where(n > 0, 0.5 * (lo + hi), np.nan)
+
+
+def bone_tracks(p1: np.ndarray, p2: np.ndarray, bones: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(T, J, 2) tracks cut to the joints the bones use, and the bones renumbered for them."""
+    joints = np.unique(bones)
+    return p1[:, joints], p2[:, joints], np.searchsorted(joints, bones)
+
+
+def _pose_spread(R, t, K1, K2, p1, p2, bones) -> float:
+    """Mean coefficient of variation of the bones' triangulated lengths over the frames (inf
+    when the points come out behind a camera)."""
     X = triangulate(K1 @ np.eye(3, 4), K2 @ np.hstack([R, t[:, None]]), p1, p2)
-    lengths = bone_lengths(X, bones)
-    with np.errstate(all="ignore"):  # median/MAD: an outlier left on its epipolar line is ignored
-        median = np.nanmedian(lengths, axis=0)
-        spread = np.nanmedian(np.abs(lengths - median), axis=0) / median
-    value = float(np.nanmean(spread)) if np.isfinite(spread).any() else np.inf
-    return value if np.isfinite(value) else np.inf
+    with np.errstate(all="ignore"):
+        if not (_nanmedian0(X[..., 2].ravel()) > 0 and _nanmedian0((X @ R[2] + t[2]).ravel()) > 0):
+            return np.inf
+        lengths = bone_lengths(X, bones)
+        median = _nanmedian0(lengths)  # median/MAD: an outlier on its epipolar line is ignored
+        spread = _nanmedian0(np.abs(lengths - median)) / median
+        spread = spread[np.isfinite(spread)]
+    return float(spread.mean()) if len(spread) else np.inf
+
+
+def best_pose(F, H, f1, f2, pp1, pp2, p1, p2, bones) -> tuple[float, np.ndarray, np.ndarray]:
+    """(bone spread, R, t) of the candidate pose whose limbs are the most rigid."""
+    K1, K2 = intrinsics(f1, *(2 * pp1)), intrinsics(f2, *(2 * pp2))
+    scored = [(_pose_spread(R, t, K1, K2, p1, p2, bones), R, t) for R, t in candidate_poses(F, H, K1, K2, p1, p2)]
+    return min(scored, key=lambda c: c[0])
 
 
 def evolve_focals(
@@ -163,19 +235,27 @@ def evolve_focals(
     mu: int = 3,
     lam: int = 10,
     generations: int = 15,
+    fixed: tuple[float | None, float | None] = (None, None),
 ) -> tuple[float, float, int]:
-    """Stage 2 on (T, J, 2) inlier tracks (outliers NaN): (f1, f2, evaluations)."""
+    """Stage 2 on (T, J, 2) inlier tracks (outliers NaN): (f1, f2, evaluations); a focal
+    length given in `fixed` is held (a camera already calibrated against another one)."""
     mean = np.log(np.asarray(start, float))
     step = 0.3
     evaluations = 0
+    held = np.array([f is not None for f in fixed])
+    mean[held] = np.log([f for f in fixed if f is not None])
+
+    H = plane_homography(p1, p2)  # of every inlier joint: the body's plane
+    p1, p2, bones = bone_tracks(p1, p2, bones)
 
     def fitness(logf: np.ndarray) -> float:
         f1, f2 = np.exp(logf)
-        return _bone_spread(F, f1, f2, pp1, pp2, p1, p2, bones)
+        return best_pose(F, H, f1, f2, pp1, pp2, p1, p2, bones)[0]
 
     best_logf, best_fit = mean, fitness(mean)
     for _ in range(generations):
         cand = mean + step * rng.standard_normal((lam, 2))
+        cand[:, held] = mean[held]
         fit = np.array([fitness(c) for c in cand])
         evaluations += lam
         order = np.argsort(fit)[:mu]
@@ -210,7 +290,7 @@ def polish(
     p2: np.ndarray,
     bones: np.ndarray,
     scale: float = 2.0,
-    free_focals: bool = True,
+    free_focals: tuple[bool, bool] = (True, True),
 ) -> tuple[float, float, np.ndarray, np.ndarray]:
     """Stage 3 on (T, J, 2) inlier tracks: robust least squares over (f1, f2, R, t); `scale`
     (px) is where the soft-L1 loss turns linear, so a few bad joints cannot drag the focals."""
@@ -222,7 +302,9 @@ def polish(
         np.arctan2(t[2], t[0]),
         np.arcsin(np.clip(t[1], -1, 1)),
     ]
-    free = np.arange(7) if free_focals else np.arange(2, 7)
+    free = np.r_[np.flatnonzero(free_focals), np.arange(2, 7)]
+    if len(bones):
+        b1, b2, bones = bone_tracks(p1, p2, bones)
 
     def residuals(xf: np.ndarray) -> np.ndarray:
         x = x0.copy()
@@ -233,9 +315,10 @@ def polish(
             return d
         K1, K2 = intrinsics(np.exp(x[0]), *(2 * pp1)), intrinsics(np.exp(x[1]), *(2 * pp2))
         Rx = cv2.Rodrigues(x[2:5])[0]
-        X = triangulate(K1 @ np.eye(3, 4), K2 @ np.hstack([Rx, _unit(x[5], x[6])[:, None]]), p1, p2)
+        X = triangulate(K1 @ np.eye(3, 4), K2 @ np.hstack([Rx, _unit(x[5], x[6])[:, None]]), b1, b2)
         lengths = bone_lengths(X, bones)
-        rel = lengths / np.nanmedian(lengths, axis=0) - 1.0
+        with np.errstate(all="ignore"):  # a bone no frame saw
+            rel = lengths / _nanmedian0(lengths) - 1.0
         return np.concatenate([d, BONE_WEIGHT * np.nan_to_num(rel[np.isfinite(rel)])])
 
     # Bounded: from a poor start an unbounded fit can run to f -> inf (the affine limit).
@@ -248,6 +331,25 @@ def polish(
         residuals, x0[free], bounds=(lo[free], hi[free]), loss="soft_l1", max_nfev=MAX_POLISH_EVALUATIONS, f_scale=scale
     ).x
     return float(np.exp(x[0])), float(np.exp(x[1])), cv2.Rodrigues(x[2:5])[0], _unit(x[5], x[6])
+
+
+def _more_rigid(start: tuple, polished: tuple, pp1, pp2, p1, p2, bones) -> tuple:
+    """The polish's start or its result, whichever has the more rigid limbs unless it fits the
+    epipolar geometry clearly worse (median Sampson distance > `SAMPSON_SLACK` x the other's).
+
+    Along the near-planar ambiguity the Sampson cost is almost flat, so the least squares can
+    drift along it (measured: pose 3, 1° of rotation error before the polish, 3° after), while
+    the bone-length spread still tells the poses apart."""
+    scored = []
+    ok = np.isfinite(p1).all(-1) & np.isfinite(p2).all(-1)
+    b1, b2, renumbered = bone_tracks(p1, p2, bones)
+    for f1, f2, R, t in (start, polished):
+        K1, K2 = intrinsics(f1, *(2 * pp1)), intrinsics(f2, *(2 * pp2))
+        F = np.linalg.inv(K2).T @ skew(t) @ R @ np.linalg.inv(K1)
+        fit = float(np.median(sampson_distance(F, p1[ok], p2[ok])))
+        scored.append((_pose_spread(R, t, K1, K2, b1, b2, renumbered), fit))
+    (spread0, d0), (spread1, d1) = scored
+    return start if spread0 < spread1 and d0 <= SAMPSON_SLACK * d1 else polished
 
 
 def motion_problem(p1: np.ndarray, p2: np.ndarray, min_motion: float = MIN_MOTION) -> str | None:
@@ -283,13 +385,16 @@ def essac(
     threshold: float | None = None,
     rng: np.random.Generator | None = None,
     focal_start: tuple[float, float] | None = None,
-    known_focals: tuple[float, float] | None = None,
+    known_focals: tuple[float | None, float | None] | None = None,
+    previous: np.ndarray | None = None,
 ) -> EssacResult:
     """F, inliers and (when principal points are given) focal lengths from tracks.
 
     p1, p2: (..., 2) pixels, typically (T frames, J joints, 2) with NaN for missing joints.
     bones: (B, 2) joint index pairs along the J axis (rigid limbs); needs (T, J, 2) input.
-    known_focals: the phones' focal lengths when they report them; then only R, t are fitted.
+    known_focals: the phones' focal lengths when they report them (None for one that does not);
+    then only R, t and the unknown focal length are fitted. previous: the F of an earlier fit
+    of the same cameras, which seeds the consensus (a refit).
     threshold: inlier Sampson distance in px; by default 8 px for the search, then INLIER_SIGMAS
     times the noise estimated from the consensus set. Raises DegenerateCorrespondences when
     the inliers cannot determine F (a person standing still, a near-planar pose).
@@ -307,7 +412,7 @@ def essac(
         if still is not None:
             raise DegenerateCorrespondences(still)
     search = 8.0 if threshold is None else threshold
-    F, inl, evaluations = consensus(f1s, f2s, search, rng)
+    F, inl, evaluations = consensus(f1s, f2s, search, rng, previous=previous)
     sigma = robust_sigma(sampson_distance(F, f1s[inl], f2s[inl]))
     final = threshold if threshold is not None else max(INLIER_SIGMAS * sigma, MIN_THRESHOLD)
     for _ in range(2):
@@ -325,34 +430,34 @@ def essac(
     track1 = np.where(inliers[..., None], p1, np.nan)
     track2 = np.where(inliers[..., None], p2, np.nan)
     start = focal_start or (float(2 * pp1.max()), float(2 * pp2.max()))  # ~53° field of view
-    if known_focals is not None:
-        f1, f2 = known_focals
-    elif len(bones) and p1.ndim == 3:
-        f1, f2, n_es = evolve_focals(F, pp1, pp2, track1, track2, bones, rng, start)
-        evaluations += n_es
-    else:
-        f1, f2 = start
+    known = known_focals or (None, None)
+    f1, f2 = (k if k is not None else s for k, s in zip(known, start, strict=True))
     if p1.ndim != 3:
         bones = np.zeros((0, 2), int)
+    if None in known and len(bones):
+        f1, f2, n_es = evolve_focals(F, pp1, pp2, track1, track2, bones, rng, (f1, f2), fixed=known)
+        evaluations += n_es
     K1, K2 = intrinsics(f1, *(2 * pp1)), intrinsics(f2, *(2 * pp2))
-    R, t = _pose_from_F(F, K1, K2, f1s[inl], f2s[inl])
-    f1, f2, R, t = polish(
-        f1,
-        f2,
-        R,
-        t,
-        pp1,
-        pp2,
-        track1,
-        track2,
-        bones,
-        max(sigma, 0.5),
-        free_focals=known_focals is None,
-    )
+    if len(bones):
+        b1, b2, renumbered = bone_tracks(track1, track2, bones)
+        _, R, t = best_pose(F, plane_homography(track1, track2), f1, f2, pp1, pp2, b1, b2, renumbered)
+    else:
+        R, t = _pose_from_F(F, K1, K2, f1s[inl], f2s[inl])
+    start_pose = (f1, f2, R, t)
+    f1, f2, R, t = polish(f1, f2, R, t, pp1, pp2, track1, track2, bones, max(sigma, 0.5),
+                          free_focals=(known[0] is None, known[1] is None))  # fmt: skip
+    if len(bones):
+        f1, f2, R, t = _more_rigid(start_pose, (f1, f2, R, t), pp1, pp2, track1, track2, bones)
     K1, K2 = intrinsics(f1, *(2 * pp1)), intrinsics(f2, *(2 * pp2))
     cost = float(essential_cost(F, f1, f2, pp1, pp2))
     Fv = np.linalg.inv(K2).T @ skew(t) @ R @ np.linalg.inv(K1)
     Fv /= np.linalg.norm(Fv)
+    # The noise, τ and inliers of the final, valid geometry (the consensus F may be the wrong
+    # mixture of the planar poses, with a larger spread).
+    d = sampson_distance(Fv, f1s, f2s)
+    sigma = robust_sigma(d[d < final])
+    final = threshold if threshold is not None else max(INLIER_SIGMAS * sigma, MIN_THRESHOLD)
+    inliers[ok] = d < final
     return EssacResult(
         F=Fv,
         inliers=inliers,

@@ -4,16 +4,22 @@
         if isinstance(item, MultiviewIssue): report(item.code, item.message)
         else: use(item.t, item.person, item.views, item.keypoints, item.points3d, item.angles)
 
-Stages: tracks per camera -> bad-input checks (frozen camera, keypoints outside the declared
-image) -> clock offset and resampling of camera 2 onto camera 1's timestamps -> geometry (a
-calibration, or ESSAC self-calibration on up to `calibration_frames` frames spread over the
-stream; then a bone-length check of the reconstruction) -> swapped-id repair -> person
-association -> correction (eqs. 4.7-4.10) -> triangulation and limb-length scale -> arm angles
-by the SSGA against both views. A frame without camera 2 (dropped, frozen, not calibrated) is
-fitted to camera 1 alone from the same optimiser state, and two-view resumes when camera 2
-returns. The first two cameras with frames are used; more are reported and ignored. Issues are
-yielded as found (like `iter_stream`), each with a stable code and what Taiso fell back to.
-The whole stream is processed at once (offline `taiso estimate`); the correction is causal.
+The first camera with frames is the reference: its clock, frame numbers, person slots and axes
+are the output's. Stages: tracks per camera -> bad-input checks (frozen camera, keypoints
+outside the declared image) -> for every other camera against the reference: clock offset and
+resampling onto the reference's timestamps, geometry (a calibration, or ESSAC self-calibration
+on up to `calibration_frames` frames spread over the stream; the reference's focal length, once
+one pair has estimated it, is held for the next pairs), swapped-id repair, person association,
+a bone-length check and the limb-length scale of the pair -> correction of every view against
+all the others (eqs. 4.7-4.10, majority vote with three or more views) -> the self-calibrated
+cameras refined together on the corrected points (reprojection into every view and limb
+rigidity), then the correction again with the refined geometry -> triangulation over every view
+that saw the person -> arm angles by the SSGA against all those views. A camera that
+drops out for some frames (dropped, frozen) weighs nothing there and counts again when it
+returns; a camera that never calibrates is reported and left out. Each camera's status is
+reported once (`camera_status`). Issues are yielded as found (like `iter_stream`), each with a
+stable code and what Taiso fell back to. The whole stream is processed at once (offline
+`taiso estimate`); the correction is causal.
 """
 
 from __future__ import annotations
@@ -29,7 +35,7 @@ from server.estimation.optimisers import SSGA, SSGAConfig
 from server.protocol.stream import Stream
 
 from . import checks
-from .correction import correct
+from .correction import correct, correct_views
 from .correspondences import (
     CameraTrack,
     associate,
@@ -39,17 +45,22 @@ from .correspondences import (
     order_by_position,
     resample,
 )
-from .essac import EssacResult, essac
+from .essac import INLIER_SIGMAS, MIN_THRESHOLD, EssacResult, essac, robust_sigma
 from .focal import skew
-from .fundamental import DegenerateCorrespondences
+from .fundamental import DegenerateCorrespondences, sampson_distance
 from .rig import Camera
 from .triangulation import bone_lengths
-from .two_view import ARM_BONES, TwoViewGeometry, arm_observation, limb_scale
+from .two_view import ARM_BONES, TwoViewGeometry, limb_scale
+from .views import ViewSet, arm_observation, refine, reprojection_errors
 
 DEFAULT_LIMBS = (0.30, 0.30, 0.25, 0.25)  # m: l1 left/right, l2 left/right (SPEC §7 body)
-CALIBRATED_TAU = 3.0  # px, τ with a calibration file (no noise estimate from ESSAC)
+CALIBRATED_TAU = 3.0  # px, τ of a calibrated pair whose noise cannot be measured (no common frames)
 MIN_FRAMES = 20  # frames seen by both cameras before self-calibration is tried
 MAX_BONE_SPREAD = 0.15  # median relative bone-length deviation beyond which 3D is not trusted
+REFINE_FRAMES = 60  # frames, spread over the stream, of the joint refinement of the cameras
+# Epipolar noise of a calibrated pair, as a share of the image side, beyond which the calibration
+# is not this stream's (measured: a detector's ~0.5 %; a camera turned 5° from its file ~3 %).
+MAX_CALIBRATED_NOISE = 0.02
 
 
 @dataclass
@@ -57,7 +68,7 @@ class MultiviewConfig:
     calibration_frames: int = 120  # most frames ESSAC sees, spread over the stream (see docs)
     tau: float | None = None  # px; default: INLIER_SIGMAS x the noise ESSAC measured
     max_offset: float = 0.25  # s, largest clock offset searched (see estimate_offset)
-    offset: float | None = None  # s, a known clock offset (skips the estimate)
+    offset: float | None = None  # s, a known clock offset of every camera (skips the estimate)
     limb_lengths: tuple[float, float, float, float] = DEFAULT_LIMBS  # scale of self-calibration
     use_declared_focals: bool = True  # phones that report fx keep it; else ESSAC estimates it
     ssga: SSGAConfig | None = field(default_factory=lambda: SSGAConfig(agents=100, iterations=300))
@@ -69,26 +80,32 @@ class MultiviewIssue:
     code: str
     message: str
     t: float | None = None
+    camera: str | None = None  # the camera it concerns, when one does
+    status: str | None = None  # camera_status only: "3d", "correction" or "left_out"
 
 
 @dataclass
 class MultiviewRecord:
-    t: float  # camera 1's clock
-    frame: int  # camera 1's frame number
-    person: int  # camera 1's person slot
-    views: tuple[str, ...]  # cameras this record used
-    keypoints: np.ndarray  # (2, 17, 2) corrected pixels in camera 1 and 2 (NaN = unknown)
-    replaced: np.ndarray  # (2, 17) which points the correction replaced
-    points3d: np.ndarray | None = None  # (17, 3) camera 1's frame, metres; None in one view
+    t: float  # the reference camera's clock
+    frame: int  # the reference camera's frame number
+    person: int  # the reference camera's person slot
+    views: tuple[str, ...]  # cameras this record used, the reference first
+    keypoints: np.ndarray  # (len(views), 17, 2) corrected pixels per used camera (NaN = unknown)
+    replaced: np.ndarray  # (len(views), 17) which points the correction replaced
+    points3d: np.ndarray | None = None  # (17, 3) reference frame, metres; None under two views
     angles: np.ndarray | None = None  # (2, 4) SPEC §2 order; None without an optimiser
 
 
 @dataclass
-class _Geometry:
-    F: np.ndarray | None = None
+class _Pair:
+    """One camera against the reference: its clock offset and what calibrated it."""
+
+    track: CameraTrack
+    offset: float = 0.0
+    F: np.ndarray | None = None  # x_camᵀ F x_ref = 0; None: not calibrated
     tau: float = CALIBRATED_TAU
     rig: TwoViewGeometry | None = None
-    offset: float = 0.0
+    how: str = ""  # how it was calibrated, for its camera_status
 
 
 def estimate_multiview(
@@ -104,50 +121,29 @@ def estimate_multiview(
     if len(ids) < 2:
         yield MultiviewIssue("one_camera", f"only {len(ids)} camera sent frames: use the monocular estimator")
         return
-    if len(ids) > 2:
-        yield MultiviewIssue("extra_cameras_ignored", f"using {ids[0]} and {ids[1]}; ignoring {', '.join(ids[2:])}")
-    a, b = tracks[ids[0]], tracks[ids[1]]
     info = {c.id: c for c in stream.header.cameras}
-    centre_known = True
-    for track in (a, b):
+    centre_known = {}
+    for track in tracks.values():
+        centre_known[track.camera] = True
         for issue in _check_track(track, info[track.camera].width, info[track.camera].height):
-            centre_known &= issue.code != "resolution_mismatch"
+            centre_known[track.camera] &= issue.code != "resolution_mismatch"
             yield issue
-    offsets: list[float] = [0.0]
-    if cfg.offset is not None:
-        offsets = [cfg.offset]
-    else:
-        offset, corr = estimate_offset(a, b, cfg.max_offset)
-        if corr < 0.5:
-            yield MultiviewIssue(
-                "clock_offset_unreliable",
-                f"arm motion correlates only {corr:.2f} across the cameras: trusting the timestamps",
-            )
-        else:
-            offsets = [offset, 0.0]
-    geometry = _Geometry(offset=offsets[0])
-    if calibration is not None:
-        try:
-            rig = TwoViewGeometry.from_cameras(calibration[a.camera], calibration[b.camera])
-            geometry = _Geometry(_fundamental(rig), cfg.tau or CALIBRATED_TAU, rig, offsets[0])
-        except (KeyError, AttributeError) as exc:
-            yield MultiviewIssue(
-                "calibration_mismatch",
-                f"the calibration has no usable camera {exc}: self-calibrating instead",
-            )
-    if geometry.F is None:
-        declared = [info[i].intrinsics for i in ids[:2]]
-        focals = None
-        if cfg.use_declared_focals and all(k is not None for k in declared):
-            focals = (declared[0].fx, declared[1].fx)
-        sizes = [(info[i].width, info[i].height) for i in ids[:2]]
-        geometry = yield from _self_calibrate(cfg, a, b, offsets, sizes, centre_known, focals)
-    if len(offsets) > 1 or cfg.offset is not None:
-        yield MultiviewIssue(
-            "clock_offset",
-            f"camera {b.camera}'s clock is taken as {geometry.offset * 1000:+.0f} ms from camera {a.camera}'s",
-        )
-    yield from _track(cfg, a, b, geometry, tuple(ids[:2]))
+    ref = tracks[ids[0]]
+    pairs: list[_Pair] = []
+    ref_focal = None  # the reference's focal length once a pair has estimated it
+    for cam in ids[1:]:
+        pair = yield from _calibrate_pair(cfg, ref, tracks[cam], info, centre_known, calibration, ref_focal)
+        if pair.rig is not None and ref_focal is None:
+            ref_focal = float(pair.rig.K1[0, 0])
+        pairs.append(pair)
+    filed = [pair for pair in pairs if pair.how.startswith("calibration file")]
+    if cfg.tau is None and len(filed) > 1:
+        # One detector, one noise: a pair whose σ̂ is inflated (a camera seeing the person from
+        # behind mislabels left and right) must not widen its own gate.
+        tau = float(np.median([pair.tau for pair in filed]))
+        for pair in filed:
+            pair.tau, pair.how = tau, f"calibration file, τ = {tau:.2f} px (median of the calibrated pairs)"
+    yield from _track(cfg, ref, pairs)
 
 
 def _check_track(track: CameraTrack, width: int, height: int) -> Iterator[MultiviewIssue]:
@@ -159,15 +155,95 @@ def _check_track(track: CameraTrack, width: int, height: int) -> Iterator[Multiv
             f"{share:.0%} of camera {track.camera}'s "
             f"keypoints lie outside its declared {width}x{height} image: its "
             "principal point is unknown; correction only, no 3D",
+            camera=track.camera,
         )
     frozen = checks.frozen_frames(track)
     for start, stop in checks.runs(frozen):
         yield MultiviewIssue(
             "camera_frozen",
-            f"camera {track.camera} repeated identical keypoints for {stop - start} frames: one view there",
+            f"camera {track.camera} repeated identical keypoints for {stop - start} frames: it is left out there",
             float(track.times[start]),
+            camera=track.camera,
         )
     track.keypoints[frozen] = np.nan
+
+
+def _calibrate_pair(cfg, a: CameraTrack, b: CameraTrack, info, centre_known, calibration, ref_focal):  # fmt: skip
+    """Clock offset and geometry of camera b against the reference camera a."""
+    offsets: list[float] = [0.0]
+    if cfg.offset is not None:
+        offsets = [cfg.offset]
+    else:
+        offset, corr = estimate_offset(a, b, cfg.max_offset)
+        if corr < 0.5:
+            yield MultiviewIssue(
+                "clock_offset_unreliable",
+                f"arm motion correlates only {corr:.2f} across cameras {a.camera} and {b.camera}: "
+                "trusting the timestamps",
+                camera=b.camera,
+            )
+        else:
+            offsets = [offset, 0.0]
+    pair = _Pair(b, offsets[0])
+    if calibration is not None:
+        try:
+            rig = TwoViewGeometry.from_cameras(calibration[a.camera], calibration[b.camera])
+            F = _fundamental(rig)
+            # The clock offset whose pairs fit the calibrated geometry better wins.
+            sigma, off = min((_measured_sigma(F, a, b, off), off) for off in offsets)
+            tau = cfg.tau or (max(INLIER_SIGMAS * sigma, MIN_THRESHOLD) if np.isfinite(sigma) else CALIBRATED_TAU)
+            pair = _Pair(b, off, F, tau, rig, f"calibration file, τ = {tau:.2f} px")
+            side = max(info[b.camera].width, info[b.camera].height)
+            if np.isfinite(sigma) and sigma > MAX_CALIBRATED_NOISE * side:
+                yield MultiviewIssue(
+                    "geometry_unreliable",
+                    f"camera {b.camera}'s keypoints miss the epipolar lines of the calibration by "
+                    f"{sigma:.0f} px (more than {MAX_CALIBRATED_NOISE:.0%} of its image): the calibration "
+                    f"is wrong for this stream; camera {b.camera} is left out",
+                    camera=b.camera,
+                )
+                return _Pair(b, off, how="its calibration does not fit its keypoints")
+        except (KeyError, AttributeError) as exc:
+            yield MultiviewIssue(
+                "calibration_mismatch",
+                f"the calibration has no usable camera {exc}: self-calibrating camera {b.camera} instead",
+                camera=b.camera,
+            )
+    if pair.F is None:
+        declared = [info[c].intrinsics for c in (a.camera, b.camera)]
+        focals = None
+        if cfg.use_declared_focals and all(k is not None for k in declared):
+            focals = (declared[0].fx, declared[1].fx)
+        elif ref_focal is not None:
+            focals = (ref_focal, declared[1].fx if cfg.use_declared_focals and declared[1] else None)
+        sizes = [(info[c].width, info[c].height) for c in (a.camera, b.camera)]
+        known = centre_known[a.camera] and centre_known[b.camera]
+        pair = yield from _self_calibrate(cfg, a, b, offsets, sizes, known, focals)
+    if len(offsets) > 1 or cfg.offset is not None:
+        yield MultiviewIssue(
+            "clock_offset",
+            f"camera {b.camera}'s clock is taken as {pair.offset * 1000:+.0f} ms from camera {a.camera}'s",
+            camera=b.camera,
+        )
+    return pair
+
+
+def _measured_sigma(F: np.ndarray, a: CameraTrack, b: CameraTrack, offset: float) -> float:
+    """σ̂ of a calibrated pair (px) from the Sampson distances of its people matched by F,
+    twice re-estimated on those below the gate (confident outliers must not inflate it); inf
+    when the cameras share no frame."""
+    p2 = resample(b, a.times + offset, 1.5 * _period(b))
+    p2 = gather(p2, associate(F, a.keypoints, p2, gate=np.inf))
+    d = sampson_distance(F, a.keypoints.reshape(-1, 2), p2.reshape(-1, 2))
+    d = d[np.isfinite(d)]
+    # Start from the lower quartile (0.3186 σ for |N(0, σ)|): a camera that sees the person from
+    # behind mislabels a third of the joints, which would inflate a median.
+    sigma = float(np.quantile(d, 0.25) / 0.3186) if len(d) else np.nan
+    for _ in range(2):
+        if not np.isfinite(sigma):
+            break
+        sigma = robust_sigma(d[d < INLIER_SIGMAS * sigma])
+    return sigma if np.isfinite(sigma) else np.inf
 
 
 def _ordered(people: np.ndarray) -> np.ndarray:
@@ -179,17 +255,20 @@ def _fundamental(g: TwoViewGeometry) -> np.ndarray:
     return F / np.linalg.norm(F)
 
 
+def _period(track: CameraTrack) -> float:
+    return float(np.median(np.diff(track.times))) if len(track.times) > 1 else 1.0
+
+
 def _self_calibrate(cfg, a: CameraTrack, b: CameraTrack, offsets: list[float], sizes,
                     centre_known: bool, focals):  # fmt: skip
     """ESSAC on up to `calibration_frames` frames spread over everything both cameras saw, for
     each candidate clock offset (the one with the smaller epipolar noise wins)."""
     pp = [np.array(s) / 2.0 for s in sizes] if centre_known else [None, None]
-    period = float(np.median(np.diff(b.times))) if len(b.times) > 1 else 1.0
     p1 = _ordered(a.keypoints)
     fits: list[tuple[EssacResult, float, np.ndarray]] = []
     problem = "no frame is seen by both cameras"
     for off in offsets:
-        p2 = _ordered(resample(b, a.times + off, 1.5 * period))
+        p2 = _ordered(resample(b, a.times + off, 1.5 * _period(b)))
         people = min(p1.shape[1], p2.shape[1])
         seen = np.flatnonzero(np.isfinite(p1).any(axis=(1, 2, 3)) & np.isfinite(p2).any(axis=(1, 2, 3)))
         if len(seen) < MIN_FRAMES:
@@ -203,10 +282,10 @@ def _self_calibrate(cfg, a: CameraTrack, b: CameraTrack, offsets: list[float], s
         except DegenerateCorrespondences as exc:
             problem = str(exc)
     if not fits:
-        yield MultiviewIssue("degenerate_motion", f"{problem}; one view only")
-        yield MultiviewIssue("not_calibrated", "the cameras could not be calibrated: every frame "
-                             "uses camera 1 alone")  # fmt: skip
-        return _Geometry(offset=offsets[0])
+        yield MultiviewIssue("degenerate_motion", f"cameras {a.camera} and {b.camera}: {problem}", camera=b.camera)
+        yield MultiviewIssue("not_calibrated", f"camera {b.camera} could not be calibrated against camera "
+                             f"{a.camera}: it is left out", camera=b.camera)  # fmt: skip
+        return _Pair(b, offsets[0])
     result, off, rows = min(fits, key=lambda fit: fit[0].sigma)
     tau = cfg.tau if cfg.tau is not None else result.threshold
     focal = (
@@ -215,11 +294,11 @@ def _self_calibrate(cfg, a: CameraTrack, b: CameraTrack, offsets: list[float], s
         if result.f1
         else ""
     )
-    yield MultiviewIssue("self_calibrated", f"ESSAC on {len(rows)} frames: noise "
-                         f"{result.sigma:.2f} px, τ = {tau:.2f} px{focal}",
-                         float(a.times[rows[-1]]))  # fmt: skip
+    how = f"ESSAC on {len(rows)} frames: noise {result.sigma:.2f} px, τ = {tau:.2f} px{focal}"
+    yield MultiviewIssue("self_calibrated", f"cameras {a.camera} and {b.camera}: {how}",
+                         float(a.times[rows[-1]]), camera=b.camera)  # fmt: skip
     rig = TwoViewGeometry.from_essac(result, *sizes) if result.f1 is not None else None
-    return _Geometry(result.F, tau, rig, off)
+    return _Pair(b, off, result.F, tau, rig, "self-calibrated")
 
 
 def _pairs(p1: np.ndarray, p2: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -236,70 +315,164 @@ def _padded(x: np.ndarray, people: int) -> np.ndarray:
     return out
 
 
-def _track(cfg, a: CameraTrack, b: CameraTrack, g: _Geometry, ids: tuple[str, str]):
-    p1 = a.keypoints
-    t_count, people = p1.shape[:2]
-    period = float(np.median(np.diff(b.times))) if len(b.times) > 1 else 1.0
-    p2_raw = _padded(resample(b, a.times + g.offset, 1.5 * period), max(people, b.people))
-    p2 = np.full_like(p1, np.nan)
-    if g.F is None:
-        q1, q2 = p1, p2
-        r1 = r2 = np.zeros(p1.shape[:-1], bool)
-    else:
-        swapped = checks.swapped_frames(g.F, p1, p2_raw[:, :people], g.tau)
+def _seen(points: np.ndarray) -> np.ndarray:
+    """(T, P) the camera really saw the person (some joint observed)."""
+    return np.isfinite(points).all(-1).any(-1)
+
+
+def _track(cfg, ref: CameraTrack, pairs: list[_Pair]):
+    """Records of every frame and reference person from the reference and the calibrated pairs."""
+    t_count, people = ref.keypoints.shape[:2]
+    p_ref = ref.keypoints.copy()
+    raw = {}
+    for i, pair in enumerate(pairs):
+        if pair.F is None:
+            continue
+        b = pair.track
+        raw[i] = _padded(resample(b, ref.times + pair.offset, 1.5 * _period(b)), max(people, b.people))
+        direct = gather(raw[i], associate(pair.F, p_ref, raw[i], gate=np.inf))
+        exchanged = gather(raw[i], associate(pair.F.T, p_ref, raw[i], gate=np.inf))
+        swapped = checks.swapped_frames(pair.F, p_ref, direct, pair.tau, exchanged)
         for start, stop in checks.runs(swapped):
             yield MultiviewIssue(
                 "cameras_swapped",
-                f"frames {start}-{stop - 1} fit the cameras with their ids exchanged: swapped back",
-                float(a.times[start]),
+                f"frames {start}-{stop - 1} fit cameras {ref.camera} and {b.camera} with their ids "
+                "exchanged: swapped back",
+                float(ref.times[start]),
+                camera=b.camera,
             )
         if swapped.any():
-            p1, p2_raw = p1.copy(), p2_raw.copy()
-            p1[swapped], p2_raw[swapped, :people] = p2_raw[swapped, :people], p1[swapped].copy()
-        p2 = gather(p2_raw, associate(g.F, p1, p2_raw, gate=4.0 * g.tau))
-        fixed = correct(g.F, p1, p2, g.tau)
-        q1, q2, r1, r2 = fixed.p1, fixed.p2, fixed.replaced1, fixed.replaced2
-        spread = _bone_spread(g.rig, q1, q2) if g.rig is not None else 0.0
-        if not spread <= MAX_BONE_SPREAD:
-            yield MultiviewIssue(
-                "geometry_unreliable",
-                f"limb lengths of the two-view reconstruction "
-                f"vary by {spread:.0%} (more than {MAX_BONE_SPREAD:.0%}): the "
-                "self-calibration is wrong; one view only, uncorrected",
-            )
-            g = _Geometry(offset=g.offset)
-            q1, q2, p2 = a.keypoints, np.full_like(p1, np.nan), np.full_like(p1, np.nan)
-            r1 = r2 = np.zeros(p1.shape[:-1], bool)
-    # Two views where camera 2 really saw the person: predictions fill joints, not dropouts.
-    two_view = np.isfinite(q1).all(-1).any(-1) & np.isfinite(p2).all(-1).any(-1)  # (T, P)
-    points, angles, rig = None, None, g.rig
-    if rig is not None:
-        points = rig.triangulate(q1, q2)
-        if not rig.metric:
+            p_ref[swapped], raw[i][swapped, :people] = raw[i][swapped, :people], p_ref[swapped].copy()
+    used: list[tuple[_Pair, np.ndarray, TwoViewGeometry | None]] = []  # pair, its points, metric rig
+    for i, pair in enumerate(pairs):
+        if pair.F is None:
+            continue
+        p_cam = gather(raw[i], associate(pair.F, p_ref, raw[i], gate=4.0 * pair.tau))
+        fixed = correct(pair.F, p_ref, p_cam, pair.tau)
+        rig = pair.rig
+        if rig is not None:
+            spread = _bone_spread(rig, fixed.p1, fixed.p2)
+            if not spread <= MAX_BONE_SPREAD:
+                yield MultiviewIssue(
+                    "geometry_unreliable",
+                    f"limb lengths of the reconstruction from cameras {ref.camera} and {pair.track.camera} "
+                    f"vary by {spread:.0%} (more than {MAX_BONE_SPREAD:.0%}): the calibration is wrong; "
+                    f"camera {pair.track.camera} is left out",
+                    camera=pair.track.camera,
+                )
+                pair.F, pair.how = None, "its calibration failed the limb-length check"
+                continue
+        if rig is not None and not rig.metric:
             try:
                 # Every two-view frame votes (medians): the scale of the whole session.
-                seen = np.where(two_view[..., None, None], points, np.nan)
+                both = _seen(fixed.p1) & _seen(p_cam)
+                seen = np.where(both[..., None, None], rig.triangulate(fixed.p1, fixed.p2), np.nan)
                 rig = rig.scaled(limb_scale(seen, np.array(cfg.limb_lengths)))
-                points = rig.triangulate(q1, q2)
             except ValueError as exc:
-                yield MultiviewIssue("no_scale", f"{exc}; 3D stays in baseline units")
+                yield MultiviewIssue("no_scale", f"{exc}; camera {pair.track.camera} corrects, no 3D",
+                                     camera=pair.track.camera)  # fmt: skip
+                rig = None
+        used.append((pair, p_cam, rig))
+    yield from _camera_status(ref, pairs, used)
+    views = [p_ref] + [p for _, p, _ in used]
+    rigs = [rig for _, _, rig in used]
+    names = (ref.camera, *(pair.track.camera for pair, _, _ in used))
+    fundamentals, taus = {}, {}
+    for v, (pair, _, rig) in enumerate(used, start=1):
+        fundamentals[(0, v)], taus[(0, v)] = pair.F, pair.tau
+        for w in range(1, v):
+            if rig is not None and rigs[w - 1] is not None:
+                fundamentals[(w, v)] = ViewSet.from_pairs([rigs[w - 1], rig]).fundamental(1, 2)
+                taus[(w, v)] = 0.5 * (pair.tau + used[w - 1][0].tau)
+    fixed = correct_views(np.stack(views), fundamentals, taus)
+    q, replaced = fixed.points, fixed.replaced  # (V, T, P, 17, 2), (V, T, P, 17)
+    # A camera counts for a person where it really saw them: predictions fill joints, not dropouts.
+    seen = np.stack([_seen(q[0])] + [_seen(p) for p in views[1:]])  # (V, T, P)
+    in_3d = [0] + [v for v, rig in enumerate(rigs, start=1) if rig is not None]
+    free = [i for i, v in enumerate(in_3d) if v and not used[v - 1][0].how.startswith("calibration file")]
+    refined = _refined(cfg, [rigs[v - 1] for v in in_3d[1:]], q[in_3d], replaced[in_3d], seen[in_3d], free)
+    if refined is not None:
+        cams, message = refined
+        yield MultiviewIssue("cameras_refined", message)
+        for i, v in enumerate(in_3d[1:], start=1):
+            rigs[v - 1] = TwoViewGeometry(cams.K[0], cams.K[i], cams.R[i], cams.t[i], metric=True)
+            fundamentals[(0, v)] = cams.fundamental(0, i)
+            for j, w in enumerate(in_3d[1:i], start=1):
+                fundamentals[(w, v)] = cams.fundamental(j, i)
+        fixed = correct_views(np.stack(views), fundamentals, taus)
+        q, replaced = fixed.points, fixed.replaced
+        seen[0] = _seen(q[0])
+    points, angles = None, None
+    if len(in_3d) > 1:
+        cams = ViewSet.from_pairs([rigs[v - 1] for v in in_3d[1:]])
+        masked = np.where(seen[in_3d][..., None, None], q[in_3d], np.nan)
+        points = cams.triangulate(masked)  # (T, P, 17, 3)
         if cfg.ssga is not None:
-            angles = _arm_angles(cfg, rig, q1, q2, points, two_view)
+            angles = _arm_angles(cfg, cams, masked, points)
+    three_d = seen[in_3d].sum(0) >= 2  # (T, P)
     for k in range(t_count):
         for p in range(people):
-            if not np.isfinite(q1[k, p]).any():
+            if not np.isfinite(q[0, k, p]).any():
                 continue
-            both = bool(two_view[k, p] and g.F is not None)
+            v_used = [0] + [v for v in range(1, len(views)) if seen[v, k, p]]
             yield MultiviewRecord(
-                t=float(a.times[k]),
-                frame=int(a.frames[k]),
+                t=float(ref.times[k]),
+                frame=int(ref.frames[k]),
                 person=p,
-                views=ids if both else (ids[0],),
-                keypoints=np.stack([q1[k, p], q2[k, p]]),
-                replaced=np.stack([r1[k, p], r2[k, p]]),
-                points3d=points[k, p] if (points is not None and both) else None,
+                views=tuple(names[v] for v in v_used),
+                keypoints=q[v_used, k, p],
+                replaced=replaced[v_used, k, p],
+                points3d=points[k, p] if (points is not None and three_d[k, p]) else None,
                 angles=None if angles is None else angles[k, p],
             )
+
+
+def _refined(cfg, rigs: list[TwoViewGeometry], q, replaced, seen, free: list[int]) -> tuple[ViewSet, str] | None:
+    """All 3D cameras refined together (`views.refine`) on up to `REFINE_FRAMES` frames of
+    corrected, not replaced points, then scaled by the limbs again, and what it changed; None
+    when nothing is to be refined (no self-calibrated camera, too few common frames)."""
+    frames = np.flatnonzero(seen.sum(0).max(-1) >= 2)
+    if not rigs or not free or len(frames) < MIN_FRAMES:
+        return None
+    cams = ViewSet.from_pairs(rigs)
+    trusted = np.where((seen[..., None] & ~replaced)[..., None], q, np.nan)  # (V, T, P, 17, 2)
+    rows = frames[np.linspace(0, len(frames) - 1, min(len(frames), REFINE_FRAMES)).astype(int)]
+    v_count, _, people = trusted.shape[:3]
+    pix = trusted[:, rows].reshape(v_count, len(rows), people * NUM_JOINTS, 2)
+    bones = _pairs(trusted[0, rows], trusted[0, rows])[2]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        before = float(np.nanmedian(reprojection_errors(cams, pix)))
+        cams = refine(cams, pix, free, bones)
+        after = float(np.nanmedian(reprojection_errors(cams, pix)))
+        points = cams.triangulate(pix).reshape(len(rows), people, NUM_JOINTS, 3)
+    try:
+        factor = limb_scale(points, np.array(cfg.limb_lengths))
+    except ValueError:  # no bone in two views: keep the pairs' own geometry
+        return None
+    cams = ViewSet(cams.K, cams.R, tuple(t * factor for t in cams.t))
+    return cams, (f"cameras refined together on {len(rows)} frames: median reprojection error "
+                  f"{before:.2f} px -> {after:.2f} px")  # fmt: skip
+
+
+def _camera_status(ref: CameraTrack, pairs: list[_Pair], used) -> Iterator[MultiviewIssue]:
+    """One `camera_status` per camera: 3D, correction only, or left out, and why."""
+    kept = {pair.track.camera: rig for pair, _, rig in used}
+    any_3d = any(rig is not None for rig in kept.values())
+    role = "3d" if any_3d else "correction" if kept else "left_out"
+    yield MultiviewIssue("camera_status", f"camera {ref.camera}: the reference camera ({role})",
+                         camera=ref.camera, status="3d" if any_3d else "correction")  # fmt: skip
+    for pair in pairs:
+        cam = pair.track.camera
+        if cam not in kept:
+            why = pair.how or "it could not be calibrated"
+            yield MultiviewIssue("camera_status", f"camera {cam}: left out ({why})", camera=cam, status="left_out")
+        elif kept[cam] is not None:
+            yield MultiviewIssue("camera_status", f"camera {cam}: correction and 3D ({pair.how})",
+                                 camera=cam, status="3d")  # fmt: skip
+        else:
+            yield MultiviewIssue("camera_status", f"camera {cam}: correction only, no 3D ({pair.how}, "
+                                 "no focal length or scale)", camera=cam, status="correction")  # fmt: skip
 
 
 def _bone_spread(rig: TwoViewGeometry, p1: np.ndarray, p2: np.ndarray) -> float:
@@ -312,10 +485,12 @@ def _bone_spread(rig: TwoViewGeometry, p1: np.ndarray, p2: np.ndarray) -> float:
         return float(np.nanmedian(rel))
 
 
-def _arm_angles(cfg, rig: TwoViewGeometry, q1, q2, points, two_view) -> np.ndarray:
-    """(T, P, 2, 4) SSGA angles against both views; a frame without view 2 weighs it zero (a
-    one-view perspective fit about the last triangulated shoulders)."""
-    t_count, people = q1.shape[:2]
+def _arm_angles(cfg, cams: ViewSet, pixels: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(T, P, 2, 4) SSGA angles against every view that saw the person (the others weigh zero;
+    with one view left it is a one-view perspective fit about the last triangulated shoulders).
+
+    pixels: (V, T, P, 17, 2), NaN where a view did not see the person; points: (T, P, 17, 3)."""
+    t_count, people = points.shape[:2]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         lengths = np.nanmedian(bone_lengths(points, ARM_BONES), axis=0)  # (P, 4)
@@ -325,11 +500,9 @@ def _arm_angles(cfg, rig: TwoViewGeometry, q1, q2, points, two_view) -> np.ndarr
     shoulders = np.full((people, 2, 3), np.nan)
     out = np.full((t_count, people, 2, 4), np.nan)
     for k in range(t_count):
-        seen = points[k][:, ARM_JOINTS[:, 0]]  # (P, 2, 3)
-        fresh = np.isfinite(seen) & two_view[k][:, None, None]
-        shoulders = np.where(fresh, seen, shoulders)
-        v2 = np.where(two_view[k][:, None, None], q2[k], np.nan)
-        obs = arm_observation(rig, q1[k], v2, np.nan_to_num(shoulders), lengths)
+        fresh = points[k][:, ARM_JOINTS[:, 0]]  # (P, 2, 3); NaN unless two views saw it
+        shoulders = np.where(np.isfinite(fresh), fresh, shoulders)
+        obs = arm_observation(cams, pixels[:, k], np.nan_to_num(shoulders), lengths)
         known = np.isfinite(shoulders).all(-1)  # (P, 2)
         active = known.reshape(-1) & (obs.weight.sum((1, 2)) > 0)
         best = optimiser.solve(obs, None, active)

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .kernels import thinned
+
 MIN_POINTS = 8
 
 
@@ -79,17 +81,6 @@ def sampson_distance(F: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> np.ndarra
     num = (h2 * Fx1).sum(axis=-1)
     den = Fx1[..., 0] ** 2 + Fx1[..., 1] ** 2 + Ftx2[..., 0] ** 2 + Ftx2[..., 1] ** 2
     return np.abs(num) / np.sqrt(np.maximum(den, 1e-300))
-
-
-def thinned(points: np.ndarray, radius: float) -> np.ndarray:
-    """Greedy subset of (N, D) points in which no two are closer than `radius`."""
-    kept = np.empty_like(points)
-    n = 0
-    for q in points:
-        if n == 0 or np.min(np.sum((kept[:n] - q) ** 2, axis=1)) >= radius**2:
-            kept[n] = q
-            n += 1
-    return kept[:n]
 
 
 def spread_problem(

@@ -1,0 +1,101 @@
+"""Four real cameras: the Pose2Sim two-person recording (../shared/data/pose2sim_multiperson,
+BSD-3-Clause; docs/multiview.md), its first 30 frames through the detector, the calibration file
+and `taiso estimate`. Every camera must be used, and the output must say so per camera."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from server import models
+from server.cli import main
+from server.estimation.detector import Detector
+from server.estimation.importers.calibration_toml import read_calibration
+from server.protocol.stream import (
+    FORMAT_NAME,
+    FORMAT_VERSION,
+    CameraInfo,
+    FrameLine,
+    PersonKeypoints,
+    StreamHeader,
+    write_stream,
+)
+
+DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "pose2sim_multiperson"
+CALIB = DATA / "calibration" / "Calib.toml"
+FRAMES = 30
+
+
+@pytest.fixture(scope="module")
+def stream_file(tmp_path_factory) -> Path:
+    """A four-camera keypoint stream of the clip, undistorted as `taiso import` would."""
+    try:
+        models.model_path(models.DETECTOR_FILE)
+    except models.ModelsMissing as exc:
+        pytest.fail(f"{exc} (scripts/setup builds them)")
+    if not CALIB.is_file():
+        pytest.fail(f"test data {DATA} is missing (../shared/data)")
+    cams = read_calibration(CALIB)
+    lines = []
+    for index, cam in enumerate(cams, start=1):
+        cap = cv2.VideoCapture(str(DATA / "videos" / f"cam0{index}.mp4"))
+        detector = Detector(max_people=2)
+        for frame in range(FRAMES):
+            ok, image = cap.read()
+            assert ok, f"cam0{index}.mp4 has fewer than {FRAMES} frames"
+            people = []
+            for person in detector.detect(image):
+                kp = person.keypoints
+                xy = cam.undistort(kp[:, :2])
+                people.append(PersonKeypoints(id=person.id, keypoints=np.concatenate([xy, kp[:, 2:]], -1).tolist()))
+            lines.append(FrameLine(camera=cam.name, t=frame / 60.0, frame=frame, people=people))
+        cap.release()
+    lines.sort(key=lambda f: (f.frame, f.camera))
+    info = [CameraInfo(id=c.name, width=c.camera.width, height=c.camera.height) for c in cams]
+    header = StreamHeader(format=FORMAT_NAME, version=FORMAT_VERSION, fps=60.0, cameras=info, meta={})
+    path = tmp_path_factory.mktemp("real") / "four.jsonl"
+    write_stream(path, header, lines)
+    return path
+
+
+def test_taiso_estimate_uses_all_four_real_cameras(stream_file, tmp_path, capsys):
+    out = tmp_path / "out.jsonl"
+    argv = ["estimate", str(stream_file), "--calibration", str(CALIB), "-o", str(out), "--agents", "30",
+            "--iterations", "40"]  # fmt: skip
+    assert main(argv) == 0
+    err = capsys.readouterr().err
+    for cam in ("cam_01", "cam_02", "cam_03", "cam_04"):
+        assert f"camera_status: camera {cam}: " in err
+    assert "left out" not in err
+    records = [json.loads(line) for line in out.read_text().splitlines()]
+    assert len(records) == 2 * FRAMES  # two people in the reference camera, every frame
+    views = [set(r["views"]) for r in records]
+    # cam_03 sees one of the two people (from behind): that person is seen by all four.
+    assert sum(v == {"cam_01", "cam_02", "cam_03", "cam_04"} for v in views) >= FRAMES - 2
+    assert all({"cam_01", "cam_02", "cam_04"} <= v for v in views)
+    assert all(r["units"] == "m" and r["status"] == "tracking" for r in records)
+    # Metric arms from four views: adult upper arms and forearms, each nearly rigid.
+    for person in (0, 1):
+        names = [f"{s}_{j}" for s in ("left", "right") for j in ("shoulder", "elbow", "wrist")]
+        joints = np.array([[r["joints3d"][n] for n in names] for r in records if r["person"] == person])
+        arms = joints.reshape(len(joints), 2, 3, 3)
+        bones = np.linalg.norm(np.diff(arms, axis=2), axis=-1)  # (T, side, [upper arm, forearm])
+        assert np.all((np.median(bones, 0) > 0.15) & (np.median(bones, 0) < 0.45)), np.median(bones, 0)
+        assert np.median(np.abs(bones / np.median(bones, 0) - 1)) < 0.1
+
+
+def test_a_calibration_that_does_not_parse_falls_back_with_four_cameras(stream_file, tmp_path, capsys):
+    bad = tmp_path / "calib.toml"
+    bad.write_text(CALIB.read_text().replace("1681.598388671875", '"x"'))
+    argv = ["estimate", str(stream_file), "--calibration", str(bad), "-o", str(tmp_path / "o.jsonl"),
+            "--agents", "20", "--iterations", "10"]  # fmt: skip
+    assert main(argv) == 0
+    err = capsys.readouterr().err
+    assert "[cam_03] `matrix` is not a list of numbers; falling back to self-calibration" in err
+    # Self-calibration from 0.5 s of slow motion is tried pair by pair; every camera reports its status.
+    assert err.count("camera_status:") == 4
+    assert len((tmp_path / "o.jsonl").read_text().splitlines()) == 2 * FRAMES
