@@ -5,7 +5,7 @@ import numpy as np
 from server.games.robots.baseline_tracker import BaselineTracker
 from server.games.robots.camera import SimulatedIRCamera
 from server.games.robots.disc_fitness import disc_fitness, row_prefix
-from server.games.robots.nnea import NNEASearch
+from server.games.robots.nnea import NNEAParams, NNEASearch
 from server.games.robots.sequences import simulated_sequence
 from server.games.robots.tracker import BallTracker, TrackerParams
 from server.games.robots.tracking_metrics import TrackingScore
@@ -93,6 +93,64 @@ def test_a_ball_under_a_leg_keeps_its_identity():
     after = min(out.tracks, key=lambda t: np.hypot(t.x - ball[0], t.y - ball[1]))
     assert False in hidden  # it really was out of sight, coasting
     assert after.id == before and np.hypot(after.x - ball[0], after.y - ball[1]) < 3
+
+
+def test_a_foot_half_on_a_still_ball_does_not_send_its_target_drifting():
+    """A half-covered ball's centroid jumps to its visible half; that jump is no velocity."""
+    w = CourtWorld(2, seed=1)
+    r = w.geometry.ball_radius_m
+    still = np.array([1.6, 1.0])
+    w.place(0, still)
+    w.place(1, still + (0, 2 * r + 0.001))  # touching it, on the side the foot comes from
+    cam = SimulatedIRCamera(w)
+    tracker = BallTracker()
+    for _ in range(15):
+        out = tracker.update(cam.read())
+    truth = w.geometry.to_px(w.pos)
+    before = [min(out.tracks, key=lambda t: np.hypot(t.x - x, t.y - y)).id for x, y in truth]
+    foot = Occluder(center=still + (0.06, 0.087), half_axes=(0.2, 0.09))  # half over the still ball
+    w.occluders.append(foot)
+    drift = []
+    for k in range(30):
+        if k == 1:
+            foot.center = still + (0.06, 0.04)  # now over both
+        if 5 <= k < 25:
+            w.place(1, w.pos[1] + (0.2 / 30, 0.0))  # the other ball rolls away under the foot
+        out = tracker.update(cam.read())
+        coasting = next(t for t in out.tracks if t.id == before[0])
+        drift.append(np.hypot(coasting.x - truth[0][0], coasting.y - truth[0][1]))
+    assert w.occluded_fraction()[0] == 1.0 and not coasting.seen
+    assert max(drift) < 5.0  # it was 21 px when the jump counted as motion
+    w.occluders.clear()
+    for _ in range(10):
+        out = tracker.update(cam.read())
+    truth = w.geometry.to_px(w.pos)
+    after = [min(out.tracks, key=lambda t: np.hypot(t.x - x, t.y - y)) for x, y in truth]
+    assert [t.id for t in after] == before
+    assert all(np.hypot(t.x - x, t.y - y) < 2.0 for t, (x, y) in zip(after, truth, strict=True))
+
+
+def test_benchmark_sequence_that_swapped_two_balls_under_a_leg_keeps_identities():
+    """8 balls, seed 0, 300 particles (bench/boccia.py): a leg steps half onto a still ball next to a
+    moving one, then hides both; the still ball's target used to coast away and, when the leg
+    lifted, the neighbour's target took the still ball and the still ball's the neighbour."""
+    frames = list(simulated_sequence(8, 115, seed=0))
+    tracker = BallTracker(params=TrackerParams(nnea=NNEAParams(particles=300)), seed=0)
+    seen_as: dict[int, set[int]] = {0: set(), 4: set()}
+    score = TrackingScore()
+    for k, tf in enumerate(frames):
+        out = tracker.update(tf.frame)
+        ids = np.array([t.id for t in out.tracks])
+        pos = np.array([[t.x, t.y] for t in out.tracks]).reshape(-1, 2)
+        if k >= 30:
+            score.add(tf.positions_px, tf.visible, ids, pos)
+        for ball in seen_as:  # the two balls under the leg, frames 76-106
+            d = np.linalg.norm(pos - tf.positions_px[ball], axis=1)
+            if k >= 30 and tf.visible[ball] and d.min() < 5.0:
+                seen_as[ball].add(int(ids[np.argmin(d)]))
+    assert frames[90].visible[[0, 4]].tolist() == [False, False]  # both really were hidden
+    assert len(seen_as[0]) == len(seen_as[4]) == 1 and seen_as[0] != seen_as[4]
+    assert score.switches == 0 and score.detection_rate > 0.99
 
 
 def test_touching_balls_stay_two_targets_and_are_reported_merged():

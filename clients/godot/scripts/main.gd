@@ -14,6 +14,7 @@ const SCREENS := {
 	"exercise": preload("res://scenes/exercise.tscn"),
 	"rhythm": preload("res://scenes/rhythm.tscn"),
 	"whack_a_mole": preload("res://scenes/whack_a_mole.tscn"),
+	"boccia": preload("res://scenes/boccia.tscn"),
 	"results": preload("res://scenes/results.tscn"),
 	"message": preload("res://scenes/message.tscn"),
 }
@@ -100,7 +101,10 @@ func _theme() -> Theme:
 
 func _on_session_changed() -> void:
 	if connection.state == "live" or session.ended:
-		_show(session.screen())
+		var next: String = session.screen()
+		if next == "exercise" and SCREENS.has(session.game):
+			next = session.game  # a game with a screen of its own that session_state does not name (boccia)
+		_show(next)
 
 
 func _on_connection_state(state: String) -> void:

@@ -59,6 +59,12 @@ func _on_session() -> void:
 			"quality": session.quality_of(slot),
 		}
 	record["unknown_player_events"] = session.unknown_player_events
+	var current = _main.get_child(0)  # the screen (main.gd keeps it first)
+	if current.get("shown") is Dictionary:  # a screen that says what it shows (boccia.gd): every value seen
+		for key in current.shown:
+			var seen: Array = record.get_or_add("shown", {}).get_or_add(key, [])
+			if not current.shown[key] in seen:
+				seen.append(current.shown[key])
 
 
 func _shoot_later(shot: String) -> void:

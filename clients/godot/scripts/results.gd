@@ -6,13 +6,17 @@ const Ui := preload("res://scripts/ui.gd")
 
 var session: Node
 var options := {}
+var shown := {}  # what the screen says, for the tests (probe.gd)
 var _rows: VBoxContainer
+var _winner: Label
 
 
 func _ready() -> void:
 	var page := Ui.column(36)
 	add_child(Ui.full(page))
 	page.add_child(Ui.label(tr("RESULTS_TITLE"), Ui.LARGE))
+	_winner = Ui.label("", Ui.LARGE, Ui.YELLOW)
+	page.add_child(_winner)
 	_rows = Ui.column(24)
 	page.add_child(_rows)
 	page.add_child(Ui.label(tr("RESULTS_THANKS"), Ui.MEDIUM, Ui.MUTED))
@@ -25,7 +29,10 @@ func _refresh() -> void:
 		child.queue_free()
 	var slots: Array = session.players.keys()
 	slots.sort()
-	var games := ["rhythm", "whack_a_mole"]
+	_winner.text = _boccia_winner()
+	_winner.visible = _winner.text != ""
+	shown["winner"] = _winner.text
+	var games := ["rhythm", "whack_a_mole", "boccia"]
 	for slot in slots.slice(0, 6):
 		var line := Ui.row(32)
 		var panel := Ui.panel()
@@ -50,6 +57,16 @@ func _refresh() -> void:
 		var praise := Ui.label(tr(_praise(quality)), Ui.MEDIUM, Ui.GREEN)
 		praise.custom_minimum_size = Vector2(360, 0)
 		line.add_child(praise)
+
+
+## Boccia's match outcome: the room reaches results as its last end is scored.
+func _boccia_winner() -> String:
+	if session.game != "boccia":
+		return ""
+	var winner = session.game_state.get("winner")
+	if winner in ["red", "blue"]:
+		return tr("BOCCIA_WINNER") % tr("BOCCIA_SIDE_" + str(winner).to_upper())
+	return tr("BOCCIA_DRAW") if winner == "draw" else ""
 
 
 static func _praise(quality: float) -> String:

@@ -11,8 +11,11 @@ Choices the thesis leaves open, written down here:
   at rest) before it is dropped, so a leg over a ball keeps the ball's identity; a new target is
   reported after `confirm_hits` consecutive detections (a glint for one frame is not a ball);
 - the eq. 5.7 gate width sigma grows with the target's speed (a ball that just collided moves off
-  its prediction), and two targets may not claim the same ball: the one farther from its own
-  prediction is marked missing for that frame;
+  its prediction), and two targets may not claim the same ball: the one farther from it (from its
+  prediction, or from where it was last seen if it is coasting) is marked missing for that frame;
+- a partly hidden ball (a foot half on it) moves its target but is no velocity sample: the
+  centroid of its visible part jumps, and taken as motion the jump sends a still ball's target
+  coasting away under the foot, where a neighbour's target later takes its place;
 - a region near a coasting target (within a radius growing with its missed frames) is that target
   reappearing, not a new one;
 - the best individual is refined to sub-pixel precision by the intensity centroid of its disc;
@@ -45,6 +48,8 @@ class SSGAParams:
     sigma_per_missed: float = 0.5  # a coasting target's prediction grows less certain
     tau: float = 0.05  # eq. 5.7 gate
     min_fill: float = 0.3  # a ball is seen if f >= min_fill * a perfectly covered ball's f
+    partial_fill: float = 0.7  # f below this share of the target's own full-view f …
+    partial_gain: float = 0.15  # … and gaining less than this share over the prediction: partly hidden
 
 
 @dataclass
@@ -110,6 +115,7 @@ class BallTracker:
         self.hits = np.zeros(0, np.int64)  # consecutive detections while tentative
         self.confirmed = np.zeros(0, dtype=bool)
         self.last_seen = np.zeros((0, 2))  # where each target was last found
+        self.full_f = np.zeros(0)  # each target's raw f when in full view (vignetting varies it)
         self.seen_now = np.zeros(0, dtype=bool)  # found in the latest frame
         self._merged: set[tuple[int, int]] = set()
 
@@ -131,7 +137,11 @@ class BallTracker:
         seen = raw >= self.min_fitness
         best[seen, :2] = self._refine(frame.image, best[seen])
         seen &= self._exclusive(best, pred)
-        self._apply(pred, best, seen, dt)
+        partial = seen & self._partial(prefix, pred, raw)
+        self._apply(pred, best, seen, partial, dt)
+        whole = seen & ~partial
+        self.full_f[whole] = np.where(raw[whole] > self.full_f[whole], raw[whole],
+                                      0.8 * self.full_f[whole] + 0.2 * raw[whole])
         self.last_seen[seen] = self.state[seen, :2]
         self.seen_now = seen
         # eq. 5.5: not found by its SSGA, and its prediction in no attention region -> missing;
@@ -198,6 +208,18 @@ class BallTracker:
         top = np.argmax(fit, axis=1)
         return pop[np.arange(t), top], raw[np.arange(t), top]
 
+    def _partial(self, prefix: np.ndarray, pred: np.ndarray, raw: np.ndarray) -> np.ndarray:
+        """A weak find that the prediction explains about as well: the ball is partly hidden there.
+
+        A ball that moved off its prediction (kicked, or blurred by its speed) is weak too, but the
+        disc at the prediction holds much less of it: that find is motion and must be learnt.
+        """
+        p, s = self.params, self.params.ssga
+        if not len(pred):
+            return np.zeros(0, dtype=bool)
+        at_pred = disc_fitness(prefix, pred[:, 0], pred[:, 1], pred[:, 4], p.lambda1, p.lambda2)
+        return (raw < s.partial_fill * self.full_f) & (raw - at_pred < s.partial_gain * self.full_f)
+
     def _gated(self, prefix: np.ndarray, g: np.ndarray, pred: np.ndarray,
                sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Eq. 5.7: the eq. 5.1 fitness weighted by closeness to the prediction, gated by tau."""
@@ -215,12 +237,19 @@ class BallTracker:
         return g
 
     def _exclusive(self, best: np.ndarray, pred: np.ndarray) -> np.ndarray:
-        """False for a target whose best sits on a ball another, closer-predicted target holds."""
+        """False for a target whose best sits on a ball another, closer target holds.
+
+        Closeness of a coasting target is the nearer of its prediction and where it was last seen,
+        as in `_reacquire`: a hidden ball may have stopped.
+        """
         ok = np.ones(len(best), dtype=bool)
         if len(best) < 2:
             return ok
         d = np.linalg.norm(best[:, None, :2] - best[None, :, :2], axis=2)
         err = np.linalg.norm(best[:, :2] - pred[:, :2], axis=1)
+        coasting = self.missed > 0
+        err[coasting] = np.minimum(err[coasting],
+                                   np.linalg.norm(best[coasting, :2] - self.last_seen[coasting], axis=1))
         clash = np.triu(d < self.params.radius_px, k=1)
         for i, j in zip(*np.nonzero(clash), strict=True):
             ok[i if err[i] > err[j] else j] = False
@@ -245,12 +274,15 @@ class BallTracker:
         return np.stack([(wgt * px).sum(axis=(1, 2)) / total,
                          (wgt * py).sum(axis=(1, 2)) / total], axis=1)
 
-    def _apply(self, pred: np.ndarray, best: np.ndarray, seen: np.ndarray, dt: float) -> None:
+    def _apply(self, pred: np.ndarray, best: np.ndarray, seen: np.ndarray, partial: np.ndarray,
+               dt: float) -> None:
+        """Move seen targets to their find; velocity samples only from whole, consecutive finds
+        (a partly hidden ball's centroid jumps to its visible part by up to half a radius)."""
         g = self.params.velocity_gain
         new = pred.copy()
         measured_v = (best[:, :2] - self.state[:, :2]) / dt
         new[seen, :2] = best[seen, :2]
-        fresh = seen & (self.missed == 0)  # after a gap the displacement is no velocity sample
+        fresh = seen & ~partial & (self.missed == 0)  # after a gap: no velocity sample either
         new[fresh, 2:4] = (1 - g) * self.state[fresh, 2:4] + g * measured_v[fresh]
         new[seen, 4] = 0.8 * self.state[seen, 4] + 0.2 * best[seen, 2]
         new[~seen, 2:4] *= self.params.coast_damping  # eq. 5.3 while coasting, damped
@@ -271,7 +303,7 @@ class BallTracker:
         self.ids, self.state = self.ids[keep], self.state[keep]
         self.missed, self.hits = self.missed[keep], self.hits[keep]
         self.confirmed, self.last_seen = self.confirmed[keep], self.last_seen[keep]
-        self.seen_now = self.seen_now[keep]
+        self.seen_now, self.full_f = self.seen_now[keep], self.full_f[keep]
 
     def _spawn(self, regions: AttentionRegions) -> None:
         if not len(regions.centers):
@@ -298,6 +330,7 @@ class BallTracker:
         self.confirmed = np.concatenate([self.confirmed, np.zeros(n, dtype=bool)])
         self.last_seen = np.concatenate([self.last_seen, new])
         self.seen_now = np.concatenate([self.seen_now, np.zeros(n, dtype=bool)])
+        self.full_f = np.concatenate([self.full_f, np.zeros(n)])
 
     def _reacquire(self, centres: np.ndarray) -> np.ndarray:
         """Give unexplained regions to nearby coasting targets first; return the rest.
