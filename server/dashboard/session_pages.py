@@ -122,6 +122,7 @@ async def run_session(p: Page, session_id: int) -> Response:
     qr = {pl["slot"]: qr_svg(pl["join_url"]) for pl in session["players"]}
     live_texts = {k: p.t(f"live.{k}") for k in (
         "connected", "away", "no_token", "connecting", "live", "closed", "fps", "in_pose", "calibrated",
+        "none", "mode.keypoints", "mode.pictures", "second_camera",
         *(f"status.{s}" for s in ("waiting", "calibrating", "tracking", "no_person", "bad_input", "left")))}
     return p.render("session_run.html", session=session, qr=qr, live_texts=live_texts)
 

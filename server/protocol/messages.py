@@ -207,6 +207,16 @@ class FrameRef(_Message):
     height: int | None = None
 
 
+class CameraLink(_Message):
+    """One of a player's phones as the server sees it: staff check each phone's link and mode."""
+
+    id: str
+    primary: bool = Field(description="the camera whose estimate the game plays with")
+    connected: bool
+    mode: Literal["keypoints", "pictures"] | None = Field(
+        default=None, description="what the phone sends: its own keypoints, or pictures detected here")
+
+
 class PlayerState(_Message):
     slot: int
     participant: str
@@ -220,6 +230,7 @@ class PlayerState(_Message):
     exercises_done: int = 0
     last_frame: FrameRef | None = None
     keypoints: Skeleton | None = None  # the primary camera's latest 2D skeleton (see Skeleton)
+    cameras: list[CameraLink] = Field(default_factory=list)
 
 
 EventKind = Literal[

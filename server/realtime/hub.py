@@ -32,6 +32,7 @@ from server.protocol.errors import CloseCode, ErrorCode, message_for
 from server.protocol.messages import (
     Ack,
     Calibration,
+    CameraLink,
     ErrorMessage,
     Feedback,
     FrameRef,
@@ -98,6 +99,7 @@ class CameraFeed:
     last_prompt: float = -1.0
     detector: Any = None  # this stream's picture detector, made on its first picture
     calibration_saved: bool = False
+    mode: str | None = None  # "keypoints" | "pictures": what the phone last sent
 
 
 def _feedback(feed: CameraFeed, ref: FrameRef, ev: Any) -> Feedback:
@@ -192,6 +194,7 @@ class LiveSession:
             feed.dropped.append(feed.pending.frame.frame)
             feed.dropped_total += 1
         feed.pending = item
+        feed.mode = "keypoints" if item.keypoints is not None else "pictures"
         if feed.recorder is not None and line is not None:
             try:
                 feed.recorder.write(line)
@@ -403,6 +406,7 @@ class LiveSession:
         self.snapshot_seq += 1
         now = self.now()
         players, game_state = self.room.state(now)
+        players = [p.model_copy(update={"cameras": self._camera_links(p.slot)}) for p in players]
         rendered: dict[int, str] = {}
         for conn, cursor in list(self.displays.items()):
             if conn.closed or (conn.backlog and not final):
@@ -416,6 +420,11 @@ class LiveSession:
                                             game_state=game_state, events=events).model_dump_json()
             conn.send(rendered[cursor])
             self.displays[conn] = self.event_seq
+
+    def _camera_links(self, slot: int) -> list[CameraLink]:
+        return [CameraLink(id=f.camera.id, primary=f.primary, connected=f.conn is not None,
+                           mode=f.mode)  # type: ignore[arg-type]
+                for f in self._slot_feeds(slot)]
 
     async def _snapshot_loop(self) -> None:
         loop = asyncio.get_running_loop()

@@ -226,12 +226,14 @@ def _staff(chromium, dep: Deployment, newcomer: dict, tmp_path: Path) -> None:  
     phone.start()
     page.wait_for_selector("dl.live[data-slot='0'][data-connected='true']")
     assert box.locator(".phone").inner_text() == "Connected"
+    page.wait_for_selector("dl.live[data-slot='0'] .mode >> text=Its own keypoints")  # replay sends keypoints
     page.wait_for_selector("dl.live[data-slot='0'][data-status='tracking']")
     page.wait_for_function("() => parseInt(document.querySelector(\"dl.live[data-slot='0'] .rate\").textContent) > 0")
     shot(page, "session-live")
     phone.join(timeout=60)
     assert done["report"].acked > 0
     page.wait_for_selector("dl.live[data-slot='0'][data-connected='false']")
+    assert box.locator(".mode").inner_text() == "–" and box.locator(".rate").inner_text() == "–"
     page.click("#end-session")
     page.wait_for_selector("#live-status >> text=This session has ended.")
     page.click(".tools button[type=submit]")  # sign out: the cookie goes, the token is revoked

@@ -84,6 +84,7 @@ def test_phone_to_display_with_results_written_as_they_happen(deployment: Deploy
     last = display.wait_snapshot(lambda s: s["players"] and s["players"][0]["last_frame"] and s[
         "players"][0]["last_frame"]["frame"] == stream[1][-1].frame)["players"][0]
     assert last["exercises_done"] == 1 and last["status"] == "tracking"
+    assert last["cameras"] == [{"id": "front", "primary": True, "connected": True, "mode": "keypoints"}]
     ws.close()
     display.close()
 

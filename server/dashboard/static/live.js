@@ -40,6 +40,9 @@
     box.querySelector(".state").textContent = parts.join(" · ");
     const fps = rate(player.slot, player.last_frame ? player.last_frame.frame : undefined);
     box.querySelector(".rate").textContent = player.connected ? T.fps.replace("{n}", fps.toFixed(0)) : T.none;
+    const modes = (player.cameras || []).filter((c) => c.connected && c.mode)
+      .map((c) => (c.primary ? "" : `${T.second_camera}: `) + T[`mode.${c.mode}`]);
+    box.querySelector(".mode").textContent = modes.length ? modes.join(" · ") : T.none;
   };
   const open = () => {
     const ws = new WebSocket(config.url);
