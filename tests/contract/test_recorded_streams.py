@@ -1,5 +1,6 @@
-"""Contract tests: the recorded streams in tests/data/streams/ replayed as phones against a live
-server (real uvicorn, real sockets), with a display connected. What the display receives must be
+"""Contract tests: the recorded exercise streams in tests/data/streams/ (those naming a template;
+the boccia throwers are played by the boccia tests) replayed as phones against a live server
+(real uvicorn, real sockets), with a display connected. What the display receives must be
 schema-valid, complete, in order and deterministic for a fixed seed; the database must hold one
 result per finished repetition, matching what the display was told."""
 
@@ -20,7 +21,14 @@ from server.protocol.schemas import DOCS_DIR
 from server.protocol.stream import read_stream
 from server.realtime.phone_client import replay
 
-STREAMS = sorted((Path(__file__).parents[1] / "data" / "streams").glob("*.jsonl"))
+
+def _names_a_template(path: Path) -> bool:
+    with path.open(encoding="utf-8") as f:
+        return "template" in json.loads(f.readline()).get("meta", {})
+
+
+STREAMS = sorted(p for p in (Path(__file__).parents[1] / "data" / "streams").glob("*.jsonl")
+                 if _names_a_template(p))
 SERVER_SCHEMA = jsonschema.Draft202012Validator(
     json.loads((DOCS_DIR / "server.schema.json").read_text("utf-8")))
 
