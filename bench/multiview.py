@@ -207,11 +207,13 @@ def bench_focal(seeds: int) -> None:
             for name, f in (("ESSAC", es), ("Bougnoux on ESSAC's F", bo), ("Bougnoux on 8-point F", bo8)):
                 err = np.abs(np.array(f, dtype=float) / FOCAL - 1) * 100
                 err = np.where(np.isfinite(err), err, np.inf)
-                rows.append(
-                    [f"{yaw:.0f}°", f"{outliers:.0%}", name, float(np.median(err)), float((err < 5).mean() * 100)]
-                )
+                q1, q3 = np.percentile(err, [25, 75], method="nearest")  # inf: no focal length
+                med = float(np.median(err))
+                rows.append([f"{yaw:.0f}°", f"{outliers:.0%}", name, med, med / 5.0, f"{q1:.1f}-{q3:.1f}",
+                             float((err < 5).mean() * 100)])  # fmt: skip
     print(f"\n## Focal length from 40 frames at σ = 1 px (truth {FOCAL} px; {seeds} runs, both cameras)")
-    print(table(rows, ["yaw", "outliers", "method", "median |error| %", "runs within 5 % (%)"]))
+    print(table(rows, ["yaw", "outliers", "method", "median |error| %", "/ 5 % target", "quartiles %",
+                       "runs within 5 % (%)"]))  # fmt: skip
 
 
 # --- 4. Table 4.4 and 5. 3D accuracy -------------------------------------------------------------
@@ -317,7 +319,9 @@ def bench_accuracy(ssga: SSGAConfig) -> None:
             raw = Case(pose, angles, start, r.keypoints[0], cam.to_camera(r.arms_world), cam, S.Body())
             e = errors(raw, run(raw, SSGA(ssga, seed=0)))
             mono = 0.5 * (e["elbow_med"] + e["wrist_med"])
-            rows.append([f"σ = {noise:.0f} px, {outliers:.0%} outliers", pose, two, two_rel, mono, mono / two_rel])
+            target = 2.0 if noise == 0 else 5.0
+            rows.append([f"σ = {noise:.0f} px, {outliers:.0%} outliers", pose, two, two / target, two_rel, mono,
+                         mono / two_rel])  # fmt: skip
     print("\n## 3D accuracy: median elbow/wrist error, % of arm length (nan: two-view not calibrated, reported)")
     print(
         table(
@@ -326,6 +330,7 @@ def bench_accuracy(ssga: SSGAConfig) -> None:
                 "condition",
                 "pose",
                 "two-view (camera frame)",
+                "/ target (2 %, 5 %)",
                 "two-view (about shoulder)",
                 "monocular SSGA (about shoulder)",
                 "mono / two-view",

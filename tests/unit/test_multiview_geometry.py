@@ -4,7 +4,7 @@ import cv2
 import numpy as np
 import pytest
 
-from server.estimation.multiview.essac import essac
+from server.estimation.multiview.essac import essac, limb_jumps, track_jumps
 from server.estimation.multiview.focal import bougnoux, essential_cost
 from server.estimation.multiview.fundamental import (
     DegenerateCorrespondences,
@@ -150,3 +150,27 @@ def test_essac_with_known_focals_fits_pose_only_and_reports_degeneracy():
     n = lambda: rng.normal(0, 1.0, still.shape[:-1] + (2,))  # noqa: E731
     with pytest.raises(DegenerateCorrespondences, match="barely moves"):
         essac(c1.project(still) + n(), c2.project(still) + n(), rng=rng)
+
+
+def test_track_jumps_flag_a_jump_off_the_track_but_not_noise_or_a_bad_neighbour():
+    rng = np.random.default_rng(0)
+    t = np.arange(40)
+    # A wrist waving 80 px at ~0.3 Hz (30 fps); faster motion widens the track's σ (docs).
+    track = np.stack([300 + 80 * np.sin(t / 16), 400 + 60 * np.cos(t / 20)], -1)[:, None]  # (T, 1, 2)
+    noisy = track + rng.normal(0, 1.0, track.shape)
+    assert not track_jumps(noisy)[0].any()
+    noisy[20, 0] += [25.0, 0.0]
+    jumps, fit = track_jumps(noisy)
+    assert np.flatnonzero(jumps[:, 0]).tolist() == [20]
+    assert np.linalg.norm(fit[20, 0] - track[20, 0]) < 4.0
+
+
+def test_limb_jumps_flag_both_ends_of_a_bone_whose_length_jumps():
+    rng = np.random.default_rng(1)
+    X = np.zeros((30, 3, 3))
+    X[:, 1] = rng.normal(0, 0.01, (30, 3)) + [0.3, 0, 0]
+    X[:, 2] = X[:, 1] + rng.normal(0, 0.01, (30, 3)) + [0, 0.25, 0]
+    X[12, 2] += [0, 0.1, 0]  # the wrist of frame 12 is 10 cm off: the forearm is 40 % longer
+    off = limb_jumps(X, np.array([[0, 1], [1, 2]]))
+    assert off[12, 1] and off[12, 2] and not off[12, 0]
+    assert off.sum() <= 0.1 * off.size  # a 3-robust-σ cut drops a few good frames too: harmless

@@ -167,3 +167,25 @@ def test_a_wrong_calibration_is_caught_by_the_limb_lengths():
     codes = {i.code for i in items if isinstance(i, MultiviewIssue)}
     assert "geometry_unreliable" in codes
     assert all(i.points3d is None for i in items if isinstance(i, MultiviewRecord))
+
+
+def test_an_outlier_along_its_epipolar_line_is_caught_by_its_track():
+    """The epipolar test cannot see it (it passes the gate); the joint's own track can."""
+    from server.estimation.keypoints import JOINT
+    from server.estimation.multiview.estimate import _fundamental
+    from server.estimation.multiview.two_view import TwoViewGeometry
+
+    cams = cameras()
+    rendered = S.render(load_template("pose2").angles[:60], cams, noise_px=1.0, outlier_rate=0.0, seed=0)
+    calib = {c.id: Camera(K=c.matrix, width=c.width, height=c.height, R=c.rotation, t=c.translation) for c in cams}
+    F = _fundamental(TwoViewGeometry.from_cameras(calib["cam0"], calib["cam1"]))
+    frame, elbow = 30, JOINT["left_elbow"]
+    line = F @ np.r_[rendered.keypoints[0, frame, elbow, :2], 1.0]
+    along = np.array([-line[1], line[0]]) / np.hypot(line[0], line[1])
+    rendered.keypoints[1, frame, elbow, :2] += 30.0 * along
+    header, lines = S.to_stream([rendered], cams)
+    items = estimate_multiview(Stream(header, lines, []), MultiviewConfig(ssga=None, offset=0.0), calibration=calib)
+    rec = next(i for i in items if isinstance(i, MultiviewRecord) and i.frame == frame)
+    assert rec.replaced[1, elbow]
+    assert np.linalg.norm(rec.keypoints[1, elbow] - rendered.clean[1, frame, elbow]) < 5.0
+    assert not rec.replaced[0, elbow]

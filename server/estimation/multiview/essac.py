@@ -15,8 +15,11 @@ Three stages, each evolutionary or polishing what evolution found:
    the inlier joints, and the fitness is how much the limbs' lengths vary across frames for the
    most rigid pose (a rigid bone has one length). Bone constancy is what conditions the focal
    lengths: from F alone (Bougnoux) they are nearly unobservable when the two optical axes
-   almost meet, which is how phones are set up.
-3. Polish. Least squares over (f1, f2, R, t) of the inliers' Sampson distances and the bone
+   almost meet, which is how phones are set up. The inliers it uses are first cleared of
+   points that jump off their joint's track (`track_jumps`): an outlier along its epipolar line
+   passes the consensus, and a few per cent of them bias the focal lengths.
+3. Polish. After dropping the joints of limbs whose length jumps (`limb_jumps`) and re-picking
+   the pose, least squares over (f1, f2, R, t) of the inliers' Sampson distances and the bone
    length deviations (kept only if its limbs are not less rigid than its start's); F = K2⁻ᵀ
    [t]× R K1⁻¹ is then exactly consistent with a valid E.
 """
@@ -45,6 +48,8 @@ FOCAL_RANGE = (0.2, 5.0)
 MAX_POLISH_EVALUATIONS = 60  # least-squares evaluations of the polish (it starts close)
 MIN_MOTION = 10.0  # px, spread of the most-moving joint needed to calibrate
 SAMPSON_SLACK = 1.1  # how much worse an epipolar fit the more rigid of two poses may have
+TRACK_WINDOW = 3  # frames on each side of the local fit that judges a point against its track
+TRACK_SIGMAS = 3.0  # robust σ of a joint's track residual beyond which its point is a jump
 
 
 @dataclass(frozen=True)
@@ -352,6 +357,48 @@ def _more_rigid(start: tuple, polished: tuple, pp1, pp2, p1, p2, bones) -> tuple
     return start if spread0 < spread1 and d0 <= SAMPSON_SLACK * d1 else polished
 
 
+def track_jumps(
+    p: np.ndarray, window: int = TRACK_WINDOW, sigmas: float = TRACK_SIGMAS
+) -> tuple[np.ndarray, np.ndarray]:
+    """(T, J) points of (T, J, 2) tracks (NaN = missing) that jump off their joint's own track,
+    and (T, J, 2) the track's local fit at every frame.
+
+    The epipolar test cannot see an outlier moved along its epipolar line; time can. Each point
+    is compared with the median of the linear interpolations between every pair of neighbours
+    within `window` frames before and after it (one bad neighbour spoils only some of them), and
+    a residual beyond `sigmas` x the joint's robust residual σ (1.4826 x median) is a jump.
+    """
+    t_count = len(p)
+    pad = np.full((t_count + 2 * window,) + p.shape[1:], np.nan)
+    pad[window : window + t_count] = p
+    preds = []
+    for i in range(1, window + 1):
+        for j in range(1, window + 1):
+            a, b = pad[window - i : window - i + t_count], pad[window + j : window + j + t_count]
+            preds.append(a + (b - a) * (i / (i + j)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        fit = np.nanmedian(np.stack(preds), axis=0)
+        residual = np.linalg.norm(p - fit, axis=-1)
+        scale = 1.4826 * np.nanmedian(residual, axis=0)
+    return residual > sigmas * np.maximum(scale, MIN_THRESHOLD), fit
+
+
+def limb_jumps(X: np.ndarray, bones: np.ndarray, sigmas: float = TRACK_SIGMAS) -> np.ndarray:
+    """(T, J) joints of (T, J, 3) triangulated points on a bone whose length is off that bone's
+    median over the frames by more than `sigmas` robust σ (1.4826 x MAD): a rigid limb does
+    not change length, so a bad elbow or wrist left on its epipolar line shows here."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        lengths = bone_lengths(X, bones)  # (T, B)
+        dev = np.abs(lengths - np.nanmedian(lengths, axis=0))
+        bad = dev > sigmas * 1.4826 * np.nanmedian(dev, axis=0)
+    out = np.zeros(X.shape[:2], dtype=bool)
+    for b, (j, k) in enumerate(bones):
+        out[bad[:, b], j] = out[bad[:, b], k] = True
+    return out
+
+
 def motion_problem(p1: np.ndarray, p2: np.ndarray, min_motion: float = MIN_MOTION) -> str | None:
     """Why (T, J, 2) tracks are too still to calibrate from, or None.
 
@@ -427,8 +474,12 @@ def essac(
         return EssacResult(F=F, inliers=inliers, sigma=sigma, threshold=final, evaluations=evaluations)
     pp1, pp2 = np.asarray(pp1, float), np.asarray(pp2, float)
     bones = np.zeros((0, 2), int) if bones is None else np.asarray(bones)
-    track1 = np.where(inliers[..., None], p1, np.nan)
-    track2 = np.where(inliers[..., None], p2, np.nan)
+    consistent = inliers
+    if p1.ndim == 3:  # outliers along their epipolar lines, caught by their tracks
+        consistent = inliers & ~track_jumps(np.where(inliers[..., None], p1, np.nan))[0]
+        consistent &= ~track_jumps(np.where(inliers[..., None], p2, np.nan))[0]
+    track1 = np.where(consistent[..., None], p1, np.nan)
+    track2 = np.where(consistent[..., None], p2, np.nan)
     start = focal_start or (float(2 * pp1.max()), float(2 * pp2.max()))  # ~53° field of view
     known = known_focals or (None, None)
     f1, f2 = (k if k is not None else s for k, s in zip(known, start, strict=True))
@@ -439,6 +490,14 @@ def essac(
         evaluations += n_es
     K1, K2 = intrinsics(f1, *(2 * pp1)), intrinsics(f2, *(2 * pp2))
     if len(bones):
+        b1, b2, renumbered = bone_tracks(track1, track2, bones)
+        _, R, t = best_pose(F, plane_homography(track1, track2), f1, f2, pp1, pp2, b1, b2, renumbered)
+        # Outliers along their epipolar lines that their tracks did not give away: the limbs
+        # they are on change length. Dropped before the pose and the polish are fitted again.
+        off = np.zeros(p1.shape[:2], dtype=bool)
+        X = triangulate(K1 @ np.eye(3, 4), K2 @ np.hstack([R, t[:, None]]), b1, b2)
+        off[:, np.unique(bones)] = limb_jumps(X, renumbered)
+        track1[off], track2[off] = np.nan, np.nan
         b1, b2, renumbered = bone_tracks(track1, track2, bones)
         _, R, t = best_pose(F, plane_homography(track1, track2), f1, f2, pp1, pp2, b1, b2, renumbered)
     else:

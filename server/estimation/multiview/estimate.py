@@ -13,13 +13,14 @@ one pair has estimated it, is held for the next pairs), swapped-id repair, perso
 a bone-length check and the limb-length scale of the pair -> correction of every view against
 all the others (eqs. 4.7-4.10, majority vote with three or more views) -> the self-calibrated
 cameras refined together on the corrected points (reprojection into every view and limb
-rigidity), then the correction again with the refined geometry -> triangulation over every view
+rigidity), then the correction again with the refined geometry -> points that jump off their
+joint's track (outliers along their epipolar lines) replaced by the track's local fit -> triangulation over every view
 that saw the person -> arm angles by the SSGA against all those views. A camera that
 drops out for some frames (dropped, frozen) weighs nothing there and counts again when it
 returns; a camera that never calibrates is reported and left out. Each camera's status is
 reported once (`camera_status`). Issues are yielded as found (like `iter_stream`), each with a
 stable code and what Taiso fell back to. The whole stream is processed at once (offline
-`taiso estimate`); the correction is causal.
+`taiso estimate`); the correction is causal, the track check looks 3 frames ahead.
 """
 
 from __future__ import annotations
@@ -45,7 +46,7 @@ from .correspondences import (
     order_by_position,
     resample,
 )
-from .essac import INLIER_SIGMAS, MIN_THRESHOLD, EssacResult, essac, robust_sigma
+from .essac import INLIER_SIGMAS, MIN_THRESHOLD, EssacResult, essac, limb_jumps, robust_sigma, track_jumps
 from .focal import skew
 from .fundamental import DegenerateCorrespondences, sampson_distance
 from .rig import Camera
@@ -402,6 +403,7 @@ def _track(cfg, ref: CameraTrack, pairs: list[_Pair]):
         fixed = correct_views(np.stack(views), fundamentals, taus)
         q, replaced = fixed.points, fixed.replaced
         seen[0] = _seen(q[0])
+    q, replaced = _smoothed(q, replaced)
     points, angles = None, None
     if len(in_3d) > 1:
         cams = ViewSet.from_pairs([rigs[v - 1] for v in in_3d[1:]])
@@ -427,21 +429,44 @@ def _track(cfg, ref: CameraTrack, pairs: list[_Pair]):
             )
 
 
+def _smoothed(q: np.ndarray, replaced: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(V, T, P, 17, 2) corrected points with those that jump off their joint's track replaced
+    by the track's local fit (`track_jumps`), and the updated replaced mask.
+
+    An outlier moved along its epipolar line passes every epipolar test, and with two views
+    nothing else judges it; its own track, over `TRACK_WINDOW` frames either side, does.
+    Looking ahead makes this offline (live use would lag those frames)."""
+    q, replaced = q.copy(), replaced.copy()
+    v_count, t_count, people = q.shape[:3]
+    for v in range(v_count):
+        flat = q[v].reshape(t_count, people * NUM_JOINTS, 2)
+        jumps, fit = track_jumps(flat)
+        flat[jumps] = fit[jumps]
+        q[v] = flat.reshape(q[v].shape)
+        replaced[v] |= jumps.reshape(replaced[v].shape)
+    return q, replaced
+
+
 def _refined(cfg, rigs: list[TwoViewGeometry], q, replaced, seen, free: list[int]) -> tuple[ViewSet, str] | None:
     """All 3D cameras refined together (`views.refine`) on up to `REFINE_FRAMES` frames of
-    corrected, not replaced points, then scaled by the limbs again, and what it changed; None
+    corrected, not replaced points that neither jump off their track nor sit on a limb whose
+    length jumps (`track_jumps`, `limb_jumps`), then scaled by the limbs again, and what it changed; None
     when nothing is to be refined (no self-calibrated camera, too few common frames)."""
     frames = np.flatnonzero(seen.sum(0).max(-1) >= 2)
     if not rigs or not free or len(frames) < MIN_FRAMES:
         return None
     cams = ViewSet.from_pairs(rigs)
     trusted = np.where((seen[..., None] & ~replaced)[..., None], q, np.nan)  # (V, T, P, 17, 2)
+    # Points the correction kept because they lie along their epipolar line jump off their track.
+    v_count, t_count, people = trusted.shape[:3]
+    jumps = np.stack([track_jumps(v.reshape(t_count, people * NUM_JOINTS, 2))[0] for v in trusted])
+    trusted[jumps.reshape(trusted.shape[:-1])] = np.nan
     rows = frames[np.linspace(0, len(frames) - 1, min(len(frames), REFINE_FRAMES)).astype(int)]
-    v_count, _, people = trusted.shape[:3]
     pix = trusted[:, rows].reshape(v_count, len(rows), people * NUM_JOINTS, 2)
     bones = _pairs(trusted[0, rows], trusted[0, rows])[2]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
+        pix[:, limb_jumps(cams.triangulate(pix), bones)] = np.nan  # and those on a limb that changes length
         before = float(np.nanmedian(reprojection_errors(cams, pix)))
         cams = refine(cams, pix, free, bones)
         after = float(np.nanmedian(reprojection_errors(cams, pix)))
