@@ -138,6 +138,11 @@ async def display(url: str, session: dict, sent: list[dict], latencies: list, st
                     latencies.append((now - sent_at, sent_at))
 
 
+def _steal() -> float:
+    """CPU seconds the hypervisor took from this virtual machine (0 where not reported)."""
+    return float(getattr(psutil.cpu_times(), "steal", 0.0))
+
+
 def _cpu(procs: list[psutil.Process]) -> float:
     """CPU seconds of the server and its worker processes."""
     total = 0.0
@@ -148,7 +153,7 @@ def _cpu(procs: list[psutil.Process]) -> float:
 
 
 async def run_level(base: str, token: str, n: int, seconds: float,
-                    procs: list[psutil.Process]) -> dict:
+                    procs: list[psutil.Process], aligned: bool = False) -> dict:
     api = httpx.AsyncClient(base_url=base, headers={"Authorization": f"Bearer {token}"})
     people = [(await api.post("/api/participants", json={"display_name": f"P{n}-{i}"})).json()
               for i in range(n)]
@@ -164,10 +169,15 @@ async def run_level(base: str, token: str, n: int, seconds: float,
     await asyncio.sleep(0.5)
     me = psutil.Process()
     cpu0, mine0, wall0 = _cpu(procs), sum(me.cpu_times()[:2]), time.perf_counter()
+    steal0 = _steal()
     start = time.perf_counter() + 0.5
+    # Real phones' cameras tick independently: each phone starts at its own phase of the frame
+    # period (spread evenly). --aligned sends every phone's frame at the same instant (worst case).
+    phase = [0.0 if aligned else i / (n * RATE_HZ) for i in range(n)]
     await asyncio.gather(*(phone(ws_base + "/ws/capture", session["players"][i]["join_code"],
-                                 frames[i], sent[i], stats, start) for i in range(n)))
+                                 frames[i], sent[i], stats, start + phase[i]) for i in range(n)))
     cpu1, mine1, wall1 = _cpu(procs), sum(me.cpu_times()[:2]), time.perf_counter()
+    steal = (_steal() - steal0) / (wall1 - wall0) / (os.cpu_count() or 1)
     stop.set()
     await viewer
     await api.post(f"/api/sessions/{session['id']}/end")
@@ -184,7 +194,7 @@ async def run_level(base: str, token: str, n: int, seconds: float,
             "p99": float(np.percentile(lat, 99)) if len(lat) else float("nan"),
             "first_third_p50": float(np.median(thirds[0])) if len(lat) else float("nan"),
             "last_third_p50": float(np.median(thirds[-1])) if len(lat) else float("nan"),
-            "cpu": cpu * 100, "client_cpu": 100 * (mine1 - mine0) / (wall1 - wall0)}
+            "cpu": cpu * 100, "client_cpu": 100 * (mine1 - mine0) / (wall1 - wall0), "steal": steal * 100}
 
 
 def estimator_capacity() -> float:
@@ -211,13 +221,18 @@ def main() -> None:
                         help="TAISO_ESTIMATION_PROCESSES values to compare (0 = one thread)")
     parser.add_argument("--snapshot-hz", type=float, nargs="+", default=[30.0, 60.0],
                         help="TAISO_SNAPSHOT_HZ values to compare")
+    parser.add_argument("--aligned", action="store_true",
+                        help="all phones send at the same instant (worst case) instead of at spread phases")
+    parser.add_argument("--repeat", type=int, default=1,
+                        help="run every configuration this many times, round robin (shared machines are noisy)")
     args = parser.parse_args()
     rows = []
     capacity = estimator_capacity()
+    configs = [(p, hz) for p in args.processes for hz in args.snapshot_hz]
     with tempfile.TemporaryDirectory() as tmp:
         url = f"sqlite:///{tmp}/bench.db"
         bootstrap(url)
-        for processes, hz in [(p, hz) for p in args.processes for hz in args.snapshot_hz]:
+        for processes, hz in configs * args.repeat:
             port = free_port()
             server = start_server(url, port, processes, hz)
             base = f"http://127.0.0.1:{port}"
@@ -226,28 +241,41 @@ def main() -> None:
                     "username": "bench", "password": PASSWORD}).json()["access_token"]
                 procs = [psutil.Process(server.pid)]
                 for n in args.phones:
-                    row = asyncio.run(run_level(base, token, n, args.seconds, procs))
+                    row = asyncio.run(run_level(base, token, n, args.seconds, procs, args.aligned))
                     rows.append({"processes": processes, "hz": hz, **row})
             finally:
                 server.terminate()
                 server.wait(timeout=30)
-    print(f"\nserver load: {args.seconds:.0f} s per level, {RATE_HZ:.0f} messages/s per phone, "
+    print(f"\nserver load: {args.seconds:.0f} s per level, {RATE_HZ:.0f} messages/s per phone "
+          f"({'all at the same instant' if args.aligned else 'phases spread over the frame period'}), "
           f"one display, loopback, {os.cpu_count()} cores (clients share them)")
     print(f"{'procs':>5} {'snap Hz':>7} {'phones':>6} {'sent':>6} {'acked':>6} {'dropped':>7} {'drop %':>6} "
           f"{'p50 ms':>7} {'p99 ms':>7} {'p99/target':>10} {'lag 1st/3rd ms':>15} {'server CPU %':>12} "
-          f"{'client CPU %':>12}")
+          f"{'client CPU %':>12} {'steal %':>7}")
     for r in rows:
         print(f"{r['processes']:>5} {r['hz']:>7.0f} {r['phones']:>6} {r['sent']:>6} {r['acked']:>6} "
               f"{r['dropped']:>7} {100 * r['dropped'] / max(r['sent'], 1):>6.1f} {r['p50']:>7.1f} {r['p99']:>7.1f} "
               f"{r['p99'] / TARGET_P99_MS:>10.2f} "
-              f"{r['first_third_p50']:>6.1f}/{r['last_third_p50']:<8.1f} {r['cpu']:>12.0f} {r['client_cpu']:>12.0f}")
+              f"{r['first_third_p50']:>6.1f}/{r['last_third_p50']:<8.1f} {r['cpu']:>12.0f} {r['client_cpu']:>12.0f} "
+              f"{r['steal']:>7.1f}")
+    if args.repeat > 1:
+        print(f"median over {args.repeat} runs:")
+        for processes, hz in configs:
+            for n in args.phones:
+                same = [r for r in rows if (r["processes"], r["hz"], r["phones"]) == (processes, hz, n)]
+                p99 = float(np.median([r["p99"] for r in same]))
+                p50 = float(np.median([r["p50"] for r in same]))
+                print(f"  procs {processes}, {hz:.0f} Hz, {n} phones: p50 {p50:.1f} ms, "
+                      f"p99 {p99:.1f} ms ({p99 / TARGET_P99_MS:.2f} of the target), "
+                      f"dropped {np.median([100 * r['dropped'] / max(r['sent'], 1) for r in same]):.1f} %")
     print(f"target: p99 <= {TARGET_P99_MS:.0f} ms at 16 phones (ratio <= 1.00); 'lag' compares "
           "the median latency of the first and last third of the run after calibration "
           "(growth = a queue).")
     print(f"estimator capacity measured here first: {capacity:.0f} tracked frames/s per core "
           f"(16 phones need {16 * RATE_HZ:.0f}/s, 32 need {32 * RATE_HZ:.0f}/s)")
     print("procs 0 at 30 Hz = one estimation thread, the previous default (baseline); server CPU "
-          f"includes its worker processes. Load average during the run: {os.getloadavg()[0]:.2f}")
+          f"includes its worker processes; steal = CPU time the hypervisor took from this VM. Load "
+          f"average during the run: {os.getloadavg()[0]:.2f}")
 
 
 if __name__ == "__main__":

@@ -36,7 +36,9 @@ class Settings:
     grace_s: float = 30.0
     # Six digits can be guessed: an address with this many refused join codes in a minute waits.
     join_failures_per_minute: int = 20
-    snapshot_hz: float = 30.0
+    # Displays get the state this often; 60 Hz halves the wait for the next snapshot (latency) and
+    # matches the big screen's refresh (bench/server_load.py compares 30 and 60).
+    snapshot_hz: float = 60.0
     max_frame_bytes: int = 2 * 1024 * 1024
     # Transport limit: bigger WebSocket messages are closed by the server with 1009.
     ws_max_bytes: int = 32 * 1024 * 1024

@@ -13,6 +13,7 @@ import math
 import struct
 from typing import Annotated, Any, Literal
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
 
 from server.protocol.errors import ErrorCode, message_for
@@ -164,14 +165,14 @@ Skeleton = list[list[float] | None]
 
 
 def skeleton(keypoints: Any) -> Skeleton | None:
-    """Wire form of a (17, 3) array (NaN rows -> null), or None."""
+    """Wire form of a (17, 3) array (NaN rows -> null), or None. Vectorised: it runs for every
+    frame of every phone."""
     if keypoints is None:
         return None
-    rows = []
-    for x, y, c in keypoints:
-        rows.append(None if not (math.isfinite(x) and math.isfinite(y)) else [round(float(x), 1),
-                                                                             round(float(y), 1), round(float(c), 2)])
-    return rows
+    a = np.asarray(keypoints, dtype=float)
+    usable = (np.isfinite(a[:, 0]) & np.isfinite(a[:, 1])).tolist()
+    rows = np.column_stack((np.round(a[:, :2], 1), np.round(a[:, 2], 2))).tolist()
+    return [row if ok else None for row, ok in zip(rows, usable, strict=True)]
 
 
 class Feedback(_Message):

@@ -68,6 +68,8 @@ def choose_person(people: list[np.ndarray]) -> np.ndarray:
     """The player is the person with most usable joints (finite and confident); none -> NaNs."""
     if not people:
         return NO_PERSON
+    if len(people) == 1:
+        return people[0]
     usable = [int((np.isfinite(p).all(axis=1) & (np.nan_to_num(p[:, 2]) >= 0.3)).sum())
               for p in people]
     return people[int(np.argmax(usable))]
@@ -102,11 +104,15 @@ class CameraFeed:
     mode: str | None = None  # "keypoints" | "pictures": what the phone last sent
 
 
-def _feedback(feed: CameraFeed, ref: FrameRef, ev: Any) -> Feedback:
+def _feedback(item: CaptureInput, ev: Any) -> Feedback:
+    """The phone's result for one frame; the detector's skeleton only for pictures (a phone that
+    sends keypoints drew them already, and this message goes out for every frame)."""
+    ref = item.frame
     angles = None if ev.angles is None else np.asarray(ev.angles, dtype=float).tolist()
+    keypoints = skeleton(getattr(ev, "keypoints", None)) if item.keypoints is None else None
     return Feedback(camera=ref.camera, frame=ref.frame, t=ref.t, status=ev.status, pose=ev.pose,
                     pose_confidence=float(ev.pose_confidence), angles=angles, problem=ev.problem,
-                    keypoints=skeleton(getattr(ev, "keypoints", None)))
+                    keypoints=keypoints)
 
 
 class LiveSession:
@@ -359,7 +365,7 @@ class LiveSession:
             return
         if conn is not None:
             self._prompt(feed, conn, ev)
-            conn.send(_feedback(feed, item.frame, ev))
+            conn.send(_feedback(item, ev))
         if feed.primary and (feed.slot, feed.camera.id) in self.feeds:
             self.room.on_pose(PoseInput(feed.slot, item.frame, ev), now)
             if ev.status == "tracking" and not feed.calibration_saved:
