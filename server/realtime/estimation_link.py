@@ -93,7 +93,7 @@ def warm_up(factory: PipelineFactory) -> None:
     from server.estimation.dtw import dtw
 
     camera = synthetic.Camera()
-    keypoints = synthetic.render(synthetic.tpose_lead_in(3.0), [camera]).keypoints[0]
+    keypoints = synthetic.render(synthetic.tpose_lead_in(synthetic.REST_ANGLES, hold_s=3.0), [camera]).keypoints[0]
     templates = exercise_templates()
     pipeline = factory(templates[0] if templates else None, 0, camera.info())
     for i, kp in enumerate(keypoints):

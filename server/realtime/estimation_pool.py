@@ -19,12 +19,14 @@ import numpy as np
 
 from server.protocol.stream import CameraInfo
 from server.realtime.estimation_link import PipelineFactory, warm_up
+from server.realtime.heap import freeze_startup_heap
 
 
 def _serve(conn: Connection, factory: PipelineFactory) -> None:
     """Worker main loop: (op, args) in, ("ok", value) or ("error", exception) out."""
     pipelines: dict[int, Any] = {}
     warm_up(factory)
+    freeze_startup_heap()
     while True:
         op, args = conn.recv()
         try:

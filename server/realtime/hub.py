@@ -3,7 +3,8 @@
 Capture input goes newest-only per camera (a message that is superseded before the estimation
 thread gets to it is dropped and reported in the next ack), through one pipeline per player and
 camera, to the session's room; the room's state and numbered events go to every display at the
-snapshot rate. Finished exercises are written to the database as soon as the room reports them.
+snapshot rate. Finished exercises are written to the database as soon as the room reports them,
+by the session's writer (`result_writer`), which estimation never waits for.
 """
 
 from __future__ import annotations
@@ -55,13 +56,16 @@ from server.realtime.estimation_link import (
 )
 from server.realtime.estimation_pool import EstimationPool, RemotePipeline
 from server.realtime.exercise_room import ExerciseRoom
+from server.realtime.heap import freeze_startup_heap
 from server.realtime.recorder import StreamRecorder
+from server.realtime.result_writer import ResultWriter
 from server.realtime.room import PlayerInfo, PoseInput, Room
 from server.settings import Settings
 
 log = logging.getLogger(__name__)
 NO_PERSON = np.full((17, 3), np.nan)
 CALIBRATION_STEP = 0.1  # send a calibration prompt every 10 % of progress
+FLUSH_S = 10.0  # how long closing a session waits for its writes before it lets them retry on
 
 
 def choose_person(people: list[np.ndarray]) -> np.ndarray:
@@ -125,7 +129,7 @@ class LiveSession:
         self.seed = seed
         self.players = players
         self.options = options
-        self._unstored: deque[results_db.ExerciseOutcome | results_db.SyncOutcome] = deque()
+        self.writer = ResultWriter(f"session {session_id}")
         self.room: Room = hub.make_room(self)
         self.feeds: dict[tuple[int, str], CameraFeed] = {}
         self.displays: dict[Connection, int] = {}  # display -> last event seq sent to it
@@ -138,7 +142,6 @@ class LiveSession:
         self._wake = asyncio.Event()
         self._closed = False
         self._idle_epoch = 0
-        self._calibrated: list[CameraFeed] = []
         self._lane_tasks: set[asyncio.Task] = set()
         self._tasks = [asyncio.create_task(self._estimate_loop()),
                        asyncio.create_task(self._snapshot_loop())]
@@ -252,7 +255,6 @@ class LiveSession:
             await asyncio.get_running_loop().run_in_executor(self.hub.executor,
                                                              feed.pipeline.close)
         self._after_room()
-        await self._store()
         self._check_idle()
 
     # ---- estimation ------------------------------------------------------------------------
@@ -326,28 +328,20 @@ class LiveSession:
             for (feed, item), ev in zip(batch, events, strict=True):
                 self._deliver(feed, item, ev, now)
             self._after_room()
-            await self._store()
-            await self._save_calibrations()
         except Exception:  # a failed batch loses its frames, never the session
             log.exception("estimation batch failed in session %s", self.id)
         finally:
             busy.discard(lane)
             self._wake.set()  # input that arrived meanwhile
 
-    async def _save_calibrations(self) -> None:
-        """Store the body calibration of players whose T-pose just completed."""
-        loop = asyncio.get_running_loop()
-        feeds, self._calibrated = self._calibrated, []
-        for feed in feeds:
-            try:
-                calibration = await loop.run_in_executor(self.hub.executor,
-                                                         lambda f=feed: f.pipeline.calibration)
-                if calibration is not None:
-                    await asyncio.to_thread(
-                        self.hub.with_db, save_calibration, self.players[feed.slot].participant_id,
-                        calibration_record(calibration, feed.camera))
-            except Exception:  # a lost calibration record must not stop the session
-                log.exception("could not store the calibration of slot %s", feed.slot)
+    async def _save_calibration(self, feed: CameraFeed) -> None:
+        """Store the body calibration of a player whose T-pose just completed."""
+        calibration = await asyncio.get_running_loop().run_in_executor(
+            self.hub.executor, lambda: feed.pipeline.calibration)
+        if calibration is not None:
+            await asyncio.to_thread(self.hub.with_db, save_calibration,
+                                    self.players[feed.slot].participant_id,
+                                    calibration_record(calibration, feed.camera))
 
     def _deliver(self, feed: CameraFeed, item: CaptureInput, ev: Any, now: float) -> None:
         conn = feed.conn
@@ -370,7 +364,8 @@ class LiveSession:
             self.room.on_pose(PoseInput(feed.slot, item.frame, ev), now)
             if ev.status == "tracking" and not feed.calibration_saved:
                 feed.calibration_saved = True
-                self._calibrated.append(feed)
+                self.writer.put(f"the calibration of slot {feed.slot}",
+                                lambda: self._save_calibration(feed))
 
     def _prompt(self, feed: CameraFeed, conn: Connection, ev: Any) -> None:
         progress = float(ev.calibration_progress)
@@ -385,16 +380,14 @@ class LiveSession:
                                   message="Thank you! Calibration is done."))
 
     def _after_room(self) -> None:
-        """Number the room's new events; its outcomes wait in `_unstored` for `_store`."""
+        """Number the room's new events; hand its outcomes to the writer."""
         out = self.room.drain()
         for kind, slot, data in out.events:
             self.event_seq += 1
             self.events.append(RoomEvent(seq=self.event_seq, kind=kind, player=slot, data=data))
-        self._unstored.extend(out.outcomes)
-
-    async def _store(self) -> None:
-        while self._unstored:
-            await asyncio.to_thread(self.hub.with_db, results_db.record_result, self._unstored.popleft())
+        for outcome in out.outcomes:
+            self.writer.put(f"a {type(outcome).__name__}",
+                            lambda o=outcome: asyncio.to_thread(self.hub.with_db, results_db.record_result, o))
 
     # ---- displays --------------------------------------------------------------------------
     def subscribe(self, conn: Connection, last_seq: int | None) -> int:
@@ -446,7 +439,6 @@ class LiveSession:
             else:
                 self.room.state(self.now())  # a game's clock runs whether or not a display watches
             self._after_room()
-            await self._store()
 
     # ---- lifecycle -------------------------------------------------------------------------
     def _check_idle(self) -> None:
@@ -476,7 +468,7 @@ class LiveSession:
         self._after_room()
         if ended:
             self.room_event("session_ended")
-        await self._store()
+        await self.writer.flush(FLUSH_S)
         self._broadcast(final=True)
         final = ErrorMessage(code=error, message=message_for(error), fatal=True)
         conns = [f.conn for f in self.feeds.values() if f.conn] + list(self.displays)
@@ -570,6 +562,7 @@ class SessionHub:
                 await loop.run_in_executor(self.executor, warm_up, self.pipeline_factory)
             except Exception:  # the REST API still works; joining phones get the error
                 log.exception("the estimator could not be warmed up")
+        freeze_startup_heap()
 
     def with_db(self, fn: Callable[..., Any], *args: Any) -> Any:
         with self.sessions() as db:

@@ -233,7 +233,8 @@ def synthetic_stream(template: str = "pose1", camera_ids: tuple[str, ...] = ("fr
     from server.estimation import synthetic
     from server.estimation.templates import load_template
 
-    angles = np.concatenate([synthetic.tpose_lead_in(2.0), load_template(template).angles])
+    motion = load_template(template).angles
+    angles = np.concatenate([synthetic.tpose_lead_in(motion[0]), motion])
     cams = [synthetic.Camera(id=camera_ids[0])]
     cams += [synthetic.second_view(camera_id=c) for c in camera_ids[1:]]
     rendered = synthetic.render(angles, cams, noise_px=noise_px, seed=seed)

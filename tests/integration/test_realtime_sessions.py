@@ -33,10 +33,17 @@ def stream() -> tuple:
     return synthetic_stream("pose1")
 
 
-def _results(dep: Deployment, session_id: int) -> list[ExerciseResult]:
-    with session_factory(make_engine(dep.database_url))() as db:
-        return list(db.scalars(select(ExerciseResult)
-                               .where(ExerciseResult.session_id == session_id)))
+def _results(dep: Deployment, session_id: int, at_least: int = 0) -> list[ExerciseResult]:
+    """The session's stored results, waiting (a few seconds at most) for `at_least` of them:
+    the session's writer stores a result just after the room reports it."""
+    deadline = time.monotonic() + 5
+    while True:
+        with session_factory(make_engine(dep.database_url))() as db:
+            rows = list(db.scalars(select(ExerciseResult)
+                                   .where(ExerciseResult.session_id == session_id)))
+        if len(rows) >= at_least or time.monotonic() > deadline:
+            return rows
+        time.sleep(0.05)
 
 
 def _play(ws, frames: list) -> list[dict]:  # noqa: ANN001
@@ -73,7 +80,7 @@ def test_phone_to_display_with_results_written_as_they_happen(deployment: Deploy
     assert len(stored["upper_arm"]) == 2 and all(v > 0 for v in stored["upper_arm"])
     result = display.wait_for(lambda e: e["kind"] == "exercise_result")
     # The repetition ended (template duration reached) while the phone is still connected:
-    rows = _results(deployment, game["id"])
+    rows = _results(deployment, game["id"], at_least=1)
     assert len(rows) == 1 and rows[0].participant_id == person["id"]
     assert rows[0].dtw_score == pytest.approx(result["data"]["dtw_score"])
     assert 0.0 <= rows[0].pose_accuracy <= 1.0 and rows[0].frames == result["data"]["frames"]
@@ -141,7 +148,7 @@ def test_phone_resumes_within_the_grace_period(deployment: Deployment, stream: t
     ws.close()
     # Past the grace period (1 s in the tests) the player is gone and the repetition is stored.
     display.wait_for(lambda e: e["kind"] == "player_left", timeout=10)
-    assert len(_results(deployment, game["id"])) == 1
+    assert len(_results(deployment, game["id"], at_least=1)) == 1
     display.close()
 
 
@@ -194,7 +201,7 @@ def test_ping_and_leave(deployment: Deployment, stream: tuple) -> None:
     _play(ws, stream[1][:70])
     send(ws, {"type": "leave", "v": 1})
     assert close_code(ws) == CloseCode.NORMAL
-    assert len(_results(deployment, game["id"])) == 1  # stored at once, session still open
+    assert len(_results(deployment, game["id"], at_least=1)) == 1  # stored at once, session still open
     assert deployment.ada.get(f"/api/sessions/{game['id']}").json()["status"] == "open"
 
 

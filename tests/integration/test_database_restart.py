@@ -1,0 +1,89 @@
+"""A database that restarts mid-session: the session goes on, and the results it finished while
+the database was down are written once it is back (the session's writer keeps and retries them)."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+from sqlalchemy import func, select
+
+from integration.pgcluster import PostgresCluster
+from integration.serverkit import (
+    POSTGRES_URL,
+    DisplayRecorder,
+    deploy,
+    join,
+    keypoints_message,
+    recv,
+    send,
+)
+from server.db.engine import make_engine, session_factory
+from server.db.models import ExerciseResult
+from server.estimation import synthetic
+from server.estimation.templates import load_template
+
+pytestmark = pytest.mark.skipif(not POSTGRES_URL, reason="needs PostgreSQL (scripts/test installs it)")
+
+
+def _stored(url: str, session_id: int) -> int:
+    with session_factory(make_engine(url))() as db:
+        return db.scalar(select(func.count(ExerciseResult.id))
+                         .where(ExerciseResult.session_id == session_id))
+
+
+def _play(ws, frames: list) -> None:  # noqa: ANN001
+    for line in frames:
+        send(ws, keypoints_message(line))
+        while recv(ws)["type"] != "ack":
+            pass
+
+
+def test_results_finished_while_the_database_restarts_are_written_when_it_is_back() -> None:
+    cluster = PostgresCluster()
+    try:
+        cluster.start()
+        dep = deploy(cluster.url)
+        person = dep.ada.participant("Steady player")
+        game = dep.ada.session([person["id"]])
+        tpl = load_template("pose1").angles
+        angles = np.concatenate([synthetic.tpose_lead_in(tpl[0]), tpl, tpl, tpl[:10]])
+        camera = synthetic.Camera(id="front")
+        _, frames = synthetic.to_stream([synthetic.render(angles, [camera], noise_px=1.0)], [camera])
+        first_rep_done = 190  # the first repetition (from the end of the T-pose) is over
+        display = DisplayRecorder(dep.server, game)
+        ws, welcome = join(dep.server, game["players"][0]["join_code"],
+                           camera=camera.info().model_dump(exclude_none=True))
+        assert welcome["type"] == "welcome"
+        _play(ws, frames[:first_rep_done])
+        display.wait_for(lambda e: e["kind"] == "exercise_result")
+        deadline = time.monotonic() + 10
+        while _stored(cluster.url, game["id"]) < 1 and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert _stored(cluster.url, game["id"]) == 1
+
+        cluster.stop()
+        _play(ws, frames[first_rep_done:])  # the phone never notices
+        results = [e for e in display.events() if e["kind"] == "exercise_result"]
+        display.wait_for(lambda e: e["kind"] == "exercise_result" and e["seq"] > results[0]["seq"])
+        assert display.snapshots[-1]["players"][0]["status"] == "tracking"
+
+        cluster.start()
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            try:
+                if _stored(cluster.url, game["id"]) == 2:
+                    break
+            except Exception:  # the database is still starting
+                pass
+            time.sleep(0.2)
+        assert _stored(cluster.url, game["id"]) == 2  # written once, not lost, not doubled
+        assert dep.ada.post(f"/api/sessions/{game['id']}/end").status_code == 200
+        summary = dep.ada.get(f"/api/sessions/{game['id']}/summary").json()
+        assert summary["exercises"] == 3  # the repetition in progress was scored at the end
+        ws.close()
+        display.close()
+        dep.server.stop()
+    finally:
+        cluster.remove()
