@@ -199,3 +199,17 @@ def test_joint_refinement_pulls_perturbed_cameras_back():
 
     assert all(turn(fixed.R[v], truth.R[v]) < 0.5 for v in (1, 2))
     assert np.nanmedian(reprojection_errors(fixed, pixels)) < 1.0 < np.nanmedian(reprojection_errors(off, pixels))
+
+
+def test_two_non_reference_cameras_that_swap_ids_are_found_and_swapped_back():
+    stream, rendered, _ = session(3, outliers=0.05)
+    for f in stream.frames:
+        if 60 <= f.frame < 75 and f.camera in ("cam1", "cam2"):
+            f.camera = "cam2" if f.camera == "cam1" else "cam1"
+    records, issues = run(stream)
+    swaps = [i for i in issues if i.code == "cameras_swapped"]
+    assert len(swaps) == 1 and "frames 60-74" in swaps[0].message and "cam1 and cam2" in swaps[0].message
+    assert status(issues) == {"cam0": "3d", "cam1": "3d", "cam2": "3d"}
+    by_frame = {r.frame: r for r in records}
+    assert all(by_frame[k].views == ("cam0", "cam1", "cam2") for k in range(60, 75))  # not dropped
+    assert arm_error(records, rendered, range(60, 75)) < 0.02

@@ -7,7 +7,8 @@
   the keypoints were measured in, so its principal point (the image centre) is unknown and
   self-calibration must not use it;
 - swapped camera ids: after calibration, frames whose pairs fit Fᵀ much better than F came
-  from the other phone and are swapped back.
+  from the other phone and are swapped back; between two non-reference cameras, frames where
+  each camera's points fit the other's geometry far better than its own.
 """
 
 from __future__ import annotations
@@ -76,8 +77,34 @@ def swapped_frames(
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         d, s = np.nanmedian(direct, axis=1), np.nanmedian(swapped, axis=1)
-    flag = (d > tau) & (s * SWAP_RATIO < d)
-    out = np.zeros(t, bool)
+    return _lasting((d > tau) & (s * SWAP_RATIO < d))
+
+
+def exchanged_frames(
+    F_a: np.ndarray, F_b: np.ndarray, ref: np.ndarray, own_a: np.ndarray, own_b: np.ndarray,
+    as_b: np.ndarray, as_a: np.ndarray, tau: float
+) -> np.ndarray:
+    """(T,) True where two non-reference cameras a and b exchanged ids: a's points fit the
+    reference-to-b geometry F_b far better than its own F_a, and b's fit F_a far better than F_b.
+
+    ref: (T, P, J, 2) reference keypoints; own_a / own_b: each camera's points matched to the
+    reference under its own F; as_b / as_a: a's points matched under F_b, b's under F_a.
+    """
+    t = len(ref)
+
+    def fit(F: np.ndarray, q: np.ndarray) -> np.ndarray:
+        d = sampson_distance(F, ref.reshape(-1, 2), q.reshape(-1, 2)).reshape(t, -1)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return np.nanmedian(d, axis=1)
+
+    a_own, a_other, b_own, b_other = fit(F_a, own_a), fit(F_b, as_b), fit(F_b, own_b), fit(F_a, as_a)
+    return _lasting((a_own > tau) & (a_other * SWAP_RATIO < a_own) & (b_own > tau) & (b_other * SWAP_RATIO < b_own))
+
+
+def _lasting(flag: np.ndarray) -> np.ndarray:
+    """Keep the runs of `flag` at least SWAP_FRAMES long (one odd frame is not a swap)."""
+    out = np.zeros(len(flag), bool)
     for start, stop in runs(flag):
         if stop - start >= SWAP_FRAMES:
             out[start:stop] = True

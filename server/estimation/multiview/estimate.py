@@ -25,6 +25,7 @@ stable code and what Taiso fell back to. The whole stream is processed at once (
 
 from __future__ import annotations
 
+import itertools
 import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -321,6 +322,25 @@ def _seen(points: np.ndarray) -> np.ndarray:
     return np.isfinite(points).all(-1).any(-1)
 
 
+def _unswap_others(pairs: list[_Pair], times: np.ndarray, p_ref: np.ndarray, raw: dict[int, np.ndarray]):
+    """Find and undo id swaps between two non-reference cameras (each pair's F is against the
+    reference, so such frames fit the other camera's F); raw is changed in place."""
+    def matched(points: np.ndarray, F: np.ndarray) -> np.ndarray:
+        return gather(points, associate(F, p_ref, points, gate=np.inf))
+
+    for i, j in itertools.combinations(sorted(raw), 2):
+        a, b = pairs[i], pairs[j]
+        swapped = checks.exchanged_frames(a.F, b.F, p_ref, matched(raw[i], a.F), matched(raw[j], b.F),
+                                          matched(raw[i], b.F), matched(raw[j], a.F), max(a.tau, b.tau))
+        for start, stop in checks.runs(swapped):
+            yield MultiviewIssue("cameras_swapped", f"frames {start}-{stop - 1} fit cameras {a.track.camera} and "
+                                 f"{b.track.camera} with their ids exchanged: swapped back",
+                                 float(times[start]), camera=b.track.camera)
+        if swapped.any():
+            n = min(raw[i].shape[1], raw[j].shape[1])
+            raw[i][swapped, :n], raw[j][swapped, :n] = raw[j][swapped, :n], raw[i][swapped, :n].copy()
+
+
 def _track(cfg, ref: CameraTrack, pairs: list[_Pair]):
     """Records of every frame and reference person from the reference and the calibrated pairs."""
     t_count, people = ref.keypoints.shape[:2]
@@ -344,6 +364,7 @@ def _track(cfg, ref: CameraTrack, pairs: list[_Pair]):
             )
         if swapped.any():
             p_ref[swapped], raw[i][swapped, :people] = raw[i][swapped, :people], p_ref[swapped].copy()
+    yield from _unswap_others(pairs, ref.times, p_ref, raw)
     used: list[tuple[_Pair, np.ndarray, TwoViewGeometry | None]] = []  # pair, its points, metric rig
     for i, pair in enumerate(pairs):
         if pair.F is None:
