@@ -189,3 +189,29 @@ def test_an_outlier_along_its_epipolar_line_is_caught_by_its_track():
     assert rec.replaced[1, elbow]
     assert np.linalg.norm(rec.keypoints[1, elbow] - rendered.clean[1, frame, elbow]) < 5.0
     assert not rec.replaced[0, elbow]
+
+
+def _waving(intrinsics: bool):
+    """Pose 3 (waving in the frontal plane, nearly planar) after a T-pose, σ = 2 px, no outliers."""
+    tpl = load_template("pose3").angles
+    cams = [S.Camera(), S.second_view(15.0)]
+    rendered = S.render(np.concatenate([S.tpose_lead_in(tpl[0]), tpl]), cams, noise_px=2.0, seed=0)
+    header, lines = S.to_stream([rendered], cams)
+    if not intrinsics:
+        header = header.model_copy(update={"cameras": [c.model_copy(update={"intrinsics": None})
+                                                       for c in header.cameras]})
+    return Stream(header, lines, []), rendered
+
+
+def test_near_planar_waving_calibrates_from_the_plane_homography_when_the_focal_lengths_are_known():
+    stream, rendered = _waving(intrinsics=True)
+    records, issues = run(stream, offset=0.0)
+    assert "near-planar motion" in issues["self_calibrated"].message
+    assert arm_error(records, rendered) < 0.05
+
+
+def test_near_planar_waving_without_focal_lengths_is_reported_degenerate():
+    stream, _ = _waving(intrinsics=False)
+    records, issues = run(stream, offset=0.0)
+    assert "plane" in issues["degenerate_motion"].message and "not_calibrated" in issues
+    assert all(r.points3d is None for r in records)  # one view, as reported

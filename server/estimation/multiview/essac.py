@@ -66,6 +66,7 @@ class EssacResult:
     # (σ1 − σ2)/σ2 of K2ᵀ F K1 for the consensus F at the final focal lengths: how far the 7-dof
     # consensus was from a valid essential matrix (the returned F is valid by construction).
     essential_cost: float | None = None
+    near_planar: bool = False  # F alone was ill-determined: the pose came from the plane homography
 
 
 def _score_sets(sets: np.ndarray, p1: np.ndarray, p2: np.ndarray, threshold: float) -> np.ndarray:
@@ -466,7 +467,13 @@ def essac(
         inl = sampson_distance(F, f1s, f2s) < final
         F = eight_point(f1s[inl], f2s[inl])
     problem = spread_problem(f1s[inl], f2s[inl])
-    if problem is not None:
+    # A body facing both phones is nearly planar: F is then ill-determined (and so are focal
+    # lengths), but with the focal lengths known the body-plane homography and the limbs'
+    # rigidity still give the pose (below). Only then is near-planar motion enough.
+    near_planar = (problem is not None and pp1 is not None and p1.ndim == 3 and bones is not None
+                   and len(bones) > 0 and known_focals is not None and None not in known_focals
+                   and spread_problem(f1s[inl], f2s[inl], min_ratio=0.0) is None)
+    if problem is not None and not near_planar:
         raise DegenerateCorrespondences(problem)
     inliers = np.zeros(ok.shape, dtype=bool)
     inliers[ok] = sampson_distance(F, f1s, f2s) < final
@@ -528,4 +535,5 @@ def essac(
         t=t,
         evaluations=evaluations,
         essential_cost=cost,
+        near_planar=near_planar,
     )

@@ -296,7 +296,8 @@ def _self_calibrate(cfg, a: CameraTrack, b: CameraTrack, offsets: list[float], s
         if result.f1
         else ""
     )
-    how = f"ESSAC on {len(rows)} frames: noise {result.sigma:.2f} px, τ = {tau:.2f} px{focal}"
+    planar = "; near-planar motion, pose from the body-plane homography" if result.near_planar else ""
+    how = f"ESSAC on {len(rows)} frames: noise {result.sigma:.2f} px, τ = {tau:.2f} px{focal}{planar}"
     yield MultiviewIssue("self_calibrated", f"cameras {a.camera} and {b.camera}: {how}",
                          float(a.times[rows[-1]]), camera=b.camera)  # fmt: skip
     rig = TwoViewGeometry.from_essac(result, *sizes) if result.f1 is not None else None
