@@ -8,9 +8,11 @@ import os
 import signal
 import subprocess
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from integration.serverkit import Deployment, deploy, fresh_database
 
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / "scripts" / "godot"
@@ -22,6 +24,18 @@ def require_godot() -> None:
     """scripts/test sets the runtime up; without it (e.g. a bare pytest run) the tests are skipped."""
     if not (CHROOT / ".taiso-ready").exists():
         pytest.skip("the Godot runtime is not set up (run scripts/godot)")
+
+
+@pytest.fixture(scope="module")
+def deployment(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Deployment]:
+    """A live server on SQLite at the default snapshot rate (60 Hz), for a display to watch."""
+    require_godot()
+    with fresh_database("sqlite", str(tmp_path_factory.mktemp("db"))) as url:
+        dep = deploy(url, snapshot_hz=60.0)
+        try:
+            yield dep
+        finally:
+            dep.server.stop()
 
 
 class Display:

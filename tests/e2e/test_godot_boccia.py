@@ -21,12 +21,11 @@ import json
 import re
 import subprocess
 import sys
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import pytest
-from integration.serverkit import Deployment, DisplayRecorder, deploy, fresh_database
+from integration.serverkit import Deployment, DisplayRecorder
 
 from e2e.display_feed import FeedServer, paced, subscribed
 from e2e.godotkit import ROOT, Display, require_godot
@@ -46,17 +45,6 @@ STEP_S = 0.1
 
 
 # ---- a live match through the real server ------------------------------------------------------
-@pytest.fixture(scope="module")
-def deployment(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Deployment]:
-    require_godot()
-    with fresh_database("sqlite", str(tmp_path_factory.mktemp("db"))) as url:
-        dep = deploy(url)
-        try:
-            yield dep
-        finally:
-            dep.server.stop()
-
-
 def thrower_stream(path: Path, strength: float, aim_deg: float, seconds: float, every_s: float, seed: int) -> None:
     """A phone's stream: 6 s at rest (both phones are connected before either player calibrates:
     boccia starts with whoever is ready), a T-pose (calibration), then an underarm throw every

@@ -9,29 +9,17 @@ from __future__ import annotations
 
 import subprocess
 import sys
-from collections.abc import Iterator
 from pathlib import Path
 
 import cv2
 import pytest
-from integration.serverkit import Deployment, DisplayRecorder, deploy, fresh_database
+from integration.serverkit import Deployment, DisplayRecorder
 
-from e2e.godotkit import ROOT, Display, require_godot
+from e2e.godotkit import ROOT, Display
 from e2e.phone_capture.tcp_relay import TcpRelay
 
 STREAM = ROOT / "tests" / "data" / "streams" / "pose2_forward.jsonl"
 HUGE_NAME = "Grandmother of the whole neighbourhood " * 5
-
-
-@pytest.fixture(scope="module")
-def deployment(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Deployment]:
-    require_godot()
-    with fresh_database("sqlite", str(tmp_path_factory.mktemp("db"))) as url:
-        dep = deploy(url)
-        try:
-            yield dep
-        finally:
-            dep.server.stop()
 
 
 def replay(deployment: Deployment, code: str, stay: bool = True) -> subprocess.Popen:
