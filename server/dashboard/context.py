@@ -72,7 +72,7 @@ def page(handler: Callable[..., Awaitable[Response]]) -> Callable[..., Awaitable
             except SignedOut:
                 return signed_out(request, expired=True)
             except ApiError as exc:
-                status = exc.status if exc.status in (403, 404) else 400
+                status = exc.status if exc.status in (403, 404, 503) else 400
                 return render(request, "problem.html", status=status, me=me,
                               message=error_text(t, exc.code))
 

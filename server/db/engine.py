@@ -12,6 +12,7 @@ from pathlib import Path
 from alembic import command
 from alembic.config import Config
 from sqlalchemy import Engine, create_engine, event
+from sqlalchemy.exc import InterfaceError, OperationalError
 from sqlalchemy.orm import Session, sessionmaker
 
 MIGRATIONS_DIR = Path(__file__).resolve().parents[2] / "migrations"
@@ -22,6 +23,11 @@ def normalise_url(url: str) -> str:
         if url.startswith(prefix):
             return "postgresql+psycopg://" + url[len(prefix):]
     return url
+
+
+# What SQLAlchemy raises when the database cannot be reached (restarting, network gone), as
+# opposed to refusing a statement: worth retrying, and worth telling people to try again.
+UNREACHABLE = (OperationalError, InterfaceError)
 
 
 def make_engine(url: str) -> Engine:

@@ -38,6 +38,7 @@ class ErrorCode(StrEnum):
     ESTIMATION_FAILED = "estimation_failed"
     REPLACED = "replaced"
     SERVER_SHUTDOWN = "server_shutdown"
+    DATABASE_UNAVAILABLE = "database_unavailable"
 
 
 
@@ -49,6 +50,7 @@ class CloseCode(IntEnum):
     GOING_AWAY = 1001  # server shutdown
     TOO_BIG = 1009  # message above the transport limit (closed by the server itself)
     INTERNAL_ERROR = 1011  # the server could not set the phone's place up (estimator failure)
+    TRY_AGAIN_LATER = 1013  # the database cannot be reached just now (joining, subscribing)
     PROTOCOL_VERSION = 4000
     NOT_JOINED = 4001  # first message was not join/subscribe, or it was malformed
     AUTH_FAILED = 4003  # unknown/expired join code, wrong player, bad display token

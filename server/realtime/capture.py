@@ -15,6 +15,7 @@ from fastapi import APIRouter, WebSocket
 from starlette.websockets import WebSocketDisconnect
 
 from server.db import sessions as sessions_db
+from server.db.engine import UNREACHABLE
 from server.protocol.errors import CloseCode, ErrorCode
 from server.protocol.messages import (
     FrameRef,
@@ -87,6 +88,11 @@ async def _handshake(ws: WebSocket, hub: SessionHub, conn: Connection
         if exc.code in _GUESSES:
             hub.join_guard.failed(address)
         await conn.close(exc.close_code or CloseCode.NOT_JOINED, exc.to_message())
+        return None
+    except UNREACHABLE:  # the phone may try again in a moment (the session itself goes on)
+        log.warning("a phone could not join: the database is unavailable")
+        await conn.close(CloseCode.TRY_AGAIN_LATER, ProtocolError(
+            ErrorCode.DATABASE_UNAVAILABLE, ref=ref, close_code=CloseCode.TRY_AGAIN_LATER).to_message())
         return None
     except Exception as exc:  # e.g. the estimator cannot be built: say so, do not crash
         log.exception("join failed")

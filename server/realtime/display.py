@@ -5,12 +5,14 @@ it missed (from a bounded buffer)."""
 from __future__ import annotations
 
 import asyncio
+import logging
 import time
 
 from fastapi import APIRouter, WebSocket
 from starlette.websockets import WebSocketDisconnect
 
 from server.db import sessions as sessions_db
+from server.db.engine import UNREACHABLE
 from server.protocol.errors import CloseCode, ErrorCode
 from server.protocol.messages import (
     PingMessage,
@@ -23,6 +25,7 @@ from server.protocol.messages import (
 from server.realtime.connection import Connection
 from server.realtime.hub import LiveSession, SessionHub
 
+log = logging.getLogger(__name__)
 router = APIRouter()
 
 
@@ -50,10 +53,15 @@ async def _subscribe(ws: WebSocket, hub: SessionHub, conn: Connection) -> LiveSe
         if live is None:
             raise ProtocolError(ErrorCode.DISPLAY_TOKEN_INVALID, ref=msg.id,
                                 close_code=CloseCode.AUTH_FAILED)
+        codes = await asyncio.to_thread(hub.with_db, sessions_db.join_codes, live.id)
     except ProtocolError as exc:
         await conn.close(exc.close_code or CloseCode.NOT_JOINED, exc.to_message())
         return None
-    codes = await asyncio.to_thread(hub.with_db, sessions_db.join_codes, live.id)
+    except UNREACHABLE:  # the display retries (it reconnects on any other close)
+        log.warning("a display could not subscribe: the database is unavailable")
+        await conn.close(CloseCode.TRY_AGAIN_LATER, ProtocolError(
+            ErrorCode.DATABASE_UNAVAILABLE, close_code=CloseCode.TRY_AGAIN_LATER).to_message())
+        return None
     replayed = live.subscribe(conn, msg.last_seq)
     conn.send(Subscribed(session=live.id, game=live.game, snapshot_hz=hub.settings.snapshot_hz,
                          grace_s=hub.settings.grace_s, replayed=replayed, join_codes=codes))

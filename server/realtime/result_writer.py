@@ -14,7 +14,7 @@ import logging
 from collections import deque
 from collections.abc import Awaitable, Callable
 
-from sqlalchemy.exc import InterfaceError, OperationalError
+from server.db.engine import UNREACHABLE
 
 log = logging.getLogger(__name__)
 Write = Callable[[], Awaitable[object]]
@@ -44,7 +44,7 @@ class ResultWriter:
             what, write = self._pending[0]
             try:
                 await write()
-            except (OperationalError, InterfaceError) as exc:  # unreachable: keep it, try again
+            except UNREACHABLE as exc:  # keep it, try again
                 log.warning("%s: database unavailable (%s); %d writes kept, retrying in %.1f s",
                             self.name, type(exc.orig).__name__ if exc.orig else exc, len(self._pending), pause)
                 await asyncio.sleep(pause)

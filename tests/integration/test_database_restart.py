@@ -1,5 +1,6 @@
-"""A database that restarts mid-session: the session goes on, and the results it finished while
-the database was down are written once it is back (the session's writer keeps and retries them)."""
+"""A database that restarts mid-session: the session goes on, the results it finished while the
+database was down are written once it is back (the session's writer keeps and retries them), and
+whoever needs the database meanwhile is told to try again in a moment (in English or Japanese)."""
 
 from __future__ import annotations
 
@@ -9,20 +10,24 @@ import numpy as np
 import pytest
 from sqlalchemy import func, select
 
+from integration.dashboardkit import dashboard
 from integration.pgcluster import PostgresCluster
 from integration.serverkit import (
     POSTGRES_URL,
     DisplayRecorder,
+    close_code,
     deploy,
     join,
     keypoints_message,
     recv,
     send,
+    ws_connect,
 )
 from server.db.engine import make_engine, session_factory
 from server.db.models import ExerciseResult
 from server.estimation import synthetic
 from server.estimation.templates import load_template
+from server.protocol.errors import CloseCode
 
 pytestmark = pytest.mark.skipif(not POSTGRES_URL, reason="needs PostgreSQL (scripts/test installs it)")
 
@@ -45,8 +50,9 @@ def test_results_finished_while_the_database_restarts_are_written_when_it_is_bac
     try:
         cluster.start()
         dep = deploy(cluster.url)
-        person = dep.ada.participant("Steady player")
-        game = dep.ada.session([person["id"]])
+        person, latecomer = dep.ada.participant("Steady player"), dep.ada.participant("Late player")
+        game = dep.ada.session([person["id"], latecomer["id"]])
+        staff = dashboard(dep.server.http, "ada", lang="ja")
         tpl = load_template("pose1").angles
         angles = np.concatenate([synthetic.tpose_lead_in(tpl[0]), tpl, tpl, tpl[:10]])
         camera = synthetic.Camera(id="front")
@@ -68,6 +74,18 @@ def test_results_finished_while_the_database_restarts_are_written_when_it_is_bac
         results = [e for e in display.events() if e["kind"] == "exercise_result"]
         display.wait_for(lambda e: e["kind"] == "exercise_result" and e["seq"] > results[0]["seq"])
         assert display.snapshots[-1]["players"][0]["status"] == "tracking"
+        # Meanwhile whoever needs the database is told to come back in a moment:
+        late, refused = join(dep.server, game["players"][1]["join_code"])
+        assert refused["type"] == "error" and refused["code"] == "database_unavailable"
+        assert close_code(late) == CloseCode.TRY_AGAIN_LATER
+        screen = ws_connect(dep.server, "/ws/display")
+        send(screen, {"type": "subscribe", "v": 1, "session": game["id"], "token": game["display_token"]})
+        assert recv(screen)["code"] == "database_unavailable" and close_code(screen) == CloseCode.TRY_AGAIN_LATER
+        api = dep.ada.get("/api/participants")
+        assert api.status_code == 503 and api.headers["retry-after"] == "5"
+        assert api.json()["detail"]["code"] == "database_unavailable"
+        page = staff.get("/dashboard/participants")
+        assert page.status_code == 503 and "データベース" in page.text
 
         cluster.start()
         deadline = time.monotonic() + 30
@@ -79,6 +97,9 @@ def test_results_finished_while_the_database_restarts_are_written_when_it_is_bac
                 pass
             time.sleep(0.2)
         assert _stored(cluster.url, game["id"]) == 2  # written once, not lost, not doubled
+        late, welcome = join(dep.server, game["players"][1]["join_code"])
+        assert welcome["type"] == "welcome" and welcome["player"] == 1  # and back in
+        late.close()
         assert dep.ada.post(f"/api/sessions/{game['id']}/end").status_code == 200
         summary = dep.ada.get(f"/api/sessions/{game['id']}/summary").json()
         assert summary["exercises"] == 3  # the repetition in progress was scored at the end

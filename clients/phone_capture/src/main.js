@@ -171,6 +171,9 @@ function refused(err) {
     case "unreachable":
       showProblem("unreachable", "retry");
       break;
+    case "database_unavailable":
+      showProblem("server_busy", "retry");
+      break;
     default:
       showProblem("refused", "retry");
   }
