@@ -10,11 +10,10 @@ from fastapi import FastAPI, Request
 from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
-from sqlalchemy.exc import InterfaceError, OperationalError
 
 from server import api, dashboard, web
 from server.api import dashboard_data
-from server.db.engine import make_engine, migrate, session_factory
+from server.db.engine import UNREACHABLE, make_engine, migrate, session_factory
 from server.protocol.errors import ErrorCode, message_for
 from server.realtime import capture, display
 from server.realtime.estimation_link import PipelineFactory, realtime_pipeline
@@ -53,12 +52,13 @@ def create_app(settings: Settings | None = None,
             "code": "invalid_request", "message": "Some fields are missing or not valid.",
             "errors": jsonable_encoder(exc.errors())}})
 
-    @app.exception_handler(OperationalError)
-    @app.exception_handler(InterfaceError)
     async def _unreachable(_request: Request, exc: Exception) -> JSONResponse:
         log.warning("request refused: the database is unavailable (%s)", type(exc).__name__)
         return JSONResponse(status_code=503, headers={"Retry-After": "5"}, content={"detail": {
             "code": ErrorCode.DATABASE_UNAVAILABLE.value, "message": message_for(ErrorCode.DATABASE_UNAVAILABLE)}})
+
+    for unreachable in UNREACHABLE:
+        app.add_exception_handler(unreachable, _unreachable)
 
     @app.get("/healthz", tags=["health"])
     def healthz() -> dict:
