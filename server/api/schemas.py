@@ -209,6 +209,7 @@ class BocciaEndOut(_Out):
     session_id: int
     end_no: int
     winner_participant_id: int | None = Field(description="whose ball was closest on the winning side; None: a tie")
+    winner_side: str | None = Field(None, description='"red" or "blue" (one player alone plays both); None: a tie')
     points: int
     created_at: datetime
 

@@ -328,6 +328,6 @@ def _store(url: str, report: Report, settings: BocciaSettings, seed: int) -> int
                                                      r.distance_m, at))
             else:
                 winner = None if r.winner_participant_id is None else ids[r.winner_participant_id]
-                record_result(db, BocciaEndOutcome(game.id, r.end_no, winner, r.points, at))
+                record_result(db, BocciaEndOutcome(game.id, r.end_no, winner, r.points, at, r.winner_side))
         return game.id
 

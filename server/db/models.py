@@ -202,5 +202,6 @@ class BocciaEnd(Base):
     end_no: Mapped[int] = mapped_column(Integer)
     winner_participant_id: Mapped[int | None] = mapped_column(
         ForeignKey("participants.id", ondelete="CASCADE"), nullable=True)
+    winner_side: Mapped[str | None] = mapped_column(String(8), nullable=True)  # "red", "blue"; None: a tie
     points: Mapped[int] = mapped_column(Integer)
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)

@@ -68,6 +68,7 @@ class BocciaEndOutcome:
     winner_participant_id: int | None
     points: int
     created_at: datetime
+    winner_side: str | None = None  # "red" or "blue" (one player alone plays both)
 
 
 Outcome = ExerciseOutcome | SyncOutcome | BocciaThrowOutcome | BocciaEndOutcome

@@ -137,6 +137,7 @@ class BocciaThrowResult:
 class BocciaEndResult:
     end_no: int
     winner_participant_id: int | None  # the player of the winning side's closest ball
+    winner_side: str | None  # None: a tie
     points: int
     at: float
 
@@ -686,7 +687,8 @@ class BocciaRoom(GameRoom):
         score = self.match.finish_end(self.end.rules)
         winner = self._end_winner(score)
         points = score.points[score.side] if score.side is not None else max(score.points.values())
-        self._scored.append(BocciaEndResult(self.end.number, winner, points, now))
+        side = None if score.side is None else str(score.side)
+        self._scored.append(BocciaEndResult(self.end.number, winner, side, points, now))
         self.emit("boccia_end", None, end=self.end.number, side=None if score.side is None else str(score.side),
                   points={str(s): p for s, p in score.points.items()}, totals=self._totals(),
                   message="game.boccia.end_tie" if score.side is None else f"game.boccia.end_{score.side}")
@@ -799,4 +801,4 @@ class LiveBocciaRoom(LiveGameRoom):
             else:
                 self._out.outcomes.append(BocciaEndOutcome(
                     session_id=self.session_id, end_no=r.end_no, winner_participant_id=r.winner_participant_id,
-                    points=r.points, created_at=at))
+                    winner_side=r.winner_side, points=r.points, created_at=at))

@@ -74,9 +74,10 @@ def test_boccia_match_runs_live_and_is_stored(deployment: Deployment, tmp_path) 
     points = scored[0]["points"]
     assert ends[0].points == max(points.values())
     winner = {"red": red["id"], "blue": blue["id"]}.get(scored[0]["side"])
-    assert ends[0].winner_participant_id == winner
+    assert ends[0].winner_participant_id == winner and ends[0].winner_side == scored[0]["side"]
     api = ada.get(f"/api/sessions/{game['id']}/boccia").json()
     assert [t["ball"] for t in api["throws"]] == ["red1", "blue1"] and api["ends"][0]["points"] == ends[0].points
+    assert api["ends"][0]["winner_side"] == ends[0].winner_side
     assert [t["distance_m"] for t in api["throws"]] == [t.distance_m for t in throws]
     mine = ada.get(f"/api/participants/{blue['id']}/boccia-throws").json()
     assert [(t["session_id"], t["ball"]) for t in mine] == [(game["id"], "blue1")]

@@ -46,6 +46,7 @@ def test_simulated_match_is_printed_and_stored(tmp_path, capsys):
     assert [r.points for r in rows] == [max(e) for e in ends]
     for row, (r, b) in zip(rows, ends, strict=True):
         assert row.winner_participant_id == (players[0] if r > b else players[1] if b > r else None)
+        assert row.winner_side == ("red" if r > b else "blue" if b > r else None)
 
 
 def test_simulated_match_from_recorded_streams(capsys):
