@@ -8,7 +8,7 @@ import time
 
 import numpy as np
 import pytest
-from sqlalchemy import func, select
+from sqlalchemy import Engine, func, select
 
 from integration.dashboardkit import dashboard
 from integration.pgcluster import PostgresCluster
@@ -32,8 +32,8 @@ from server.protocol.errors import CloseCode
 pytestmark = pytest.mark.skipif(not POSTGRES_URL, reason="needs PostgreSQL (scripts/test installs it)")
 
 
-def _stored(url: str, session_id: int) -> int:
-    with session_factory(make_engine(url))() as db:
+def _stored(engine: Engine, session_id: int) -> int:
+    with session_factory(engine)() as db:
         return db.scalar(select(func.count(ExerciseResult.id))
                          .where(ExerciseResult.session_id == session_id))
 
@@ -49,6 +49,7 @@ def test_results_finished_while_the_database_restarts_are_written_when_it_is_bac
     cluster = PostgresCluster()
     try:
         cluster.start()
+        engine = make_engine(cluster.url)  # one pool, pinged again after the restart
         dep = deploy(cluster.url)
         person, latecomer = dep.ada.participant("Steady player"), dep.ada.participant("Late player")
         game = dep.ada.session([person["id"], latecomer["id"]])
@@ -65,9 +66,9 @@ def test_results_finished_while_the_database_restarts_are_written_when_it_is_bac
         _play(ws, frames[:first_rep_done])
         display.wait_for(lambda e: e["kind"] == "exercise_result")
         deadline = time.monotonic() + 10
-        while _stored(cluster.url, game["id"]) < 1 and time.monotonic() < deadline:
+        while _stored(engine, game["id"]) < 1 and time.monotonic() < deadline:
             time.sleep(0.1)
-        assert _stored(cluster.url, game["id"]) == 1
+        assert _stored(engine, game["id"]) == 1
 
         cluster.stop()
         _play(ws, frames[first_rep_done:])  # the phone never notices
@@ -91,12 +92,12 @@ def test_results_finished_while_the_database_restarts_are_written_when_it_is_bac
         deadline = time.monotonic() + 30
         while time.monotonic() < deadline:
             try:
-                if _stored(cluster.url, game["id"]) == 2:
+                if _stored(engine, game["id"]) == 2:
                     break
             except Exception:  # the database is still starting
                 pass
             time.sleep(0.2)
-        assert _stored(cluster.url, game["id"]) == 2  # written once, not lost, not doubled
+        assert _stored(engine, game["id"]) == 2  # written once, not lost, not doubled
         late, welcome = join(dep.server, game["players"][1]["join_code"])
         assert welcome["type"] == "welcome" and welcome["player"] == 1  # and back in
         late.close()
@@ -106,5 +107,6 @@ def test_results_finished_while_the_database_restarts_are_written_when_it_is_bac
         ws.close()
         display.close()
         dep.server.stop()
+        engine.dispose()
     finally:
         cluster.remove()

@@ -37,13 +37,17 @@ def _results(dep: Deployment, session_id: int, at_least: int = 0) -> list[Exerci
     """The session's stored results, waiting (a few seconds at most) for `at_least` of them:
     the session's writer stores a result just after the room reports it."""
     deadline = time.monotonic() + 5
-    while True:
-        with session_factory(make_engine(dep.database_url))() as db:
-            rows = list(db.scalars(select(ExerciseResult)
-                                   .where(ExerciseResult.session_id == session_id)))
-        if len(rows) >= at_least or time.monotonic() > deadline:
-            return rows
-        time.sleep(0.05)
+    engine = make_engine(dep.database_url)
+    try:
+        while True:
+            with session_factory(engine)() as db:
+                rows = list(db.scalars(select(ExerciseResult)
+                                       .where(ExerciseResult.session_id == session_id)))
+            if len(rows) >= at_least or time.monotonic() > deadline:
+                return rows
+            time.sleep(0.05)
+    finally:
+        engine.dispose()
 
 
 def _play(ws, frames: list) -> list[dict]:  # noqa: ANN001
