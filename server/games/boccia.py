@@ -689,7 +689,7 @@ class BocciaRoom(GameRoom):
         points = score.points[score.side] if score.side is not None else max(score.points.values())
         side = None if score.side is None else str(score.side)
         self._scored.append(BocciaEndResult(self.end.number, winner, side, points, now))
-        self.emit("boccia_end", None, end=self.end.number, side=None if score.side is None else str(score.side),
+        self.emit("boccia_end", None, end=self.end.number, side=side,
                   points={str(s): p for s, p in score.points.items()}, totals=self._totals(),
                   message="game.boccia.end_tie" if score.side is None else f"game.boccia.end_{score.side}")
         if self.match.finished:

@@ -13,7 +13,7 @@ throw when it is their turn. Used by the tests, bench/games.py and `taiso boccia
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -212,13 +212,12 @@ class Throwers:
         self.swings = dict.fromkeys(aims, 0)
 
     def calibrate(self, start: float, seconds: float = 1.0) -> float:
-        n = int(round(seconds * self.fps))
-        for i in range(n):
+        events = calibration_events(seconds, self.fps)
+        for ev in events:
             for slot in self.aims:
-                t = start + i / self.fps
-                self._send(slot, t, PoseEvent(t, "calibrating", (i + 1) / (n + 1)))
+                self._send(slot, start + ev.t, replace(ev, t=start + ev.t))
         self.sim.drain()
-        return start + n / self.fps
+        return start + len(events) / self.fps
 
     def run(self, start: float, end: float, until: Callable[[], bool] | None = None) -> float:
         """Frames from `start` to `end` (or until `until()`); returns the next frame time."""
