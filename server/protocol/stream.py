@@ -60,6 +60,11 @@ class PersonKeypoints(BaseModel):
     model_config = ConfigDict(extra="forbid")
     id: int | None = Field(default=None, ge=0)
     keypoints: list[list[float | None]]  # null = not detected
+    # Optional (added in stream version 1, readers ignore it when absent): the pose model's own 3D
+    # guess, 17 [x, y, z] triples in metres in COCO-17 order, camera-aligned (x right in the image,
+    # y down, z away from the camera), origin at the hip midpoint (BlazePose's world landmarks).
+    world: list[list[float | None]] | None = Field(
+        default=None, description="the pose model's 3D landmarks: 17 [x, y, z], metres, origin at the hip midpoint")
 
 
 class FrameLine(BaseModel):
@@ -210,6 +215,8 @@ def frame_to_json(frame: FrameLine) -> str:
     data = frame.model_dump(exclude_none=True)
     for person in data["people"]:
         person["keypoints"] = [[_clean(v) for v in kp] for kp in person["keypoints"]]
+        if "world" in person:
+            person["world"] = [[_clean(v) for v in p] for p in person["world"]]
     return json.dumps(data, separators=(",", ":"), allow_nan=False)
 
 
