@@ -1,8 +1,9 @@
 """Foreground by frame difference against the empty scene, cleaned by a median filter (thesis §3.2.2).
 
 The background is the per-pixel median of the first frames (or an empty scene given outright); a
-pixel is foreground where it is measured and at least `min_change` nearer than the background, or
-where the background had no return. The median filter removes the speckle that sensor noise and
+pixel is foreground where it is measured and nearer than the background by at least `min_change`
+and four times the sensor's noise at that depth, or where the background had no return. The
+median filter removes the speckle that sensor noise and
 lost pixels leave in the difference mask.
 """
 
@@ -43,6 +44,9 @@ class Foreground:
             return None
         d = depth_mm.astype(np.int32)
         valid = (d > 0) & (d < MAX_VALID_MM)
-        nearer = (self.background == 0) | (self.background - d >= self.min_change_mm)
+        # the change must also beat the sensor's own noise there (render.py's σ(z), four times)
+        z = self.background / 1000.0
+        noise_mm = 4000.0 * (0.0012 + 0.0019 * (z - 0.4) ** 2)
+        nearer = (self.background == 0) | (self.background - d >= np.maximum(self.min_change_mm, noise_mm))
         raw = (valid & nearer).astype(np.uint8) * 255
         return cv2.medianBlur(raw, self.median) > 0
