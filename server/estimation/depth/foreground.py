@@ -3,8 +3,7 @@
 The background is the per-pixel median of the first frames (or an empty scene given outright); a
 pixel is foreground where it is measured and nearer than the background by at least `min_change`
 and four times the sensor's noise at that depth, or where the background had no return. The
-median filter removes the speckle that sensor noise and
-lost pixels leave in the difference mask.
+median filter removes the speckle that sensor noise and lost pixels leave in the difference mask.
 """
 
 from __future__ import annotations
