@@ -13,7 +13,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                               description="Send a recorded stream to /ws/capture as a phone "
                                           "would (one connection per camera of the stream).")
     p.add_argument("stream", type=Path)
-    p.add_argument("--url", default="ws://127.0.0.1:8000/ws/capture")
+    p.add_argument("--url", default="ws://127.0.0.1:8000/ws/capture",
+                   help="the server's capture socket, ws:// or wss:// (default %(default)s)")
     p.add_argument("--code", required=True, help="the player's 6-digit join code")
     p.add_argument("--player", type=int, default=None, help="player slot (checked by the server)")
     pace = p.add_mutually_exclusive_group()
