@@ -224,7 +224,7 @@ def stream_of(angles, cams, noise, outliers, seed):
 
 
 def two_view(stream, ssga):
-    cfg = MultiviewConfig(ssga=ssga, offset=0.0)
+    cfg = MultiviewConfig(ssga=ssga, offset=0.0, body=S.Body().measures())
     return [i for i in estimate_multiview(stream, cfg) if isinstance(i, MultiviewRecord)]
 
 
@@ -368,7 +368,8 @@ def bench_cameras(seeds: int) -> None:
                     if calibrated:
                         calib = {c.id: Camera(K=c.matrix, width=c.width, height=c.height, R=c.rotation,
                                               t=c.translation) for c in cams}  # fmt: skip
-                    items = list(estimate_multiview(stream, MultiviewConfig(ssga=None, offset=0.0), calib))
+                    cfg = MultiviewConfig(ssga=None, offset=0.0, body=S.Body().measures())
+                    items = list(estimate_multiview(stream, cfg, calib))
                     records = [i for i in items if isinstance(i, MultiviewRecord)]
                     errs.append(arm_error_pct(records, r, start, False))
                     used.append(sum(getattr(i, "status", None) == "3d" for i in items))

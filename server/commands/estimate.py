@@ -8,6 +8,7 @@ import sys
 from contextlib import nullcontext
 from pathlib import Path
 
+from server.estimation.body_measures import BodyMeasures
 from server.estimation.importers.calibration_toml import CalibrationFileError, cameras_by_id, read_calibration
 from server.estimation.multiview.estimate import MultiviewIssue
 from server.estimation.optimisers import SSGAConfig
@@ -30,13 +31,29 @@ def add_estimation_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--calibration", type=Path, metavar="FILE",
                    help="camera calibration (anipose/Pose2Sim TOML) instead of self-calibration (two or more "
                    "cameras; cameras matched by name, else in order)")
+    p.add_argument("--height", type=float, metavar="METRES",
+                   help="the subject's height, e.g. 1.62: self-calibration takes its metric scale from the limb "
+                   "lengths of this height (default: the body proportions of a 1.60 m adult; standard error says "
+                   "which)")
+    p.add_argument("--person", type=int, metavar="N",
+                   help="the person (the output's 'person' number) whose keypoints calibrate the cameras "
+                   "(default: the one the reference camera sees longest and largest)")
 
 
 def options_from(args: argparse.Namespace) -> EstimationOptions:
     if args.agents < 2 or args.iterations < 0:
         raise SystemExit("taiso: --agents must be at least 2 and --iterations at least 0")
+    body = None
+    if args.height is not None:
+        try:
+            body = BodyMeasures.from_height(args.height)
+        except ValueError as exc:
+            raise SystemExit(f"taiso: --height: {exc} (give metres, e.g. 1.62)") from None
+    if args.person is not None and args.person < 0:
+        raise SystemExit("taiso: --person must be 0 or more")
     return EstimationOptions(ssga=SSGAConfig(agents=args.agents, iterations=args.iterations),
-                             projection=args.projection, template=args.guide, seed=args.seed)  # fmt: skip
+                             projection=args.projection, template=args.guide, seed=args.seed,
+                             body=body, person=args.person)  # fmt: skip
 
 
 class Progress:

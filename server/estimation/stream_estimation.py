@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from server.estimation.body_measures import BodyMeasures
 from server.estimation.keypoints import ARM_JOINTS, SIDES
 from server.estimation.multiview.estimate import MultiviewConfig, MultiviewIssue, MultiviewRecord, estimate_multiview
 from server.estimation.optimisers import SSGAConfig
@@ -30,6 +31,8 @@ class EstimationOptions:
     projection: str = "auto"  # "orthographic", "perspective" (needs intrinsics) or "auto"
     template: str | None = None  # DTW-SSGA guide
     seed: int = 0
+    body: BodyMeasures | None = None  # the subject's measures: the scale of multi-camera self-calibration
+    person: int | None = None  # the subject of multi-camera self-calibration; None: seen longest and largest
 
 
 def _round(a: np.ndarray, digits: int) -> list:
@@ -125,7 +128,7 @@ def estimate_all_views(stream: Stream, options: EstimationOptions | None = None,
     calibrated for 3D) the monocular pipeline on the reference camera's corrected keypoints."""
     options = options or EstimationOptions()
     fallback = StreamEstimator(stream.header, options)
-    config = MultiviewConfig(ssga=options.ssga, seed=options.seed)
+    config = MultiviewConfig(ssga=options.ssga, seed=options.seed, body=options.body, person=options.person)
     for item in estimate_multiview(stream, config, calibration):
         if isinstance(item, MultiviewIssue):
             yield item

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from server.estimation.body_measures import BodyMeasures
 from server.estimation.keypoints import JOINT, NUM_JOINTS
 from server.estimation.kinematics import T_POSE, both_arms
 from server.estimation.poses import REST_ANGLES
@@ -45,6 +46,10 @@ class Body:
     @property
     def arm_length(self) -> float:
         return self.upper_arm + self.forearm
+
+    def measures(self) -> BodyMeasures:
+        """This body's limbs as measured (what a stored session or `--height` would give at best)."""
+        return BodyMeasures(self.upper_arm, self.forearm, self.shoulder_width, "measured")
 
     def still_joints(self) -> dict[str, np.ndarray]:
         """Joints that do not move, relative to the shoulder midpoint (metres, y down)."""

@@ -34,7 +34,7 @@ def session(frames=90, noise=1.0, outliers=0.1, angles=None, seed=0):
 
 
 def run(stream, **kw):
-    cfg = MultiviewConfig(ssga=kw.pop("ssga", None), **kw)
+    cfg = MultiviewConfig(ssga=kw.pop("ssga", None), body=S.Body().measures(), **kw)
     items = list(estimate_multiview(stream, cfg, **({"calibration": kw} if kw else {})))
     records = [i for i in items if isinstance(i, MultiviewRecord)]
     issues = {i.code: i for i in items if isinstance(i, MultiviewIssue)}

@@ -39,7 +39,7 @@ def session(n, frames=90, noise=1.0, outliers=0.1, seed=0, pose="pose2"):
 
 
 def run(stream, calibration=None, **kw):
-    cfg = MultiviewConfig(ssga=kw.pop("ssga", None), offset=kw.pop("offset", 0.0), **kw)
+    cfg = MultiviewConfig(ssga=kw.pop("ssga", None), offset=kw.pop("offset", 0.0), body=S.Body().measures(), **kw)
     items = list(estimate_multiview(stream, cfg, calibration))
     records = [i for i in items if isinstance(i, MultiviewRecord)]
     issues = [i for i in items if isinstance(i, MultiviewIssue)]

@@ -242,14 +242,18 @@ def evolve_focals(
     lam: int = 10,
     generations: int = 15,
     fixed: tuple[float | None, float | None] = (None, None),
+    tie: float | None = None,
 ) -> tuple[float, float, int]:
     """Stage 2 on (T, J, 2) inlier tracks (outliers NaN): (f1, f2, evaluations); a focal
-    length given in `fixed` is held (a camera already calibrated against another one)."""
+    length given in `fixed` is held (a camera already calibrated against another one); with
+    `tie` = log(f2 / f1) the two move together (one field of view, one parameter)."""
     mean = np.log(np.asarray(start, float))
     step = 0.3
     evaluations = 0
     held = np.array([f is not None for f in fixed])
     mean[held] = np.log([f for f in fixed if f is not None])
+    if tie is not None:
+        mean[1] = mean[0] + tie
 
     H = plane_homography(p1, p2)  # of every inlier joint: the body's plane
     p1, p2, bones = bone_tracks(p1, p2, bones)
@@ -262,6 +266,8 @@ def evolve_focals(
     for _ in range(generations):
         cand = mean + step * rng.standard_normal((lam, 2))
         cand[:, held] = mean[held]
+        if tie is not None:
+            cand[:, 1] = cand[:, 0] + tie
         fit = np.array([fitness(c) for c in cand])
         evaluations += lam
         order = np.argsort(fit)[:mu]
@@ -297,9 +303,11 @@ def polish(
     bones: np.ndarray,
     scale: float = 2.0,
     free_focals: tuple[bool, bool] = (True, True),
+    tie: float | None = None,
 ) -> tuple[float, float, np.ndarray, np.ndarray]:
     """Stage 3 on (T, J, 2) inlier tracks: robust least squares over (f1, f2, R, t); `scale`
-    (px) is where the soft-L1 loss turns linear, so a few bad joints cannot drag the focals."""
+    (px) is where the soft-L1 loss turns linear, so a few bad joints cannot drag the focals;
+    with `tie` = log(f2 / f1), f2 follows f1."""
     ok = np.isfinite(p1).all(-1) & np.isfinite(p2).all(-1)
     x0 = np.r_[
         np.log(f1),
@@ -308,13 +316,19 @@ def polish(
         np.arctan2(t[2], t[0]),
         np.arcsin(np.clip(t[1], -1, 1)),
     ]
-    free = np.r_[np.flatnonzero(free_focals), np.arange(2, 7)]
+    free = np.r_[np.flatnonzero(free_focals[:1] if tie is not None else free_focals), np.arange(2, 7)]
     if len(bones):
         b1, b2, bones = bone_tracks(p1, p2, bones)
 
-    def residuals(xf: np.ndarray) -> np.ndarray:
+    def model(xf: np.ndarray) -> np.ndarray:
         x = x0.copy()
         x[free] = xf
+        if tie is not None:
+            x[1] = x[0] + tie
+        return x
+
+    def residuals(xf: np.ndarray) -> np.ndarray:
+        x = model(xf)
         F = _model_F(x, pp1, pp2)
         d = sampson_distance(F, p1[ok], p2[ok])
         if len(bones) == 0:
@@ -332,10 +346,9 @@ def polish(
     lo = np.r_[np.log(FOCAL_RANGE[0] * big), np.log(FOCAL_RANGE[0] * big), np.full(5, -np.inf)]
     hi = np.r_[np.log(FOCAL_RANGE[1] * big), np.log(FOCAL_RANGE[1] * big), np.full(5, np.inf)]
     x0 = np.clip(x0, lo + 1e-9, hi - 1e-9)
-    x = x0.copy()
-    x[free] = least_squares(
+    x = model(least_squares(
         residuals, x0[free], bounds=(lo[free], hi[free]), loss="soft_l1", max_nfev=MAX_POLISH_EVALUATIONS, f_scale=scale
-    ).x
+    ).x)
     return float(np.exp(x[0])), float(np.exp(x[1])), cv2.Rodrigues(x[2:5])[0], _unit(x[5], x[6])
 
 
@@ -435,6 +448,7 @@ def essac(
     focal_start: tuple[float, float] | None = None,
     known_focals: tuple[float | None, float | None] | None = None,
     previous: np.ndarray | None = None,
+    tied_focals: bool = False,
 ) -> EssacResult:
     """F, inliers and (when principal points are given) focal lengths from tracks.
 
@@ -442,7 +456,9 @@ def essac(
     bones: (B, 2) joint index pairs along the J axis (rigid limbs); needs (T, J, 2) input.
     known_focals: the phones' focal lengths when they report them (None for one that does not);
     then only R, t and the unknown focal length are fitted. previous: the F of an earlier fit
-    of the same cameras, which seeds the consensus (a refit).
+    of the same cameras, which seeds the consensus (a refit). tied_focals: both cameras have
+    one field of view (f / image diagonal), a single unknown: the fallback when the two free
+    focal lengths came out implausible.
     threshold: inlier Sampson distance in px; by default 8 px for the search, then INLIER_SIGMAS
     times the noise estimated from the consensus set. Raises DegenerateCorrespondences when
     the inliers cannot determine F (a person standing still, a near-planar pose).
@@ -489,11 +505,14 @@ def essac(
     track2 = np.where(consistent[..., None], p2, np.nan)
     start = focal_start or (float(2 * pp1.max()), float(2 * pp2.max()))  # ~53° field of view
     known = known_focals or (None, None)
+    tie = float(np.log(np.hypot(*pp2) / np.hypot(*pp1))) if tied_focals and known == (None, None) else None
+    if tie is not None:
+        start = (start[0], start[0] * np.exp(tie))
     f1, f2 = (k if k is not None else s for k, s in zip(known, start, strict=True))
     if p1.ndim != 3:
         bones = np.zeros((0, 2), int)
     if None in known and len(bones):
-        f1, f2, n_es = evolve_focals(F, pp1, pp2, track1, track2, bones, rng, (f1, f2), fixed=known)
+        f1, f2, n_es = evolve_focals(F, pp1, pp2, track1, track2, bones, rng, (f1, f2), fixed=known, tie=tie)
         evaluations += n_es
     K1, K2 = intrinsics(f1, *(2 * pp1)), intrinsics(f2, *(2 * pp2))
     if len(bones):
@@ -511,7 +530,7 @@ def essac(
         R, t = _pose_from_F(F, K1, K2, f1s[inl], f2s[inl])
     start_pose = (f1, f2, R, t)
     f1, f2, R, t = polish(f1, f2, R, t, pp1, pp2, track1, track2, bones, max(sigma, 0.5),
-                          free_focals=(known[0] is None, known[1] is None))  # fmt: skip
+                          free_focals=(known[0] is None, known[1] is None), tie=tie)  # fmt: skip
     if len(bones):
         f1, f2, R, t = _more_rigid(start_pose, (f1, f2, R, t), pp1, pp2, track1, track2, bones)
     K1, K2 = intrinsics(f1, *(2 * pp1)), intrinsics(f2, *(2 * pp2))

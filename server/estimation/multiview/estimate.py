@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from server.estimation.body_measures import UPPER_ARM_PER_HEIGHT, BodyMeasures
 from server.estimation.keypoints import ARM_JOINTS, NUM_JOINTS
 from server.estimation.optimisers import SSGA, SSGAConfig
 from server.protocol.stream import Stream
@@ -44,22 +45,22 @@ from .correspondences import (
     camera_tracks,
     estimate_offset,
     gather,
-    order_by_position,
     resample,
 )
 from .essac import INLIER_SIGMAS, MIN_THRESHOLD, EssacResult, essac, limb_jumps, robust_sigma, track_jumps
-from .focal import skew
+from .focal import PLAUSIBLE_FOCAL, is_plausible, plausible_focals, skew
 from .fundamental import DegenerateCorrespondences, sampson_distance
 from .rig import Camera
+from .subject import choose_subject, ranked
 from .triangulation import bone_lengths
 from .two_view import ARM_BONES, TwoViewGeometry, limb_scale
 from .views import ViewSet, arm_observation, refine, reprojection_errors
 
-DEFAULT_LIMBS = (0.30, 0.30, 0.25, 0.25)  # m: l1 left/right, l2 left/right (SPEC §7 body)
 CALIBRATED_TAU = 3.0  # px, τ of a calibrated pair whose noise cannot be measured (no common frames)
 MIN_FRAMES = 20  # frames seen by both cameras before self-calibration is tried
 MAX_BONE_SPREAD = 0.15  # median relative bone-length deviation beyond which 3D is not trusted
 REFINE_FRAMES = 60  # frames, spread over the stream, of the joint refinement of the cameras
+MAX_CANDIDATES = 3  # people of another camera tried as the subject's match there, largest first
 # Epipolar noise of a calibrated pair, as a share of the image side, beyond which the calibration
 # is not this stream's (measured: a detector's ~0.5 %; a camera turned 5° from its file ~3 %).
 MAX_CALIBRATED_NOISE = 0.02
@@ -71,7 +72,10 @@ class MultiviewConfig:
     tau: float | None = None  # px; default: INLIER_SIGMAS x the noise ESSAC measured
     max_offset: float = 0.25  # s, largest clock offset searched (see estimate_offset)
     offset: float | None = None  # s, a known clock offset of every camera (skips the estimate)
-    limb_lengths: tuple[float, float, float, float] = DEFAULT_LIMBS  # scale of self-calibration
+    # The subject's measures, the metric scale of self-calibration; None: the population's
+    # proportions (BodyMeasures.proportions()).
+    body: BodyMeasures | None = None
+    person: int | None = None  # the subject's person slot in the reference camera; None: automatic
     use_declared_focals: bool = True  # phones that report fx keep it; else ESSAC estimates it
     ssga: SSGAConfig | None = field(default_factory=lambda: SSGAConfig(agents=100, iterations=300))
     seed: int = 0
@@ -131,10 +135,12 @@ def estimate_multiview(
             centre_known[track.camera] &= issue.code != "resolution_mismatch"
             yield issue
     ref = tracks[ids[0]]
+    subject = yield from _subject(cfg, ref, calibration is None or any(c not in calibration for c in ids))
     pairs: list[_Pair] = []
     ref_focal = None  # the reference's focal length once a pair has estimated it
     for cam in ids[1:]:
-        pair = yield from _calibrate_pair(cfg, ref, tracks[cam], info, centre_known, calibration, ref_focal)
+        pair = yield from _calibrate_pair(cfg, ref, tracks[cam], info, centre_known, calibration, ref_focal,
+                                          subject)  # fmt: skip
         if pair.rig is not None and ref_focal is None:
             ref_focal = float(pair.rig.K1[0, 0])
         pairs.append(pair)
@@ -145,9 +151,43 @@ def estimate_multiview(
         tau = float(np.median([pair.tau for pair in filed]))
         for pair in filed:
             pair.tau, pair.how = tau, f"calibration file, τ = {tau:.2f} px (median of the calibrated pairs)"
-    yield from _track(cfg, ref, pairs)
+    yield from _track(cfg, ref, pairs, subject)
 
 
+def _subject(cfg, ref: CameraTrack, self_calibrating: bool):
+    """The reference camera's person slot whose keypoints alone calibrate (`subject.py`)."""
+    try:
+        subject, why = choose_subject(ref.keypoints, cfg.person)
+    except ValueError as exc:
+        subject, why = choose_subject(ref.keypoints)
+        yield MultiviewIssue("person_not_found", f"{exc}: the subject is person {subject} ({why}) instead",
+                             camera=ref.camera)  # fmt: skip
+    if self_calibrating and (ref.people > 1 or cfg.person is not None):
+        yield MultiviewIssue("subject", f"person {subject} of camera {ref.camera} ({why}) is the subject: only "
+                             "their keypoints calibrate the cameras and set the scale", camera=ref.camera)  # fmt: skip
+    return subject
+
+
+def _body(cfg) -> BodyMeasures:
+    return cfg.body or BodyMeasures.proportions()
+
+
+def _limbs(cfg) -> np.ndarray:
+    """(4,) the subject's arm bones in `ARM_BONES` order: upper arms, then forearms (m)."""
+    body = _body(cfg)
+    return np.array([body.upper_arm, body.upper_arm, body.forearm, body.forearm])
+
+
+def _scale_source(cfg) -> str:
+    body = _body(cfg)
+    limbs = f"upper arm {body.upper_arm:.3f} m, forearm {body.forearm:.3f} m"
+    if body.source == "measured":
+        return f"the person's measured limbs ({limbs})"
+    height = body.upper_arm / UPPER_ARM_PER_HEIGHT
+    if body.source == "height":
+        return f"the person's height, {height:.2f} m, by body proportions ({limbs})"
+    return (f"body-proportion priors of a {height:.2f} m adult ({limbs}), not this person's measures: "
+            "give their height (--height) for a closer scale")
 def _check_track(track: CameraTrack, width: int, height: int) -> Iterator[MultiviewIssue]:
     """Issues of one camera; frozen frames are blanked in place (they become missing)."""
     share = checks.outside_share(track, width, height)
@@ -170,7 +210,8 @@ def _check_track(track: CameraTrack, width: int, height: int) -> Iterator[Multiv
     track.keypoints[frozen] = np.nan
 
 
-def _calibrate_pair(cfg, a: CameraTrack, b: CameraTrack, info, centre_known, calibration, ref_focal):  # fmt: skip
+def _calibrate_pair(cfg, a: CameraTrack, b: CameraTrack, info, centre_known, calibration, ref_focal,
+                    subject: int):  # fmt: skip
     """Clock offset and geometry of camera b against the reference camera a."""
     offsets: list[float] = [0.0]
     if cfg.offset is not None:
@@ -220,7 +261,7 @@ def _calibrate_pair(cfg, a: CameraTrack, b: CameraTrack, info, centre_known, cal
             focals = (ref_focal, declared[1].fx if cfg.use_declared_focals and declared[1] else None)
         sizes = [(info[c].width, info[c].height) for c in (a.camera, b.camera)]
         known = centre_known[a.camera] and centre_known[b.camera]
-        pair = yield from _self_calibrate(cfg, a, b, offsets, sizes, known, focals)
+        pair = yield from _self_calibrate(cfg, a, b, offsets, sizes, known, focals, subject)
     if len(offsets) > 1 or cfg.offset is not None:
         yield MultiviewIssue(
             "clock_offset",
@@ -248,10 +289,6 @@ def _measured_sigma(F: np.ndarray, a: CameraTrack, b: CameraTrack, offset: float
     return sigma if np.isfinite(sigma) else np.inf
 
 
-def _ordered(people: np.ndarray) -> np.ndarray:
-    return np.take_along_axis(people, order_by_position(people)[..., None, None], axis=1)
-
-
 def _fundamental(g: TwoViewGeometry) -> np.ndarray:
     F = np.linalg.inv(g.K2).T @ skew(g.t) @ g.R @ np.linalg.inv(g.K1)
     return F / np.linalg.norm(F)
@@ -262,33 +299,50 @@ def _period(track: CameraTrack) -> float:
 
 
 def _self_calibrate(cfg, a: CameraTrack, b: CameraTrack, offsets: list[float], sizes,
-                    centre_known: bool, focals):  # fmt: skip
-    """ESSAC on up to `calibration_frames` frames spread over everything both cameras saw, for
-    each candidate clock offset (the one with the smaller epipolar noise wins)."""
+                    centre_known: bool, focals, subject: int):  # fmt: skip
+    """ESSAC on the subject's joints in up to `calibration_frames` frames spread over everything
+    both cameras saw. The subject's match in camera b is whichever of its largest people fits an
+    epipolar geometry best; then each candidate clock offset is tried (the smaller noise wins).
+    Focal lengths outside the plausible range are rejected (`_plausible`)."""
     pp = [np.array(s) / 2.0 for s in sizes] if centre_known else [None, None]
-    p1 = _ordered(a.keypoints)
-    fits: list[tuple[EssacResult, float, np.ndarray]] = []
-    problem = "no frame is seen by both cameras"
-    for off in offsets:
-        p2 = _ordered(resample(b, a.times + off, 1.5 * _period(b)))
-        people = min(p1.shape[1], p2.shape[1])
-        seen = np.flatnonzero(np.isfinite(p1).any(axis=(1, 2, 3)) & np.isfinite(p2).any(axis=(1, 2, 3)))
+    p1 = a.keypoints[:, subject]  # (T, 17, 2)
+
+    def attempt(off: float, slot: int, known=focals, tied: bool = False):
+        p2 = resample(b, a.times + off, 1.5 * _period(b))[:, slot]
+        seen = np.flatnonzero(np.isfinite(p1).any(axis=(1, 2)) & np.isfinite(p2).any(axis=(1, 2)))
         if len(seen) < MIN_FRAMES:
-            problem = f"only {len(seen)} frames seen by both cameras (need {MIN_FRAMES})"
-            continue
+            raise DegenerateCorrespondences(f"only {len(seen)} frames seen by both cameras (need {MIN_FRAMES})")
         rows = seen[np.linspace(0, len(seen) - 1, min(len(seen), cfg.calibration_frames)).astype(int)]
-        q1, q2, bones = _pairs(p1[rows, :people], p2[rows, :people])
+        q1, q2, bones = _pairs(p1[rows, None], p2[rows, None])
+        result = essac(q1, q2, pp[0], pp[1], bones, rng=np.random.default_rng(cfg.seed), known_focals=known,
+                       tied_focals=tied)  # fmt: skip
+        return result, off, slot, rows, float(np.nanmedian(sampson_distance(result.F, q1, q2)))
+
+    problem = "no frame is seen by both cameras"
+    subject_frames = np.flatnonzero(np.isfinite(p1).any(axis=(1, 2)))
+    candidates = ranked(resample(b, a.times + offsets[0], 1.5 * _period(b)), subject_frames, MAX_CANDIDATES)
+    fits = []
+    for slot in candidates:  # the subject's match: all its joints fit one geometry, another body's do not
         try:
-            fits.append((essac(q1, q2, pp[0], pp[1], bones, rng=np.random.default_rng(cfg.seed),
-                               known_focals=focals), off, rows))  # fmt: skip
+            fits.append(attempt(offsets[0], slot))
         except DegenerateCorrespondences as exc:
             problem = str(exc)
+    if fits:
+        slot = min(fits, key=lambda fit: fit[4])[2]
+        fits = [fit for fit in fits if fit[2] == slot]
+        for off in offsets[1:]:
+            try:
+                fits.append(attempt(off, slot))
+            except DegenerateCorrespondences as exc:
+                problem = str(exc)
     if not fits:
         yield MultiviewIssue("degenerate_motion", f"cameras {a.camera} and {b.camera}: {problem}", camera=b.camera)
         yield MultiviewIssue("not_calibrated", f"camera {b.camera} could not be calibrated against camera "
                              f"{a.camera}: it is left out", camera=b.camera)  # fmt: skip
         return _Pair(b, offsets[0])
-    result, off, rows = min(fits, key=lambda fit: fit[0].sigma)
+    result, off, slot, rows, _ = min(fits, key=lambda fit: fit[0].sigma)
+    if result.f1 is not None:
+        result = yield from _plausible(result, lambda **kw: attempt(off, slot, **kw)[0], a, b, sizes, focals)
     tau = cfg.tau if cfg.tau is not None else result.threshold
     focal = (
         f", f1 = {result.f1:.0f} px, f2 = {result.f2:.0f} px (essential cost of the consensus "
@@ -301,7 +355,44 @@ def _self_calibrate(cfg, a: CameraTrack, b: CameraTrack, offsets: list[float], s
     yield MultiviewIssue("self_calibrated", f"cameras {a.camera} and {b.camera}: {how}",
                          float(a.times[rows[-1]]), camera=b.camera)  # fmt: skip
     rig = TwoViewGeometry.from_essac(result, *sizes) if result.f1 is not None else None
-    return _Pair(b, off, result.F, tau, rig, "self-calibrated")
+    return _Pair(b, off, result.F, tau, rig, "self-calibrated" if rig is not None else
+                 "self-calibrated, no plausible focal length")  # fmt: skip
+
+
+def _plausible(result: EssacResult, refit, a: CameraTrack, b: CameraTrack, sizes, focals):
+    """`result` when its estimated focal lengths are plausible (`focal.plausible_focals`), else
+    a refit with fewer unknowns: one field of view for both cameras, or an estimated focal
+    held at the known one's field of view; without a plausible refit, F alone (correction, no
+    3D). Each rejection is reported with what Taiso fell back to."""
+    known = focals or (None, None)
+    names = (a.camera, b.camera)
+    bad = [i for i, f in enumerate((result.f1, result.f2)) if known[i] is None and not is_plausible(f, *sizes[i])]
+    if not bad:
+        return result
+    rejected = "; ".join(
+        f"camera {names[i]}'s focal length came out {(result.f1, result.f2)[i]:.0f} px, outside the plausible "
+        f"{plausible_focals(*sizes[i])[0]:.0f}-{plausible_focals(*sizes[i])[1]:.0f} px "
+        f"({PLAUSIBLE_FOCAL[0]:g}-{PLAUSIBLE_FOCAL[1]:g}x its image diagonal)" for i in bad)  # fmt: skip
+    ratio = np.hypot(*sizes[1]) / np.hypot(*sizes[0])
+    if known == (None, None):
+        how, kw = "one field of view for both cameras", {"tied": True}
+    elif known[0] is not None:
+        how, kw = f"camera {b.camera} at camera {a.camera}'s field of view", {"known": (known[0], known[0] * ratio)}
+    else:
+        how, kw = f"camera {a.camera} at camera {b.camera}'s field of view", {"known": (known[1] / ratio, known[1])}
+    try:
+        refit_result = refit(**kw)
+    except DegenerateCorrespondences:
+        refit_result = None
+    if refit_result is not None and all(is_plausible(f, *size) for f, size in
+                                        zip((refit_result.f1, refit_result.f2), sizes, strict=True)):  # fmt: skip
+        yield MultiviewIssue("focal_implausible", f"{rejected}: rejected; re-calibrated with {how}: f1 = "
+                             f"{refit_result.f1:.0f} px, f2 = {refit_result.f2:.0f} px", camera=b.camera)  # fmt: skip
+        return refit_result
+    yield MultiviewIssue("focal_implausible", f"{rejected}: rejected, and {how} gave no plausible one either: "
+                         f"camera {b.camera} corrects keypoints only (no 3D)", camera=b.camera)  # fmt: skip
+    return EssacResult(F=result.F, inliers=result.inliers, sigma=result.sigma, threshold=result.threshold,
+                       evaluations=result.evaluations)
 
 
 def _pairs(p1: np.ndarray, p2: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -342,7 +433,7 @@ def _unswap_others(pairs: list[_Pair], times: np.ndarray, p_ref: np.ndarray, raw
             raw[i][swapped, :n], raw[j][swapped, :n] = raw[j][swapped, :n], raw[i][swapped, :n].copy()
 
 
-def _track(cfg, ref: CameraTrack, pairs: list[_Pair]):
+def _track(cfg, ref: CameraTrack, pairs: list[_Pair], subject: int):
     """Records of every frame and reference person from the reference and the calibrated pairs."""
     t_count, people = ref.keypoints.shape[:2]
     p_ref = ref.keypoints.copy()
@@ -367,6 +458,7 @@ def _track(cfg, ref: CameraTrack, pairs: list[_Pair]):
             p_ref[swapped], raw[i][swapped, :people] = raw[i][swapped, :people], p_ref[swapped].copy()
     yield from _unswap_others(pairs, ref.times, p_ref, raw)
     used: list[tuple[_Pair, np.ndarray, TwoViewGeometry | None]] = []  # pair, its points, metric rig
+    scaled = False
     for i, pair in enumerate(pairs):
         if pair.F is None:
             continue
@@ -387,10 +479,14 @@ def _track(cfg, ref: CameraTrack, pairs: list[_Pair]):
                 continue
         if rig is not None and not rig.metric:
             try:
-                # Every two-view frame votes (medians): the scale of the whole session.
+                # Every two-view frame of the subject votes (medians): the scale of the whole session.
                 both = _seen(fixed.p1) & _seen(p_cam)
                 seen = np.where(both[..., None, None], rig.triangulate(fixed.p1, fixed.p2), np.nan)
-                rig = rig.scaled(limb_scale(seen, np.array(cfg.limb_lengths)))
+                rig = rig.scaled(limb_scale(seen[:, subject], _limbs(cfg)))
+                if not scaled:
+                    scaled = True
+                    yield MultiviewIssue("scale", f"metric scale of the self-calibrated cameras from "
+                                         f"{_scale_source(cfg)}")  # fmt: skip
             except ValueError as exc:
                 yield MultiviewIssue("no_scale", f"{exc}; camera {pair.track.camera} corrects, no 3D",
                                      camera=pair.track.camera)  # fmt: skip
@@ -413,7 +509,7 @@ def _track(cfg, ref: CameraTrack, pairs: list[_Pair]):
     seen = np.stack([_seen(q[0])] + [_seen(p) for p in views[1:]])  # (V, T, P)
     in_3d = [0] + [v for v, rig in enumerate(rigs, start=1) if rig is not None]
     free = [i for i, v in enumerate(in_3d) if v and not used[v - 1][0].how.startswith("calibration file")]
-    refined = _refined(cfg, [rigs[v - 1] for v in in_3d[1:]], q[in_3d], replaced[in_3d], seen[in_3d], free)
+    refined = _refined(cfg, [rigs[v - 1] for v in in_3d[1:]], q[in_3d], replaced[in_3d], seen[in_3d], free, subject)
     if refined is not None:
         cams, message = refined
         yield MultiviewIssue("cameras_refined", message)
@@ -469,7 +565,8 @@ def _smoothed(q: np.ndarray, replaced: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return q, replaced
 
 
-def _refined(cfg, rigs: list[TwoViewGeometry], q, replaced, seen, free: list[int]) -> tuple[ViewSet, str] | None:
+def _refined(cfg, rigs: list[TwoViewGeometry], q, replaced, seen, free: list[int],
+             subject: int) -> tuple[ViewSet, str] | None:  # fmt: skip
     """All 3D cameras refined together (`views.refine`) on up to `REFINE_FRAMES` frames of
     corrected, not replaced points that neither jump off their track nor sit on a limb whose
     length jumps (`track_jumps`, `limb_jumps`), then scaled by the limbs again, and what it changed; None
@@ -494,7 +591,7 @@ def _refined(cfg, rigs: list[TwoViewGeometry], q, replaced, seen, free: list[int
         after = float(np.nanmedian(reprojection_errors(cams, pix)))
         points = cams.triangulate(pix).reshape(len(rows), people, NUM_JOINTS, 3)
     try:
-        factor = limb_scale(points, np.array(cfg.limb_lengths))
+        factor = limb_scale(points[:, subject], _limbs(cfg))
     except ValueError:  # no bone in two views: keep the pairs' own geometry
         return None
     cams = ViewSet(cams.K, cams.R, tuple(t * factor for t in cams.t))
@@ -541,7 +638,7 @@ def _arm_angles(cfg, cams: ViewSet, pixels: np.ndarray, points: np.ndarray) -> n
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         lengths = np.nanmedian(bone_lengths(points, ARM_BONES), axis=0)  # (P, 4)
-    lengths = np.where(np.isfinite(lengths), lengths, np.array(cfg.limb_lengths))
+    lengths = np.where(np.isfinite(lengths), lengths, _limbs(cfg))
     lengths = lengths.reshape(people, 2, 2).transpose(0, 2, 1)  # (P, side, [l1, l2])
     optimiser = SSGA(cfg.ssga, seed=cfg.seed)
     shoulders = np.full((people, 2, 3), np.nan)

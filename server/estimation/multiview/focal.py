@@ -51,3 +51,19 @@ def essential_cost(F: np.ndarray, f1: np.ndarray, f2: np.ndarray, pp1: np.ndarra
     E = np.swapaxes(K2, -1, -2) @ F @ K1
     s = np.linalg.svd(E, compute_uv=False)
     return (s[..., 0] - s[..., 1]) / np.maximum(s[..., 1], 1e-300)
+
+
+# Focal lengths a phone or webcam can have, as multiples of the image diagonal: 0.3 is a ~118°
+# diagonal field of view (an ultra-wide lens), 3 a ~19° one (a 3x telephoto).
+PLAUSIBLE_FOCAL = (0.3, 3.0)
+
+
+def plausible_focals(width: float, height: float) -> tuple[float, float]:
+    """(lowest, highest) plausible focal length in px of a width x height image."""
+    diagonal = float(np.hypot(width, height))
+    return PLAUSIBLE_FOCAL[0] * diagonal, PLAUSIBLE_FOCAL[1] * diagonal
+
+
+def is_plausible(focal: float, width: float, height: float) -> bool:
+    low, high = plausible_focals(width, height)
+    return bool(np.isfinite(focal) and low <= focal <= high)

@@ -1,0 +1,85 @@
+"""Self-calibration (issue 16): only the subject enters it, implausible focal lengths are
+rejected, and the metric scale comes from the person's own measures or the population's."""
+
+import numpy as np
+
+from server.estimation import synthetic as S
+from server.estimation.body_measures import BodyMeasures
+from server.estimation.multiview import MultiviewConfig, MultiviewIssue, MultiviewRecord, estimate_multiview
+from server.estimation.multiview.triangulation import bone_lengths
+from server.estimation.multiview.two_view import ARM_BONES
+from server.estimation.templates import load_template
+from server.protocol.stream import Stream
+
+SUBJECT = S.Body(shoulder_width=0.36, upper_arm=0.29, forearm=0.23)
+FIGURE = S.Body(shoulder_width=0.44, upper_arm=0.36, forearm=0.30)  # a tall man behind
+
+
+def cameras():
+    side = S.second_view(15.0)
+    return [S.Camera(), S.Camera(id="cam1", rotation=side.rotation, translation=side.translation + [0, 0.3, 0])]
+
+
+def two_person_stream(subject_first=True, seed=0):
+    """The subject 2 m from camera 0, a taller figure waving 4.5 m away and to the side."""
+    cams = cameras()
+    subject = S.render(load_template("pose2").angles[:120], cams, body=SUBJECT, noise_px=1.0, seed=seed)
+    figure = S.render(load_template("pose1").angles[:120], cams, body=FIGURE, position=(1.1, 0.1, 4.5),
+                      noise_px=1.0, seed=seed + 1)  # fmt: skip
+    people = [subject, figure] if subject_first else [figure, subject]
+    header, lines = S.to_stream(people, cams)
+    return Stream(header, lines, []), subject
+
+
+def subject_limbs(records, person):
+    points = np.array([r.points3d for r in records if r.person == person and r.points3d is not None])
+    return np.nanmedian(bone_lengths(points, ARM_BONES), axis=0)  # left/right upper arm, forearm
+
+
+def test_a_background_figure_does_not_enter_the_scale():
+    stream, _ = two_person_stream()
+    cfg = MultiviewConfig(ssga=None, offset=0.0, body=SUBJECT.measures())
+    records = [i for i in estimate_multiview(stream, cfg) if isinstance(i, MultiviewRecord)]
+    limbs = subject_limbs(records, 0)
+    truth = np.array([SUBJECT.upper_arm] * 2 + [SUBJECT.forearm] * 2)
+    assert np.abs(limbs / truth - 1).max() < 0.03, limbs
+
+
+def issues_and_records(stream, **kw):
+    items = list(estimate_multiview(stream, MultiviewConfig(ssga=None, offset=0.0, **kw)))
+    return ({i.code: i for i in items if isinstance(i, MultiviewIssue)},
+            [i for i in items if isinstance(i, MultiviewRecord)])  # fmt: skip
+
+
+def test_the_subject_is_the_person_seen_longest_and_largest_whatever_their_id():
+    stream, _ = two_person_stream(subject_first=False)  # the figure is person 0 of both phones
+    issues, records = issues_and_records(stream, body=SUBJECT.measures())
+    assert "person 1 of camera cam0 (seen longest and largest" in issues["subject"].message
+    truth = np.array([SUBJECT.upper_arm] * 2 + [SUBJECT.forearm] * 2)
+    assert np.abs(subject_limbs(records, 1) / truth - 1).max() < 0.03
+
+
+def test_a_person_not_in_the_stream_falls_back_to_the_automatic_subject():
+    stream, _ = two_person_stream()
+    issues, records = issues_and_records(stream, person=7, body=SUBJECT.measures())
+    assert "person 7 is not in the reference camera" in issues["person_not_found"].message
+    assert "person 0" in issues["subject"].message
+    assert any(r.points3d is not None for r in records)
+
+
+def test_the_scale_comes_from_the_height_when_given_and_says_so():
+    stream, _ = two_person_stream()
+    height = SUBJECT.upper_arm / 0.186  # a person of Drillis & Contini's proportions, 1.56 m
+    issues, records = issues_and_records(stream, body=BodyMeasures.from_height(height))
+    assert "the person's height, 1.56 m" in issues["scale"].message
+    limbs = subject_limbs(records, 0)
+    assert abs(limbs[:2].mean() / SUBJECT.upper_arm - 1) < 0.05
+
+
+def test_without_measures_the_scale_is_the_population_priors_and_says_so():
+    stream, _ = two_person_stream()
+    issues, records = issues_and_records(stream)
+    assert "body-proportion priors" in issues["scale"].message and "--height" in issues["scale"].message
+    prior = BodyMeasures.proportions()
+    limbs = subject_limbs(records, 0)  # the subject's limbs scaled to the population's
+    assert abs(np.median(limbs / np.array([prior.upper_arm] * 2 + [prior.forearm] * 2)) - 1) < 0.05
