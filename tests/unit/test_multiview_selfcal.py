@@ -1,11 +1,17 @@
 """Self-calibration (issue 16): only the subject enters it, implausible focal lengths are
 rejected, and the metric scale comes from the person's own measures or the population's."""
 
+from dataclasses import replace
+from types import SimpleNamespace
+
 import numpy as np
+import pytest
 
 from server.estimation import synthetic as S
 from server.estimation.body_measures import BodyMeasures
 from server.estimation.multiview import MultiviewConfig, MultiviewIssue, MultiviewRecord, estimate_multiview
+from server.estimation.multiview.essac import essac
+from server.estimation.multiview.estimate import _plausible
 from server.estimation.multiview.triangulation import bone_lengths
 from server.estimation.multiview.two_view import ARM_BONES
 from server.estimation.templates import load_template
@@ -83,3 +89,37 @@ def test_without_measures_the_scale_is_the_population_priors_and_says_so():
     prior = BodyMeasures.proportions()
     limbs = subject_limbs(records, 0)  # the subject's limbs scaled to the population's
     assert abs(np.median(limbs / np.array([prior.upper_arm] * 2 + [prior.forearm] * 2)) - 1) < 0.05
+
+
+def _run_plausible(result, refit):
+    """Issues and result of `estimate._plausible` on two 1204 x 1204 cameras."""
+    gen = _plausible(result, refit, SimpleNamespace(camera="cam0"), SimpleNamespace(camera="cam1"),
+                     [(1204, 1204)] * 2, None)  # fmt: skip
+    issues = []
+    try:
+        while True:
+            issues.append(next(gen))
+    except StopIteration as stop:
+        return issues, stop.value
+
+
+def test_an_implausible_focal_length_is_rejected_and_what_taiso_fell_back_to_is_named():
+    cams = cameras()
+    r = S.render(load_template("pose1").angles[:90], cams, noise_px=2.0, seed=0)
+    pp = np.array([601.88, 601.88])
+
+    def refit(known=None, tied=False):
+        return essac(r.keypoints[0, ..., :2], r.keypoints[1, ..., :2], pp, pp, ARM_BONES,
+                     rng=np.random.default_rng(0), known_focals=known, tied_focals=tied)  # fmt: skip
+
+    # 3.6x the image diagonal (the real two-person clip gave cam_03 8683 px, 3.9x, before this check)
+    implausible = replace(refit(), f2=6200.0)
+    issues, result = _run_plausible(implausible, refit)
+    assert [i.code for i in issues] == ["focal_implausible"]
+    assert "camera cam1's focal length came out 6200 px, outside the plausible 511-5108 px" in issues[0].message
+    assert "re-calibrated with one field of view for both cameras" in issues[0].message
+    assert abs(result.f1 / S.THESIS_FOCAL - 1) < 0.1 and result.f1 == pytest.approx(result.f2)
+
+    issues, result = _run_plausible(implausible, lambda **kw: implausible)  # no plausible refit either
+    assert "gave no plausible one either: camera cam1 corrects keypoints only (no 3D)" in issues[0].message
+    assert result.f1 is None and result.F is implausible.F
