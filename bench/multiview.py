@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import sys
 import time
 
@@ -23,10 +24,12 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from bench.common import Case, errors, run, table  # noqa: E402
 from server.estimation import synthetic as S  # noqa: E402
+from server.estimation.body_measures import BodyMeasures  # noqa: E402
 from server.estimation.dtw import dtw  # noqa: E402
 from server.estimation.keypoints import ARM_JOINTS  # noqa: E402
 from server.estimation.multiview import (  # noqa: E402
     MultiviewConfig,
+    MultiviewIssue,
     MultiviewRecord,
     estimate_multiview,
 )
@@ -38,14 +41,14 @@ from server.estimation.multiview.correspondences import (  # noqa: E402
 )
 from server.estimation.multiview.essac import essac  # noqa: E402
 from server.estimation.multiview.estimate import _fundamental  # noqa: E402
-from server.estimation.multiview.focal import bougnoux  # noqa: E402
+from server.estimation.multiview.focal import bougnoux, is_plausible  # noqa: E402
 from server.estimation.multiview.fundamental import eight_point, sampson_distance  # noqa: E402
 from server.estimation.multiview.rig import Camera  # noqa: E402
-from server.estimation.multiview.triangulation import triangulate  # noqa: E402
-from server.estimation.multiview.two_view import ARM_BONES, TwoViewGeometry  # noqa: E402
+from server.estimation.multiview.triangulation import bone_lengths, triangulate  # noqa: E402
+from server.estimation.multiview.two_view import ARM_BONES, TwoViewGeometry, limb_scale  # noqa: E402
 from server.estimation.optimisers import SSGA, SSGAConfig  # noqa: E402
 from server.estimation.templates import load_template  # noqa: E402
-from server.protocol.stream import Stream  # noqa: E402
+from server.protocol.stream import FORMAT_NAME, FORMAT_VERSION, Stream  # noqa: E402
 
 POSES = ("pose1", "pose2", "pose3")
 THESIS_44 = {"without": (21.12, 41.70, 188.08), "with": (15.11, 19.29, 23.78)}
@@ -380,6 +383,170 @@ def bench_cameras(seeds: int) -> None:
     print(table(rows, ["pose", "geometry", "2 cameras", "3 cameras", "4 cameras"]))
 
 
+# --- 5c. Self-calibration against the true calibration (issue 16) -----------------------------------
+HEIGHTS = (1.50, 1.62, 1.75, 1.88)  # m: several body sizes
+SHARED_DATA = os.environ.get("TAISO_SHARED_DATA", os.path.join(os.path.dirname(__file__), "..", "..", "shared", "data"))
+REAL = os.path.join(SHARED_DATA, "pose2sim_multiperson")  # read there, never copied into the repo
+REAL_CACHE = "/tmp/taiso-bench-selfcal"  # the detector's keypoints of the real clip (not in the repo)
+
+
+def varied_body(height: float, rng: np.random.Generator) -> S.Body:
+    """A body of `height` whose limbs differ from Drillis & Contini's proportions as people's do
+    (σ 4 % per segment; measured forearms of older adults are 0.18-0.26 m)."""
+    prior = BodyMeasures.from_height(height)
+    u, f, w = 1 + 0.04 * rng.standard_normal(3)
+    return S.Body(shoulder_width=prior.shoulder_width * w, upper_arm=prior.upper_arm * u, forearm=prior.forearm * f)
+
+
+def _rescaled(points: np.ndarray, body: BodyMeasures) -> np.ndarray:
+    """The subject's 3D (T, 17, 3) scaled by the limbs of `body`, as `limb_scale` scales the cameras."""
+    limbs = np.array([body.upper_arm, body.upper_arm, body.forearm, body.forearm])
+    return points * limb_scale(points, limbs)
+
+
+def _quantiles(errors: list[float]) -> tuple[float, float, float]:
+    e = np.asarray(errors)
+    e = e[np.isfinite(e)]
+    return float(np.median(e)), float(np.percentile(e, 95)), float(e.max())
+
+
+def bench_selfcal(seeds: int) -> None:
+    """Wrist error of self-calibrated two cameras (focal lengths estimated, no intrinsics in the
+    header) against DLT with the true calibration on the same keypoints, σ = 2 px, no outliers;
+    the scale from the subject's measured limbs, from their height, or from the population's
+    proportions (the same self-calibrated geometry rescaled as `limb_scale` does, see docs)."""
+    cams = cameras()
+    true_rig = rig(cams)
+    errors: dict[str, list[float]] = {"true calibration (DLT)": [], "measured limbs": [], "height": [],
+                                      "proportions": [], "scale aligned (geometry only)": []}  # fmt: skip
+    focal_errors, implausible, runs, missing = [], 0, 0, 0
+    for pose in POSES:
+        angles, start = pose_angles(pose, lead_in=True)
+        for height in HEIGHTS:
+            for seed in range(seeds):
+                body = varied_body(height, np.random.default_rng(seed + int(height * 100)))
+                r = S.render(angles, cams, body=body, noise_px=2.0, seed=seed)
+                header, lines = S.to_stream([r], cams)
+                header = header.model_copy(update={"cameras": [c.model_copy(update={"intrinsics": None})
+                                                               for c in header.cameras]})  # fmt: skip
+                cfg = MultiviewConfig(ssga=None, offset=0.0, body=body.measures())
+                items = list(estimate_multiview(Stream(header, lines, []), cfg))
+                runs += 1
+                for i in items:
+                    if getattr(i, "code", "") == "self_calibrated":
+                        f = [float(v) for v in re.findall(r"f[12] = (\d+) px", i.message)]
+                        focal_errors += [abs(v / FOCAL - 1) * 100 for v in f]
+                        implausible += sum(not is_plausible(v, 1204, 1204) for v in f)
+                recs = {x.frame: x for x in items if isinstance(x, MultiviewRecord) and x.points3d is not None}
+                frames = [k for k in range(start, len(angles)) if k in recs]
+                missing += len(angles) - start - len(frames)
+                if not frames:
+                    continue
+                est = np.array([recs[k].points3d for k in frames])  # (T, 17, 3), camera 0 = world
+                truth = r.arms_world[frames][:, :, 2]  # (T, 2 sides, 3) wrists
+                dlt = true_rig.triangulate(r.keypoints[0, frames, :, :2], r.keypoints[1, frames, :, :2])
+                wrists = ARM_JOINTS[:, 2]
+                estimates = {
+                    "true calibration (DLT)": dlt,
+                    "measured limbs": _rescaled(est, body.measures()),
+                    "height": _rescaled(est, BodyMeasures.from_height(height)),
+                    "proportions": _rescaled(est, BodyMeasures.proportions()),
+                }
+                aligned = est[:, wrists]
+                factor = np.nansum(aligned * truth) / np.nansum(aligned * aligned)  # least-squares scale
+                estimates["scale aligned (geometry only)"] = np.zeros_like(est)
+                estimates["scale aligned (geometry only)"][:, wrists] = aligned * factor
+                for name, points in estimates.items():
+                    errors[name] += list(np.linalg.norm(points[:, wrists] - truth, axis=-1).ravel())
+    base = _quantiles(errors["true calibration (DLT)"])
+    rows = []
+    for name, e in errors.items():
+        med, p95, worst = _quantiles(e)
+        rows.append([name, med * 100, p95 * 100, worst * 100, f"{med / base[0]:.2f}", f"{p95 / base[1]:.2f}"])
+    print(f"\n## Self-calibration vs the true calibration: wrist error, cm (σ = 2 px, no outliers, poses 1-3 "
+          f"after a T-pose, heights {HEIGHTS} m with ±4 % limbs, {seeds} seeds: {runs} runs, every wrist of "
+          f"every frame; frames without 3D: {missing})")  # fmt: skip
+    print(table(rows, ["scale from", "median", "p95", "worst", "median ratio", "p95 ratio"]))
+    fe = np.array(focal_errors)
+    print(f"focal lengths (truth {FOCAL:.0f} px): {len(fe)} estimates, median error {np.median(fe):.1f} %, "
+          f"p95 {np.percentile(fe, 95):.1f} %, worst {fe.max():.1f} %; outside the plausible range: {implausible}")
+
+
+def real_streams() -> tuple[Stream, list]:
+    """The real four-camera clip: each video through `Detector` (cached under REAL_CACHE), the
+    per-camera streams combined into one multi-camera stream (what multi-video `taiso detect` will do)."""
+    from server.estimation.detector import Detector
+    from server.estimation.importers.calibration_toml import read_calibration
+    from server.protocol.stream import CameraInfo, FrameLine, PersonKeypoints, StreamHeader, read_stream, write_stream
+
+    calib = read_calibration(os.path.join(REAL, "calibration", "Calib.toml"))
+    os.makedirs(REAL_CACHE, exist_ok=True)
+    cams, lines = [], []
+    for index, cam in enumerate(calib, start=1):
+        path = os.path.join(REAL_CACHE, f"{cam.name}.jsonl")
+        if not os.path.exists(path):
+            cap = cv2.VideoCapture(os.path.join(REAL, "videos", f"cam0{index}.mp4"))
+            fps = cap.get(cv2.CAP_PROP_FPS)
+            detector, frames, n = Detector(), [], 0
+            while True:
+                ok, image = cap.read()
+                if not ok:
+                    break
+                people = [PersonKeypoints(id=p.id, keypoints=p.keypoints.round(2).tolist())
+                          for p in detector.detect(image)]  # fmt: skip
+                frames.append(FrameLine(camera=cam.name, t=n / fps, frame=n, people=people))
+                n += 1
+            info = [CameraInfo(id=cam.name, width=cam.camera.width, height=cam.camera.height)]
+            write_stream(path, StreamHeader(format=FORMAT_NAME, version=FORMAT_VERSION, fps=fps, cameras=info,
+                                            meta={}), frames)  # fmt: skip
+        one = read_stream(path)
+        cams += one.header.cameras
+        lines += one.frames
+    header = StreamHeader(format=FORMAT_NAME, version=FORMAT_VERSION, fps=60.0, cameras=cams, meta={})
+    return Stream(header, sorted(lines, key=lambda f: (f.t, f.camera)), []), calib
+
+
+def _subject_limbs(items, person: int) -> np.ndarray:
+    points = np.array([x.points3d for x in items if isinstance(x, MultiviewRecord) and x.person == person
+                       and x.points3d is not None])  # fmt: skip
+    return np.nanmedian(bone_lengths(points, ARM_BONES), axis=0) if len(points) else np.full(4, np.nan)
+
+
+def bench_real() -> None:
+    """Self-calibration of the real four cameras against their Calib.toml: focal error per camera,
+    the subject's limbs, which cameras calibrate; old behaviour (every person in ESSAC, fixed limbs,
+    no focal check) is the previous commit's figures in docs/multiview.md."""
+    from server.estimation.importers.calibration_toml import cameras_by_id
+
+    stream, calib = real_streams()
+    items = list(estimate_multiview(stream, MultiviewConfig(ssga=None)))
+    truth = {c.name: float(c.camera.K[0, 0]) for c in calib}
+    ref = stream.header.cameras[0].id
+    rows, status = [], {}
+    for i in items:
+        if isinstance(i, MultiviewIssue) and i.code == "self_calibrated":
+            f1, f2 = (float(v) for v in re.findall(r"f[12] = (\d+) px", i.message))
+            if not rows:
+                rows.append([ref, truth[ref], f1, f"{(f1 / truth[ref] - 1) * 100:+.1f}"])
+            rows.append([i.camera, truth[i.camera], f2, f"{(f2 / truth[i.camera] - 1) * 100:+.1f}"])
+        if isinstance(i, MultiviewIssue) and i.code in ("focal_implausible", "subject", "scale", "geometry_unreliable"):
+            print(f"  {i.code}: {i.message}")
+        if isinstance(i, MultiviewIssue) and i.code == "camera_status":
+            status[i.camera] = i.status
+    for row in rows:
+        row.append(status.get(row[0], ""))
+    print("\n## Real four-camera clip (Pose2Sim two-person demo, 100 frames at 60 fps): self-calibrated focal "
+          "lengths against Calib.toml")
+    print(table(rows, ["camera", "Calib.toml px", "self-calibrated px", "error %", "status"]))
+    files = cameras_by_id([c.id for c in stream.header.cameras], calib)
+    filed = list(estimate_multiview(stream, MultiviewConfig(ssga=None), files))
+    subject = next((int(m.group(1)) for i in items if getattr(i, "code", "") == "subject"
+                    for m in [re.search(r"person (\d+)", i.message)] if m), 0)  # fmt: skip
+    print(f"subject (person {subject}) upper arm L/R, forearm L/R (m): self-calibrated "
+          + " / ".join(f"{v:.3f}" for v in _subject_limbs(items, subject)) + "; with Calib.toml "
+          + " / ".join(f"{v:.3f}" for v in _subject_limbs(filed, subject)))
+
+
 # --- 6. Clock alignment ---------------------------------------------------------------------------
 def bench_offset(seeds: int) -> None:
     rows = []
@@ -458,7 +625,7 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="fewer seeds, smaller SSGA budget")
     parser.add_argument(
         "--sections",
-        default="frames,focal,offset,table44,accuracy,cameras",
+        default="frames,focal,offset,table44,accuracy,cameras,selfcal,real",
         help="comma-separated optional sections (F and speed always run)",
     )
     args = parser.parse_args()
@@ -479,6 +646,10 @@ def main() -> None:
         bench_accuracy(ssga)
     if "cameras" in sections:
         bench_cameras(seeds)
+    if "selfcal" in sections:
+        bench_selfcal(2 if args.quick else 3)
+    if "real" in sections:
+        bench_real()
 
 
 if __name__ == "__main__":

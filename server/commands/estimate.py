@@ -137,7 +137,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         "of shoulders, elbows and wrists for every frame and person of a keypoint stream. With two "
         "or more cameras, every camera that calibrates (self-calibration, or --calibration) corrects "
         "the others' bad keypoints and the joints are triangulated from all views that see them; "
-        "each camera's status is reported on standard error (docs/multiview.md). Writes one JSON "
+        "each camera's status is reported on standard error (docs/multiview.md). Self-calibration "
+        "uses one person, the subject (--person, else the one seen longest and largest), rejects "
+        "implausible focal lengths (saying what it fell back to), and takes the metric scale from "
+        "the subject's --height, else from body-proportion priors (standard error says which). "
+        "Writes one JSON "
         "line per frame and person (docs/estimate-output.md).",
     )
     add_estimation_arguments(p)

@@ -7,6 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from server.cli import main
 from server.estimation import synthetic as S
 from server.estimation.body_measures import BodyMeasures
 from server.estimation.multiview import MultiviewConfig, MultiviewIssue, MultiviewRecord, estimate_multiview
@@ -15,7 +16,7 @@ from server.estimation.multiview.estimate import _plausible
 from server.estimation.multiview.triangulation import bone_lengths
 from server.estimation.multiview.two_view import ARM_BONES
 from server.estimation.templates import load_template
-from server.protocol.stream import Stream
+from server.protocol.stream import Stream, write_stream
 
 SUBJECT = S.Body(shoulder_width=0.36, upper_arm=0.29, forearm=0.23)
 FIGURE = S.Body(shoulder_width=0.44, upper_arm=0.36, forearm=0.30)  # a tall man behind
@@ -123,3 +124,18 @@ def test_an_implausible_focal_length_is_rejected_and_what_taiso_fell_back_to_is_
     issues, result = _run_plausible(implausible, lambda **kw: implausible)  # no plausible refit either
     assert "gave no plausible one either: camera cam1 corrects keypoints only (no 3D)" in issues[0].message
     assert result.f1 is None and result.F is implausible.F
+
+
+def test_taiso_estimate_takes_height_and_person_and_says_where_the_scale_came_from(tmp_path, capsys):
+    stream, _ = two_person_stream()
+    path = tmp_path / "two.jsonl"
+    write_stream(path, stream.header, stream.frames)
+    out = tmp_path / "out.jsonl"
+    argv = ["estimate", str(path), "-o", str(out), "--agents", "10", "--iterations", "5", "--height", "1.56",
+            "--person", "0"]  # fmt: skip
+    assert main(argv) == 0
+    err = capsys.readouterr().err
+    assert "person 0 of camera cam0 (chosen with --person) is the subject" in err
+    assert "metric scale of the self-calibrated cameras from the person's height, 1.56 m" in err
+    with pytest.raises(SystemExit, match="give metres, e.g. 1.62"):
+        main(["estimate", str(path), "-o", str(out), "--height", "162"])
