@@ -419,7 +419,7 @@ def bench_selfcal(seeds: int) -> None:
     true_rig = rig(cams)
     errors: dict[str, list[float]] = {"true calibration (DLT)": [], "measured limbs": [], "height": [],
                                       "proportions": [], "scale aligned (geometry only)": []}  # fmt: skip
-    focal_errors, implausible, runs, missing = [], 0, 0, 0
+    focal_errors, implausible, runs, missing, per_run = [], 0, 0, 0, []
     for pose in POSES:
         angles, start = pose_angles(pose, lead_in=True)
         for height in HEIGHTS:
@@ -432,11 +432,13 @@ def bench_selfcal(seeds: int) -> None:
                 cfg = MultiviewConfig(ssga=None, offset=0.0, body=body.measures())
                 items = list(estimate_multiview(Stream(header, lines, []), cfg))
                 runs += 1
+                f = []
                 for i in items:
                     if getattr(i, "code", "") == "self_calibrated":
                         f = [float(v) for v in re.findall(r"f[12] = (\d+) px", i.message)]
                         focal_errors += [abs(v / FOCAL - 1) * 100 for v in f]
                         implausible += sum(not is_plausible(v, 1204, 1204) for v in f)
+                codes = sorted({i.code for i in items if isinstance(i, MultiviewIssue)} - {"camera_status", "scale"})
                 recs = {x.frame: x for x in items if isinstance(x, MultiviewRecord) and x.points3d is not None}
                 frames = [k for k in range(start, len(angles)) if k in recs]
                 missing += len(angles) - start - len(frames)
@@ -458,6 +460,8 @@ def bench_selfcal(seeds: int) -> None:
                 estimates["scale aligned (geometry only)"][:, wrists] = aligned * factor
                 for name, points in estimates.items():
                     errors[name] += list(np.linalg.norm(points[:, wrists] - truth, axis=-1).ravel())
+                run_error = np.nanmedian(np.linalg.norm(estimates["measured limbs"][:, wrists] - truth, axis=-1))
+                per_run.append((float(run_error), pose, height, seed, " / ".join(f"{v:.0f}" for v in f), codes))
     base = _quantiles(errors["true calibration (DLT)"])
     rows = []
     for name, e in errors.items():
@@ -470,6 +474,9 @@ def bench_selfcal(seeds: int) -> None:
     fe = np.array(focal_errors)
     print(f"focal lengths (truth {FOCAL:.0f} px): {len(fe)} estimates, median error {np.median(fe):.1f} %, "
           f"p95 {np.percentile(fe, 95):.1f} %, worst {fe.max():.1f} %; outside the plausible range: {implausible}")
+    print("worst runs (median wrist error with the measured limbs, cm; pose, height, seed, f1 / f2 px, issues):")
+    for err, pose, height, seed, f, codes in sorted(per_run, reverse=True)[:6]:
+        print(f"  {err * 100:6.1f}  {pose} {height:.2f} m seed {seed}: f {f or '-'}; {', '.join(codes)}")
 
 
 def real_streams() -> tuple[Stream, list]:

@@ -5,6 +5,7 @@ and `taiso estimate`. Every camera must be used, and the output must say so per 
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import cv2
@@ -15,6 +16,7 @@ from server import models
 from server.cli import main
 from server.estimation.detector import Detector
 from server.estimation.importers.calibration_toml import read_calibration
+from server.estimation.multiview.focal import plausible_focals
 from server.protocol.stream import (
     FORMAT_NAME,
     FORMAT_VERSION,
@@ -99,3 +101,18 @@ def test_a_calibration_that_does_not_parse_falls_back_with_four_cameras(stream_f
     # Self-calibration from 0.5 s of slow motion is tried pair by pair; every camera reports its status.
     assert err.count("camera_status:") == 4
     assert len((tmp_path / "o.jsonl").read_text().splitlines()) == 2 * FRAMES
+
+
+def test_self_calibrating_the_real_cameras_accepts_no_implausible_focal_length(stream_file, tmp_path, capsys):
+    """Before: 8683 px (3.9x the image diagonal; true 1682) and 727 px accepted on this clip's 100
+    frames, two cameras left out. Now a focal length outside 0.3-3x the diagonal is rejected."""
+    argv = ["estimate", str(stream_file), "-o", str(tmp_path / "o.jsonl"), "--agents", "20", "--iterations", "10"]
+    assert main(argv) == 0
+    err = capsys.readouterr().err
+    calibrated = "\n".join(line for line in err.splitlines() if "self_calibrated:" in line)
+    focals = [float(f) for f in re.findall(r"f[12] = (\d+) px", calibrated)]
+    low, high = plausible_focals(1088, 1920)
+    assert all(low <= f <= high for f in focals), err
+    assert "person 0 of camera cam_01 (seen longest and largest" in err
+    assert "metric scale of the self-calibrated cameras from body-proportion priors" in err or not focals
+    assert err.count("camera_status:") == 4
