@@ -1,5 +1,6 @@
 """Multi-view benchmark (issue 3): F and ESSAC against OpenCV, Fig. 4.8, self-calibration, the
-Table 4.4 protocol, two-view 3D accuracy, 3D with 2-4 cameras, clock alignment and speed.
+Table 4.4 protocol, two-view 3D accuracy, 3D with 2-4 cameras, self-calibration against the true
+cameras (several body sizes) and on the real four-camera clip, clock alignment and speed.
 
 Run: .venv/bin/python bench/multiview.py [--quick]
 Data: the thesis poses 1-3 rendered by server/estimation/synthetic.py into two cameras (SPEC §7:
