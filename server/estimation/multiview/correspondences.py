@@ -4,7 +4,8 @@ Phones have their own clocks and shutters, so a joint seen by camera 1 at t has 
 camera 2 at exactly t. The clock offset is found by cross-correlating how fast the arms move in
 each view (speed is nearly view-independent in timing), then camera 2's keypoints are linearly
 interpolated to camera 1's timestamps. People are matched across views by epipolar distance
-(Hungarian assignment) once F is known, and by left-to-right order before that.
+(Hungarian assignment) once F is known; before that only the subject is matched, by which of
+the other camera's people fits one epipolar geometry with them (`estimate._self_calibrate`).
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from server.estimation.keypoints import ARM_JOINTS, JOINT, NUM_JOINTS
+from server.estimation.keypoints import ARM_JOINTS, NUM_JOINTS
 from server.protocol.stream import FrameLine, Stream, keypoint_array, keypoint_problem
 
 from .fundamental import sampson_distance
@@ -181,13 +182,6 @@ def resample(track: CameraTrack, times: np.ndarray, max_gap: float) -> np.ndarra
     bad |= (times < t[0] - 1e-9) | (times > t[-1] + 1e-9)
     out[bad] = np.nan
     return out
-
-
-def order_by_position(people: np.ndarray) -> np.ndarray:
-    """(T, P) indices sorting each frame's people left to right by shoulder midpoint; a
-    bootstrap association before F is known (phones ~15° apart keep the order)."""
-    mid = 0.5 * (people[..., JOINT["left_shoulder"], 0] + people[..., JOINT["right_shoulder"], 0])
-    return np.argsort(np.where(np.isfinite(mid), mid, np.inf), axis=-1, kind="stable")
 
 
 def associate(F: np.ndarray, people1: np.ndarray, people2: np.ndarray, gate: float) -> np.ndarray:

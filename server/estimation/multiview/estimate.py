@@ -8,9 +8,10 @@ The first camera with frames is the reference: its clock, frame numbers, person 
 are the output's. Stages: tracks per camera -> bad-input checks (frozen camera, keypoints
 outside the declared image) -> for every other camera against the reference: clock offset and
 resampling onto the reference's timestamps, geometry (a calibration, or ESSAC self-calibration
-on up to `calibration_frames` frames spread over the stream; the reference's focal length, once
-one pair has estimated it, is held for the next pairs), swapped-id repair, person association,
-a bone-length check and the limb-length scale of the pair -> correction of every view against
+on the subject's joints alone in up to `calibration_frames` frames spread over the stream, focal
+lengths outside the plausible range rejected; the reference's focal length, once one pair has
+estimated it, is held for the next pairs), swapped-id repair, person association, a bone-length
+check and the scale of the pair from the subject's limbs (`MultiviewConfig.body`) -> correction of every view against
 all the others (eqs. 4.7-4.10, majority vote with three or more views) -> the self-calibrated
 cameras refined together on the corrected points (reprojection into every view and limb
 rigidity), then the correction again with the refined geometry -> points that jump off their
@@ -188,6 +189,8 @@ def _scale_source(cfg) -> str:
         return f"the person's height, {height:.2f} m, by body proportions ({limbs})"
     return (f"body-proportion priors of a {height:.2f} m adult ({limbs}), not this person's measures: "
             "give their height (--height) for a closer scale")
+
+
 def _check_track(track: CameraTrack, width: int, height: int) -> Iterator[MultiviewIssue]:
     """Issues of one camera; frozen frames are blanked in place (they become missing)."""
     share = checks.outside_share(track, width, height)
