@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections import Counter
 from contextlib import nullcontext
 from pathlib import Path
 
@@ -58,8 +59,43 @@ class Progress:
             print(file=sys.stderr)
 
 
+class AngleCheck:
+    """Counts the records with angles and the most common reason of those without: a stream that
+    gives no angles at all is a failure, said on stderr (a silent exit 0 looked like success)."""
+
+    def __init__(self, on_record) -> None:
+        self.on_record = on_record
+        self.with_angles = 0
+        self.reasons: Counter[str] = Counter()
+
+    def __call__(self, rec: dict) -> None:
+        if "angles" in rec:
+            self.with_angles += 1
+        else:
+            self.reasons[f"{rec.get('status')}/{rec.get('problem', '-')}"] += 1
+        self.on_record(rec)
+
+    def verdict(self, stream: Path) -> int:
+        if self.with_angles:
+            return 0
+        if not self.reasons:
+            print(f"taiso: {stream}: no angles: the stream has no frames with people", file=sys.stderr)
+        else:
+            seen = ", ".join(f"{why} in {n} record(s)" for why, n in self.reasons.most_common(3))
+            print(f"taiso: {stream}: no angles in any frame ({seen}); docs/estimate-output.md lists "
+                  "the statuses and problems", file=sys.stderr)  # fmt: skip
+        return 1
+
+
 def run_estimation(args: argparse.Namespace, on_record) -> int:
-    """Shared by estimate and score: stream the file through the estimator."""
+    """Shared by estimate and score: stream the file through the estimator; 1 when no frame gave
+    angles (with the reason on stderr)."""
+    check = AngleCheck(on_record)
+    code = _run_estimation(args, check)
+    return check.verdict(args.stream) if code == 0 else code
+
+
+def _run_estimation(args: argparse.Namespace, on_record) -> int:
     if not args.stream.is_file():
         print(f"taiso: {args.stream}: no such file", file=sys.stderr)
         return 2

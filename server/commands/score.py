@@ -41,7 +41,7 @@ def _run(args: argparse.Namespace) -> int:
     if status:
         return status
     if not trajectories:
-        print("taiso: no person was tracked in this stream (was there a T-pose at the start?)", file=sys.stderr)
+        print("taiso: no person was tracked in this stream", file=sys.stderr)
         return 1
     for (camera, person), traj in sorted(trajectories.items()):
         arr = np.array(traj)

@@ -74,8 +74,8 @@ def arm_joint_points(g, lengths, side, table, out):
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
 def arm_residuals(g, lane, obs, table, prior, pts, res):
-    """Weighted residuals of one lane: V views x 2 joints x 2 coordinates and 2 depth-prior terms;
-    returns f = sum of res^2 (eq. 4.21 plus the prior)."""
+    """Weighted residuals of one lane: V views x 2 joints x 2 coordinates, 2 depth-prior terms and
+    2 shoulder-limit terms; returns f = sum of res^2 (eq. 4.21 plus the priors)."""
     target, weight, lengths, side, rot, trans, anchor, intr, mode = obs
     arm_joint_points(g, lengths[lane], side[lane], table, pts)
     n_views = target.shape[1]
@@ -101,16 +101,40 @@ def arm_residuals(g, lane, obs, table, prior, pts, res):
             res[k] = sw * (u - target[lane, v, m, 0])
             res[k + 1] = sw * (w - target[lane, v, m, 1])
             k += 2
-    # Depth prior (prior = (behind, frontal) weights per px^2 of depth): a monocular view gives
-    # each joint two depths that project alike; prefer the one in front of the shoulders' frontal
-    # plane, and of two in front the one nearer to it. Weak enough not to move a well-seen joint.
+    # Depth prior (prior = (behind, frontal, limits) weights; the first two per px^2 of depth): a
+    # monocular view gives each joint two depths that project alike; prefer the one in front of
+    # the shoulders' frontal plane, and of two in front the one nearer to it. Weak enough not to
+    # move a well-seen joint.
     for m in range(2):
         z = pts[m, 2]
         res[k + m] = (np.sqrt(prior[0]) if z > 0 else np.sqrt(prior[1])) * z
+    # Shoulder limits per direction (`shoulder_limit_excess`), in units of the upper arm's length.
+    behind, medial = shoulder_limit_excess(pts[0, 0], pts[0, 1], pts[0, 2], lengths[lane, 0], side[lane])
+    w = prior[2] * lengths[lane, 0]
+    res[k + 2] = w * behind
+    res[k + 3] = w * medial
     f = 0.0
-    for i in range(k + 2):
+    for i in range(k + 4):
         f += res[i] * res[i]
     return f
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def shoulder_limit_excess(x, y, z, l1, side):
+    """How far (unit-vector units, ~radians) the upper arm (elbow at x, y, z from the shoulder)
+    points beyond a real shoulder's reach, as (behind, medial); 0 inside it. Behind the frontal
+    plane: up to 60 degrees with the arm down (extension), 40 at shoulder height, 20 overhead.
+    Towards the body's midline: 10 degrees with the arm in the frontal plane, more the further
+    forward it points (horizontal adduction across the chest)."""
+    inv = 1.0 / max(l1, 1e-9)
+    lateral = (x if side == 0 else -x) * inv
+    down = y * inv
+    back = z * inv
+    elevation = np.arccos(min(max(down, -1.0), 1.0))
+    max_back = np.sin(np.deg2rad(60.0) - np.deg2rad(40.0) * min(elevation / np.pi, 1.0))
+    behind = max(back - max_back, 0.0)
+    medial = max(-lateral - (0.17 + 0.8 * max(-back, 0.0)), 0.0)
+    return behind, medial
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
@@ -130,7 +154,7 @@ def arm_points_many(angles, lengths, side, table, out):
 def fitness_many(cands, obs, table, prior, out):
     b, n = cands.shape[0], cands.shape[1]
     pts = np.empty((2, 3))
-    res = np.empty(obs[0].shape[1] * 4 + 2)
+    res = np.empty(obs[0].shape[1] * 4 + 4)
     for lane in range(b):
         for i in range(n):
             out[lane, i] = arm_fitness(cands[lane, i], lane, obs, table, prior, pts, res)
@@ -139,7 +163,7 @@ def fitness_many(cands, obs, table, prior, out):
 @numba.njit(cache=True, error_model="numpy")
 def residuals_one(g, lane, obs, table, prior):
     pts = np.empty((2, 3))
-    res = np.empty(obs[0].shape[1] * 4 + 2)
+    res = np.empty(obs[0].shape[1] * 4 + 4)
     arm_residuals(g, lane, obs, table, prior, pts, res)
     return res
 
@@ -168,7 +192,7 @@ def ssga_kernel(pop, fit, ranges, obs, table, prior, alpha, beta, iterations, se
     np.random.seed(seed)
     b, p, n = pop.shape
     pts = np.empty((2, 3))
-    res = np.empty(obs[0].shape[1] * 4 + 2)
+    res = np.empty(obs[0].shape[1] * 4 + 4)
     child = np.empty(n)
     heap = np.empty(p, dtype=np.int64)
     for lane in range(b):
@@ -208,7 +232,7 @@ def pso_kernel(x, vel, pbest, pbest_f, ranges, obs, table, prior, inertia, c1, c
     np.random.seed(seed)
     b, p, n = x.shape
     pts = np.empty((2, 3))
-    res = np.empty(obs[0].shape[1] * 4 + 2)
+    res = np.empty(obs[0].shape[1] * 4 + 4)
     for lane in range(b):
         if not active[lane]:
             continue

@@ -62,21 +62,26 @@ class ArmObservation:
                    anchor[:, None], np.zeros((b, 1, 4)), np.array([ORTHOGRAPHIC]))  # fmt: skip
 
     def residual_size(self) -> int:
-        return self.target.shape[1] * 4 + 2
+        return self.target.shape[1] * 4 + 4
 
 
-def fitness(cands: np.ndarray, obs: ArmObservation, prior: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+def _prior(prior: tuple[float, ...]) -> tuple[float, float, float]:
+    """(behind, frontal, shoulder limits) weights; a 2-tuple leaves the limits off."""
+    return float(prior[0]), float(prior[1]), float(prior[2]) if len(prior) > 2 else 0.0
+
+
+def fitness(cands: np.ndarray, obs: ArmObservation, prior: tuple[float, ...] = (0.0, 0.0, 0.0)) -> np.ndarray:
     """Fitness (B, N) of candidate joint vectors (B, N, 4); lower is better."""
     cands = np.ascontiguousarray(cands, dtype=np.float64)
     out = np.empty(cands.shape[:2])
-    fitness_many(cands, obs.packed(), TABLE, (float(prior[0]), float(prior[1])), out)
+    fitness_many(cands, obs.packed(), TABLE, _prior(prior), out)
     return out
 
 
-def residuals(g: np.ndarray, lane: int, packed: tuple, prior: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+def residuals(g: np.ndarray, lane: int, packed: tuple, prior: tuple[float, ...] = (0.0, 0.0, 0.0)) -> np.ndarray:
     """Residual vector of one lane (for least-squares solvers)."""
     g = np.ascontiguousarray(g, dtype=np.float64)
-    return residuals_one(g, lane, packed, TABLE, (float(prior[0]), float(prior[1])))
+    return residuals_one(g, lane, packed, TABLE, _prior(prior))
 
 
 def both_arm_points(angles: np.ndarray, l1: np.ndarray, l2: np.ndarray) -> np.ndarray:

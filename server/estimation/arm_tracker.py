@@ -30,14 +30,15 @@ class ArmFrame:
 
 class ArmTracker:
     def __init__(self, people: int, optimiser: Optimiser, projection: Orthographic | Perspective | None = None,
-                 joint_weights: tuple[float, float] = (1.0, 1.0)):  # fmt: skip
+                 joint_weights: tuple[float, float] = (1.0, 1.0), start: np.ndarray | None = T_POSE):  # fmt: skip
         self.people = people
+        self.start = start  # (2, 4) posture the search starts near, None: the whole joint range
         self.optimiser = optimiser
         self.projection = projection or Orthographic()
         self.joint_weights = np.asarray(joint_weights, dtype=float)
         self.last_shoulders = np.full((people, 2, 2), np.nan)
         self.angles = np.zeros((people, 2, 4))
-        self.started = np.zeros(people, dtype=bool)  # tracking began (from the T-pose)
+        self.started = np.zeros(people, dtype=bool)  # tracking began
 
     def restart(self) -> None:
         """Forget everything tracked (after a recalibration)."""
@@ -86,8 +87,8 @@ class ArmTracker:
         obs, active, shoulders = self.observation(kp, calib)
         begin = np.repeat(~self.started, 2) & active
         if begin.any():
-            # Tracking starts right after the T-pose calibration: start the search there.
-            self.optimiser.start_near(np.tile(T_POSE, (self.people, 1)), begin)
+            if self.start is not None:  # e.g. right after a T-pose calibration: start there
+                self.optimiser.start_near(np.tile(self.start, (self.people, 1)), begin)
             self.started |= begin.reshape(-1, 2).any(-1)
         best = self.optimiser.solve(obs, None if guide is None else guide.reshape(-1, 4), active)
         angles = best.reshape(self.people, 2, 4)

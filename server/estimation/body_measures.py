@@ -37,6 +37,16 @@ class BodyMeasures:
                    SHOULDER_WIDTH_PER_HEIGHT * height_m, source)
 
     @classmethod
+    def from_lengths(cls, upper_arm: float, forearm: float, shoulder_width: float) -> BodyMeasures:
+        """A person's measured proportions from lengths in any unit (e.g. a camera's pixels): the
+        scale is set so that the shoulder width is the population's, since only the ratios
+        carry over to another camera or distance."""
+        if min(upper_arm, forearm, shoulder_width) <= 0:
+            raise ValueError("lengths must be positive")
+        k = SHOULDER_WIDTH_PER_HEIGHT * DEFAULT_HEIGHT_M / shoulder_width
+        return cls(upper_arm * k, forearm * k, shoulder_width * k, "measured")
+
+    @classmethod
     def proportions(cls) -> BodyMeasures:
         """The population's measures, for a person of whom nothing is known."""
         return cls.from_height(DEFAULT_HEIGHT_M, source="proportions")

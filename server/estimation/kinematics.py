@@ -95,7 +95,7 @@ def limb_rows(first: int, upper: str, lower: str, bend_sign: float = 1.0) -> tup
 
 def mirrored(rows: tuple[DHRow, ...], first: int) -> tuple[DHRow, ...]:
     """The mirror image through the sagittal plane (used with a reflecting base): the sideways and
-    bend variables change sign, which is why the right arm's theta3, theta4 lie in [-3pi/4, 0]."""
+    bend variables change sign, which is why the right arm's theta3, theta4 are (mostly) negative."""
     flip = (first + 2, first + 3)
     return tuple(DHRow(r.variable, -r.sign if r.variable in flip else r.sign, r.offset, r.d, r.a, r.alpha)
                  for r in rows)  # fmt: skip
@@ -120,10 +120,15 @@ ARM_CHAINS: dict[str, DHChain] = {
     "right": DHChain(mirrored(_LEFT_ARM, 0), MIRROR, _ARM_POINTS),
 }
 
-# Joint ranges (SPEC §2, Table 3.4): (4, 2) [min, max] per variable, per side.
+# Joint ranges: (4, 2) [min, max] per variable, per side. SPEC §2's Table 3.4 stops theta3 at
+# 135 degrees, which leaves arms raised overhead outside the model; a real shoulder elevates to
+# 180 and crosses the midline a little in front of the chest, so theta3 spans [-30, 180] degrees
+# (mirrored on the right). The shoulder's limits that depend on the direction (how far behind the
+# body, how far across it) are a fitness term: `arm_kernels.shoulder_limit_excess`.
+_MEDIAL = np.pi / 6
 ARM_RANGES: dict[str, np.ndarray] = {
-    "left": np.array([[-HALF_PI, HALF_PI], [-HALF_PI, HALF_PI], [0.0, 0.75 * np.pi], [0.0, 0.75 * np.pi]]),
-    "right": np.array([[-HALF_PI, HALF_PI], [-HALF_PI, HALF_PI], [-0.75 * np.pi, 0.0], [-0.75 * np.pi, 0.0]]),
+    "left": np.array([[-HALF_PI, HALF_PI], [-HALF_PI, HALF_PI], [-_MEDIAL, np.pi], [0.0, 0.75 * np.pi]]),
+    "right": np.array([[-HALF_PI, HALF_PI], [-HALF_PI, HALF_PI], [-np.pi, _MEDIAL], [-0.75 * np.pi, 0.0]]),
 }
 ARM_RANGES_BY_SIDE = np.stack([ARM_RANGES["left"], ARM_RANGES["right"]])  # (2, 4, 2)
 T_POSE = np.array([[0.0, 0.0, HALF_PI, 0.0], [0.0, 0.0, -HALF_PI, 0.0]])  # both arms, the calibration posture

@@ -58,7 +58,9 @@ class SSGAConfig:
     init_noise: float = 0.05  # eq. 3.43's frame-to-frame noise (radians)
     prior_behind: float = 0.02  # depth prior weights (per px^2 of depth, arm_kernels); 0 disables
     prior_frontal: float = 0.0002
+    shoulder_limits: float = 3.0  # weight of the shoulder's limits per direction (arm_kernels); 0 disables
     guide_gain: float = 1.0  # beta_j of eq. 3.44 (same for every joint)
+    reseed: float = 0.1  # share of the tracked population (its worst) drawn afresh every frame
 
 
 class SSGA:
@@ -114,7 +116,14 @@ class SSGA:
                 step += cfg.guide_gain * guide[tracked][:, None, :]
             step[:, 0] = 0.0 if guide is None else cfg.guide_gain * guide[tracked]  # keep the elite
             self.pop[tracked] = np.clip(self.pop[tracked] + step, lo[tracked], hi[tracked])
-        prior = (cfg.prior_behind, cfg.prior_frontal)
+            # The worst agents (the population is sorted) restart anywhere in the joint ranges, so
+            # that a track that converged on the wrong one of a monocular view's mirror solutions
+            # can still find the right one when it fits better (tracking alone never leaves it).
+            n = int(cfg.reseed * cfg.agents)
+            if n > 0:
+                self.pop[tracked, cfg.agents - n:] = self.rng.uniform(lo[tracked], hi[tracked],
+                                                                     size=(tracked.sum(), n, 4))
+        prior = (cfg.prior_behind, cfg.prior_frontal, cfg.shoulder_limits)
         ssga_kernel(self.pop, self.fit, np.ascontiguousarray(ranges), obs.packed(), TABLE, prior,
                     cfg.alpha, cfg.beta, cfg.iterations, _seed(self.rng), active, self.best)
         self.fresh[active] = False
@@ -135,6 +144,7 @@ class PSOConfig:
     init_noise: float = 0.05
     prior_behind: float = 0.02
     prior_frontal: float = 0.0002
+    shoulder_limits: float = 3.0
 
 
 class PSO:
@@ -179,7 +189,7 @@ class PSO:
         x = np.where(self.fresh[:, None, None], x, np.clip(around, lo, hi))
         vel = np.zeros_like(x)
         pbest, pbest_f = np.empty_like(x), np.empty((b, p))
-        prior = (cfg.prior_behind, cfg.prior_frontal)
+        prior = (cfg.prior_behind, cfg.prior_frontal, cfg.shoulder_limits)
         pso_kernel(x, vel, pbest, pbest_f, np.ascontiguousarray(ranges), obs.packed(), TABLE, prior,
                    cfg.inertia, cfg.c1, cfg.c2, cfg.iterations, _seed(self.rng), active, self.best)
         self.fresh[active] = False
@@ -190,7 +200,7 @@ class LeastSquaresIK:
     """Local least-squares inverse kinematics (scipy trust-region reflective, bounded),
     warm-started from the previous frame; the first frame starts at the middle of the ranges."""
 
-    def __init__(self, prior: tuple[float, float] = (0.02, 0.0002), max_nfev: int = 100):
+    def __init__(self, prior: tuple[float, ...] = (0.02, 0.0002, 3.0), max_nfev: int = 100):
         self.prior = prior
         self.max_nfev = max_nfev
         self.best: np.ndarray | None = None

@@ -1,8 +1,14 @@
 """Per-person estimation pipeline: keypoints in, pose events out.
 
-calibrating (T-pose) -> tracking: each frame the arm angles (SSGA, or DTW-SSGA when following a
-template), the 3D arm joints, the classified calisthenics pose. Bad input never raises: the event
-says what was wrong (`problem`, a stable code) and the state is kept.
+Tracking starts on the first frame that shows a shoulder and an arm segment: each frame the arm
+angles (SSGA, or DTW-SSGA when following a template), the 3D arm joints, the classified
+calisthenics pose. The limb lengths come from the best source available, best first: a T-pose
+held in this stream (measured in its pixels), lengths estimated from the stream scaled by the
+person's stored `BodyMeasures` (a measurement, the height), or the stream with the population's
+proportions; `body_source` says which ("tpose", "measured", "height", "stream"). A T-pose is
+guidance, never a gate: it is watched for all along and replaces the estimate once held.
+"calibrating" is left for frames before any length could be measured. Bad input never raises:
+the event says what was wrong (`problem`, a stable code) and the state is kept.
 """
 
 from __future__ import annotations
@@ -13,17 +19,22 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from server.estimation.arm_tracker import ArmTracker
+from server.estimation.body_measures import BodyMeasures
 from server.estimation.calibration import BodyCalibration, CalibrationError, TPoseCalibrator
 from server.estimation.dtw import OpenEndAligner, dtw
 from server.estimation.keypoints import NUM_JOINTS, Keypoints2D
 from server.estimation.optimisers import SSGA, SSGAConfig
 from server.estimation.poses import classify
 from server.estimation.projection import Orthographic, Perspective
+from server.estimation.stream_body import StreamBody
 from server.estimation.templates import Template, load_template
 
 # A budget that keeps 16 phones at 30 frames/s within two cores; the thesis budget is the default
 # of SSGAConfig (300 agents, 900 iterations) and is what `taiso estimate` uses offline.
 REALTIME_SSGA = SSGAConfig(agents=100, iterations=250)
+# Tracking starts near arms hanging relaxed (how people stand in front of a camera); the SSGA's
+# re-seeded agents find any other posture within a few frames.
+START_POSTURE = np.array([[0.0, 0.0, 0.1, 0.05], [0.0, 0.0, -0.1, -0.05]])
 
 
 @dataclass
@@ -45,6 +56,7 @@ class PoseEvent:
     pose_confidence: float = 0.0
     problem: str | None = None
     keypoints: np.ndarray | None = None  # (17, 3) the 2D input as used: masked joints are NaN
+    body_source: str | None = None  # where the limb lengths came from (module docstring)
 
 
 def keypoint_problem(keypoints: np.ndarray) -> str | None:
@@ -56,13 +68,15 @@ def keypoint_problem(keypoints: np.ndarray) -> str | None:
 class PersonPipeline:
     """One person seen by one camera."""
 
-    def __init__(self, config: PipelineConfig | None = None, seed: int = 0, template: str | None = None):
+    def __init__(self, config: PipelineConfig | None = None, seed: int = 0, template: str | None = None,
+                 body: BodyMeasures | None = None):  # fmt: skip
         self.config = config or PipelineConfig()
         c = self.config
         projection = Perspective(*c.intrinsics) if c.intrinsics else Orthographic()
-        self.tracker = ArmTracker(1, SSGA(c.ssga, seed=seed), projection)
+        self.tracker = ArmTracker(1, SSGA(c.ssga, seed=seed), projection, start=START_POSTURE)
         self.calibrator = TPoseCalibrator(c.calibration_frames)
-        self.calibration: BodyCalibration | None = None
+        self.calibration: BodyCalibration | None = None  # a held T-pose (or one given)
+        self.stream_body = StreamBody(body)
         self.template: Template | None = load_template(template) if template else None
         self.aligner = OpenEndAligner(self.template.angles) if self.template else None
         self.trajectory: list[np.ndarray] = []
@@ -71,12 +85,39 @@ class PersonPipeline:
         self.aligned_index = 0
 
     def calibrate_with(self, calibration: BodyCalibration) -> None:
-        """Use a stored calibration (e.g. from the participant's record) and skip the T-pose."""
+        """Use a calibration in this camera's pixels (e.g. a T-pose of the same set-up)."""
         self.calibration = calibration
 
+    def use_measures(self, measures: BodyMeasures) -> None:
+        """The person's stored body measures (their proportions) for the stream's estimate."""
+        self.stream_body = StreamBody(measures)
+
+    @property
+    def body_source(self) -> str | None:
+        if self.calibration is not None:
+            return "tpose"
+        return self.stream_body.source if self.stream_body.calibration is not None else None
+
+    @property
+    def lengths(self) -> BodyCalibration | None:
+        """The lengths in use (best source first), None before any could be measured."""
+        return self.calibration or self.stream_body.calibration
+
+    @property
+    def measured(self) -> tuple[BodyCalibration, str] | None:
+        """Lengths this stream measured (a T-pose, or limbs seen at their full length), worth
+        keeping for the person's next session, with their source; None when only a prior."""
+        if self.calibration is not None:
+            return self.calibration, "tpose"
+        if self.stream_body.calibration is not None and self.stream_body.observed:
+            return self.stream_body.calibration, "stream"
+        return None
+
     def recalibrate(self) -> None:
+        """Measure the person afresh (e.g. someone else stands in front of the camera)."""
         self.calibration = None
         self.calibrator = TPoseCalibrator(self.config.calibration_frames)
+        self.stream_body.reset()
         self.tracker.restart()
 
     def _steps(self, t: float) -> int:
@@ -108,17 +149,22 @@ class PersonPipeline:
         if not kp.visible[[5, 6]].any():
             return PoseEvent(t, "no_person", progress, problem="no_shoulders", keypoints=seen)
         self.last_t = t
+        tpose_problem = None
         if self.calibration is None:
             try:
                 self.calibration = self.calibrator.push(kp)
+                tpose_problem = self.calibrator.last_problem
             except CalibrationError as exc:
-                return PoseEvent(t, "calibrating", progress, problem=exc.code, keypoints=seen)
-            progress = self.calibrator.progress
-            if self.calibration is None:
-                return PoseEvent(t, "calibrating", progress, problem=self.calibrator.last_problem, keypoints=seen)
-        frame = self.tracker.step(_batch(kp), [self.calibration], self._guide(t))
+                tpose_problem = exc.code
+            self.stream_body.push(kp)
+        lengths = self.lengths
+        if lengths is None:
+            return PoseEvent(t, "calibrating", progress, problem=tpose_problem or "body_not_measured",
+                             keypoints=seen, body_source=None)  # fmt: skip
+        frame = self.tracker.step(_batch(kp), [lengths], self._guide(t))
+        source = self.body_source
         if not frame.shoulders_ok[0]:
-            return PoseEvent(t, "no_person", 1.0, problem="no_shoulders", keypoints=seen)
+            return PoseEvent(t, "no_person", 1.0, problem="no_shoulders", keypoints=seen, body_source=source)
         angles = frame.angles[0]
         if self.aligner is not None:
             self.aligned_index = self.aligner.push(angles, self._steps(t))
@@ -126,7 +172,7 @@ class PersonPipeline:
         self.times.append(t)
         pose, confidence, _ = classify(angles)
         missing = None if frame.estimated[0].all() else "arm_not_visible"
-        return PoseEvent(t, "tracking", 1.0, angles, frame.joints3d[0], pose, confidence, missing, seen)
+        return PoseEvent(t, "tracking", 1.0, angles, frame.joints3d[0], pose, confidence, missing, seen, source)
 
     def score(self, template: str) -> float:
         """DTW between the trajectory so far and a template (lower is better)."""

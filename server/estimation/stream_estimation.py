@@ -48,6 +48,8 @@ def event_record(camera: str, frame: int, person: int, event: PoseEvent) -> dict
         }  # fmt: skip
         rec["pose"] = event.pose
         rec["pose_confidence"] = round(event.pose_confidence, 3)
+    if event.body_source is not None:
+        rec["body_source"] = event.body_source
     if event.problem:
         rec["problem"] = event.problem
     return rec

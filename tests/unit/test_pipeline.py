@@ -22,11 +22,13 @@ def feed(pipe, kps, fps=30.0):
     return [pipe.push(k, i / fps) for i, k in enumerate(kps)]
 
 
-def test_calibrates_then_tracks_and_recognises_the_pose():
+def test_tracks_from_the_start_calibrates_on_the_tpose_and_recognises_the_pose():
     kps, truth = stream("arms_up")
     pipe = PersonPipeline(PipelineConfig(ssga=FAST, intrinsics=(CAM.fx, CAM.fy, CAM.cx, CAM.cy)), seed=1)
     events = feed(pipe, kps)
-    assert events[0].status == "calibrating" and 0 < events[10].calibration_progress < 1
+    # no T-pose gate (issue 15): tracking with lengths from the stream until the T-pose is measured
+    assert events[0].status == "tracking" and events[0].body_source == "stream"
+    assert events[-1].body_source == "tpose"
     assert events[0].keypoints.shape == (17, 3)  # the 2D skeleton as used, for live displays
     tracking = [e for e in events if e.status == "tracking"]
     assert len(tracking) > 0.6 * len(events)
@@ -99,15 +101,15 @@ def test_frames_out_of_order_or_without_time_are_skipped():
     assert pipe.push(kps[41], 41 / 30).status == "tracking"
 
 
-def test_calibration_problems_are_reported_not_raised():
+def test_calibration_problems_do_not_raise():
     kps, _ = stream()
     pipe = PersonPipeline(PipelineConfig(ssga=FAST), seed=0)
+    with pytest.raises(ValueError, match="nothing estimated"):
+        pipe.score("arms_up")
     k = kps[0].copy()
     k[7, :2] = k[5, :2]
     e = pipe.push(k, 0.0)
-    assert e.status == "calibrating" and e.problem == "zero_length_arm"
-    with pytest.raises(ValueError, match="nothing estimated"):
-        pipe.score("arms_up")
+    assert e.status == "tracking"  # the T-pose's problem no longer stops tracking (issue 15)
 
 
 def test_dtw_guided_pipeline_runs_with_a_template():
