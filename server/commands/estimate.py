@@ -156,8 +156,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         "of shoulders, elbows and wrists for every frame and person of a keypoint stream. With two "
         "or more cameras, every camera that calibrates (self-calibration, or --calibration) corrects "
         "the others' bad keypoints and the joints are triangulated from all views that see them; "
-        "each camera's status is reported on standard error (docs/multiview.md). Writes one JSON "
-        "line per frame and person (docs/estimate-output.md).",
+        "each camera's status is reported on standard error (docs/multiview.md). No T-pose is "
+        "needed: limb lengths come from a T-pose when one is held, else from the stream itself "
+        "(each record's body_source says which). Writes one JSON line per frame and person "
+        "(docs/estimate-output.md); exits 1, saying why on standard error, when no frame gave angles.",
     )
     add_estimation_arguments(p)
     p.add_argument("-o", "--output", type=Path, help="output file (default: standard output)")

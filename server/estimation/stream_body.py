@@ -43,7 +43,7 @@ class StreamBody:
                                    m.upper_arm, m.upper_arm, m.forearm, m.forearm])  # fmt: skip
         self.samples: deque[np.ndarray] = deque(maxlen=window)
         self.calibration: BodyCalibration | None = None
-        self.observed = False  # both limbs' lengths came from their own projections, not the prior
+        self.observed = False  # both limbs were seen at (nearly) the length in use, not only the prior
         self._since = REFRESH
 
     @property
@@ -89,10 +89,11 @@ class StreamBody:
 
 
 def _limb(seen: np.ndarray, prior: float) -> tuple[float, bool]:
-    """The limb's length and whether its own projections (not the prior) gave it."""
+    """The limb's length and whether its own projections confirm it (seen at >= 90 % of it)."""
     values = seen[np.isfinite(seen)]
     observed = float(np.percentile(values, LIMB_PERCENTILE)) if len(values) else 0.0
-    return min(max(prior, observed), MAX_STRETCH * prior), observed > prior
+    length = min(max(prior, observed), MAX_STRETCH * prior)
+    return length, observed >= 0.9 * length
 
 
 _L, _R = JOINT["left_shoulder"], JOINT["right_shoulder"]

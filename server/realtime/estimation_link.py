@@ -13,6 +13,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from server.estimation.body_measures import BodyMeasures
 from server.estimation.pipeline import REALTIME_SSGA, PersonPipeline, PipelineConfig
 from server.estimation.templates import list_templates
 from server.protocol.stream import CameraInfo
@@ -22,9 +23,11 @@ log = logging.getLogger(__name__)
 
 class Pipeline(Protocol):
     calibration: Any  # server.estimation.calibration.BodyCalibration once the T-pose is done
+    measured: Any  # (BodyCalibration, "tpose" | "stream") worth storing, or None
 
     def push(self, keypoints: np.ndarray, t: float) -> Any: ...
     def recalibrate(self) -> None: ...
+    def use_measures(self, measures: BodyMeasures) -> None: ...
 
 
 PipelineFactory = Callable[[str | None, int, CameraInfo], Pipeline]
@@ -101,9 +104,21 @@ def warm_up(factory: PipelineFactory) -> None:
     dtw(np.zeros((3, 2, 4)), np.ones((4, 2, 4)))
 
 
-def calibration_record(calibration: Any, camera: CameraInfo) -> dict:
-    """A participant's body calibration as stored (limb lengths in the camera's pixels)."""
+def calibration_record(calibration: Any, camera: CameraInfo, source: str = "tpose") -> dict:
+    """A participant's body calibration as stored (limb lengths in the camera's pixels; source
+    "tpose", or "stream" for limbs measured from the person's movement)."""
     return {"upper_arm": [float(v) for v in calibration.upper_arm],
             "forearm": [float(v) for v in calibration.forearm],
             "shoulder_width": float(calibration.shoulder_width), "frames": int(calibration.frames),
-            "units": "pixels", "camera": camera.model_dump(exclude_none=True)}
+            "units": "pixels", "source": source, "camera": camera.model_dump(exclude_none=True)}
+
+
+def measures_from_record(record: Any) -> BodyMeasures | None:
+    """The stored calibration as the person's proportions for the next session (any camera or
+    distance: only the ratios carry over); None for a missing or unusable record."""
+    try:
+        upper = float(np.mean(record["upper_arm"]))
+        fore = float(np.mean(record["forearm"]))
+        return BodyMeasures.from_lengths(upper, fore, float(record["shoulder_width"]))
+    except (TypeError, KeyError, ValueError):
+        return None

@@ -48,6 +48,11 @@ def _serve(conn: Connection, factory: PipelineFactory) -> None:
                 value = pipelines[args].recalibrate()
             elif op == "calibration":
                 value = pipelines[args].calibration
+            elif op == "measured":
+                value = pipelines[args].measured
+            elif op == "use_measures":
+                key, measures = args
+                value = pipelines[key].use_measures(measures)
             elif op == "drop":
                 value = pipelines.pop(args, None) is not None
             else:
@@ -92,6 +97,13 @@ class RemotePipeline:
     @property
     def calibration(self) -> Any:
         return self.worker.call("calibration", self.key)
+
+    @property
+    def measured(self) -> Any:
+        return self.worker.call("measured", self.key)
+
+    def use_measures(self, measures: Any) -> None:
+        self.worker.call("use_measures", (self.key, measures))
 
     def close(self) -> None:
         self.worker.call("drop", self.key)

@@ -1,9 +1,9 @@
 """The plain "exercise" room: every player follows one template, over and over; each finished
 repetition is scored and reported at once (so a crash loses at most the repetition in progress).
 
-A repetition starts with the first tracked frame after the T-pose calibration (or after the
-previous repetition) and ends when it has lasted the template's duration (capture clock), or when
-the player leaves, drops out past the grace period, or the session ends. Its score is the DTW
+A repetition starts with the first tracked frame (tracking needs no T-pose: docs/estimation.md),
+or after the previous repetition, and ends when it has lasted the template's duration (capture
+clock), or when the player leaves, drops out past the grace period, or the session ends. Its score is the DTW
 distance between the estimated angle trajectory and the template (lower is better); pose accuracy
 is the share of its frames whose classified pose equals the template's pose at the same moment.
 """

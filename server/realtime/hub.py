@@ -25,7 +25,7 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from server.db import results as results_db
 from server.db import sessions as sessions_db
-from server.db.participants import save_calibration
+from server.db.participants import load_calibration, save_calibration
 from server.db.sessions import SlotGrant
 from server.estimation.templates import load_template
 from server.games.registry import ROOM_FACTORIES
@@ -52,6 +52,7 @@ from server.realtime.estimation_link import (
     PipelineFactory,
     calibration_record,
     detect_people,
+    measures_from_record,
     warm_up,
 )
 from server.realtime.estimation_pool import EstimationPool, RemotePipeline
@@ -105,6 +106,7 @@ class CameraFeed:
     last_prompt: float = -1.0
     detector: Any = None  # this stream's picture detector, made on its first picture
     calibration_saved: bool = False
+    stored_source: str | None = None  # the source of the calibration stored at join, if any
     mode: str | None = None  # "keypoints" | "pictures": what the phone last sent
 
 
@@ -179,6 +181,7 @@ class LiveSession:
             return feed, True
         pipeline = await asyncio.get_running_loop().run_in_executor(
             self.hub.executor, self.hub.pipeline_factory, self.template, self.seed, msg.camera)
+        stored = await self._stored_measures(grant.slot, pipeline)
         if key in self.feeds:  # another phone won the race while the pipeline was built
             raise ProtocolError(ErrorCode.SLOT_TAKEN, ref=msg.id, close_code=CloseCode.SLOT_TAKEN)
         recorder = None
@@ -186,7 +189,8 @@ class LiveSession:
             recorder = StreamRecorder(self.hub.settings.record_dir, self.id, grant.slot, msg.camera)
         feed = CameraFeed(slot=grant.slot, camera=msg.camera, pipeline=pipeline,
                           resume_token=secrets.token_urlsafe(18), conn=conn,
-                          primary=not self._slot_feeds(grant.slot), recorder=recorder)
+                          primary=not self._slot_feeds(grant.slot), recorder=recorder,
+                          stored_source=stored)
         self.feeds[key] = feed
         if grant.slot not in self.joined:
             self.joined.add(grant.slot)
@@ -213,10 +217,16 @@ class LiveSession:
         self._wake.set()
 
     async def recalibrate(self, feed: CameraFeed) -> None:
+        """Measure the player afresh. Tracking goes on meanwhile (lengths from the stream); the
+        T-pose prompt is guidance: held, it replaces the estimate."""
         await asyncio.get_running_loop().run_in_executor(self.hub.executor,
                                                          feed.pipeline.recalibrate)
         feed.last_prompt = -1.0
         feed.calibration_saved = False
+        if feed.conn is not None:
+            feed.last_prompt = 0.0
+            feed.conn.send(Calibration(prompt="t_pose", progress=0.0,
+                                       message="Stand with both arms stretched out to the sides."))
 
     def disconnected(self, feed: CameraFeed, conn: Connection) -> None:
         """The phone's socket closed: keep its place for the grace period."""
@@ -334,14 +344,35 @@ class LiveSession:
             busy.discard(lane)
             self._wake.set()  # input that arrived meanwhile
 
-    async def _save_calibration(self, feed: CameraFeed) -> None:
-        """Store the body calibration of a player whose T-pose just completed."""
-        calibration = await asyncio.get_running_loop().run_in_executor(
-            self.hub.executor, lambda: feed.pipeline.calibration)
-        if calibration is not None:
-            await asyncio.to_thread(self.hub.with_db, save_calibration,
-                                    self.players[feed.slot].participant_id,
-                                    calibration_record(calibration, feed.camera))
+    async def _stored_measures(self, slot: int, pipeline: Any) -> str | None:
+        """Give a joining player's pipeline their stored body measures (the limb lengths start
+        from the person's own proportions); returns the stored record's source. A database that
+        cannot be read leaves the population's proportions: never a failed join."""
+        try:
+            record = await asyncio.to_thread(self.hub.with_db, load_calibration,
+                                             self.players[slot].participant_id)
+            measures = measures_from_record(record)
+            if measures is not None:
+                await asyncio.get_running_loop().run_in_executor(
+                    self.hub.executor, pipeline.use_measures, measures)
+                return str(record.get("source", "tpose"))
+        except Exception:  # degrade to the proportions: the session goes on
+            log.exception("stored body measures of slot %s not loaded", slot)
+        return None
+
+    async def _save_calibration(self, feed: CameraFeed, at_end: bool = False) -> None:
+        """Store the body lengths a player's stream measured: a T-pose as soon as it completes;
+        at the session's end the limbs measured from movement, unless a T-pose is stored."""
+        measured = await asyncio.get_running_loop().run_in_executor(
+            self.hub.executor, lambda: feed.pipeline.measured)
+        if measured is None:
+            return
+        calibration, source = measured
+        if at_end and source != "tpose" and feed.stored_source == "tpose":
+            return
+        await asyncio.to_thread(self.hub.with_db, save_calibration,
+                                self.players[feed.slot].participant_id,
+                                calibration_record(calibration, feed.camera, source))
 
     def _deliver(self, feed: CameraFeed, item: CaptureInput, ev: Any, now: float) -> None:
         conn = feed.conn
@@ -362,7 +393,8 @@ class LiveSession:
             conn.send(_feedback(item, ev))
         if feed.primary and (feed.slot, feed.camera.id) in self.feeds:
             self.room.on_pose(PoseInput(feed.slot, item.frame, ev), now)
-            if ev.status == "tracking" and not feed.calibration_saved:
+            if getattr(ev, "body_source", "tpose") == "tpose" and ev.status == "tracking" \
+                    and not feed.calibration_saved:
                 feed.calibration_saved = True
                 self.writer.put(f"the calibration of slot {feed.slot}",
                                 lambda: self._save_calibration(feed))
@@ -468,6 +500,10 @@ class LiveSession:
         self._after_room()
         if ended:
             self.room_event("session_ended")
+        for feed in self.feeds.values():
+            if feed.primary and not feed.calibration_saved:
+                self.writer.put(f"the body measures of slot {feed.slot}",
+                                lambda f=feed: self._save_calibration(f, at_end=True))
         await self.writer.flush(FLUSH_S)
         self._broadcast(final=True)
         final = ErrorMessage(code=error, message=message_for(error), fatal=True)

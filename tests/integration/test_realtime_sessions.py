@@ -75,7 +75,7 @@ def test_phone_to_display_with_results_written_as_they_happen(deployment: Deploy
     assert welcome["player"] == 0 and welcome["template"] == "pose1" and not welcome["resumed"]
     feedback = _play(ws, stream[1])
     statuses = [f["status"] for f in feedback]
-    assert statuses[0] == "calibrating" and statuses[-1] == "tracking"
+    assert statuses[0] == "tracking" and statuses[-1] == "tracking"  # no T-pose gate (issue 15)
     deadline = time.monotonic() + 10
     while not (stored := deployment.ada.get(f"/api/participants/{person['id']}").json()[
             "calibration"]) and time.monotonic() < deadline:
@@ -252,7 +252,7 @@ def test_replay_command_plays_a_stream_as_a_phone(deployment: Deployment, tmp_pa
                               game["players"][0]["join_code"], "--speed", "8"])
     assert args.func(args) == 0
     out = capsys.readouterr().out
-    assert "sent 40, acknowledged" in out and "calibrating" in out
+    assert "sent 40, acknowledged" in out and "statuses: tracking" in out  # no T-pose gate (issue 15)
     bad = parser.parse_args(["replay", str(path), "--url", url, "--code", "000000"])
     assert bad.func(bad) == 1
     assert "join_code_unknown" in capsys.readouterr().err
@@ -304,7 +304,7 @@ def test_two_worker_lanes_serve_four_players_at_once(deployment: Deployment, str
         pooled.stop()
 
 
-def test_recalibrate_starts_a_new_t_pose(deployment: Deployment, stream: tuple) -> None:
+def test_recalibrate_prompts_a_new_t_pose_and_keeps_tracking(deployment: Deployment, stream: tuple) -> None:
     person = deployment.ada.participant("Recalibrating player")
     game = deployment.ada.session([person["id"]])
     ws, _ = join(deployment.server, game["players"][0]["join_code"])
@@ -313,7 +313,7 @@ def test_recalibrate_starts_a_new_t_pose(deployment: Deployment, stream: tuple) 
     send(ws, keypoints_message(stream[1][50]))
     prompt = recv_until(ws, "calibration")
     assert prompt["prompt"] == "t_pose" and prompt["progress"] < 0.1
-    assert recv_until(ws, "feedback")["status"] == "calibrating"
+    assert recv_until(ws, "feedback")["status"] == "tracking"  # guidance, not a gate (issue 15)
     ws.close()
 
 
@@ -329,9 +329,37 @@ def test_a_player_who_left_can_join_again_afresh(deployment: Deployment, stream:
     ws, welcome = join(deployment.server, code)
     assert welcome["resumed"] is False
     feedback = _play(ws, stream[1][:60])
-    assert feedback[0]["status"] == "calibrating" and feedback[-1]["status"] == "tracking"
+    assert feedback[0]["status"] == "tracking" and feedback[-1]["status"] == "tracking"
     left = display.wait_for(lambda e: e["kind"] == "player_left")
     rejoined = display.wait_for(lambda e: e["kind"] == "player_joined" and e["seq"] > left["seq"])
     display.wait_for(lambda e: e["kind"] == "calibrated" and e["seq"] > rejoined["seq"])
     ws.close()
     display.close()
+
+
+def test_limbs_measured_without_a_tpose_are_stored_at_the_end_and_used_next_time(
+        deployment: Deployment) -> None:
+    from server.estimation import synthetic
+    from server.estimation.templates import load_template
+
+    cam = synthetic.Camera(id="front")
+    rendered = synthetic.render(load_template("arms_up").angles, [cam], noise_px=1.0, seed=5)
+    frames = synthetic.to_stream([rendered], [cam])[1]
+    person = deployment.ada.participant("Never a T-pose")
+    game = deployment.ada.session([person["id"]])
+    ws, _ = join(deployment.server, game["players"][0]["join_code"],
+                 camera=cam.info().model_dump(exclude_none=True))
+    feedback = _play(ws, frames)
+    assert all(f["status"] == "tracking" for f in feedback)  # from the first frame, no T-pose
+    assert deployment.ada.get(f"/api/participants/{person['id']}").json()["calibration"] is None
+    deployment.ada.post(f"/api/sessions/{game['id']}/end")
+    assert recv_until(ws, "error")["code"] == "session_ended"
+    stored = deployment.ada.get(f"/api/participants/{person['id']}").json()["calibration"]
+    assert stored["source"] == "stream" and stored["units"] == "pixels"
+    assert 0.6 < stored["forearm"][0] / stored["upper_arm"][0] < 1.0
+    again = deployment.ada.session([person["id"]])
+    ws, welcome = join(deployment.server, again["players"][0]["join_code"],
+                       camera=cam.info().model_dump(exclude_none=True))
+    assert welcome["type"] == "welcome"
+    assert _play(ws, frames[:10])[0]["status"] == "tracking"  # with the stored proportions
+    ws.close()
