@@ -64,8 +64,12 @@ def metrics(est: np.ndarray, truth: np.ndarray) -> dict:
 
 
 def flat_lift(keypoints: np.ndarray) -> np.ndarray:
-    """Elbow and wrist back-projected at the shoulder's depth, about the shoulder (T, 2, 3, 3)."""
-    xy = keypoints[..., :2]
+    """Elbow and wrist back-projected at the shoulder's depth, about the shoulder (T, 2, 3, 3); a
+    dropped joint keeps its last seen position (as the pipeline repeats an unseen arm's angles)."""
+    xy = keypoints[..., :2].copy()
+    for t in range(1, len(xy)):
+        gone = ~np.isfinite(xy[t]).all(-1)
+        xy[t, gone] = xy[t - 1, gone]
     ray = np.stack([(xy[..., 0] - CAM.cx) / CAM.fx, (xy[..., 1] - CAM.cy) / CAM.fy], -1) * DEPTH
     arms = np.stack([ray[:, [5, 7, 9]], ray[:, [6, 8, 10]]], 1)  # (T, 2, 3, 2)
     arms = arms - arms[:, :, :1]
@@ -123,6 +127,7 @@ ABLATION = {
     "default": lambda m, s: run(m, s, REALTIME_SSGA)[0],
     "no shoulder limits": lambda m, s: run(m, s, replace(REALTIME_SSGA, shoulder_limits=0.0))[0],
     "no re-seeding": lambda m, s: run(m, s, replace(REALTIME_SSGA, reseed=0.0))[0],
+    "least-depth prior x50 (0.01 per px^2)": lambda m, s: run(m, s, replace(REALTIME_SSGA, prior_frontal=0.01))[0],
     "no depth prior": lambda m, s: run(m, s, replace(REALTIME_SSGA, prior_behind=0.0, prior_frontal=0.0))[0],
     "start from the whole range": lambda m, s: run(m, s, REALTIME_SSGA, start=False)[0],
     "no temporal tracking (fresh every frame)": lambda m, s: _fresh_each_frame(m, s, REALTIME_SSGA),
