@@ -40,8 +40,6 @@ class Settings:
     # matches the big screen's refresh (bench/server_load.py compares 30 and 60).
     snapshot_hz: float = 60.0
     max_frame_bytes: int = 2 * 1024 * 1024
-    # Transport limit: bigger WebSocket messages are closed by the server with 1009.
-    ws_max_bytes: int = 32 * 1024 * 1024
     token_ttl_s: float = 12 * 3600.0
     record_dir: Path | None = None
     event_buffer: int = 2000
@@ -49,6 +47,21 @@ class Settings:
     # Worker processes for the estimator (0: one estimation thread in the server process).
     # `from_env` defaults to `default_estimation_processes()`; 0 here keeps embedded uses light.
     estimation_processes: int = 0
+    # Abuse limits of /ws/* (docs/server.md, "Abuse limits"): browser origins other than the
+    # server's own that may open sockets (e.g. "https://taiso.example.org"); sockets per client
+    # address not yet joined and in all; seconds a socket has to join; messages a second a
+    # socket may send on average (a phone sends 30 frames a second).
+    allowed_origins: tuple[str, ...] = ()
+    ws_pending_per_address: int = 16
+    ws_per_address: int = 64
+    join_timeout_s: float = 10.0
+    ws_messages_per_s: float = 100.0
+
+    @property
+    def ws_max_bytes(self) -> int:
+        """Transport limit of a joined socket: the largest camera picture plus its header (a
+        longer message is refused from its frame header with 1009, unread)."""
+        return self.max_frame_bytes + 4 + 4096
 
     @classmethod
     def from_env(cls, **overrides: object) -> Settings:
@@ -67,6 +80,12 @@ class Settings:
             "event_buffer": _int("TAISO_EVENT_BUFFER", cls.event_buffer),
             "estimation_processes": _int("TAISO_ESTIMATION_PROCESSES",
                                          default_estimation_processes()),
+            "allowed_origins": tuple(o.strip().rstrip("/").lower() for o in os.environ.get(
+                "TAISO_ALLOWED_ORIGINS", "").split(",") if o.strip()),
+            "ws_pending_per_address": _int("TAISO_WS_PENDING_PER_ADDRESS", cls.ws_pending_per_address),
+            "ws_per_address": _int("TAISO_WS_PER_ADDRESS", cls.ws_per_address),
+            "join_timeout_s": _float("TAISO_JOIN_TIMEOUT_S", cls.join_timeout_s),
+            "ws_messages_per_s": _float("TAISO_WS_MESSAGES_PER_S", cls.ws_messages_per_s),
         }
         values.update(overrides)
         return cls(**values)

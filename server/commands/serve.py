@@ -6,6 +6,7 @@ import argparse
 import contextlib
 import dataclasses
 import logging
+import re
 import sys
 import time
 from pathlib import Path
@@ -42,15 +43,37 @@ def make_server(app: FastAPI, settings: Settings, host: str, port: int,
                 log_level: str = "info", tls: tuple[Path, Path] | None = None) -> uvicorn.Server:
     """uvicorn with Taiso's WebSocket limits, which tells phones and displays it is shutting down
     (and stores the exercises in progress) before uvicorn drops their sockets."""
+    from server.realtime.transport import LimitedWebSocketProtocol
+
     config = uvicorn.Config(app, host=host, port=port, log_level=log_level,
-                            ws="websockets-sansio", ws_max_size=settings.ws_max_bytes,
+                            ws=LimitedWebSocketProtocol, ws_max_size=settings.ws_max_bytes,
                             ws_ping_interval=20.0, ws_ping_timeout=20.0,
                             # compressing 30 small messages/s per phone costs more server CPU
                             # than it saves on a centre's local network
                             ws_per_message_deflate=False, timeout_graceful_shutdown=5,
                             ssl_certfile=None if tls is None else str(tls[0]),
                             ssl_keyfile=None if tls is None else str(tls[1]))
+    redact_join_codes(logging.getLogger("uvicorn.access"))
     return _GracefulServer(app, config)
+
+
+_JOIN_CODE = re.compile(r"(?<=code=)[^&\s]+")
+
+
+class _RedactJoinCodes(logging.Filter):
+    """Join links (`/join?code=…`, `/capture?code=…`) are logged with the code blanked out: a
+    code lets anyone into a player's place, and logs are read and kept by more people."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if isinstance(record.args, tuple):
+            record.args = tuple(_JOIN_CODE.sub("…", a) if isinstance(a, str) else a
+                                for a in record.args)
+        return True
+
+
+def redact_join_codes(logger: logging.Logger) -> None:
+    if not any(isinstance(f, _RedactJoinCodes) for f in logger.filters):
+        logger.addFilter(_RedactJoinCodes())
 
 
 class _GracefulServer(uvicorn.Server):

@@ -39,6 +39,10 @@ class ErrorCode(StrEnum):
     REPLACED = "replaced"
     SERVER_SHUTDOWN = "server_shutdown"
     DATABASE_UNAVAILABLE = "database_unavailable"
+    MESSAGE_TOO_LARGE = "message_too_large"
+    TOO_MANY_MESSAGES = "too_many_messages"
+    JOIN_TIMEOUT = "join_timeout"
+    GAME_FAILED = "game_failed"
 
 
 
@@ -58,6 +62,7 @@ class CloseCode(IntEnum):
     TOO_MANY_ATTEMPTS = 4029  # wrong join codes from this address: join codes are short
     REPLACED = 4010
     SESSION_ENDED = 4011
+    TOO_MANY_MESSAGES = 4008  # above the per-connection message rate (RFC 6455's 1008, policy)
 
 
 def message_for(code: ErrorCode, lang: str = "en") -> str:

@@ -17,7 +17,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
 
 from server.protocol.errors import ErrorCode, message_for
-from server.protocol.stream import CameraInfo, FrameLine
+from server.protocol.stream import MAX_INT, CameraInfo, FrameLine
 
 PROTOCOL_VERSION = 1
 MessageId = Annotated[str, Field(min_length=1, max_length=64)]
@@ -37,7 +37,7 @@ class JoinMessage(_Message):
     v: Version
     id: MessageId | None = None
     code: JoinCode
-    player: int | None = Field(default=None, ge=0, description="slot; must match the code's")
+    player: int | None = Field(default=None, ge=0, le=MAX_INT, description="slot; must match the code's")
     camera: CameraInfo
     resume_token: str | None = Field(default=None, max_length=128)
 
@@ -58,7 +58,7 @@ class FrameHeader(_Message):
     id: MessageId | None = None
     camera: str = Field(min_length=1, max_length=64)
     t: float
-    frame: int = Field(ge=0)
+    frame: int = Field(ge=0, le=MAX_INT)
     format: Literal["jpeg"] = "jpeg"
 
 
@@ -91,9 +91,9 @@ class SubscribeMessage(_Message):
     type: Literal["subscribe"]
     v: Version
     id: MessageId | None = None
-    session: int = Field(ge=1)
+    session: int = Field(ge=1, le=MAX_INT)
     token: str = Field(min_length=1, max_length=128)
-    last_seq: int | None = Field(default=None, ge=0)
+    last_seq: int | None = Field(default=None, ge=0, le=MAX_INT)
 
 
 CaptureMessage = Annotated[
@@ -321,8 +321,10 @@ def _decode_object(data: bytes | str) -> dict:
     try:
         # NaN/Infinity literals are accepted so that keypoints can be masked, not rejected.
         obj = json.loads(data)
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ProtocolError(ErrorCode.BAD_JSON, str(exc)) from None
+    except (ValueError, RecursionError) as exc:
+        # ValueError: not JSON, not UTF-8, or an integer of more than 4300 digits;
+        # RecursionError: nesting deeper than the parser's stack (both are bad JSON to us).
+        raise ProtocolError(ErrorCode.BAD_JSON, str(exc)[:200] or type(exc).__name__) from None
     if not isinstance(obj, dict):
         raise ProtocolError(ErrorCode.BAD_MESSAGE, "a message must be a JSON object")
     return obj

@@ -21,6 +21,9 @@ FORMAT_NAME = "taiso-keypoints"
 FORMAT_VERSION = 1
 MAX_LINE_BYTES = 1_000_000
 MAX_PEOPLE = 32
+# Integers a client sends stay below 2**53: displays and phones read JSON numbers as doubles
+# (JavaScript, Godot), and a 4,000-digit frame number must not reach them.
+MAX_INT = 2**53 - 1
 
 
 class Intrinsics(BaseModel):
@@ -58,7 +61,7 @@ class PersonKeypoints(BaseModel):
     """
 
     model_config = ConfigDict(extra="forbid")
-    id: int | None = Field(default=None, ge=0)
+    id: int | None = Field(default=None, ge=0, le=MAX_INT)
     keypoints: list[list[float | None]]  # null = not detected
     # Optional (added in stream version 1, readers ignore it when absent): the pose model's own 3D
     # guess, 17 [x, y, z] triples in metres in COCO-17 order, camera-aligned (x right in the image,
@@ -71,7 +74,7 @@ class FrameLine(BaseModel):
     model_config = ConfigDict(extra="forbid")
     camera: str = Field(min_length=1, max_length=64)
     t: float  # seconds on the sending camera's clock
-    frame: int = Field(ge=0)
+    frame: int = Field(ge=0, le=MAX_INT)
     people: list[PersonKeypoints] = Field(default_factory=list, max_length=MAX_PEOPLE)
 
 

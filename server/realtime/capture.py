@@ -1,7 +1,8 @@
 """`/ws/capture`: a phone joins with a join code, then streams keypoints or camera pictures.
 
-Handshake problems (not a join, bad code, slot taken, other protocol version) close the socket
-with a documented close code; a bad message after joining gets an error and the phone goes on.
+Handshake problems (not a join, bad code, slot taken, other protocol version, no join in time)
+close the socket with a documented close code; a bad message after joining gets an error and the
+phone goes on. The abuse limits (server/realtime/admission.py) apply before anything is parsed.
 """
 
 from __future__ import annotations
@@ -31,11 +32,14 @@ from server.protocol.messages import (
     parse_capture,
 )
 from server.protocol.stream import keypoint_array, keypoint_problem
+from server.realtime.admission import MessageRate, client_address, refuse_at_the_door, size_problem
 from server.realtime.connection import Connection
 from server.realtime.hub import CameraFeed, CaptureInput, LiveSession, SessionHub, choose_person
+from server.realtime.transport import PREJOIN_BYTES, set_message_limit
 
 log = logging.getLogger(__name__)
 router = APIRouter()
+TEXT_BYTES = 256 * 1024  # a joined phone's text message: 32 people with 3D landmarks fit
 
 _GUESSES = (ErrorCode.JOIN_CODE_UNKNOWN, ErrorCode.JOIN_CODE_EXPIRED, ErrorCode.WRONG_PLAYER)
 _JOIN_REFUSALS = {
@@ -54,12 +58,18 @@ async def _receive(ws: WebSocket) -> str | bytes | None:
 
 async def _handshake(ws: WebSocket, hub: SessionHub, conn: Connection
                      ) -> tuple[LiveSession, CameraFeed] | None:
-    raw = await _receive(ws)
-    if raw is None:
-        return None
     ref: str | None = None
-    address = ws.client.host if ws.client else "?"
+    address = client_address(ws)
     try:
+        try:
+            raw = await asyncio.wait_for(_receive(ws), hub.settings.join_timeout_s)
+        except TimeoutError:
+            raise ProtocolError(ErrorCode.JOIN_TIMEOUT, f"no join within {hub.settings.join_timeout_s:g} s",
+                                close_code=CloseCode.NOT_JOINED) from None
+        if raw is None:
+            return None
+        if (too_big := size_problem(raw, PREJOIN_BYTES, fatal=True)) is not None:
+            raise too_big
         if isinstance(raw, bytes):
             raise ProtocolError(ErrorCode.NOT_JOINED, "send a join message before any picture",
                                 close_code=CloseCode.NOT_JOINED)
@@ -73,17 +83,21 @@ async def _handshake(ws: WebSocket, hub: SessionHub, conn: Connection
         if not isinstance(msg, JoinMessage):
             raise ProtocolError(ErrorCode.NOT_JOINED, f"first message was {msg.type!r}",
                                 msg.id, CloseCode.NOT_JOINED)
-        if hub.join_guard.blocked(address):
+        if not hub.join_guard.reserve(address):
             raise ProtocolError(ErrorCode.TOO_MANY_ATTEMPTS, ref=msg.id,
                                 close_code=CloseCode.TOO_MANY_ATTEMPTS)
-        grant, refusal = await asyncio.to_thread(hub.with_db, sessions_db.find_join_code, msg.code)
-        live = await hub.get(grant.session_id) if grant is not None else None
-        if grant is None or live is None:
-            code = _JOIN_REFUSALS[refusal or "ended"]
-            close = (CloseCode.SESSION_ENDED if code == ErrorCode.SESSION_ENDED
-                     else CloseCode.AUTH_FAILED)
-            raise ProtocolError(code, ref=msg.id, close_code=close)
-        feed, resumed = await live.join(grant, msg, conn)
+        try:
+            grant, refusal = await asyncio.to_thread(hub.with_db, sessions_db.find_join_code,
+                                                     msg.code)
+            live = await hub.get(grant.session_id) if grant is not None else None
+            if grant is None or live is None:
+                code = _JOIN_REFUSALS[refusal or "ended"]
+                close = (CloseCode.SESSION_ENDED if code == ErrorCode.SESSION_ENDED
+                         else CloseCode.AUTH_FAILED)
+                raise ProtocolError(code, ref=msg.id, close_code=close)
+            feed, resumed = await live.join(grant, msg, conn)
+        finally:  # a refusal is counted below, in the same step: no await in between
+            hub.join_guard.release(address)
     except ProtocolError as exc:
         if exc.code in _GUESSES:
             hub.join_guard.failed(address)
@@ -124,7 +138,8 @@ def _keypoints_input(feed: CameraFeed, msg: KeypointsMessage, conn: Connection
         # Graceful degradation: the joints are masked by the estimator; the phone is told.
         conn.send(ProtocolError(ErrorCode.KEYPOINTS_NOT_FINITE,
                                 f"{non_finite} values are NaN or infinite", msg.id).to_message())
-    return CaptureInput(ref=msg.id, frame=FrameRef(camera=msg.camera, frame=msg.frame, t=msg.t,
+    t = feed.clock.session_time(msg.t, time.monotonic())
+    return CaptureInput(ref=msg.id, frame=FrameRef(camera=msg.camera, frame=msg.frame, t=t,
                                                    width=feed.camera.width, height=feed.camera.height),
                         keypoints=choose_person(arrays))
 
@@ -137,7 +152,8 @@ def _frame_input(hub: SessionHub, feed: CameraFeed, data: bytes) -> CaptureInput
                             header.id)
     if not hub.detectors.available:
         raise ProtocolError(ErrorCode.DETECTOR_UNAVAILABLE, hub.detectors.reason, header.id)
-    return CaptureInput(ref=header.id, frame=FrameRef(camera=header.camera, frame=header.frame, t=header.t,
+    t = feed.clock.session_time(header.t, time.monotonic())
+    return CaptureInput(ref=header.id, frame=FrameRef(camera=header.camera, frame=header.frame, t=t,
                                                       width=feed.camera.width, height=feed.camera.height),
                         jpeg=jpeg)
 
@@ -145,22 +161,44 @@ def _frame_input(hub: SessionHub, feed: CameraFeed, data: bytes) -> CaptureInput
 @router.websocket("/ws/capture")
 async def capture(ws: WebSocket) -> None:
     hub: SessionHub = ws.app.state.hub
-    await ws.accept()
-    conn = Connection(ws)
-    joined = await _handshake(ws, hub, conn)
-    if joined is None:
-        await conn.wait_closed()
+    if await refuse_at_the_door(ws, hub):
         return
-    live, feed = joined
+    address, joined = client_address(ws), None
+    try:
+        await ws.accept()
+        conn = Connection(ws)
+        joined = await _handshake(ws, hub, conn)
+        if joined is None:
+            await conn.wait_closed()
+            return
+        hub.sockets.joined(address)
+        set_message_limit(ws, hub.settings.ws_max_bytes)
+        await _serve_phone(ws, hub, conn, *joined)
+    finally:
+        hub.sockets.closed(address, joined is not None)
+
+
+async def _serve_phone(ws: WebSocket, hub: SessionHub, conn: Connection, live: LiveSession,
+                       feed: CameraFeed) -> None:
+    rate = MessageRate(hub.settings.ws_messages_per_s)
     try:
         while not conn.closed:
             raw = await _receive(ws)
             if raw is None:
                 break
+            if not rate.allow():
+                log.warning("session %s: a phone of player %s sent more than %g messages a "
+                            "second; closed", live.id, feed.slot, rate.rate)
+                await conn.close(CloseCode.TOO_MANY_MESSAGES, ProtocolError(
+                    ErrorCode.TOO_MANY_MESSAGES, close_code=CloseCode.TOO_MANY_MESSAGES
+                ).to_message())
+                break
             try:
                 if isinstance(raw, bytes):
                     live.submit(feed, _frame_input(hub, feed, raw))
                     continue
+                if (too_big := size_problem(raw, TEXT_BYTES, fatal=False)) is not None:
+                    raise too_big
                 msg = parse_capture(raw)
                 if isinstance(msg, KeypointsMessage):
                     live.submit(feed, _keypoints_input(feed, msg, conn), msg)
@@ -177,6 +215,9 @@ async def capture(ws: WebSocket) -> None:
                     raise ProtocolError(ErrorCode.ALREADY_JOINED, ref=msg.id)
             except ProtocolError as exc:
                 conn.send(exc.to_message())
+            except Exception:  # a bug must cost one message, not the phone's connection
+                log.exception("session %s: a phone's message failed", live.id)
+                conn.send(ProtocolError(ErrorCode.ESTIMATION_FAILED, "server error").to_message())
     except WebSocketDisconnect:
         pass
     finally:

@@ -22,19 +22,29 @@ from server.protocol.messages import (
     SubscribeMessage,
     parse_display,
 )
+from server.realtime.admission import MessageRate, client_address, refuse_at_the_door, size_problem
 from server.realtime.connection import Connection
 from server.realtime.hub import LiveSession, SessionHub
+from server.realtime.transport import PREJOIN_BYTES
 
 log = logging.getLogger(__name__)
 router = APIRouter()
 
 
 async def _subscribe(ws: WebSocket, hub: SessionHub, conn: Connection) -> LiveSession | None:
-    message = await ws.receive()
-    if message["type"] == "websocket.disconnect":
-        return None
     try:
+        try:
+            message = await asyncio.wait_for(ws.receive(), hub.settings.join_timeout_s)
+        except TimeoutError:
+            raise ProtocolError(ErrorCode.JOIN_TIMEOUT, f"no subscribe within "
+                                f"{hub.settings.join_timeout_s:g} s",
+                                close_code=CloseCode.NOT_JOINED) from None
+        if message["type"] == "websocket.disconnect":
+            return None
         raw = message.get("text")
+        if (too_big := size_problem(raw or message.get("bytes") or b"", PREJOIN_BYTES,
+                                    fatal=True)) is not None:
+            raise too_big
         if raw is None:
             raise ProtocolError(ErrorCode.NOT_JOINED, "send a subscribe message first",
                                 close_code=CloseCode.NOT_JOINED)
@@ -71,19 +81,43 @@ async def _subscribe(ws: WebSocket, hub: SessionHub, conn: Connection) -> LiveSe
 @router.websocket("/ws/display")
 async def display(ws: WebSocket) -> None:
     hub: SessionHub = ws.app.state.hub
-    await ws.accept()
-    conn = Connection(ws)
-    live = await _subscribe(ws, hub, conn)
-    if live is None:
-        await conn.wait_closed()
+    if await refuse_at_the_door(ws, hub):
         return
+    address, live = client_address(ws), None
+    try:
+        await ws.accept()
+        conn = Connection(ws)
+        live = await _subscribe(ws, hub, conn)
+        if live is None:
+            await conn.wait_closed()
+            return
+        hub.sockets.joined(address)
+        await _serve_display(ws, hub, conn, live)
+    finally:
+        hub.sockets.closed(address, live is not None)
+
+
+async def _serve_display(ws: WebSocket, hub: SessionHub, conn: Connection,
+                         live: LiveSession) -> None:
+    """A display only pings: its messages stay under the pre-join limit (the transport's too)."""
+    rate = MessageRate(hub.settings.ws_messages_per_s)
     try:
         while not conn.closed:
             message = await ws.receive()
             if message["type"] == "websocket.disconnect":
                 break
+            if not rate.allow():
+                log.warning("session %s: a display sent more than %g messages a second; closed",
+                            live.id, rate.rate)
+                await conn.close(CloseCode.TOO_MANY_MESSAGES, ProtocolError(
+                    ErrorCode.TOO_MANY_MESSAGES, close_code=CloseCode.TOO_MANY_MESSAGES
+                ).to_message())
+                break
             try:
-                msg = parse_display(message.get("text") or message.get("bytes") or b"")
+                raw = message.get("text") or message.get("bytes") or b""
+                if (too_big := size_problem(raw, PREJOIN_BYTES, fatal=False)) is not None:
+                    raise too_big
+                msg = parse_display(raw)
                 if isinstance(msg, PingMessage):
                     conn.send(Pong(ref=msg.id, server_time=time.time()))
                 else:

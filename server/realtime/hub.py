@@ -44,6 +44,7 @@ from server.protocol.messages import (
     skeleton,
 )
 from server.protocol.stream import CameraInfo, FrameLine
+from server.realtime.admission import AddressCaps
 from server.realtime.connection import Connection
 from server.realtime.estimation_link import (
     FrameDetectors,
@@ -57,9 +58,11 @@ from server.realtime.estimation_link import (
 from server.realtime.estimation_pool import EstimationPool, RemotePipeline
 from server.realtime.exercise_room import ExerciseRoom
 from server.realtime.heap import freeze_startup_heap
+from server.realtime.phone_clock import PhoneClock
 from server.realtime.recorder import StreamRecorder
 from server.realtime.result_writer import ResultWriter
 from server.realtime.room import PlayerInfo, PoseInput, Room
+from server.realtime.room_guard import GuardedRoom
 from server.settings import Settings
 
 log = logging.getLogger(__name__)
@@ -106,6 +109,7 @@ class CameraFeed:
     detector: Any = None  # this stream's picture detector, made on its first picture
     calibration_saved: bool = False
     mode: str | None = None  # "keypoints" | "pictures": what the phone last sent
+    clock: PhoneClock = field(default_factory=PhoneClock)  # its timestamps without clock jumps
 
 
 def _feedback(item: CaptureInput, ev: Any) -> Feedback:
@@ -130,7 +134,7 @@ class LiveSession:
         self.players = players
         self.options = options
         self.writer = ResultWriter(f"session {session_id}")
-        self.room: Room = hub.make_room(self)
+        self.room: Room = GuardedRoom(hub.make_room(self), session_id, self._game_failed)
         self.feeds: dict[tuple[int, str], CameraFeed] = {}
         self.displays: dict[Connection, int] = {}  # display -> last event seq sent to it
         self.events: deque[RoomEvent] = deque(maxlen=hub.settings.event_buffer)
@@ -143,11 +147,29 @@ class LiveSession:
         self._closed = False
         self._idle_epoch = 0
         self._lane_tasks: set[asyncio.Task] = set()
+        self._closer: asyncio.Task | None = None  # the close a failed game started
         self._tasks = [asyncio.create_task(self._estimate_loop()),
                        asyncio.create_task(self._snapshot_loop())]
+        for task in self._tasks:
+            task.add_done_callback(self._loop_ended)
 
     def now(self) -> float:
         return asyncio.get_running_loop().time() - self._t0
+
+    def _loop_ended(self, task: asyncio.Task) -> None:
+        """A session loop must only end with the session: a crash ends the game cleanly."""
+        if task.cancelled() or task.exception() is None:
+            return
+        log.error("session %s: %s crashed", self.id, task.get_coro().__name__,
+                  exc_info=task.exception())
+        self._game_failed()
+
+    def _game_failed(self) -> None:
+        """The room (or a session loop) failed: end this game, keep what it stored; the
+        server's other sessions go on."""
+        if not self._closed:
+            self._closer = asyncio.get_running_loop().create_task(self.close(
+                ended=True, error=ErrorCode.GAME_FAILED))
 
     # ---- phones --------------------------------------------------------------------------
     def _slot_feeds(self, slot: int) -> list[CameraFeed]:
@@ -467,7 +489,8 @@ class LiveSession:
         self.room.close(self.now())
         self._after_room()
         if ended:
-            self.room_event("session_ended")
+            self.room_event("session_ended", **(
+                {} if error == ErrorCode.SESSION_ENDED else {"reason": error.value}))
         await self.writer.flush(FLUSH_S)
         self._broadcast(final=True)
         final = ErrorMessage(code=error, message=message_for(error), fatal=True)
@@ -500,6 +523,7 @@ class JoinGuard:
     def __init__(self, per_minute: int) -> None:
         self.per_minute = per_minute
         self._failures: dict[str, deque[float]] = {}
+        self._checking: dict[str, int] = {}  # codes of an address being looked up right now
 
     def _recent(self, address: str) -> deque[float]:
         times = self._failures.pop(address, deque())
@@ -510,8 +534,19 @@ class JoinGuard:
             self._failures[address] = times
         return times
 
-    def blocked(self, address: str) -> bool:
-        return len(self._recent(address)) >= self.per_minute
+    def reserve(self, address: str) -> bool:
+        """Take a try before the code is looked up (checked and counted in one step, so parallel
+        guesses cannot all pass the check): False when the address has none left. Every True
+        is followed by `release` once the look-up is done (and `failed` if the code was wrong)."""
+        if len(self._recent(address)) + self._checking.get(address, 0) >= self.per_minute:
+            return False
+        self._checking[address] = self._checking.get(address, 0) + 1
+        return True
+
+    def release(self, address: str) -> None:
+        left = self._checking.pop(address, 0) - 1
+        if left > 0:
+            self._checking[address] = left
 
     def failed(self, address: str) -> None:
         times = self._recent(address)
@@ -544,6 +579,7 @@ class SessionHub:
         self.games = games or GAMES
         self.live: dict[int, LiveSession] = {}
         self.join_guard = JoinGuard(settings.join_failures_per_minute)
+        self.sockets = AddressCaps(settings)  # /ws/* sockets per client address
         # One estimation thread; with worker processes, one thread per worker talks to it.
         self.executor = ThreadPoolExecutor(max_workers=max(1, settings.estimation_processes),
                                            thread_name_prefix="estimation")

@@ -1,0 +1,40 @@
+"""uvicorn's WebSocket protocol with a message size limit per connection that the app can raise.
+
+A socket starts with the small pre-join limit, so a message above it is refused from its frame
+header alone (1009), before it is buffered, let alone parsed; once a phone has joined, the
+endpoint raises the limit to what a camera picture needs (`set_message_limit`). Servers without
+this protocol (tests' ASGI clients) fall back on the endpoint's own size check before parsing.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from starlette.websockets import WebSocket
+from uvicorn.protocols.websockets.websockets_sansio_impl import WebSocketsSansIOProtocol
+
+EXTENSION = "taiso.message_limit"
+PREJOIN_BYTES = 8 * 1024  # a join or subscribe message is well under 1 KiB
+
+
+class LimitedWebSocketProtocol(WebSocketsSansIOProtocol):
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.conn.max_message_size = min(PREJOIN_BYTES, self.config.ws_max_size)
+
+    def handle_connect(self, event: Any) -> None:
+        super().handle_connect(event)
+        scope = getattr(self, "scope", None)  # absent when the upgrade was refused
+        if scope is not None:
+            scope["extensions"][EXTENSION] = {"set": self._set_limit}
+
+    def _set_limit(self, size: int) -> None:
+        # websockets reads the limit afresh for every frame it parses.
+        self.conn.max_message_size = min(size, self.config.ws_max_size)
+
+
+def set_message_limit(ws: WebSocket, size: int) -> None:
+    """Let this socket's next messages be up to `size` bytes (when the server supports it)."""
+    hook = ws.scope.get("extensions", {}).get(EXTENSION)
+    if hook is not None:
+        hook["set"](size)
