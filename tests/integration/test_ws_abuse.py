@@ -90,9 +90,50 @@ async def _guess(url: str, code: str) -> str:
         return f"network {type(exc).__name__}"
 
 
-async def _guess_all(url: str, codes: list[str]) -> dict[str, int]:
+def _masked(opcode: int, payload: bytes) -> bytes:
+    """A client frame (payload < 126 bytes), masked with a zero key, which leaves it as is."""
+    return bytes([0x80 | opcode, 0x80 | len(payload)]) + b"\x00" * 4 + payload
+
+
+async def _raw_guess(port: int, code: str) -> str:
+    """`_guess` on a bare socket: a fraction of a WebSocket client's work, so that 3,000 of them
+    stay quick."""
+    join_text = json.dumps({"type": "join", "v": 1, "code": code, "camera": CAMERA}).encode()
+    reader, writer = await asyncio.open_connection("127.0.0.1", port)
+    try:
+        writer.write(f"GET /ws/capture HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\n"
+                     "Connection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
+                     "Sec-WebSocket-Version: 13\r\n\r\n".encode())
+        status = int((await reader.readuntil(b"\r\n\r\n")).split()[1])
+        if status != 101:
+            return f"http {status}"
+        writer.write(_masked(1, join_text))
+        while True:
+            head = await reader.readexactly(2)
+            size = head[1] & 0x7F
+            if size >= 126:
+                size = int.from_bytes(await reader.readexactly(2 if size == 126 else 8), "big")
+            payload = await reader.readexactly(size)
+            if head[0] & 0x0F == 8:
+                writer.write(_masked(8, payload[:2]))
+                return f"close {int.from_bytes(payload[:2], 'big')}"
+    except (OSError, asyncio.IncompleteReadError) as exc:
+        return f"network {type(exc).__name__}"
+    finally:
+        writer.close()
+
+
+async def _guess_all(url: str, codes: list[str], raw_port: int | None = None) -> dict[str, int]:
+    """All guesses at once, at most 500 sockets opening at a time (more overflow the listening
+    socket's backlog, and the kernel's retries of the dropped connections take seconds)."""
+    opening = asyncio.Semaphore(500)
+
+    async def guess(code: str) -> str:
+        async with opening:
+            return await (_raw_guess(raw_port, code) if raw_port else _guess(url, code))
+
     outcomes: dict[str, int] = {}
-    for outcome in await asyncio.gather(*(_guess(url, c) for c in codes)):
+    for outcome in await asyncio.gather(*(guess(c) for c in codes)):
         outcomes[outcome] = outcomes.get(outcome, 0) + 1
     return outcomes
 
@@ -115,7 +156,9 @@ def test_three_thousand_parallel_guesses_at_the_default_limits(
     address joins meanwhile."""
     game = deployment.ada.session([deployment.ada.participant("Guessed 3000")["id"]])
     with server_with(deployment) as server, counted_look_ups(monkeypatch) as looked_up:
-        outcomes = asyncio.run(_guess_all(server.ws + "/ws/capture", _wrong_codes(game, 3000)))
+        outcomes = asyncio.run(_guess_all(server.ws + "/ws/capture", _wrong_codes(game, 3000),
+                                          raw_port=server.port))
+        guesses_looked_up = len(looked_up)
 
         async def legit() -> dict:
             async with aconnect(server.ws + "/ws/capture", local_addr=("127.0.0.2", 0)) as ws:
@@ -124,7 +167,7 @@ def test_three_thousand_parallel_guesses_at_the_default_limits(
                 return json.loads(await ws.recv())
 
         welcome = asyncio.run(legit())
-    assert len(looked_up) <= 20, (len(looked_up), outcomes)
+    assert guesses_looked_up <= 20, (guesses_looked_up, outcomes)
     assert set(outcomes) <= {"close 4003", "close 4029", "http 429"}, outcomes
     assert sum(outcomes.values()) == 3000
     assert welcome["type"] == "welcome", welcome
