@@ -126,7 +126,8 @@ def test_oversized_and_broken_frames(deployment: Deployment, game: dict, frames:
     ws, welcome = join(deployment.server, _code(game), camera={**CAMERA, "id": "pic"})
     assert welcome["max_frame_bytes"] == 2 * 1024 * 1024
     header = FrameHeader(type="frame", v=1, id="big", camera="pic", t=0.0, frame=0)
-    send(ws, encode_frame(header, b"\xff\xd8\xff" + bytes(20 * 1024 * 1024)))
+    # One byte above the picture limit (still under the transport's, which has room for the header)
+    send(ws, encode_frame(header, b"\xff\xd8\xff" + bytes(2 * 1024 * 1024 - 2)))
     assert "limit 2097152" in _error(ws, "frame_too_large")["detail"]
     png = b"\x89PNG\r\n\x1a\n" + bytes(99)
     send(ws, encode_frame(header.model_copy(update={"id": "png"}), png))

@@ -3,7 +3,7 @@ extends Node
 ## session id and display token, turns every message into a signal, reconnects on its own with
 ## back-off and resumes from the last event seq it saw.
 
-signal state_changed(state: String)  # "connecting", "live", "reconnecting", "ended", "update", "refused"
+signal state_changed(state: String)  # "connecting", "live", "reconnecting", "ended", "failed", "update", "refused"
 signal subscribed(message: Dictionary)
 signal snapshot(message: Dictionary)
 signal ignored(reason: String)  # a message the display does not understand (logged, not shown)
@@ -27,6 +27,7 @@ var _attempt := 0
 var _subscribed := false
 var _retry: Timer
 var _last_heard_ms := 0
+var _game_failed := false  # the server said `game_failed`: its 4011 close is not a normal end
 
 
 func _ready() -> void:
@@ -108,6 +109,8 @@ func _handle(text: String) -> void:
 		"error":
 			if message.get("code") == "protocol_version":
 				_set_state("update")
+			elif message.get("code") == "game_failed":
+				_game_failed = true
 		"pong":
 			pass
 		_:
@@ -115,13 +118,13 @@ func _handle(text: String) -> void:
 
 
 func _lost(close_code: int) -> void:
-	if state in ["update", "ended"]:
+	if state in ["update", "ended", "failed"]:
 		return
 	if close_code == CLOSE_PROTOCOL_VERSION:
 		_set_state("update")
 		return
 	if close_code == CLOSE_SESSION_ENDED:
-		_set_state("ended")
+		_set_state("failed" if _game_failed else "ended")
 		return
 	if close_code == CLOSE_REFUSED:
 		_set_state("refused")

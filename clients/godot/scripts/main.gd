@@ -120,6 +120,8 @@ func _on_connection_state(state: String) -> void:
 				"results" if not session.players.is_empty() else "message",
 				{"title": "MSG_ENDED", "body": "MSG_ENDED_BODY"}
 			)
+		"failed":
+			_show("message", {"title": "MSG_GAME_FAILED", "body": "MSG_GAME_FAILED_BODY"})
 
 
 func _on_ignored(_reason: String) -> void:

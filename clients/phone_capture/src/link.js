@@ -4,7 +4,14 @@
 
 const PROTOCOL = 1;
 // Close codes after which trying again cannot help (docs/protocol.md, "Close codes").
-const FINAL_CLOSES = new Set([1000, 4000, 4001, 4003, 4009, 4010, 4011, 4029]);
+const FINAL_CLOSES = new Set([1000, 4000, 4001, 4003, 4008, 4009, 4010, 4011, 4029]);
+// Why the server ended a joined phone's session, by close code (and the fatal error before it).
+function endReason(closeCode, refusal) {
+  if (closeCode === 4011) return refusal && refusal.code === "game_failed" ? "game_failed" : "session_ended";
+  if (closeCode === 4010) return "replaced";
+  if (closeCode === 4008) return "too_many_messages";
+  return refusal ? refusal.code : "closed";
+}
 
 export class JoinRefused extends Error {
   constructor(code, message, closeCode) {
@@ -75,6 +82,7 @@ export class CaptureLink {
           }
           return;
         }
+        if (msg.type === "error" && msg.fatal) refusal = msg; // the reason for the close that follows
         this.events.onMessage(msg);
       };
       ws.onclose = (event) => {
@@ -93,8 +101,7 @@ export class CaptureLink {
     if (this.stopped) return;
     if (FINAL_CLOSES.has(closeCode)) {
       this.stopped = true;
-      this.events.onEnd(closeCode === 4011 ? "session_ended" : closeCode === 4010 ? "replaced"
-        : refusal ? refusal.code : "closed");
+      this.events.onEnd(endReason(closeCode, refusal));
       return;
     }
     this.deadline = Date.now() + 1000 * (this.welcome ? this.welcome.grace_s : 30);

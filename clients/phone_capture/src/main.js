@@ -182,9 +182,10 @@ function refused(err) {
 function finished(reason) {
   stopCamera(video);
   state.session = null;
-  if (reason === "finished" || reason === "session_ended") sessionStorage.removeItem(STORE);
+  if (["finished", "session_ended", "game_failed"].includes(reason)) sessionStorage.removeItem(STORE);
   const problems = { finished: ["finished", "new_code"], session_ended: ["session_ended", "new_code"],
-    replaced: ["replaced", "new_code"], lost: ["lost", "retry"], left: ["left", "retry"], no_way_to_see: ["no_way_to_see", "new_code"] };
+    replaced: ["replaced", "new_code"], lost: ["lost", "retry"], left: ["left", "retry"], no_way_to_see: ["no_way_to_see", "new_code"],
+    game_failed: ["game_failed", "new_code"], too_many_messages: ["too_many_messages", "retry"] };
   const [key, action] = problems[reason] || ["refused", "retry"];
   showProblem(key, action);
 }
