@@ -67,6 +67,10 @@ class _Phone:
                     "ack", "error") else None
                 if fut is not None and not fut.done():
                     fut.set_result(msg)
+        for fut in self.waiting.values():  # the server went away: nothing more will answer
+            if not fut.done():
+                fut.set_exception(ReplayError("connection_closed", "the server closed the connection "
+                                              f"(code {self.ws.close_code}) after {self.report.sent} frames"))
 
     async def send(self, line: FrameLine, wait: bool) -> None:
         ref = f"{self.camera}-{line.frame}"
@@ -101,8 +105,31 @@ async def _join(url: str, code: str, camera: dict, player: int | None,
 async def replay(path: Path | str, url: str, code: str, *, speed: float = 1.0,
                  lockstep: bool = False, player: int | None = None,
                  leave: bool = True) -> ReplayReport:
+    """Play the stream; a server that refuses, goes away or stops answering is a ReplayError
+    with a sentence for the command line (not a traceback)."""
+    if not url.startswith(("ws://", "wss://")):
+        raise ReplayError("bad_url", f"--url must start with ws:// or wss:// (for example "
+                                     f"ws://127.0.0.1:8000/ws/capture), not {url!r}")
     stream = read_stream(path)
     report = ReplayReport(skipped_lines=len(stream.issues))
+    try:
+        return await _play(stream, url, code, report, speed, lockstep, player, leave)
+    except websockets.InvalidStatus as exc:
+        raise ReplayError("refused", f"the server refused the WebSocket at {url} "
+                                     f"(HTTP {exc.response.status_code})") from None
+    except websockets.InvalidURI as exc:
+        raise ReplayError("bad_url", str(exc)) from None
+    except websockets.ConnectionClosed as exc:
+        why = f"code {exc.rcvd.code}" if exc.rcvd else "without a close frame: did it stop?"
+        raise ReplayError("connection_closed", f"the server closed the connection ({why}) "
+                                               f"after {report.sent} frames") from None
+    except TimeoutError:
+        raise ReplayError("timeout", f"no answer from the server within {ACK_TIMEOUT_S:g} s "
+                                     f"after {report.sent} frames") from None
+
+
+async def _play(stream, url: str, code: str, report: ReplayReport, speed: float,  # noqa: ANN001
+                lockstep: bool, player: int | None, leave: bool) -> ReplayReport:
     phones: dict[str, _Phone] = {}
     try:
         for cam in stream.header.cameras:
