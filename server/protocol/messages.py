@@ -333,8 +333,8 @@ def _decode_object(data: bytes | str) -> dict:
 def _validate(obj: dict, adapter: TypeAdapter, types: frozenset[str]) -> Any:
     ref = obj.get("id") if isinstance(obj.get("id"), str) else None
     kind = obj.get("type")
-    if kind not in types:
-        raise ProtocolError(ErrorCode.UNKNOWN_TYPE, f"type {kind!r}; expected one of "
+    if not isinstance(kind, str) or kind not in types:  # a list or object is no type either
+        raise ProtocolError(ErrorCode.UNKNOWN_TYPE, f"type {repr(kind)[:64]}; expected one of "
                             f"{sorted(types)}", ref)
     if obj.get("v") != PROTOCOL_VERSION:
         raise ProtocolError(ErrorCode.PROTOCOL_VERSION,
