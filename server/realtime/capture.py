@@ -35,7 +35,7 @@ from server.protocol.stream import keypoint_array, keypoint_problem
 from server.realtime.admission import MessageRate, client_address, refuse_at_the_door, size_problem
 from server.realtime.connection import Connection
 from server.realtime.hub import CameraFeed, CaptureInput, LiveSession, SessionHub, choose_person
-from server.realtime.transport import PREJOIN_BYTES, set_message_limit
+from server.realtime.transport import PREJOIN_BYTES, hang_up, set_message_limit
 
 log = logging.getLogger(__name__)
 router = APIRouter()
@@ -192,6 +192,7 @@ async def _serve_phone(ws: WebSocket, hub: SessionHub, conn: Connection, live: L
                 await conn.close(CloseCode.TOO_MANY_MESSAGES, ProtocolError(
                     ErrorCode.TOO_MANY_MESSAGES, close_code=CloseCode.TOO_MANY_MESSAGES
                 ).to_message())
+                hang_up(ws)  # what it sends meanwhile is not worth parsing
                 break
             try:
                 if isinstance(raw, bytes):

@@ -25,7 +25,7 @@ from server.protocol.messages import (
 from server.realtime.admission import MessageRate, client_address, refuse_at_the_door, size_problem
 from server.realtime.connection import Connection
 from server.realtime.hub import LiveSession, SessionHub
-from server.realtime.transport import PREJOIN_BYTES
+from server.realtime.transport import PREJOIN_BYTES, hang_up
 
 log = logging.getLogger(__name__)
 router = APIRouter()
@@ -112,6 +112,7 @@ async def _serve_display(ws: WebSocket, hub: SessionHub, conn: Connection,
                 await conn.close(CloseCode.TOO_MANY_MESSAGES, ProtocolError(
                     ErrorCode.TOO_MANY_MESSAGES, close_code=CloseCode.TOO_MANY_MESSAGES
                 ).to_message())
+                hang_up(ws)  # what it sends meanwhile is not worth parsing
                 break
             try:
                 raw = message.get("text") or message.get("bytes") or b""

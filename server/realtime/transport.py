@@ -4,6 +4,8 @@ A socket starts with the small pre-join limit, so a message above it is refused 
 header alone (1009), before it is buffered, let alone parsed; once a phone has joined, the
 endpoint raises the limit to what a camera picture needs (`set_message_limit`). Servers without
 this protocol (tests' ASGI clients) fall back on the endpoint's own size check before parsing.
+`hang_up` drops a hostile client's connection right after the close frame, instead of parsing
+(and discarding) what it goes on sending for uvicorn's 10 s close handshake.
 """
 
 from __future__ import annotations
@@ -26,7 +28,8 @@ class LimitedWebSocketProtocol(WebSocketsSansIOProtocol):
         super().handle_connect(event)
         scope = getattr(self, "scope", None)  # absent when the upgrade was refused
         if scope is not None:
-            scope["extensions"][EXTENSION] = {"set": self._set_limit}
+            scope["extensions"][EXTENSION] = {"set": self._set_limit,
+                                              "hang_up": self.transport.close}
 
     def _set_limit(self, size: int) -> None:
         # websockets reads the limit afresh for every frame it parses.
@@ -38,3 +41,10 @@ def set_message_limit(ws: WebSocket, size: int) -> None:
     hook = ws.scope.get("extensions", {}).get(EXTENSION)
     if hook is not None:
         hook["set"](size)
+
+
+def hang_up(ws: WebSocket) -> None:
+    """Close the connection now (after what was already written, e.g. the close frame)."""
+    hook = ws.scope.get("extensions", {}).get(EXTENSION)
+    if hook is not None:
+        hook["hang_up"]()
