@@ -4,8 +4,10 @@ A socket starts with the small pre-join limit, so a message above it is refused 
 header alone (1009), before it is buffered, let alone parsed; once a phone has joined, the
 endpoint raises the limit to what a camera picture needs (`set_message_limit`). Servers without
 this protocol (tests' ASGI clients) fall back on the endpoint's own size check before parsing.
-`hang_up` drops a hostile client's connection right after the close frame, instead of parsing
-(and discarding) what it goes on sending for uvicorn's 10 s close handshake.
+`hang_up` stops reading a hostile client right after the close frame and drops it a second
+later, instead of parsing (and discarding) what it goes on sending for uvicorn's 10 s close
+handshake; the second lets the client read the error and close frame before the connection
+goes (closing with its data unread would reset the connection and lose them).
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from uvicorn.protocols.websockets.websockets_sansio_impl import WebSocketsSansIO
 
 EXTENSION = "taiso.message_limit"
 PREJOIN_BYTES = 8 * 1024  # a join or subscribe message is well under 1 KiB
+HANG_UP_S = 1.0
 
 
 class LimitedWebSocketProtocol(WebSocketsSansIOProtocol):
@@ -28,8 +31,11 @@ class LimitedWebSocketProtocol(WebSocketsSansIOProtocol):
         super().handle_connect(event)
         scope = getattr(self, "scope", None)  # absent when the upgrade was refused
         if scope is not None:
-            scope["extensions"][EXTENSION] = {"set": self._set_limit,
-                                              "hang_up": self.transport.close}
+            scope["extensions"][EXTENSION] = {"set": self._set_limit, "hang_up": self._hang_up}
+
+    def _hang_up(self) -> None:
+        self.transport.pause_reading()  # what it sends now waits in the kernel, unparsed
+        self.loop.call_later(HANG_UP_S, self.transport.close)
 
     def _set_limit(self, size: int) -> None:
         # websockets reads the limit afresh for every frame it parses.
@@ -44,7 +50,8 @@ def set_message_limit(ws: WebSocket, size: int) -> None:
 
 
 def hang_up(ws: WebSocket) -> None:
-    """Close the connection now (after what was already written, e.g. the close frame)."""
+    """Stop reading this socket and close it in a moment (after what was already written, e.g.
+    the close frame)."""
     hook = ws.scope.get("extensions", {}).get(EXTENSION)
     if hook is not None:
         hook["hang_up"]()
