@@ -2,7 +2,7 @@
 30 MB messages before joining, then one joined client flooding pings; p99 ratio to idle.
 
 One `taiso serve` (default settings, SQLite in a temporary directory) on loopback; the legit
-phone runs in this process and sends keypoints at 30 Hz and a `ping` every 50 ms, and its
+phone runs in this process and sends keypoints at 30 Hz and a `ping` every 100 ms, and its
 ping → pong and keypoints → ack times are measured in every phase; the attackers run in a
 child process (so that their work does not starve this process's measurements of the GIL), on
 bare sockets (30 MB messages and bursts of pings, pre-masked with a zero key).
