@@ -49,7 +49,9 @@ class Connection:
             log.debug("outbox full, message dropped for %s", self.ws.client)
 
     async def close(self, code: int, final: ErrorMessage | None = None) -> None:
-        """Send `final` (if any) after everything queued, then close with `code`."""
+        """Send `final` (if any) after everything queued, then close with `code` (and the final
+        error's code as the close reason: a client that drops what arrived with the close, like
+        Godot's WebSocketPeer, still learns why)."""
         if self.closed:
             return
         if final is not None:
@@ -62,7 +64,7 @@ class Connection:
             await asyncio.wait_for(self._sender, timeout=2.0)
         if self.ws.application_state != WebSocketState.DISCONNECTED:
             with contextlib.suppress(Exception):
-                await self.ws.close(code)
+                await self.ws.close(code, final.code.value if final is not None else None)
 
     async def wait_closed(self) -> None:
         self._sender.cancel()

@@ -27,7 +27,7 @@ from server.realtime.room import PoseInput
 NAMES = {0: "Hana", 1: "Kenji"}
 STEP_S = 0.1
 
-# A script step: ("send", message) | ("sleep", seconds) | ("close", code) | ("hold",) (stay open).
+# A script step: ("send", message) | ("sleep", seconds) | ("close", code[, reason]) | ("hold",) (stay open).
 Step = tuple
 
 
@@ -135,7 +135,7 @@ class FeedServer:
         actions: dict[str, Callable[[], None]] = {
             "send": lambda: ws.send(step[1] if isinstance(step[1], str) else json.dumps(step[1])),
             "sleep": lambda: time.sleep(step[1]),
-            "close": lambda: ws.close(step[1]),
+            "close": lambda: ws.close(*step[1:]),
             "drop": lambda: ws.socket.close(),
             "hold": lambda: ws.recv(timeout=600),
         }

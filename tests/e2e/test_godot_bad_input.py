@@ -80,3 +80,24 @@ def test_a_refusing_server_gets_a_calm_explanation(close_code: int, screen: str,
         server.stop()
     assert status == 0 and not display.errors(), (record, display.errors())
     assert record["screens"] == ["lobby", screen] and len(server.subscribes) == 1  # no retrying
+
+
+def test_a_failed_game_says_so_and_does_not_retry(tmp_path: Path) -> None:
+    """`game_failed` then 4011: the "game stopped" message, not the normal end (issue 17)."""
+    require_godot()
+    server = FeedServer([[
+        ("send", subscribed("exercise")),
+        ("send", snapshot(1, [player(0, "Hana")], [])),
+        ("send", {"type": "error", "v": 1, "code": "game_failed", "fatal": True,
+                  "message": "The game stopped because of a fault on the server. The results so far are saved."}),
+        ("close", 4011, "game_failed"),  # as the server closes: the reason is the error code
+    ]])
+    try:
+        display = Display(tmp_path, f"--server={server.url}", "--session=1", "--token=t",
+                          "--exit-on=msg_game_failed", "--timeout=60", screenshots=False)
+        status, record = display.wait(timeout_s=90)
+    finally:
+        server.stop()
+    assert status == 0 and not display.errors(), (record, display.errors())
+    assert record["connection"][-1] == "failed" and len(server.subscribes) == 1
+    assert record["screens"][-1] == "msg_game_failed"

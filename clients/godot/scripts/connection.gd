@@ -68,6 +68,8 @@ func _process(_delta: float) -> void:
 		_handle(_socket.get_packet().get_string_from_utf8())
 	if ready_state == WebSocketPeer.STATE_CLOSED:
 		set_process(false)
+		# What arrived with the close may be gone; the close reason is the server's error code.
+		_game_failed = _game_failed or _socket.get_close_reason() == "game_failed"
 		_lost(_socket.get_close_code())
 	elif Time.get_ticks_msec() - _last_heard_ms > SILENT_S * 1000:
 		set_process(false)
