@@ -375,8 +375,14 @@ def test_a_failing_room_ends_its_game_cleanly_and_no_other(deployment: Deploymen
         assert any(f"session {broken['id']}" in r.getMessage() and r.exc_info
                    for r in caplog.records), [r.getMessage() for r in caplog.records]
         assert len(_results(deployment, broken["id"], at_least=1)) == 1  # the repetition before
-        with session_factory(make_engine(deployment.database_url))() as db:
-            assert db.get(GameSession, broken["id"]).status == "ended"
+        engine, status = make_engine(deployment.database_url), None
+        deadline = time.monotonic() + 10
+        while status != "ended" and time.monotonic() < deadline:  # the close's last step
+            with session_factory(engine)() as db:
+                status = db.get(GameSession, broken["id"]).status
+            time.sleep(0.05)
+        engine.dispose()
+        assert status == "ended"
         # The other session goes on: its phone is estimated, its display gets snapshots.
         _play(ws_h, frames[:5])
         n = len(display_h.snapshots)
