@@ -3,7 +3,7 @@ extends Node
 ## session id and display token, turns every message into a signal, reconnects on its own with
 ## back-off and resumes from the last event seq it saw.
 
-signal state_changed(state: String)  # "connecting", "live", "reconnecting", "ended", "update", "refused"
+signal state_changed(state: String)  # "connecting", "live", "reconnecting", "ended", "failed", "update", "refused"
 signal subscribed(message: Dictionary)
 signal snapshot(message: Dictionary)
 signal ignored(reason: String)  # a message the display does not understand (logged, not shown)
@@ -27,6 +27,7 @@ var _attempt := 0
 var _subscribed := false
 var _retry: Timer
 var _last_heard_ms := 0
+var _game_failed := false  # the server said `game_failed`: its 4011 close is not a normal end
 
 
 func _ready() -> void:
@@ -67,6 +68,8 @@ func _process(_delta: float) -> void:
 		_handle(_socket.get_packet().get_string_from_utf8())
 	if ready_state == WebSocketPeer.STATE_CLOSED:
 		set_process(false)
+		# What arrived with the close may be gone; the close reason is the server's error code.
+		_game_failed = _game_failed or _socket.get_close_reason() == "game_failed"
 		_lost(_socket.get_close_code())
 	elif Time.get_ticks_msec() - _last_heard_ms > SILENT_S * 1000:
 		set_process(false)
@@ -108,6 +111,8 @@ func _handle(text: String) -> void:
 		"error":
 			if message.get("code") == "protocol_version":
 				_set_state("update")
+			elif message.get("code") == "game_failed":
+				_game_failed = true
 		"pong":
 			pass
 		_:
@@ -115,13 +120,13 @@ func _handle(text: String) -> void:
 
 
 func _lost(close_code: int) -> void:
-	if state in ["update", "ended"]:
+	if state in ["update", "ended", "failed"]:
 		return
 	if close_code == CLOSE_PROTOCOL_VERSION:
 		_set_state("update")
 		return
 	if close_code == CLOSE_SESSION_ENDED:
-		_set_state("ended")
+		_set_state("failed" if _game_failed else "ended")
 		return
 	if close_code == CLOSE_REFUSED:
 		_set_state("refused")
