@@ -2,6 +2,8 @@
 
 import argparse
 import json
+import os
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -13,7 +15,7 @@ from server.estimation.importers.calibration_toml import (
     cameras_by_id,
     parse_calibration,
 )
-from server.estimation.importers.openpose import TO_COCO17, OpenPoseError, import_openpose
+from server.estimation.importers.openpose import LAYOUTS, TO_COCO17, OpenPoseError, import_openpose
 from server.estimation.keypoints import ARM_JOINTS, JOINT
 from server.estimation.multiview import MultiviewConfig, MultiviewRecord, estimate_multiview
 from server.protocol.stream import read_stream
@@ -46,14 +48,13 @@ error = 0.0
 
 def write_frames(folder, layout, frames):
     """frames: list of people lists, each person a (17, 3) COCO-17 array (NaN = missing)."""
-    folder.mkdir()
-    n = {"BODY_25": 75, "COCO-18": 54}[layout]
+    folder.mkdir(parents=True)
     for k, people in enumerate(frames):
         out = []
         for person in people:
-            flat = np.zeros((n // 3, 3))
+            flat = np.zeros((len(LAYOUTS[layout]), 3))
             ok = np.isfinite(person).all(-1)
-            flat[TO_COCO17[n][ok]] = person[ok]
+            flat[TO_COCO17[layout][ok]] = person[ok]
             out.append({"person_id": [-1], "pose_keypoints_2d": flat.ravel().tolist()})
         (folder / f"clip_{k:012d}_keypoints.json").write_text(json.dumps({"version": 1.3, "people": out}))
 
@@ -65,10 +66,11 @@ def labelled(frames=3):
     return [[kp + [k, 0, 0]] for k in range(frames)]
 
 
-def test_body25_and_coco18_folders_become_one_two_camera_stream(tmp_path):
-    write_frames(tmp_path / "front", "BODY_25", labelled())
-    write_frames(tmp_path / "side", "COCO-18", labelled())
-    header, frames, skipped = import_openpose([tmp_path / "front", tmp_path / "side"], fps=25.0, size=(1280, 720))
+def test_two_folders_become_one_two_camera_stream(tmp_path):
+    write_frames(tmp_path / "front", "COCO_18", labelled())
+    write_frames(tmp_path / "side_json", "COCO_18", labelled())  # Pose2Sim's folder name: camera "side"
+    header, frames, skipped, _ = import_openpose([tmp_path / "front", tmp_path / "side_json"], fps=25.0,
+                                                 size=(1280, 720))
     assert not skipped and [c.id for c in header.cameras] == ["front", "side"]
     assert [(f.camera, f.frame) for f in frames[:3]] == [("front", 0), ("side", 0), ("front", 1)]
     assert frames[2].t == pytest.approx(1 / 25)
@@ -84,14 +86,22 @@ def test_unreadable_files_are_skipped_with_the_reason_and_bad_folders_refused(tm
     (tmp_path / "cam" / "clip_000000000008_keypoints.json").write_text(
         json.dumps({"people": [{"pose_keypoints_2d": [1.0] * 30}]})
     )
-    header, frames, skipped = import_openpose([tmp_path / "cam"], size=(640, 480))
+    (tmp_path / "cam" / "clip_000000000009_keypoints.json").write_text(
+        json.dumps({"people": [{"pose_keypoints_2d": [1.0] * 31}]})
+    )
+    with pytest.raises(OpenPoseError, match="BODY_25 has 25 keypoints, but the files have 10"):
+        import_openpose([tmp_path / "cam"], 30.0, (640, 480), layout="BODY_25")  # the 30-number file
+    (tmp_path / "cam" / "clip_000000000008_keypoints.json").unlink()
+    header, frames, skipped, _ = import_openpose([tmp_path / "cam"], 30.0, (640, 480), layout="BODY_25")
     assert len(frames) == 3 and len(skipped) == 2
-    assert "not readable JSON" in skipped[0].reason and "expected 75" in skipped[1].reason
+    assert "not readable JSON" in skipped[0].reason and "not [x, y, c] triples" in skipped[1].reason
     (tmp_path / "empty").mkdir()
     with pytest.raises(OpenPoseError, match="no OpenPose"):
-        import_openpose([tmp_path / "empty"], size=(640, 480))
+        import_openpose([tmp_path / "empty"], 30.0, (640, 480))
     with pytest.raises(OpenPoseError, match="image size"):
-        import_openpose([tmp_path / "cam"])
+        import_openpose([tmp_path / "cam"], 30.0, layout="BODY_25")
+    with pytest.raises(OpenPoseError, match="frame rate.*--fps"):
+        import_openpose([tmp_path / "cam"], size=(640, 480), layout="BODY_25")
 
 
 def test_pose2sim_calibration_parses_and_matches_cameras():
@@ -130,7 +140,8 @@ def test_cli_falls_back_to_self_calibration_when_the_calibration_is_unusable(tmp
     bad = tmp_path / "calib.toml"
     bad.write_text("[cam_01]\nmatrix = 3")
     out = tmp_path / "s.jsonl"
-    argv = ["import", "openpose", str(tmp_path / "a"), str(tmp_path / "b"), "-o", str(out)]
+    argv = ["import", "openpose", str(tmp_path / "a"), str(tmp_path / "b"), "-o", str(out), "--fps", "30",
+            "--layout", "BODY_25"]
     assert run_cli([*argv, "--calibration", str(bad), "--size", "1280x720"]) == 0
     assert "calibration_unusable" in capsys.readouterr().err
     stream = read_stream(out)
@@ -171,6 +182,10 @@ def test_imported_pose2sim_views_triangulate_to_the_true_arms(tmp_path):
                 str(out),
                 "--calibration",
                 str(tmp_path / "calib.toml"),
+                "--fps",
+                "30",
+                "--layout",
+                "BODY_25",
             ]
         )
         == 0
@@ -188,3 +203,66 @@ def test_imported_pose2sim_views_triangulate_to_the_true_arms(tmp_path):
     est = np.array([r.points3d for r in records])
     assert len(records) == frames
     assert np.nanmedian(np.linalg.norm(est - truth, axis=-1)) < 0.005  # 5 mm
+
+
+# The shared recordings, ../shared/data next to the repository (TAISO_SHARED_DATA elsewhere, e.g. a worktree).
+SHARED = Path(os.environ.get("TAISO_SHARED_DATA", Path(__file__).resolve().parents[2].parent / "shared/data"))
+SHARED_CALIB = SHARED / "pose2sim_multiperson/calibration/Calib.toml"
+
+
+def tiny_video(path, fps, size):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), fps, size)
+    for _ in range(3):
+        writer.write(np.zeros((size[1], size[0], 3), np.uint8))
+    writer.release()
+
+
+def test_two_of_four_calibrated_cameras_match_by_name_and_fps_comes_from_the_videos(tmp_path, capsys):
+    """The failures a user met: the four-camera calibration was refused for two folders, then
+    `--size` was demanded, and 30 fps was assumed for a 60 fps recording."""
+    if not SHARED_CALIB.is_file():
+        pytest.fail(f"{SHARED_CALIB} is missing (../shared/data)")
+    for cam in ("cam01", "cam03"):  # Pose2Sim's project layout: videos/camNN.mp4, pose/camNN_json/
+        tiny_video(tmp_path / "videos" / f"{cam}.mp4", 60, (1088, 1920) if cam == "cam01" else (544, 960))
+        write_frames(tmp_path / "pose" / f"{cam}_json", "COCO_18", labelled())
+    out = tmp_path / "s.jsonl"
+    argv = ["import", "openpose", str(tmp_path / "pose" / "cam03_json"), str(tmp_path / "pose" / "cam01_json"),
+            "-o", str(out), "--calibration", str(SHARED_CALIB)]
+    assert run_cli(argv) == 0
+    captured = capsys.readouterr()
+    assert "size_mismatch: cam03.mp4 is 544x960 but the calibration's cam_03 is 1088x1920" in captured.err
+    assert "with calibration" in captured.out and "60 fps" in captured.out
+    stream = read_stream(out)
+    assert stream.header.fps == 60
+    assert [c.id for c in stream.header.cameras] == ["cam03", "cam01"]
+    assert stream.header.cameras[0].intrinsics.fx == pytest.approx(1681.598, abs=0.001)  # cam_03's K
+    assert stream.header.cameras[1].intrinsics.fx == pytest.approx(1681.245, abs=0.001)  # cam_01's K
+    assert stream.header.meta["calibration"]["cam03"]["name"] == "cam_03"
+    assert [f.t for f in stream.frames if f.camera == "cam01"] == pytest.approx([0, 1 / 60, 2 / 60])
+
+
+def test_without_calibration_the_size_comes_from_the_video_and_a_missing_video_needs_fps(tmp_path, capsys):
+    tiny_video(tmp_path / "front.mp4", 25, (320, 240))
+    write_frames(tmp_path / "front", "COCO_18", labelled())
+    write_frames(tmp_path / "side", "COCO_18", labelled())
+    out = tmp_path / "s.jsonl"
+    assert run_cli(["import", "openpose", str(tmp_path / "front"), "-o", str(out)]) == 0
+    stream = read_stream(out)
+    assert stream.header.fps == 25 and (stream.header.cameras[0].width, stream.header.cameras[0].height) == (320, 240)
+    capsys.readouterr()
+    assert run_cli(["import", "openpose", str(tmp_path / "front"), str(tmp_path / "side"), "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "no video next to" in err and "give --fps" in err
+    assert run_cli(["import", "openpose", str(tmp_path / "side"), "-o", str(out), "--fps", "50"]) == 2
+    assert "give --size WxH" in capsys.readouterr().err
+
+
+def test_unmatched_calibration_names_fall_back_without_it(tmp_path, capsys):
+    write_frames(tmp_path / "left", "COCO_18", labelled())
+    out = tmp_path / "s.jsonl"
+    argv = ["import", "openpose", str(tmp_path / "left"), "-o", str(out), "--calibration", str(SHARED_CALIB),
+            "--fps", "30", "--size", "1088x1920"]
+    assert run_cli(argv) == 0
+    assert "calibration_mismatch: the folders (left) do not match" in capsys.readouterr().err
+    assert read_stream(out).header.cameras[0].intrinsics is None

@@ -8,6 +8,7 @@ One table per camera (`[cam_01]` ...) with `name`, `size` [width, height], `matr
 
 from __future__ import annotations
 
+import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -88,12 +89,36 @@ def read_calibration(path: Path | str) -> list[CalibratedCamera]:
     return parse_calibration(text)
 
 
+def camera_key(name: str) -> str:
+    """A camera name reduced for matching: case, separators, a `_json` folder suffix and leading
+    zeros dropped, so that `cam01`, `cam_01`, `Cam1` and Pose2Sim's `cam01_json` all match."""
+    name = name.lower().removesuffix("_json")
+    name = re.sub(r"[^0-9a-z]", "", name)
+    return re.sub(r"\d+", lambda m: str(int(m.group())), name)
+
+
+def match_by_name(ids: list[str], calibrated: list[CalibratedCamera]) -> dict[str, CalibratedCamera] | None:
+    """The calibrated camera of every id, matched by name (`camera_key`), or None when some id
+    matches no calibrated camera or two ids match the same one. A subset of the file's cameras
+    is fine: two of four cameras match as well as four."""
+    by_key: dict[str, CalibratedCamera] = {}
+    for cal in calibrated:
+        by_key.setdefault(camera_key(cal.name), cal)
+    found = {i: by_key.get(camera_key(i)) for i in ids}
+    if any(c is None for c in found.values()) or len({id(c) for c in found.values()}) != len(ids):
+        return None
+    return found  # type: ignore[return-value]
+
+
 def cameras_by_id(ids: list[str], calibrated: list[CalibratedCamera]) -> dict[str, Camera]:
-    """Calibrated cameras keyed by stream camera id: by name when every id is a calibration
-    name, else in order (Pose2Sim lists cameras in the order of its video folders)."""
-    names = {c.name: c.camera for c in calibrated}
-    if all(i in names for i in ids):
-        return {i: names[i] for i in ids}
+    """Calibrated cameras keyed by stream camera id: by name when every id matches one
+    (`match_by_name`), else in order (Pose2Sim lists cameras in the order of its video folders)."""
+    named = match_by_name(ids, calibrated)
+    if named is not None:
+        return {i: c.camera for i, c in named.items()}
     if len(ids) != len(calibrated):
-        raise CalibrationFileError(f"{len(calibrated)} calibrated cameras for {len(ids)} stream cameras")
+        names = ", ".join(c.name for c in calibrated)
+        raise CalibrationFileError(
+            f"stream cameras {', '.join(ids)} do not match the calibrated cameras ({names}) by name, "
+            f"and there are {len(calibrated)} calibrated cameras for {len(ids)} stream cameras")
     return {i: c.camera for i, c in zip(ids, calibrated, strict=True)}

@@ -1,8 +1,12 @@
-"""OpenPose JSON folders (one per camera, one file per frame) -> a multi-camera Taiso stream.
+"""OpenPose-format JSON folders (one per camera, one file per frame) -> a multi-camera Taiso stream.
 
 OpenPose writes `<name>_<frame 12 digits>_keypoints.json` with `people[].pose_keypoints_2d`, a
-flat [x, y, c] list in the BODY_25 (75 numbers) or COCO-18 (54) layout; a joint it did not find
-is (0, 0, 0). Both layouts are mapped to COCO-17 (the neck, mid-hip and feet are dropped).
+flat [x, y, c] list; a joint it did not find is (0, 0, 0). Pose2Sim's RTMPose path writes the same
+files (`<name>_<frame>.json`). The layouts read (`LAYOUTS`, their published keypoint orders) are
+OpenPose's BODY_25, BODY_25B and COCO (18 points), and RTMPose's HALPE_26, COCO_133 and COCO_17;
+each is mapped to COCO-17 by joint name (neck, mid-hip, head, feet, face and hands are dropped).
+The layout is recognised from the number of keypoints, and between the two 25-point layouts from
+the anatomy (`recognise_25`); where the data cannot tell, the caller must name it.
 OpenPose records no time and no image size: frames are timed by their number and `fps`, and the
 size comes from the calibration file or `size`.
 """
@@ -13,6 +17,7 @@ import json
 import re
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -28,12 +33,32 @@ from server.protocol.stream import (
 
 from .calibration_toml import CalibratedCamera
 
-# Index into each layout for every COCO-17 joint, in COCO-17 order.
-TO_COCO17 = {
-    75: np.array([0, 16, 15, 18, 17, 5, 2, 6, 3, 7, 4, 12, 9, 13, 10, 14, 11]),  # BODY_25
-    54: np.array([0, 15, 14, 17, 16, 5, 2, 6, 3, 7, 4, 11, 8, 12, 9, 13, 10]),  # COCO-18
-}
-LAYOUT_NAMES = {75: "BODY_25", 54: "COCO-18"}
+
+def _names(text: str) -> tuple[str, ...]:
+    return tuple(text.split())
+
+
+COCO17_NAMES = _names("Nose LEye REye LEar REar LShoulder RShoulder LElbow RElbow LWrist RWrist LHip RHip "
+                      "LKnee RKnee LAnkle RAnkle")
+_FEET = _names("LBigToe LSmallToe LHeel RBigToe RSmallToe RHeel")
+# Keypoint names in each layout's order (OpenPose output docs and experimental-models README;
+# Pose2Sim's skeletons.py for HALPE_26 and COCO_133).
+LAYOUTS: dict[str, tuple[str, ...]] = {
+    "BODY_25": _names("Nose Neck RShoulder RElbow RWrist LShoulder LElbow LWrist MidHip RHip RKnee RAnkle "
+                      "LHip LKnee LAnkle REye LEye REar LEar") + _FEET,
+    "BODY_25B": COCO17_NAMES + ("UpperNeck", "HeadTop") + _FEET,
+    "COCO_18": _names("Nose Neck RShoulder RElbow RWrist LShoulder LElbow LWrist RHip RKnee RAnkle LHip "
+                      "LKnee LAnkle REye LEye REar LEar"),
+    "HALPE_26": COCO17_NAMES + _names("Head Neck Hip LBigToe RBigToe LSmallToe RSmallToe LHeel RHeel"),
+    "COCO_133": COCO17_NAMES + _FEET + tuple(f"{part}{i}" for part, n in (("Face", 68), ("LHand", 21),
+                                                                         ("RHand", 21)) for i in range(n)),
+    "COCO_17": COCO17_NAMES,
+}  # fmt: skip
+# Index into each layout of every COCO-17 joint, in COCO-17 order.
+TO_COCO17 = {name: np.array([names.index(j) for j in COCO17_NAMES]) for name, names in LAYOUTS.items()}
+_BY_COUNT: dict[int, list[str]] = {}
+for _name, _names in LAYOUTS.items():
+    _BY_COUNT.setdefault(len(_names), []).append(_name)
 _FRAME_NUMBER = re.compile(r"(\d+)(?:_keypoints)?\.json$")
 
 
@@ -41,10 +66,23 @@ class OpenPoseError(ValueError):
     """An OpenPose folder or file that cannot be imported, with the path and reason."""
 
 
+class MissingInfo(OpenPoseError):
+    """What the files do not say and the caller must give (the frame rate, the image size)."""
+
+
 @dataclass(frozen=True)
 class SkippedFile:
     path: Path
     reason: str
+
+
+def layout_name(text: str) -> str:
+    """The canonical name of a layout given as `body-25b`, `COCO-18`, `coco` …"""
+    key = re.sub(r"[^0-9A-Z]", "", text.upper())
+    aliases = {re.sub(r"[^0-9A-Z]", "", n): n for n in LAYOUTS} | {"COCO": "COCO_18", "BODY25B": "BODY_25B"}
+    if key not in aliases:
+        raise OpenPoseError(f"unknown layout {text!r}; Taiso reads {', '.join(LAYOUTS)}")
+    return aliases[key]
 
 
 def frame_files(folder: Path) -> list[tuple[int, Path]]:
@@ -61,8 +99,8 @@ def frame_files(folder: Path) -> list[tuple[int, Path]]:
     return sorted(found)
 
 
-def people_of(path: Path) -> list[list[list[float | None]]]:
-    """COCO-17 [x, y, c] triples of every person in one file ([null, null, 0] where missing)."""
+def raw_people(path: Path) -> list[np.ndarray]:
+    """Every person's (K, 3) [x, y, c] array in one file, in the file's own layout."""
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
@@ -76,67 +114,198 @@ def people_of(path: Path) -> list[list[list[float | None]]]:
             values = np.asarray(flat, dtype=float)
         except (TypeError, ValueError):
             raise OpenPoseError(f"{path}: pose_keypoints_2d is not a list of numbers") from None
-        if values.ndim != 1 or len(values) not in TO_COCO17:
-            raise OpenPoseError(
-                f"{path}: pose_keypoints_2d has {values.size} numbers; expected 75 (BODY_25) or 54 (COCO-18)"
-            )
-        triples = values.reshape(-1, 3)[TO_COCO17[len(values)]]
-        missing = (triples[:, 2] <= 0) | ~np.isfinite(triples).all(-1)
-        people.append(
-            [
-                [None, None, 0.0] if m else [float(x), float(y), float(c)]
-                for (x, y, c), m in zip(triples, missing, strict=True)
-            ]
-        )
+        if values.ndim != 1 or values.size % 3 or values.size == 0:
+            raise OpenPoseError(f"{path}: pose_keypoints_2d has {values.size} numbers, not [x, y, c] triples")
+        people.append(values.reshape(-1, 3))
     return people
+
+
+def _known_counts() -> str:
+    return ", ".join(f"{n} {len(LAYOUTS[n])}" for n in LAYOUTS)
+
+
+def _body_scale(pts: np.ndarray, a: int, b: int, c: int, d: int) -> float:
+    """Distance between the midpoints of joints a-b and c-d (shoulders and hips: the torso)."""
+    return float(np.linalg.norm((pts[a] + pts[b]) / 2 - (pts[c] + pts[d]) / 2))
+
+
+def recognise_25(people: list[np.ndarray]) -> str | None:
+    """BODY_25 or BODY_25B from the anatomy of 25-point people, or None when the data cannot
+    tell. Read as BODY_25, a BODY_25 person's neck (1) lies between its shoulders (2, 5) and its
+    mid-hip (8) between its hips (9, 12); read as BODY_25B, a BODY_25B person's eyes (1, 2) lie
+    next to its nose (0). Each residual is relative to the torso of that reading; the medians
+    over all people must differ by 2x and the smaller be below 0.25 of a torso."""
+    res_a, res_b = [], []
+    for p in people:
+        ok = p[:, 2] > 0
+        pts = p[:, :2]
+        if ok[[1, 2, 5, 8, 9, 12]].all():
+            torso = _body_scale(pts, 2, 5, 9, 12)
+            if torso > 0:
+                res_a.append((np.linalg.norm(pts[1] - (pts[2] + pts[5]) / 2)
+                              + np.linalg.norm(pts[8] - (pts[9] + pts[12]) / 2)) / 2 / torso)  # fmt: skip
+        if ok[[0, 1, 2, 5, 6, 11, 12]].all():
+            torso = _body_scale(pts, 5, 6, 11, 12)
+            if torso > 0:
+                res_b.append((np.linalg.norm(pts[1] - pts[0]) + np.linalg.norm(pts[2] - pts[0])) / 2 / torso)
+    a = float(np.median(res_a)) if res_a else np.inf
+    b = float(np.median(res_b)) if res_b else np.inf
+    if a < 0.25 and a * 2 < b:
+        return "BODY_25"
+    if b < 0.25 and b * 2 < a:
+        return "BODY_25B"
+    return None
+
+
+def choose_layout(people: list[np.ndarray], layout: str | None, others: list[np.ndarray] = ()) -> str:
+    """The layout of one camera's people: the named one, after checking the keypoint count, else
+    recognised from the data; a 25-point camera whose data cannot tell is decided by the
+    25-point people of all cameras (`others`)."""
+    counts = sorted({len(p) for p in people})
+    if layout is not None:
+        name = layout_name(layout)
+        wrong = [n for n in counts if n != len(LAYOUTS[name])]
+        if wrong:
+            raise OpenPoseError(f"{name} has {len(LAYOUTS[name])} keypoints, but the files have {wrong[0]}")
+        return name
+    if not counts:
+        return "BODY_25"  # nobody in any file: the layout does not matter
+    unknown = [n for n in counts if n not in _BY_COUNT]
+    if unknown:
+        raise OpenPoseError(f"the files have people with {unknown[0]} keypoints, a layout Taiso does not know "
+                            f"(it reads {_known_counts()})")
+    if len(counts) > 1:
+        names = " and ".join("/".join(_BY_COUNT[n]) for n in counts)
+        raise OpenPoseError(f"the files of one camera mix different layouts ({names})")
+    candidates = _BY_COUNT[counts[0]]
+    if len(candidates) == 1:
+        return candidates[0]
+    found = recognise_25(people) or recognise_25([p for p in others if len(p) == 25])
+    if found is None:
+        raise OpenPoseError("25 keypoints per person could be BODY_25 or BODY_25B and the data does not tell "
+                            "(too few people with neck, shoulders, hips or eyes); give --layout BODY_25 or "
+                            "--layout BODY_25B")
+    return found
+
+
+def to_coco17(person: np.ndarray, layout: str) -> list[list[float | None]]:
+    """COCO-17 [x, y, c] triples of one person ([null, null, 0] where missing)."""
+    triples = person[TO_COCO17[layout]]
+    missing = (triples[:, 2] <= 0) | ~np.isfinite(triples).all(-1)
+    return [[None, None, 0.0] if m else [float(x), float(y), float(c)]
+            for (x, y, c), m in zip(triples, missing, strict=True)]  # fmt: skip
+
+
+VIDEO_SUFFIXES = (".mp4", ".avi", ".mov", ".mkv", ".webm", ".m4v")
+
+
+@dataclass(frozen=True)
+class VideoInfo:
+    path: Path
+    fps: float
+    width: int
+    height: int
+
+
+class Imported(NamedTuple):
+    header: StreamHeader
+    frames: list[FrameLine]
+    skipped: list[SkippedFile]
+    notes: list[str]  # warnings for the user: a video's size that differs from the calibration's …
+
+
+def camera_id(folder: Path) -> str:
+    """A folder's camera id: its name without Pose2Sim's `_json` suffix."""
+    return folder.name.removesuffix("_json") or folder.name or "camera"
+
+
+def video_next_to(folder: Path, stems: set[str]) -> VideoInfo | None:
+    """The video a JSON folder came from, when it is still there: a video named like the camera
+    (or like the JSON files' prefix) beside the folder or in a `videos/` folder next to it or
+    one level up (Pose2Sim's project layout: videos/cam01.mp4 and pose/cam01_json/)."""
+    import cv2
+
+    wanted = {s.lower() for s in stems if s}
+    for place in (folder.parent, folder.parent / "videos", folder.parent.parent / "videos"):
+        if not place.is_dir():
+            continue
+        for path in sorted(place.iterdir()):
+            if path.suffix.lower() in VIDEO_SUFFIXES and path.stem.lower() in wanted and path.is_file():
+                cap = cv2.VideoCapture(str(path))
+                try:
+                    fps = cap.get(cv2.CAP_PROP_FPS)
+                    w, h = int(cap.get(cv2.CAP_PROP_FRAME_WIDTH)), int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT))
+                finally:
+                    cap.release()
+                if fps > 0 and w > 0 and h > 0:
+                    return VideoInfo(path, float(fps), w, h)
+    return None
+
+
+def _json_prefix(path: Path) -> str:
+    """`cam01` of `cam01_000000000012_keypoints.json` (OpenPose names files after the video)."""
+    return re.sub(r"_?\d+(?:_keypoints)?\.json$", "", path.name)
 
 
 def import_openpose(
     folders: list[Path],
-    fps: float = 30.0,
+    fps: float | None = None,
     size: tuple[int, int] | None = None,
     calibration: list[CalibratedCamera] | None = None,
-) -> tuple[StreamHeader, list[FrameLine], list[SkippedFile]]:
-    """Header, frame lines (interleaved by time) and the files that were skipped, with why.
+    layout: str | None = None,
+) -> Imported:
+    """Header, frame lines (interleaved by time), the files that were skipped with why, and notes.
 
-    Camera ids are the folder names (made unique). With a calibration (one camera per folder,
-    matched in order), keypoints are undistorted and the header carries each camera's K.
+    Camera ids are the folder names (without `_json`, made unique). `calibration` has one camera
+    per folder, in the folders' order (`calibration_toml.match_by_name` pairs them): keypoints
+    are undistorted and the header carries each camera's K. The frame rate is `fps`, else read
+    from each folder's video (`video_next_to`); the image size the calibration's, else the
+    video's, else `size`.
     """
     if calibration is not None and len(calibration) != len(folders):
         raise OpenPoseError(f"the calibration has {len(calibration)} cameras for {len(folders)} folders")
-    if calibration is None and size is None:
-        raise OpenPoseError("OpenPose does not record the image size: give --size WxH or --calibration")
+    if fps is not None and not fps > 0:
+        raise OpenPoseError("the frame rate must be positive")
     ids: list[str] = []
     for folder in folders:
-        name = folder.name or "camera"
+        name = camera_id(folder)
         ids.append(name if name not in ids else f"{name}_{len(ids)}")
-    cameras, frames, skipped = [], [], []
-    for c, folder in enumerate(folders):
-        calib = calibration[c] if calibration else None
-        if calib is not None:
-            K = calib.camera.K
-            cameras.append(
-                CameraInfo(
-                    id=ids[c],
-                    width=calib.camera.width,
-                    height=calib.camera.height,
-                    intrinsics=Intrinsics(fx=K[0, 0], fy=K[1, 1], cx=K[0, 2], cy=K[1, 2]),
-                )
-            )
-        else:
-            cameras.append(CameraInfo(id=ids[c], width=size[0], height=size[1]))
-        for number, path in frame_files(folder):
+    files = [frame_files(folder) for folder in folders]
+    videos = [video_next_to(folder, {camera_id(folder), _json_prefix(fl[0][1])})
+              for folder, fl in zip(folders, files, strict=True)]  # fmt: skip
+    notes: list[str] = []
+    rates = _frame_rates(ids, folders, videos, fps)
+    cameras = [_camera_info(ids[c], calibration[c] if calibration else None, videos[c], size, notes)
+               for c in range(len(folders))]  # fmt: skip
+    skipped: list[SkippedFile] = []
+    raw: list[list[tuple[int, list[np.ndarray]]]] = []
+    for fl in files:
+        read = []
+        for number, path in fl:
             try:
-                people = people_of(path)
+                read.append((number, raw_people(path)))
             except OpenPoseError as exc:
                 skipped.append(SkippedFile(path, str(exc)))
-                continue
+        raw.append(read)
+    everyone = [p for read in raw for _, people in read for p in people]
+    layouts: list[str] = []
+    for c, read in enumerate(raw):
+        try:
+            layouts.append(choose_layout([p for _, people in read for p in people], layout, everyone))
+        except OpenPoseError as exc:
+            raise OpenPoseError(f"{folders[c]}: {exc}") from None
+    frames = []
+    for c, read in enumerate(raw):
+        calib = calibration[c] if calibration else None
+        for number, people in read:
+            kps = [to_coco17(p, layouts[c]) for p in people]
             if calib is not None:
-                people = [_undistorted(p, calib) for p in people]
-            seen = [PersonKeypoints(keypoints=p) for p in people]
-            frames.append(FrameLine(camera=ids[c], t=number / fps, frame=number, people=seen))
+                kps = [_undistorted(p, calib) for p in kps]
+            seen = [PersonKeypoints(keypoints=p) for p in kps]
+            frames.append(FrameLine(camera=ids[c], t=number / rates[c], frame=number, people=seen))
     frames.sort(key=lambda f: (f.t, ids.index(f.camera)))
-    meta = {"source": "openpose", "folders": [str(f) for f in folders]}
+    meta: dict = {"source": "openpose", "layouts": dict(zip(ids, layouts, strict=True)),
+                  "folders": [str(f) for f in folders]}
     if calibration:
         meta["calibration"] = {
             ids[c]: {
@@ -147,8 +316,36 @@ def import_openpose(
             }
             for c, cal in enumerate(calibration)
         }
-    header = StreamHeader(format=FORMAT_NAME, version=FORMAT_VERSION, fps=fps, cameras=cameras, meta=meta)
-    return header, frames, skipped
+    header = StreamHeader(format=FORMAT_NAME, version=FORMAT_VERSION, fps=rates[0], cameras=cameras, meta=meta)
+    return Imported(header, frames, skipped, notes)
+
+
+def _frame_rates(ids: list[str], folders: list[Path], videos: list[VideoInfo | None], fps: float | None) -> list[float]:
+    if fps is not None:
+        return [fps] * len(ids)
+    missing = [str(f) for f, v in zip(folders, videos, strict=True) if v is None]
+    if missing:
+        raise MissingInfo(f"OpenPose does not record the frame rate and there is no video next to {missing[0]} "
+                            "to read it from: give --fps")
+    return [v.fps for v in videos]  # type: ignore[union-attr]
+
+
+def _camera_info(cid: str, calib: CalibratedCamera | None, video: VideoInfo | None, size: tuple[int, int] | None,
+                 notes: list[str]) -> CameraInfo:  # fmt: skip
+    if calib is not None:
+        cam = calib.camera
+        if video is not None and (video.width, video.height) != (cam.width, cam.height):
+            notes.append(f"size_mismatch: {video.path.name} is {video.width}x{video.height} but the calibration's "
+                         f"{calib.name} is {cam.width}x{cam.height}; its keypoints may not fit the calibration")
+        K = cam.K
+        return CameraInfo(id=cid, width=cam.width, height=cam.height,
+                          intrinsics=Intrinsics(fx=K[0, 0], fy=K[1, 1], cx=K[0, 2], cy=K[1, 2]))  # fmt: skip
+    if video is not None:
+        return CameraInfo(id=cid, width=video.width, height=video.height)
+    if size is None:
+        raise MissingInfo(f"OpenPose does not record the image size and there is no video next to camera {cid} "
+                            "to read it from: give --size WxH or --calibration")
+    return CameraInfo(id=cid, width=size[0], height=size[1])
 
 
 def _undistorted(person: list, calib: CalibratedCamera) -> list:
