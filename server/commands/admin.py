@@ -7,10 +7,9 @@ import getpass
 import os
 import sys
 
-from pydantic import ValidationError
-from sqlalchemy import select
-
 from server.settings import Settings
+
+# SQLAlchemy, pydantic and the API's schemas load when an action runs, not for --help.
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -38,6 +37,8 @@ def _db():  # noqa: ANN202 - a sessionmaker
 
 
 def create_centre(args: argparse.Namespace) -> int:
+    from sqlalchemy import select
+
     from server.db.models import Centre
 
     name = args.name.strip()
@@ -57,6 +58,8 @@ def create_centre(args: argparse.Namespace) -> int:
 
 def create_user(args: argparse.Namespace) -> int:
     from fastapi import HTTPException
+    from pydantic import ValidationError
+    from sqlalchemy import select
 
     from server.api.schemas import StaffIn
     from server.api.staff import create_staff

@@ -20,9 +20,9 @@ from datetime import timedelta
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import numpy as np
+if TYPE_CHECKING:  # the court pulls in OpenCV and the tracker, numpy too: imported when a match is played
+    import numpy as np
 
-if TYPE_CHECKING:  # the court pulls in OpenCV and the tracker: imported when a match is played
     from server.games.boccia import BocciaRoom, BocciaSettings
 
 DEFAULT_ENDS, DEFAULT_BALLS = 4, 3  # BocciaSettings' defaults (a test holds them equal)
@@ -122,6 +122,8 @@ class Report:
 
 def _play(args: argparse.Namespace, settings: BocciaSettings, court=None) -> Report:
     """The whole match; on a real court (`court`) paced in real time, as the balls move in it."""
+    import numpy as np
+
     from server.games.boccia import BocciaRoom
     from server.games.engine import Phase
     from server.games.simulation import FPS, Simulation, Throwers
@@ -188,6 +190,8 @@ def _aiming_player(rng: np.random.Generator):
 
 def _stream_players(paths: list[Path]) -> list[tuple[str, list]]:
     """Every person of every stream (its first camera) through the estimation pipeline."""
+    import numpy as np
+
     from server.estimation.pipeline import PipelineConfig
     from server.games.simulation import pipeline_events
     from server.protocol.stream import StreamError, keypoint_array, read_stream
@@ -273,6 +277,8 @@ def _hardware_court(args: argparse.Namespace, settings: BocciaSettings):
 
 
 def _synth_stream(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from server.estimation.synthetic import Camera, render, throwing_trajectory, to_stream
     from server.protocol.stream import write_stream
 

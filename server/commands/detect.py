@@ -1,33 +1,39 @@
-"""`taiso detect VIDEO|IMAGES -o STREAM [--preview OUT.mp4]`: camera frames -> keypoint stream.
+"""`taiso detect VIDEO|IMAGES [...] -o STREAM [--calibration FILE] [--preview OUT.mp4]`.
 
-Reads a video file or a folder of JPEG/PNG images (sorted by name), runs the detector with
-tracking across frames, and writes a `taiso-keypoints` stream (docs/stream-format.md) with one
-camera. Unusable images are reported and written as frames with no people, so frame numbers stay
-aligned with the source.
+Reads video files or folders of JPEG/PNG images (sorted by name), one per camera, runs one
+detector (with tracking across frames) per camera and writes one `taiso-keypoints` stream
+(docs/stream-format.md) with all of them, frame lines interleaved by frame number. Camera ids are
+the `--camera` names, else the file or folder names; with `--calibration` they are matched to the
+file's cameras by name (`cam01.mp4` = `cam_01`), the header carries each camera's K and the
+keypoints are undistorted, so that `taiso estimate STREAM --calibration FILE` is the next step.
+
+Each frame line is written (and flushed) as soon as it is done: Ctrl-C stops with what was
+written, a valid stream. `-o` is checked before any work. Coordinates are rounded to what the
+model resolves (0.1 px, confidence to 3 digits, `world` to 1 mm). Unusable images are reported and
+written as frames with no people, so frame numbers stay aligned with the source.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
+import os
 import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import cv2
-import numpy as np
+from server.models import LANDMARK_FILES
 
-from server.estimation.detector import MODELS, DetectedPerson, Detector, FrameError
-from server.models import ModelsMissing
-from server.protocol.stream import (
-    FORMAT_NAME,
-    FORMAT_VERSION,
-    CameraInfo,
-    FrameLine,
-    StreamHeader,
-    write_stream,
-)
+if TYPE_CHECKING:  # OpenCV, numpy and onnxruntime load when a detection runs, not for --help
+    import numpy as np
 
+    from server.estimation.detector import DetectedPerson
+    from server.estimation.importers.calibration_toml import CalibratedCamera
+    from server.protocol.stream import PersonKeypoints
+
+MODELS = tuple(LANDMARK_FILES)
 IMAGE_SUFFIXES = {".jpg", ".jpeg", ".png"}
 # COCO-17 limbs drawn in the preview.
 SKELETON = (
@@ -52,27 +58,32 @@ COLOURS = ((0, 200, 255), (255, 120, 0), (0, 220, 0), (200, 0, 255), (0, 0, 255)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("detect", help="2D keypoints from a video or an image folder")
-    p.add_argument("source", type=Path, help="video file, or a folder of .jpg/.png images")
-    p.add_argument(
-        "-o", "--output", type=Path, required=True, help="keypoint stream to write (.jsonl)"
-    )
-    p.add_argument(
-        "--preview", type=Path, metavar="OUT.mp4", help="also write a video with the skeletons"
-    )
+    p = subparsers.add_parser(
+        "detect", help="2D keypoints from videos or image folders (one per camera)",
+        description="Detect people's 2D keypoints in one or more videos or image folders (one per camera) "
+                    "and write one keypoint stream. Frame lines are written as they are done; Ctrl-C keeps "
+                    "them. With --calibration, the cameras are matched to the file's by name and the next "
+                    "step is `taiso estimate STREAM --calibration FILE`.",
+        epilog="example (four cameras of one recording):\n"
+               "  taiso detect videos/cam01.mp4 videos/cam02.mp4 videos/cam03.mp4 videos/cam04.mp4 \\\n"
+               "      --calibration calibration/Calib.toml -o recording.jsonl\n"
+               "  taiso estimate recording.jsonl --calibration calibration/Calib.toml -o angles.jsonl",
+        formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    p.add_argument("sources", nargs="+", type=Path, metavar="SOURCE",
+                   help="video file, or a folder of .jpg/.png images; one per camera")
+    p.add_argument("-o", "--output", type=Path, required=True, help="keypoint stream to write (.jsonl)")
+    p.add_argument("--camera", action="append", metavar="NAME",
+                   help="camera id, once per SOURCE in order, or NAME,NAME,... (default: the file names)")
+    p.add_argument("--calibration", type=Path, metavar="FILE",
+                   help="anipose/Pose2Sim TOML: the cameras' K in the header and undistorted keypoints")
+    p.add_argument("--preview", type=Path, metavar="OUT.mp4",
+                   help="also write a video with the skeletons (OUT_<camera>.mp4 with several cameras)")
     p.add_argument("--model", choices=MODELS, default="full", help="landmark model (default: full)")
     p.add_argument("--threads", type=int, default=1, help="onnxruntime threads (default: 1)")
-    p.add_argument("--max-people", type=int, default=4, help="people tracked at most (default: 4)")
-    p.add_argument(
-        "--fps", type=float, default=30.0, help="frame rate of an image folder (default: 30)"
-    )
-    p.add_argument("--camera", default="cam0", help="camera id in the stream (default: cam0)")
-    p.add_argument(
-        "--min-confidence",
-        type=float,
-        default=0.3,
-        help="preview: draw joints at least this confident (default: 0.3)",
-    )
+    p.add_argument("--max-people", type=int, default=4, help="people tracked at most per camera (default: 4)")
+    p.add_argument("--fps", type=float, default=30.0, help="frame rate of an image folder (default: 30)")
+    p.add_argument("--min-confidence", type=float, default=0.3,
+                   help="preview: draw joints at least this confident (default: 0.3)")  # fmt: skip
     p.set_defaults(func=run)
 
 
@@ -80,6 +91,8 @@ class Source:
     """Frames of a video or an image folder: (index, JPEG bytes or BGR array, or a FrameError)."""
 
     def __init__(self, path: Path, fps: float):
+        import cv2
+
         self.path = path
         if path.is_dir():
             self.images = sorted(p for p in path.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
@@ -103,7 +116,14 @@ class Source:
         else:
             raise SystemExit(f"taiso detect: {path} does not exist")
 
+    @property
+    def name(self) -> str:
+        """The default camera id: the file name without its suffix, or the folder's name."""
+        return (self.path.name if self.images is not None else self.path.stem)[:64] or "cam"
+
     def frames(self) -> Iterator[np.ndarray | bytes]:
+        import cv2
+
         if self.images is not None:
             for p in self.images:
                 # JPEGs go in as bytes: the same validated path as a phone's frames.
@@ -131,6 +151,8 @@ def progress(done: int, total: int, started: float) -> None:
 
 
 def draw(image: np.ndarray, people: list[DetectedPerson], min_conf: float) -> np.ndarray:
+    import cv2
+
     out = image.copy()
     thick = max(2, round(max(image.shape[:2]) / 400))
     for person in people:
@@ -139,84 +161,209 @@ def draw(image: np.ndarray, people: list[DetectedPerson], min_conf: float) -> np
         ok = kp[:, 2] >= min_conf
         for a, b in SKELETON:
             if ok[a] and ok[b]:
-                cv2.line(
-                    out,
-                    tuple(map(int, kp[a, :2])),
-                    tuple(map(int, kp[b, :2])),
-                    colour,
-                    thick,
-                    cv2.LINE_AA,
-                )
+                cv2.line(out, tuple(map(int, kp[a, :2])), tuple(map(int, kp[b, :2])), colour, thick, cv2.LINE_AA)
         for x, y, _ in kp[ok]:
             cv2.circle(out, (int(x), int(y)), thick + 2, colour, -1, cv2.LINE_AA)
     return out
 
 
-def run(args: argparse.Namespace) -> int:
-    source = Source(args.source, args.fps)
+def _round(value: float | None, digits: int) -> float | None:
+    return None if value is None or not math.isfinite(value) else round(value, digits)
+
+
+def rounded(person: PersonKeypoints) -> PersonKeypoints:
+    """The person with coordinates to 0.1 px, confidences to 3 digits and `world` to 1 mm: what
+    the model resolves (its landmarks come from a 256 px crop), a third of the bytes per line."""
+    keypoints = [[_round(x, 1), _round(y, 1), _round(c, 3)] for x, y, c in person.keypoints]
+    world = None if person.world is None else [[_round(v, 3) for v in p] for p in person.world]
+    return person.model_copy(update={"keypoints": keypoints, "world": world})
+
+
+def output_problem(path: Path, sources: list[Path]) -> str | None:
+    """Why the stream cannot be written to `path`, checked before any work; None when it can."""
+    if path.is_dir():
+        return f"{path} is a folder; give a file name such as {path / 'stream.jsonl'}"
+    folder = path.parent
+    if not folder.is_dir():
+        return f"cannot write {path}: the folder {folder} does not exist"
+    if not os.access(folder, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        return f"cannot write {path}: permission denied"
+    if any(path.resolve() == s.resolve() for s in sources):
+        return f"the output {path} would overwrite an input"
+    return None
+
+
+def camera_ids(args: argparse.Namespace, sources: list[Source]) -> list[str]:
+    """--camera names (repeated, or comma-separated), else the sources' names made unique."""
+    if args.camera:
+        names = [n.strip() for arg in args.camera for n in arg.split(",")]
+        if len(names) != len(sources) or not all(names) or len(set(names)) != len(names):
+            raise SystemExit(f"taiso detect: give one distinct --camera name per source ({len(sources)}), "
+                             f"got {', '.join(names)}")  # fmt: skip
+        if any(len(n) > 64 for n in names):
+            raise SystemExit("taiso detect: a camera name is at most 64 characters")
+        return names
+    ids: list[str] = []
+    for s in sources:
+        ids.append(s.name if s.name not in ids else f"{s.name}_{len(ids)}")
+    return ids
+
+
+def calibrations(path: Path, ids: list[str], sources: list[Source]) -> dict[str, CalibratedCamera]:
+    """The calibrated camera of each id that fits its video; warnings for what does not."""
+    from server.estimation.importers.calibration_toml import CalibrationFileError, match_by_name, read_calibration
+
     try:
-        detector = Detector(model=args.model, threads=args.threads, max_people=args.max_people)
+        calibrated = read_calibration(path)
+    except CalibrationFileError as exc:
+        raise SystemExit(f"taiso detect: {path}: {exc}") from None
+    named = match_by_name(ids, calibrated)
+    if named is None:
+        raise SystemExit(f"taiso detect: the cameras ({', '.join(ids)}) do not match the cameras of {path} "
+                         f"({', '.join(c.name for c in calibrated)}) by name; name them with --camera")  # fmt: skip
+    fitting = {}
+    for cid, source in zip(ids, sources, strict=True):
+        cam = named[cid].camera
+        if (source.width, source.height) != (cam.width, cam.height):
+            print(f"warning: {source.path.name} is {source.width}x{source.height} but the calibration's "
+                  f"{named[cid].name} is {cam.width}x{cam.height} (rotated or resized?): camera {cid} is written "
+                  "without its calibration", file=sys.stderr)  # fmt: skip
+            continue
+        fitting[cid] = named[cid]
+    return fitting
+
+
+def _undistorted(person: PersonKeypoints, cal: CalibratedCamera) -> PersonKeypoints:
+    import numpy as np
+
+    xy = np.array([[np.nan if v is None else v for v in kp[:2]] for kp in person.keypoints], dtype=float)
+    und = cal.undistort(xy)
+    keypoints = [kp if kp[0] is None else [float(u), float(v), kp[2]]
+                 for kp, (u, v) in zip(person.keypoints, und, strict=True)]  # fmt: skip
+    return person.model_copy(update={"keypoints": keypoints})
+
+
+def preview_path(preview: Path, camera: str, several: bool) -> Path:
+    return preview.with_name(f"{preview.stem}_{camera}{preview.suffix}") if several else preview
+
+
+def run(args: argparse.Namespace) -> int:
+    problem = output_problem(args.output, args.sources)
+    if problem:
+        print(f"taiso detect: {problem}", file=sys.stderr)
+        return 2
+    try:
+        return _detect(args)
+    except KeyboardInterrupt:  # before the first frame: nothing was written
+        print("\ntaiso detect: interrupted", file=sys.stderr)
+        return 130
+
+
+def _detect(args: argparse.Namespace) -> int:
+    import cv2
+    import numpy as np
+
+    from server.estimation.detector import Detector, FrameError
+    from server.models import ModelsMissing
+    from server.protocol.stream import (
+        FORMAT_NAME,
+        FORMAT_VERSION,
+        CameraInfo,
+        FrameLine,
+        Intrinsics,
+        StreamHeader,
+        frame_to_json,
+    )
+
+    sources = [Source(path, args.fps) for path in args.sources]
+    ids = camera_ids(args, sources)
+    calibrated = calibrations(args.calibration, ids, sources) if args.calibration else {}
+    if len({round(s.fps, 3) for s in sources}) > 1:
+        print("warning: the sources' frame rates differ (" + ", ".join(f"{s.fps:g}" for s in sources)
+              + f"); each camera's times use its own, the header says {sources[0].fps:g}", file=sys.stderr)
+    try:
+        detectors = [Detector(model=args.model, threads=args.threads, max_people=args.max_people) for _ in sources]
     except (ModelsMissing, ValueError) as exc:
         print(f"taiso detect: {exc}", file=sys.stderr)
         return 1
-    writer = None
+    writers = []
     if args.preview:
-        fourcc = cv2.VideoWriter_fourcc(*"mp4v")
-        writer = cv2.VideoWriter(
-            str(args.preview), fourcc, source.fps, (source.width, source.height)
-        )
-        if not writer.isOpened():
-            print(f"taiso detect: cannot write {args.preview}", file=sys.stderr)
-            return 1
-    frames: list[FrameLine] = []
-    bad = 0
+        for cid, source in zip(ids, sources, strict=True):
+            path = preview_path(args.preview, cid, len(sources) > 1)
+            writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), source.fps,
+                                     (source.width, source.height))  # fmt: skip
+            if not writer.isOpened():
+                print(f"taiso detect: cannot write {path}", file=sys.stderr)
+                return 1
+            writers.append(writer)
+    cameras = []
+    for cid, source in zip(ids, sources, strict=True):
+        cal = calibrated.get(cid)
+        K = None if cal is None else cal.camera.K
+        intrinsics = None if K is None else Intrinsics(fx=K[0, 0], fy=K[1, 1], cx=K[0, 2], cy=K[1, 2])
+        cameras.append(CameraInfo(id=cid, width=source.width, height=source.height, intrinsics=intrinsics))
+    meta: dict = {"tool": "taiso detect", "sources": [s.path.name for s in sources], "model": f"blazepose-{args.model}"}
+    if calibrated:
+        meta["calibration"] = {cid: {"name": cal.name, "rotation": cal.camera.R.tolist(),
+                                     "translation": cal.camera.t.tolist(), "undistorted": True}
+                               for cid, cal in calibrated.items()}  # fmt: skip
+    header = StreamHeader(format=FORMAT_NAME, version=FORMAT_VERSION, fps=sources[0].fps, cameras=cameras, meta=meta)
+    try:
+        out = open(args.output, "w", encoding="utf-8")  # noqa: SIM115 - closed in the finally below
+    except OSError as exc:
+        print(f"taiso detect: cannot write {args.output}: {exc.strerror or exc}", file=sys.stderr)
+        return 1
+    lines = people = bad = 0
+    total = sum(s.count for s in sources)
     started = shown = time.perf_counter()
-    for i, frame in enumerate(source.frames()):
-        try:
-            people = detector.detect(frame)
-        except FrameError as exc:
-            bad += 1
-            name = source.images[i].name if source.images else f"frame {i}"
-            sys.stderr.write(f"\n{name}: {exc} [{exc.code}]\n")
-            people = []
-        frames.append(
-            FrameLine(
-                camera=args.camera,
-                t=i / source.fps,
-                frame=i,
-                people=[p.to_protocol() for p in people],
-            )
-        )
-        if writer is not None:
-            image = (
-                frame
-                if isinstance(frame, np.ndarray)
-                else cv2.imdecode(np.frombuffer(frame, np.uint8), 1)
-            )
-            if image is not None and image.shape[:2] == (source.height, source.width):
-                writer.write(draw(image, people, args.min_confidence))
-        if time.perf_counter() - shown > 0.25 or i + 1 == source.count:
-            progress(i + 1, source.count, started)
-            shown = time.perf_counter()
+    interrupted = False
+    try:
+        out.write(header.model_dump_json(exclude_none=True) + "\n")
+        out.flush()
+        iters = [iter(s.frames()) for s in sources]
+        active = list(range(len(sources)))
+        i = 0
+        while active:
+            for c in list(active):
+                frame = next(iters[c], None)
+                if frame is None:
+                    active.remove(c)
+                    continue
+                try:
+                    found = detectors[c].detect(frame)
+                except FrameError as exc:
+                    bad += 1
+                    name = sources[c].images[i].name if sources[c].images else f"{ids[c]} frame {i}"
+                    sys.stderr.write(f"\n{name}: {exc} [{exc.code}]\n")
+                    found = []
+                seen = [p.to_protocol() for p in found]
+                if ids[c] in calibrated:
+                    seen = [_undistorted(p, calibrated[ids[c]]) for p in seen]
+                line = FrameLine(camera=ids[c], t=round(i / sources[c].fps, 6), frame=i,
+                                 people=[rounded(p) for p in seen])  # fmt: skip
+                out.write(frame_to_json(line) + "\n")
+                out.flush()
+                lines += 1
+                people += len(seen)
+                if writers:
+                    image = frame if isinstance(frame, np.ndarray) else cv2.imdecode(np.frombuffer(frame, np.uint8), 1)
+                    if image is not None and image.shape[:2] == (sources[c].height, sources[c].width):
+                        writers[c].write(draw(image, found, args.min_confidence))
+                if time.perf_counter() - shown > 0.25 or lines == total:
+                    progress(lines, total, started)
+                    shown = time.perf_counter()
+            i += 1
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        out.close()
+        for writer in writers:
+            writer.release()
     sys.stderr.write("\n")
-    if writer is not None:
-        writer.release()
-    header = StreamHeader(
-        format=FORMAT_NAME,
-        version=FORMAT_VERSION,
-        fps=source.fps,
-        cameras=[CameraInfo(id=args.camera, width=source.width, height=source.height)],
-        meta={
-            "tool": "taiso detect",
-            "source": source.path.name,
-            "model": f"blazepose-{args.model}",
-            "detector_runs": detector.detector_runs,
-            "unusable_frames": bad,
-        },
-    )
-    write_stream(args.output, header, frames)
-    people = sum(len(f.people) for f in frames)
-    print(
-        f"{len(frames)} frames, {people} person detections, {bad} unusable frames -> {args.output}"
-    )
+    what = (f"{lines} frames from {len(sources)} camera{'s' if len(sources) > 1 else ''}, {people} person "
+            f"detections, {bad} unusable frames -> {args.output}")  # fmt: skip
+    if interrupted:
+        print(f"taiso detect: interrupted; kept {what}", file=sys.stderr)
+        return 130
+    print(what)
     return 0

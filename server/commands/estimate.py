@@ -3,17 +3,16 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from contextlib import nullcontext
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from server.estimation.importers.calibration_toml import CalibrationFileError, cameras_by_id, read_calibration
-from server.estimation.multiview.estimate import MultiviewIssue
-from server.estimation.optimisers import SSGAConfig
-from server.estimation.stream_estimation import EstimationOptions, estimate_all_views, estimate_lines
-from server.estimation.templates import list_templates
-from server.protocol.stream import LineIssue, StreamError, iter_stream, read_stream
+from server.commands import strict_json
+from server.commands.template_names import template_names
+
+if TYPE_CHECKING:  # the estimator (scipy, numba, OpenCV) loads when it runs, not for --help
+    from server.estimation.stream_estimation import EstimationOptions
 
 
 def add_estimation_arguments(p: argparse.ArgumentParser) -> None:
@@ -22,7 +21,7 @@ def add_estimation_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--iterations", type=int, default=900, help="SSGA iterations per frame (default: 900)")
     p.add_argument("--projection", choices=("auto", "orthographic", "perspective"), default="auto",
                    help="camera model: perspective when the stream has intrinsics (auto, the default)")
-    p.add_argument("--guide", metavar="TEMPLATE", choices=list_templates(),
+    p.add_argument("--guide", metavar="TEMPLATE", choices=template_names(),
                    help="follow this exercise template with DTW-SSGA")
     p.add_argument("--seed", type=int, default=0, help="random seed (same input + seed = same output)")
     p.add_argument("--single-view", action="store_true",
@@ -33,6 +32,9 @@ def add_estimation_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def options_from(args: argparse.Namespace) -> EstimationOptions:
+    from server.estimation.optimisers import SSGAConfig
+    from server.estimation.stream_estimation import EstimationOptions
+
     if args.agents < 2 or args.iterations < 0:
         raise SystemExit("taiso: --agents must be at least 2 and --iterations at least 0")
     return EstimationOptions(ssga=SSGAConfig(agents=args.agents, iterations=args.iterations),
@@ -60,6 +62,9 @@ class Progress:
 
 def run_estimation(args: argparse.Namespace, on_record) -> int:
     """Shared by estimate and score: stream the file through the estimator."""
+    from server.estimation.stream_estimation import estimate_lines
+    from server.protocol.stream import LineIssue, StreamError, iter_stream
+
     if not args.stream.is_file():
         print(f"taiso: {args.stream}: no such file", file=sys.stderr)
         return 2
@@ -95,6 +100,11 @@ def run_estimation(args: argparse.Namespace, on_record) -> int:
 def _run_all_views(args: argparse.Namespace, options, on_record) -> int:
     """Two or more cameras: the whole stream at once through the multi-view estimator; its
     issues (each camera's status among them) go to standard error."""
+    from server.estimation.importers.calibration_toml import CalibrationFileError, cameras_by_id, read_calibration
+    from server.estimation.multiview.estimate import MultiviewIssue
+    from server.estimation.stream_estimation import estimate_all_views
+    from server.protocol.stream import read_stream
+
     stream = read_stream(args.stream)
     for issue in stream.issues:
         print(f"taiso: {args.stream} line {issue.line}: skipped: {issue.reason}", file=sys.stderr)
@@ -135,4 +145,4 @@ def _run(args: argparse.Namespace) -> int:
         return 2
     target = open(args.output, "w", encoding="utf-8") if args.output else nullcontext(sys.stdout)  # noqa: SIM115
     with target as out:
-        return run_estimation(args, lambda rec: out.write(json.dumps(rec, separators=(",", ":")) + "\n"))
+        return run_estimation(args, lambda rec: out.write(strict_json.dumps(rec) + "\n"))

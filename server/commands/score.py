@@ -5,12 +5,13 @@ from __future__ import annotations
 import argparse
 import sys
 from collections import defaultdict
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from server.commands.estimate import add_estimation_arguments, run_estimation
-from server.estimation.dtw import dtw
-from server.estimation.templates import list_templates, load_template
+from server.commands.template_names import template_names
+
+if TYPE_CHECKING:
+    import numpy as np
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -21,16 +22,21 @@ def register(sub: argparse._SubParsersAction) -> None:
         "of each person's trajectory against the template, and the best-matching template.",
     )
     add_estimation_arguments(p)
-    p.add_argument("--template", required=True, choices=list_templates(), help="template to score against")
+    p.add_argument("--template", required=True, choices=template_names(), help="template to score against")
     p.set_defaults(func=_run)
 
 
 def best_match(trajectory: np.ndarray) -> tuple[str, dict[str, float]]:
+    from server.estimation.dtw import dtw
+    from server.estimation.templates import list_templates, load_template
+
     scores = {name: dtw(trajectory, load_template(name).angles) for name in list_templates()}
     return min(scores, key=scores.get), scores
 
 
 def _run(args: argparse.Namespace) -> int:
+    import numpy as np
+
     trajectories: dict[tuple[str, int], list] = defaultdict(list)
 
     def collect(rec: dict) -> None:

@@ -9,11 +9,13 @@ import logging
 import sys
 import time
 from pathlib import Path
-
-import uvicorn
-from fastapi import FastAPI
+from typing import TYPE_CHECKING
 
 from server.settings import Settings
+
+if TYPE_CHECKING:  # uvicorn and FastAPI load when the server starts, not for --help
+    import uvicorn
+    from fastapi import FastAPI
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -42,6 +44,15 @@ def make_server(app: FastAPI, settings: Settings, host: str, port: int,
                 log_level: str = "info", tls: tuple[Path, Path] | None = None) -> uvicorn.Server:
     """uvicorn with Taiso's WebSocket limits, which tells phones and displays it is shutting down
     (and stores the exercises in progress) before uvicorn drops their sockets."""
+    import uvicorn
+
+    class GracefulServer(uvicorn.Server):
+        async def shutdown(self, sockets: list | None = None) -> None:
+            hub = getattr(app.state, "hub", None)
+            if hub is not None:
+                await hub.shutdown()
+            await super().shutdown(sockets)
+
     config = uvicorn.Config(app, host=host, port=port, log_level=log_level,
                             ws="websockets-sansio", ws_max_size=settings.ws_max_bytes,
                             ws_ping_interval=20.0, ws_ping_timeout=20.0,
@@ -50,19 +61,7 @@ def make_server(app: FastAPI, settings: Settings, host: str, port: int,
                             ws_per_message_deflate=False, timeout_graceful_shutdown=5,
                             ssl_certfile=None if tls is None else str(tls[0]),
                             ssl_keyfile=None if tls is None else str(tls[1]))
-    return _GracefulServer(app, config)
-
-
-class _GracefulServer(uvicorn.Server):
-    def __init__(self, app: FastAPI, config: uvicorn.Config) -> None:
-        super().__init__(config)
-        self._app = app
-
-    async def shutdown(self, sockets: list | None = None) -> None:
-        hub = getattr(self._app.state, "hub", None)
-        if hub is not None:
-            await hub.shutdown()
-        await super().shutdown(sockets)
+    return GracefulServer(config)
 
 
 def wait_and_migrate(url: str, seconds: float) -> str | None:

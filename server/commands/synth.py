@@ -5,11 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import numpy as np
-
-from server.estimation.synthetic import Camera, render, second_view, to_stream, tpose_lead_in
-from server.estimation.templates import list_templates, load_template
-from server.protocol.stream import write_stream
+from server.commands.template_names import template_names
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -20,7 +16,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "move into its start) into one or two simulated phones (SPEC §7 camera), with pixel noise, dropped joints and "
         "outliers. The body and camera model are documented in docs/synthetic.md.",
     )
-    p.add_argument("template", choices=list_templates())
+    p.add_argument("template", choices=template_names())
     p.add_argument("-o", "--output", type=Path, required=True)
     p.add_argument("--noise", type=float, default=0.0, help="pixel noise sigma (default: 0)")
     p.add_argument("--drop", type=float, default=0.0, help="share of joints dropped (0-1)")
@@ -34,6 +30,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from server.estimation.synthetic import Camera, render, second_view, to_stream, tpose_lead_in
+    from server.estimation.templates import load_template
+    from server.protocol.stream import write_stream
+
     for name, value in (("--drop", args.drop), ("--outliers", args.outliers)):
         if not 0 <= value <= 1:
             raise SystemExit(f"taiso: {name} must be between 0 and 1")
