@@ -317,6 +317,7 @@ def _detect(args: argparse.Namespace) -> int:
     total = sum(s.count for s in sources)
     started = shown = time.perf_counter()
     interrupted = False
+    tty = sys.stderr.isatty()  # a progress bar on a terminal, not in logs
     try:
         out.write(header.model_dump_json(exclude_none=True) + "\n")
         out.flush()
@@ -349,7 +350,7 @@ def _detect(args: argparse.Namespace) -> int:
                     image = frame if isinstance(frame, np.ndarray) else cv2.imdecode(np.frombuffer(frame, np.uint8), 1)
                     if image is not None and image.shape[:2] == (sources[c].height, sources[c].width):
                         writers[c].write(draw(image, found, args.min_confidence))
-                if time.perf_counter() - shown > 0.25 or lines == total:
+                if tty and (time.perf_counter() - shown > 0.25 or lines == total):
                     progress(lines, total, started)
                     shown = time.perf_counter()
             i += 1
@@ -359,7 +360,8 @@ def _detect(args: argparse.Namespace) -> int:
         out.close()
         for writer in writers:
             writer.release()
-    sys.stderr.write("\n")
+    if tty:
+        sys.stderr.write("\n")
     what = (f"{lines} frames from {len(sources)} camera{'s' if len(sources) > 1 else ''}, {people} person "
             f"detections, {bad} unusable frames -> {args.output}")  # fmt: skip
     if interrupted:
