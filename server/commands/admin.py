@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import getpass
 import os
 import sys
 
@@ -68,6 +67,8 @@ def create_user(args: argparse.Namespace) -> int:
     if args.password_env:
         password = os.environ.get(args.password_env, "")
     else:
+        import getpass
+
         password = getpass.getpass("password: ")
     try:
         body = StaffIn(username=args.username, display_name=args.display_name or args.username,

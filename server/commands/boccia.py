@@ -10,13 +10,10 @@ pipeline and loop until the match ends). `--robots` drives real Sphero balls see
 from __future__ import annotations
 
 import argparse
-import hashlib
-import secrets
 import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from datetime import timedelta
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -298,6 +295,10 @@ def _synth_stream(args: argparse.Namespace) -> int:
 
 def _store(url: str, report: Report, settings: BocciaSettings, seed: int) -> int:
     """The match as a session of its own: centre "taiso boccia --sim", new participants, its rows."""
+    import hashlib
+    import secrets
+    from datetime import timedelta
+
     from sqlalchemy import select
 
     from server.db.engine import make_engine, migrate, session_factory

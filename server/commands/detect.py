@@ -362,7 +362,8 @@ def _detect(args: argparse.Namespace) -> int:
             writer.release()
     if tty:
         sys.stderr.write("\n")
-    what = (f"{lines} frames from {len(sources)} camera{'s' if len(sources) > 1 else ''}, {people} person "
+    plural = "s" if len(sources) > 1 else ""
+    what = (f"{lines} frame{'s' if lines != 1 else ''} from {len(sources)} camera{plural}, {people} person "
             f"detections, {bad} unusable frames -> {args.output}")  # fmt: skip
     if interrupted:
         print(f"taiso detect: interrupted; kept {what}", file=sys.stderr)
