@@ -10,19 +10,16 @@ pipeline and loop until the match ends). `--robots` drives real Sphero balls see
 from __future__ import annotations
 
 import argparse
-import hashlib
-import secrets
 import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from datetime import timedelta
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import numpy as np
+if TYPE_CHECKING:  # the court pulls in OpenCV and the tracker, numpy too: imported when a match is played
+    import numpy as np
 
-if TYPE_CHECKING:  # the court pulls in OpenCV and the tracker: imported when a match is played
     from server.games.boccia import BocciaRoom, BocciaSettings
 
 DEFAULT_ENDS, DEFAULT_BALLS = 4, 3  # BocciaSettings' defaults (a test holds them equal)
@@ -122,6 +119,8 @@ class Report:
 
 def _play(args: argparse.Namespace, settings: BocciaSettings, court=None) -> Report:
     """The whole match; on a real court (`court`) paced in real time, as the balls move in it."""
+    import numpy as np
+
     from server.games.boccia import BocciaRoom
     from server.games.engine import Phase
     from server.games.simulation import FPS, Simulation, Throwers
@@ -188,6 +187,8 @@ def _aiming_player(rng: np.random.Generator):
 
 def _stream_players(paths: list[Path]) -> list[tuple[str, list]]:
     """Every person of every stream (its first camera) through the estimation pipeline."""
+    import numpy as np
+
     from server.estimation.pipeline import PipelineConfig
     from server.games.simulation import pipeline_events
     from server.protocol.stream import StreamError, keypoint_array, read_stream
@@ -273,6 +274,8 @@ def _hardware_court(args: argparse.Namespace, settings: BocciaSettings):
 
 
 def _synth_stream(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from server.estimation.synthetic import Camera, render, throwing_trajectory, to_stream
     from server.protocol.stream import write_stream
 
@@ -292,6 +295,10 @@ def _synth_stream(args: argparse.Namespace) -> int:
 
 def _store(url: str, report: Report, settings: BocciaSettings, seed: int) -> int:
     """The match as a session of its own: centre "taiso boccia --sim", new participants, its rows."""
+    import hashlib
+    import secrets
+    from datetime import timedelta
+
     from sqlalchemy import select
 
     from server.db.engine import make_engine, migrate, session_factory

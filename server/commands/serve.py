@@ -10,11 +10,13 @@ import re
 import sys
 import time
 from pathlib import Path
-
-import uvicorn
-from fastapi import FastAPI
+from typing import TYPE_CHECKING
 
 from server.settings import Settings
+
+if TYPE_CHECKING:  # uvicorn and FastAPI load when the server starts, not for --help
+    import uvicorn
+    from fastapi import FastAPI
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -43,7 +45,16 @@ def make_server(app: FastAPI, settings: Settings, host: str, port: int,
                 log_level: str = "info", tls: tuple[Path, Path] | None = None) -> uvicorn.Server:
     """uvicorn with Taiso's WebSocket limits, which tells phones and displays it is shutting down
     (and stores the exercises in progress) before uvicorn drops their sockets."""
+    import uvicorn
+
     from server.realtime.transport import LimitedWebSocketProtocol
+
+    class GracefulServer(uvicorn.Server):
+        async def shutdown(self, sockets: list | None = None) -> None:
+            hub = getattr(app.state, "hub", None)
+            if hub is not None:
+                await hub.shutdown()
+            await super().shutdown(sockets)
 
     config = uvicorn.Config(app, host=host, port=port, log_level=log_level,
                             ws=LimitedWebSocketProtocol, ws_max_size=settings.ws_max_bytes,
@@ -54,7 +65,7 @@ def make_server(app: FastAPI, settings: Settings, host: str, port: int,
                             ssl_certfile=None if tls is None else str(tls[0]),
                             ssl_keyfile=None if tls is None else str(tls[1]))
     redact_join_codes(logging.getLogger("uvicorn.access"))
-    return _GracefulServer(app, config)
+    return GracefulServer(config)
 
 
 _JOIN_CODE = re.compile(r"(?<=code=)[^&\s]+")
@@ -74,18 +85,6 @@ class _RedactJoinCodes(logging.Filter):
 def redact_join_codes(logger: logging.Logger) -> None:
     if not any(isinstance(f, _RedactJoinCodes) for f in logger.filters):
         logger.addFilter(_RedactJoinCodes())
-
-
-class _GracefulServer(uvicorn.Server):
-    def __init__(self, app: FastAPI, config: uvicorn.Config) -> None:
-        super().__init__(config)
-        self._app = app
-
-    async def shutdown(self, sockets: list | None = None) -> None:
-        hub = getattr(self._app.state, "hub", None)
-        if hub is not None:
-            await hub.shutdown()
-        await super().shutdown(sockets)
 
 
 def wait_and_migrate(url: str, seconds: float) -> str | None:
