@@ -1,27 +1,27 @@
 """The plain "exercise" room: every player follows one template, over and over; each finished
 repetition is scored and reported at once (so a crash loses at most the repetition in progress).
 
-A repetition starts with the first tracked frame after the T-pose calibration (or after the
-previous repetition) and ends when it has lasted the template's duration (capture clock), or when
-the player leaves, drops out past the grace period, or the session ends. Its score is the DTW
-distance between the estimated angle trajectory and the template (lower is better); pose accuracy
-is the share of its frames whose classified pose equals the template's pose at the same moment.
+A repetition is one performance of the template's movement, segmented from the tracked angle
+stream by `estimation.repetitions.RepetitionCounter`: standing still counts none, however long, and
+a movement left unfinished when the player leaves or the session ends is not one. Each is scored by
+its movement match (0-100, stored as `quality` = match / 100), the thesis's DTW distance against the
+template (lower is better; for researchers) and its range of motion; pose accuracy is the share of
+its frames classified as the template's pose at the moment DTW aligns them with.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from datetime import datetime
+from dataclasses import dataclass
+from datetime import timedelta
 from typing import Any
 
 import numpy as np
 
 from server.db.models import utcnow
 from server.db.results import ExerciseOutcome
-from server.estimation.dtw import dtw
 from server.estimation.poses import classify
-from server.estimation.range_of_motion import range_of_motion
+from server.estimation.repetitions import Repetition, RepetitionCounter, core_model
 from server.estimation.templates import Template
 from server.protocol.messages import FrameRef, PlayerState, Skeleton, skeleton
 from server.realtime.room import PlayerInfo, PoseInput, RoomOutput
@@ -45,14 +45,10 @@ class _Player:
     angles: list[list[float | None]] | None = None
     keypoints: Skeleton | None = None
     last_frame: FrameRef | None = None
-    score: float | None = None
-    exercises_done: int = 0
-    # the exercise in progress
-    started_at: datetime | None = None
-    t_first: float | None = None
-    t_last: float | None = None
-    trajectory: list[np.ndarray] = field(default_factory=list)
-    pose_hits: int = 0
+    score: float | None = None  # the last repetition's movement match, 0..100
+    exercises_done: int = 0  # repetitions counted
+    counter: RepetitionCounter | None = None
+    moving: bool = False  # a repetition is in progress
 
 
 class ExerciseRoom:
@@ -61,7 +57,7 @@ class ExerciseRoom:
     def __init__(self, session_id: int, template: Template):
         self.session_id = session_id
         self.template = template
-        self._expected = [classify(a)[0] for a in template.angles]
+        self._expected = [classify(a)[0] for a in core_model(template.name).angles]  # what a repetition spans
         self._players: dict[int, _Player] = {}
         self._out = RoomOutput()
 
@@ -69,7 +65,7 @@ class ExerciseRoom:
         self._out.events.append((kind, slot, data))  # type: ignore[arg-type]
 
     def on_join(self, player: PlayerInfo, now: float) -> None:
-        self._players[player.slot] = _Player(player)
+        self._players[player.slot] = _Player(player, counter=RepetitionCounter(self.template))
         self._emit("player_joined", player.slot, participant=player.name)
 
     def on_disconnect(self, slot: int, now: float) -> None:
@@ -83,7 +79,6 @@ class ExerciseRoom:
         player = self._players.get(slot)
         if player is None or player.status == "left":
             return
-        self._finish(player)
         player.status, player.connected = "left", False
         self._emit("player_left", slot)
 
@@ -110,39 +105,30 @@ class ExerciseRoom:
         player.pose = ev.pose
 
     def _track(self, player: _Player, pose: PoseInput) -> None:
-        if player.started_at is None:
-            player.started_at = utcnow()
-            player.t_first = pose.frame.t
-            self._emit("exercise_started", pose.slot, template=self.template.name,
-                       frame=pose.frame.frame)
-        assert player.t_first is not None
-        player.t_last = pose.frame.t
-        player.trajectory.append(np.asarray(pose.event.angles, dtype=float))
-        index = min(int((pose.frame.t - player.t_first) * self.template.fps),
-                    len(self._expected) - 1)
-        player.pose_hits += pose.event.pose == self._expected[index]
-        if pose.frame.t - player.t_first >= self.template.duration:
-            self._finish(player)
+        assert player.counter is not None
+        rep = player.counter.push(pose.frame.t, pose.event.angles)
+        if player.counter.in_progress and not player.moving:
+            self._emit("exercise_started", pose.slot, template=self.template.name, frame=pose.frame.frame)
+        player.moving = player.counter.in_progress
+        if rep is not None:
+            self._finish(player, rep)
 
-    def _finish(self, player: _Player) -> None:
-        if player.started_at is None or not player.trajectory:
-            return
-        frames = len(player.trajectory)
-        score = dtw(np.array(player.trajectory), self.template.angles)
-        accuracy = player.pose_hits / frames
-        duration = float((player.t_last or 0.0) - (player.t_first or 0.0))
-        player.score = score
+    def _finish(self, player: _Player, rep: Repetition) -> None:
+        frames = len(rep.angles)
+        poses = [classify(a)[0] for a in rep.angles]
+        accuracy = sum(p == self._expected[j] for p, j in zip(poses, rep.match.aligned, strict=True)) / frames
+        match = round(rep.match.score, 1)
+        ended = utcnow()
+        player.score = match
         player.exercises_done += 1
         self._out.outcomes.append(ExerciseOutcome(
             session_id=self.session_id, participant_id=player.info.participant_id,
-            template=self.template.name, dtw_score=score, pose_accuracy=accuracy,
-            duration_s=duration, frames=frames, started_at=player.started_at,
-            ended_at=utcnow(), range_of_motion=range_of_motion(player.trajectory)))
-        self._emit("exercise_result", player.info.slot, template=self.template.name,
-                   dtw_score=score, pose_accuracy=accuracy, frames=frames, duration_s=duration)
-        player.started_at = player.t_first = player.t_last = None
-        player.trajectory = []
-        player.pose_hits = 0
+            template=self.template.name, dtw_score=rep.dtw_score, pose_accuracy=accuracy,
+            duration_s=rep.duration_s, frames=frames, started_at=ended - timedelta(seconds=rep.duration_s),
+            ended_at=ended, quality=match / 100.0, range_of_motion=rep.range_of_motion))
+        self._emit("exercise_result", player.info.slot, template=self.template.name, match=match,
+                   quality=match / 100.0, dtw_score=rep.dtw_score, pose_accuracy=accuracy, frames=frames,
+                   duration_s=rep.duration_s)
 
     def state(self, now: float) -> tuple[list[PlayerState], dict[str, Any]]:
         players = [
