@@ -2,8 +2,10 @@
 
 The slice is the player's estimated angle trajectory between two room times; the reference is the
 part of the pose template that the move asks for (e.g. rest → into the pose → hold, its first
-2.5 s). The DTW distance is the same as the exercise room's (lower is better); `quality` maps its
-mean cost per aligned frame to 0..1 for the game's encouragement points.
+2.5 s). The DTW distance is the same as the exercise room's (lower is better, for researchers);
+`quality` is the movement match of server/estimation/repetitions.py / 100 (1 for the template's
+movement, 0 for standing still), the number players and caregivers see (as 0-100) and the game's
+encouragement points.
 """
 
 from __future__ import annotations
@@ -14,9 +16,8 @@ import numpy as np
 
 from server.estimation.dtw import dtw
 from server.estimation.range_of_motion import range_of_motion
+from server.estimation.repetitions import movement_match, template_model
 from server.estimation.templates import load_template
-
-QUALITY_SCALE = 0.8  # radians of mean cost per frame at which quality reaches 0
 
 
 @dataclass(frozen=True)
@@ -50,7 +51,7 @@ def score_movement(samples: list[Sample], template: str, until_s: float,
     ref = template_part(template, until_s)
     moved = np.array([s.angles for s in samples])
     distance = dtw(moved, ref)
-    quality = float(np.clip(1.0 - distance / max(len(moved), len(ref)) / QUALITY_SCALE, 0.0, 1.0))
+    quality = movement_match(moved, template_model(template, until_s)).score / 100.0
     lo, hi = pose_window
     inside = [s.pose == template for s in samples if lo <= s.t <= hi]
     accuracy = sum(inside) / len(inside) if inside else None
