@@ -12,6 +12,7 @@ from fastapi import APIRouter, Query, Request
 from pydantic import BaseModel
 from sqlalchemy import func, select
 
+from server.api.schemas import movement_match
 from server.auth import DB, CurrentActor, readable_participant
 from server.db.models import ExerciseResult, GameSession, SessionPlayer
 from server.games.registry import ROOMS
@@ -30,6 +31,8 @@ class ParticipantSession(BaseModel):
     exercises: int
     mean_dtw: float | None
     best_dtw: float | None
+    mean_match: float | None = None  # movement match 0-100 (docs/templates.md)
+    best_match: float | None = None
     last_result_at: datetime | None
 
 
@@ -84,15 +87,19 @@ def participant_sessions(participant_id: int, actor: CurrentActor, db: DB,
     scores = (select(ExerciseResult.session_id, func.count(ExerciseResult.id).label("n"),
                      func.avg(ExerciseResult.dtw_score).label("mean"),
                      func.min(ExerciseResult.dtw_score).label("best"),
+                     func.avg(ExerciseResult.quality).label("mean_q"),
+                     func.max(ExerciseResult.quality).label("best_q"),
                      func.max(ExerciseResult.ended_at).label("last"))
               .where(ExerciseResult.participant_id == person.id)
               .group_by(ExerciseResult.session_id).subquery())
-    rows = db.execute(select(GameSession, scores.c.n, scores.c.mean, scores.c.best, scores.c.last)
+    rows = db.execute(select(GameSession, scores.c.n, scores.c.mean, scores.c.best, scores.c.mean_q,
+                             scores.c.best_q, scores.c.last)
                       .outerjoin(scores, scores.c.session_id == GameSession.id)
                       .where(GameSession.id.in_(played))
                       .order_by(GameSession.created_at.desc(), GameSession.id.desc())
                       .offset(offset).limit(limit)).all()
     return ParticipantSessionPage(total=total, offset=offset, limit=limit, sessions=[
         ParticipantSession(id=s.id, game=s.game, template=s.template, status=s.status, created_at=s.created_at,
-                           ended_at=s.ended_at, exercises=n or 0, mean_dtw=mean, best_dtw=best, last_result_at=last)
-        for s, n, mean, best, last in rows])
+                           ended_at=s.ended_at, exercises=n or 0, mean_dtw=mean, best_dtw=best,
+                           mean_match=movement_match(mean_q), best_match=movement_match(best_q), last_result_at=last)
+        for s, n, mean, best, mean_q, best_q, last in rows])

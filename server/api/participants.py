@@ -18,6 +18,7 @@ from server.api.schemas import (
     ParticipantPatch,
     ProgressPoint,
     ResultOut,
+    movement_match,
 )
 from server.auth import DB, AdminActor, CurrentActor, readable_participant, visible_participant_ids
 from server.db import results as results_db
@@ -87,8 +88,11 @@ def participant_progress(participant_id: int, actor: CurrentActor,
         out.append(ExerciseProgress(
             template=template, count=len(rows), best_dtw=min(r.dtw_score for r in rows),
             latest_dtw=rows[-1].dtw_score,
+            best_match=max((m for r in rows if (m := movement_match(r.quality)) is not None), default=None),
+            latest_match=movement_match(rows[-1].quality),
             points=[ProgressPoint(session_id=r.session_id, ended_at=r.ended_at,
-                                  dtw_score=r.dtw_score, pose_accuracy=r.pose_accuracy,
+                                  dtw_score=r.dtw_score, movement_match=movement_match(r.quality),
+                                  pose_accuracy=r.pose_accuracy,
                                   duration_s=r.duration_s, range_of_motion=r.range_of_motion) for r in rows]))
     return out
 

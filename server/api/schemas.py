@@ -5,7 +5,7 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Annotated, Any, Literal
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, computed_field
 
 
 def _printable(value: str) -> str:
@@ -137,7 +137,18 @@ class RangeOfMotion(BaseModel):
     right: ArmRange
 
 
+MATCH_DESCRIPTION = ("movement match 0-100 (100: the template's movement, 0: standing still; "
+                     "docs/templates.md); None for results stored before it existed")
+
+
+def movement_match(quality: float | None) -> float | None:
+    """The 0-100 movement match of a stored result (its `quality` column holds match / 100)."""
+    return None if quality is None else round(100.0 * quality, 1)
+
+
 class ResultOut(_Out):
+    """One repetition; `dtw_score` is the thesis's DTW distance (lower is better), for researchers."""
+
     id: int
     session_id: int
     participant_id: int
@@ -149,12 +160,19 @@ class ResultOut(_Out):
     started_at: datetime
     ended_at: datetime
     range_of_motion: RangeOfMotion | None = None
+    quality: float | None = Field(None, exclude=True)
+
+    @computed_field(description=MATCH_DESCRIPTION)
+    @property
+    def movement_match(self) -> float | None:
+        return movement_match(self.quality)
 
 
 class ProgressPoint(BaseModel):
     session_id: int
     ended_at: datetime
     dtw_score: float
+    movement_match: float | None = Field(None, description=MATCH_DESCRIPTION)
     pose_accuracy: float | None
     duration_s: float
     range_of_motion: RangeOfMotion | None = None
@@ -165,6 +183,8 @@ class ExerciseProgress(BaseModel):
     count: int
     best_dtw: float
     latest_dtw: float
+    best_match: float | None = None
+    latest_match: float | None = None
     points: list[ProgressPoint]
 
 

@@ -19,7 +19,7 @@ NOTES_SHOWN = 20
 RANGES_SHOWN = 10  # latest sessions in the range-of-motion table (the charts' text alternative)
 NOTE_MAX = 2000  # as the API's NoteIn
 CSV_COLUMNS = ("session_id", "template", "started_at", "ended_at", "dtw_score", "pose_accuracy",
-               "duration_s", "frames")
+               "duration_s", "frames", "movement_match")
 RANGE_COLUMNS = tuple(f"{arm}_{angle}_{bound}" for arm in stats.ARMS for angle in stats.ANGLES
                       for bound in ("min", "max"))
 
@@ -76,7 +76,7 @@ async def _participant_page(p: Page, participant_id: int, page_no: int, status: 
         return RedirectResponse(f"{PREFIX}/participants/{participant_id}?page_no={pages}", status_code=303)
     dtw_chart = None
     if results:
-        dtw_chart = charts.line_chart(stats.dtw_series(results), title=p.t("participant.dtw_title"),
+        dtw_chart = charts.line_chart(stats.match_series(results), title=p.t("participant.dtw_title"),
                                       y_label=p.t("participant.dtw_axis"), chart_id="dtw-chart")
     rom_charts, latest_ranges = _range_charts(p, results)
     calendar = charts.calendar(stats.attended_days(results), today,

@@ -1,9 +1,10 @@
 """What a caregiver reads off a participant's results: attendance per week and per day, the trend
-of their DTW scores (each session's best repetition), the range of motion of each arm's θ2–θ4 per
-session, and chart series small enough to draw fast.
+of their movement match (0-100, higher is better; each session's best repetition), the range of
+motion of each arm's θ2–θ4 per session, and chart series small enough to draw fast.
 
 Input is the REST API's result list (`GET /api/participants/{id}/results`). A day counts as
-attended when at least one exercise ended on it (UTC dates). Lower DTW distance is better.
+attended when at least one exercise ended on it (UTC dates). Results stored before the movement
+match existed have none and are left out of its chart and trend (their DTW stays in the CSV).
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ class Result:
     started_at: datetime
     ended_at: datetime
     range_of_motion: dict | None = None  # {"left": {"theta2": [lo, hi] | None, ...}, "right": ...}, degrees
+    movement_match: float | None = None  # 0..100, docs/templates.md
 
     @classmethod
     def from_api(cls, row: dict) -> Result:
@@ -40,7 +42,8 @@ class Result:
                    duration_s=float(row["duration_s"]), frames=int(row["frames"]),
                    started_at=datetime.fromisoformat(row["started_at"]),
                    ended_at=datetime.fromisoformat(row["ended_at"]),
-                   range_of_motion=row.get("range_of_motion"))
+                   range_of_motion=row.get("range_of_motion"),
+                   movement_match=None if row.get("movement_match") is None else float(row["movement_match"]))
 
 
 def attended_days(results: list[Result]) -> set[date]:
@@ -77,30 +80,31 @@ def trend(results: list[Result]) -> str:
     if not changes:
         return "unknown"
     change = fmean(changes)
-    if change <= -TREND_CHANGE:
-        return "improving"
     if change >= TREND_CHANGE:
+        return "improving"
+    if change <= -TREND_CHANGE:
         return "declining"
     return "steady"
 
 
 def _session_bests(results: list[Result]) -> dict[str, list[tuple[datetime, float]]]:
-    """Per exercise template, each session's best (lowest) DTW at the session's last result,
-    oldest first. The best repetition, because a session's first one includes moving into the
-    start pose (docs/dashboard.md)."""
+    """Per exercise template, each session's best (highest) movement match at the session's last
+    result, oldest first; the best repetition, as a caregiver asks "what can they still do"."""
     best: dict[tuple[str, int], tuple[datetime, float]] = {}
     for r in results:
+        if r.movement_match is None:
+            continue
         key = (r.template, r.session_id)
-        t, v = best.get(key, (r.ended_at, r.dtw_score))
-        best[key] = (max(t, r.ended_at), min(v, r.dtw_score))
+        t, v = best.get(key, (r.ended_at, r.movement_match))
+        best[key] = (max(t, r.ended_at), max(v, r.movement_match))
     per_template: dict[str, list[tuple[datetime, float]]] = defaultdict(list)
     for (template, _), point in best.items():
         per_template[template].append(point)
     return {name: sorted(points) for name, points in sorted(per_template.items())}
 
 
-def dtw_series(results: list[Result]) -> dict[str, list[tuple[datetime, float]]]:
-    """Per exercise template, each session's best DTW over time; averaged per day (then per
+def match_series(results: list[Result]) -> dict[str, list[tuple[datetime, float]]]:
+    """Per exercise template, each session's best movement match over time; averaged per day (then per
     week, …) beyond MAX_POINTS, so that a page with thousands of sessions stays fast."""
     return {name: _thin(points) for name, points in _session_bests(results).items()}
 
@@ -112,8 +116,8 @@ def session_ranges(results: list[Result]) -> list[tuple[datetime, dict[str, dict
     """Per session (oldest first, at its last result): each arm's angles' [min, max] in degrees.
 
     A session's range of an angle is the widest among its exercises' best repetitions (one per
-    exercise template, lowest DTW, as in the DTW chart): the best repetition, because a session's
-    first one includes moving from the T-pose into the start pose; the widest over templates,
+    exercise template, highest movement match, else lowest DTW): the best repetition, as in the
+    match chart; the widest over templates,
     because each exercise moves other joints (an angle an exercise does not use hardly moves)."""
     best: dict[tuple[int, str], Result] = {}
     last: dict[int, datetime] = {}
@@ -122,7 +126,7 @@ def session_ranges(results: list[Result]) -> list[tuple[datetime, dict[str, dict
         if r.range_of_motion is None:
             continue
         key = (r.session_id, r.template)
-        if key not in best or r.dtw_score < best[key].dtw_score:
+        if key not in best or _better(r, best[key]):
             best[key] = r
     ranges: dict[int, dict[str, dict[str, Bounds]]] = {}
     for (session_id, _), r in sorted(best.items()):
@@ -139,10 +143,16 @@ def session_ranges(results: list[Result]) -> list[tuple[datetime, dict[str, dict
     return sorted(((last[s], arms) for s, arms in ranges.items()), key=lambda item: item[0])
 
 
+def _better(a: Result, b: Result) -> bool:
+    if a.movement_match is not None or b.movement_match is not None:
+        return (a.movement_match or -1.0) > (b.movement_match or -1.0)
+    return a.dtw_score < b.dtw_score
+
+
 def range_series(ranges: list[tuple[datetime, dict[str, dict[str, Bounds]]]],
                  arm: str) -> dict[str, list[tuple[datetime, float]]]:
     """Per angle of one arm, each session's span (max − min, degrees) over time, thinned like
-    the DTW series; angles never measured are left out."""
+    the match series; angles never measured are left out."""
     out = {}
     for angle in ANGLES:
         points = [(t, arms[arm][angle][1] - arms[arm][angle][0]) for t, arms in ranges if angle in arms[arm]]

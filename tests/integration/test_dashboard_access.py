@@ -82,7 +82,7 @@ def test_a_participant_without_results(deployment: Deployment) -> None:
     assert 'data-trend="unknown"' in page.text and 'id="rom-left"' not in page.text and 'id="no-notes"' in page.text
     rows = list(csv.reader(io.StringIO(carl.get(f"/dashboard/participants/{person['id']}/results.csv").text)))
     assert rows == [["session_id", "template", "started_at", "ended_at", "dtw_score", "pose_accuracy",
-                     "duration_s", "frames", *(f"{arm}_theta{k}_{b}" for arm in ("left", "right")
+                     "duration_s", "frames", "movement_match", *(f"{arm}_theta{k}_{b}" for arm in ("left", "right")
                                                for k in (2, 3, 4) for b in ("min", "max"))]]
 
 

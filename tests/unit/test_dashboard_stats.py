@@ -14,9 +14,11 @@ from server.dashboard.i18n import catalogue, error_text, translator
 T0 = datetime(2026, 11, 2, 10, tzinfo=UTC)  # a Monday
 
 
-def result(session: int, when: datetime, dtw: float, template: str = "pose1") -> stats.Result:
+def result(session: int, when: datetime, match: float | None, template: str = "pose1",
+           dtw: float = 50.0) -> stats.Result:
     return stats.Result(session_id=session, template=template, dtw_score=dtw, pose_accuracy=None,
-                        duration_s=4.0, frames=120, started_at=when - timedelta(seconds=4), ended_at=when)
+                        duration_s=4.0, frames=120, started_at=when - timedelta(seconds=4), ended_at=when,
+                        movement_match=match)
 
 
 def test_weekly_attendance_counts_days_not_sessions() -> None:
@@ -26,22 +28,24 @@ def test_weekly_attendance_counts_days_not_sessions() -> None:
     assert weeks == [(date(2026, 10, 26), 0), (date(2026, 11, 2), 2), (date(2026, 11, 9), 1)]
 
 
-def test_trend_uses_each_sessions_best_repetition() -> None:
-    falling = [r for i in range(6) for r in (result(i, T0 + timedelta(days=i), 200.0),  # the lead-in repetition
-                                              result(i, T0 + timedelta(days=i, seconds=5), 60.0 - 5 * i))]
-    assert stats.trend(falling) == "improving"
-    rising = [result(i, T0 + timedelta(days=i), 40.0 + 5 * i) for i in range(6)]
-    assert stats.trend(rising) == "declining"
+def test_trend_uses_each_sessions_best_repetition_and_a_higher_match_is_better() -> None:
+    rising = [r for i in range(6) for r in (result(i, T0 + timedelta(days=i), 10.0),  # a weak repetition
+                                             result(i, T0 + timedelta(days=i, seconds=5), 40.0 + 5 * i))]
+    assert stats.trend(rising) == "improving"
+    falling = [result(i, T0 + timedelta(days=i), 70.0 - 5 * i) for i in range(6)]
+    assert stats.trend(falling) == "declining"
     flat = [result(i, T0 + timedelta(days=i), 50.0 + (i % 2) * 0.5) for i in range(6)]
     assert stats.trend(flat) == "steady"
-    assert stats.trend(falling[:10]) == "unknown"  # five sessions are not enough
-    series = stats.dtw_series(falling)["pose1"]
-    assert [v for _, v in series] == [60.0 - 5 * i for i in range(6)]
+    assert stats.trend(rising[:10]) == "unknown"  # five sessions are not enough
+    series = stats.match_series(rising)["pose1"]
+    assert [v for _, v in series] == [40.0 + 5 * i for i in range(6)]
+    old = [result(i, T0 + timedelta(days=i), None, dtw=40.0 + i) for i in range(6)]  # stored before the match
+    assert stats.match_series(old) == {} and stats.trend(old) == "unknown"
 
 
 def test_thousands_of_points_are_thinned_below_the_limit() -> None:
     rows = [result(i, T0 - timedelta(hours=7 * i), float(i % 10)) for i in range(5000)]
-    series = stats.dtw_series(rows)["pose1"]
+    series = stats.match_series(rows)["pose1"]
     assert 0 < len(series) <= stats.MAX_POINTS
     assert [t for t, _ in series] == sorted(t for t, _ in series)
 
