@@ -75,8 +75,8 @@ async def _participant_page(p: Page, participant_id: int, page_no: int, status: 
     if page_no > pages:  # past the end: show the last page
         return RedirectResponse(f"{PREFIX}/participants/{participant_id}?page_no={pages}", status_code=303)
     dtw_chart = None
-    if results:
-        dtw_chart = charts.line_chart(stats.match_series(results), title=p.t("participant.dtw_title"),
+    if series := stats.match_series(results):  # results stored before the movement match have none
+        dtw_chart = charts.line_chart(series, title=p.t("participant.dtw_title"),
                                       y_label=p.t("participant.dtw_axis"), chart_id="dtw-chart")
     rom_charts, latest_ranges = _range_charts(p, results)
     calendar = charts.calendar(stats.attended_days(results), today,

@@ -61,10 +61,12 @@ def test_the_display_follows_a_live_session_from_lobby_to_results(deployment: De
     assert len(record["players"]["1"]) == 24 and record["players"]["1"].startswith("Grandmother of the")
     final = {str(p["slot"]): p for p in watcher.snapshots[-1]["players"]}
     assert last["players"] and set(final) == {"0", "1"}
+    repetitions = {e["seq"]: e for s in watcher.snapshots for e in s["events"] if e["kind"] == "exercise_result"}
     for slot, player in final.items():
         shown = record["results"][slot]
         assert shown["exercises_done"] == player["exercises_done"] >= 1
-        assert 0.0 <= shown["quality"] <= 1.0  # the mean pose accuracy of the exercise_result events
+        matches = [e["data"]["quality"] for e in repetitions.values() if e["player"] == int(slot)]
+        assert shown["quality"] == pytest.approx(sum(matches) / len(matches), abs=1e-3)  # the mean movement match
 
     # The lobby's QR code is the capture page link of the first player's code, readable by a camera.
     lobby = cv2.imread(str(tmp_path / "display-lobby.png"))

@@ -227,14 +227,15 @@ def close_code(ws: ClientConnection, timeout: float = 10.0) -> int | None:
 # ---- synthetic phones ------------------------------------------------------------------------
 def synthetic_stream(template: str = "pose1", camera_ids: tuple[str, ...] = ("front",),
                      noise_px: float = 1.0, seed: int = 0):  # noqa: ANN201 - (header, frames)
-    """A T-pose lead-in then the template, rendered by server.estimation.synthetic."""
+    """A T-pose lead-in, the template once (one repetition) and 0.7 s still in its end posture,
+    rendered by server.estimation.synthetic."""
     import numpy as np
 
     from server.estimation import synthetic
     from server.estimation.templates import load_template
 
     motion = load_template(template).angles
-    angles = np.concatenate([synthetic.tpose_lead_in(motion[0]), motion])
+    angles = np.concatenate([synthetic.tpose_lead_in(motion[0]), motion, np.repeat(motion[-1:], 21, axis=0)])
     cams = [synthetic.Camera(id=camera_ids[0])]
     cams += [synthetic.second_view(camera_id=c) for c in camera_ids[1:]]
     rendered = synthetic.render(angles, cams, noise_px=noise_px, seed=seed)

@@ -83,13 +83,15 @@ def test_phone_to_display_with_results_written_as_they_happen(deployment: Deploy
     assert stored["units"] == "pixels" and stored["camera"]["id"] == "front"
     assert len(stored["upper_arm"]) == 2 and all(v > 0 for v in stored["upper_arm"])
     result = display.wait_for(lambda e: e["kind"] == "exercise_result")
-    # The repetition ended (template duration reached) while the phone is still connected:
+    # The repetition ended (the movement came back to its start posture) while the phone is connected:
     rows = _results(deployment, game["id"], at_least=1)
     assert len(rows) == 1 and rows[0].participant_id == person["id"]
     assert rows[0].dtw_score == pytest.approx(result["data"]["dtw_score"])
     assert 0.0 <= rows[0].pose_accuracy <= 1.0 and rows[0].frames == result["data"]["frames"]
+    assert rows[0].quality * 100 == pytest.approx(result["data"]["match"]) and result["data"]["match"] >= 50
     kinds = [e["kind"] for e in display.events()]
-    assert kinds[:3] == ["player_joined", "calibrated", "exercise_started"]
+    assert kinds[:2] == ["player_joined", "calibrated"]
+    assert kinds.index("calibrated") < kinds.index("exercise_started") < kinds.index("exercise_result")
     seqs = [e["seq"] for e in display.events()]
     assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))
     last = display.wait_snapshot(lambda s: s["players"] and s["players"][0]["last_frame"] and s[
@@ -150,9 +152,10 @@ def test_phone_resumes_within_the_grace_period(deployment: Deployment, stream: t
     assert after[0]["status"] == "tracking"  # no new T-pose: the place was kept
     display.wait_for(lambda e: e["kind"] == "player_reconnected")
     ws.close()
-    # Past the grace period (1 s in the tests) the player is gone and the repetition is stored.
+    # Past the grace period (1 s in the tests) the player is gone; they never moved after the
+    # T-pose, so nothing was a repetition and nothing is stored.
     display.wait_for(lambda e: e["kind"] == "player_left", timeout=10)
-    assert len(_results(deployment, game["id"], at_least=1)) == 1
+    assert _results(deployment, game["id"]) == []
     display.close()
 
 
@@ -180,7 +183,7 @@ def test_ending_a_session_closes_sockets_and_writes_the_summary(deployment: Depl
     code = game["players"][0]["join_code"]
     display = DisplayRecorder(deployment.server, game)
     ws, _ = join(deployment.server, code)
-    _play(ws, stream[1][:80])  # calibrated and part-way through a repetition
+    _play(ws, stream[1])  # calibrated, one repetition, then still
     ended = deployment.ada.post(f"/api/sessions/{game['id']}/end").json()
     assert ended["status"] == "ended" and ended["ended_at"]
     assert recv_until(ws, "error")["code"] == "session_ended"
@@ -189,7 +192,7 @@ def test_ending_a_session_closes_sockets_and_writes_the_summary(deployment: Depl
     display._thread.join(timeout=10)
     assert display.close_code == CloseCode.SESSION_ENDED
     rows = _results(deployment, game["id"])
-    assert len(rows) == 1 and rows[0].frames > 0  # the repetition in progress was scored
+    assert len(rows) == 1 and rows[0].frames > 0  # the repetition, stored when it ended
     summary = deployment.ada.get(f"/api/sessions/{game['id']}/summary").json()
     assert summary["exercises"] == 1 and summary["players"] == 1
     ws2, reply = join(deployment.server, code)
@@ -202,14 +205,14 @@ def test_ping_and_leave(deployment: Deployment, stream: tuple) -> None:
     ws, _ = join(deployment.server, game["players"][0]["join_code"])
     send(ws, {"type": "ping", "v": 1, "id": "p1"})
     assert recv_until(ws, "pong")["ref"] == "p1"
-    _play(ws, stream[1][:70])
+    _play(ws, stream[1])
     send(ws, {"type": "leave", "v": 1})
     assert close_code(ws) == CloseCode.NORMAL
     assert len(_results(deployment, game["id"], at_least=1)) == 1  # stored at once, session still open
     assert deployment.ada.get(f"/api/sessions/{game['id']}").json()["status"] == "open"
 
 
-def test_clean_shutdown_stores_what_is_in_progress(deployment: Deployment, stream: tuple,
+def test_clean_shutdown_keeps_the_results_summary_and_recording(deployment: Deployment, stream: tuple,
                                                    tmp_path) -> None:  # noqa: ANN001
     server = deployment.fresh_server(record_dir=tmp_path)
     consenting = deployment.ada.participant("Recorded", consent=True)
@@ -217,7 +220,7 @@ def test_clean_shutdown_stores_what_is_in_progress(deployment: Deployment, strea
     game = deployment.ada.session([consenting["id"], private["id"]])
     phones = [join(server, p["join_code"])[0] for p in game["players"]]
     for ws in phones:
-        _play(ws, stream[1][:70])
+        _play(ws, stream[1])
     server.stop()
     for ws in phones:
         assert recv_until(ws, "error")["code"] == "server_shutdown"
@@ -229,7 +232,7 @@ def test_clean_shutdown_stores_what_is_in_progress(deployment: Deployment, strea
     assert len(files) == 1 and "player0" in files[0].name  # consent decides
     recorded = read_stream(files[0])
     assert recorded.header.cameras[0].id == CAMERA["id"] and not recorded.issues
-    assert [f.frame for f in recorded.frames] == [f.frame for f in stream[1][:70]]
+    assert [f.frame for f in recorded.frames] == [f.frame for f in stream[1]]
     assert recorded.frames[5].people == stream[1][5].people
 
 

@@ -33,7 +33,10 @@ func _refresh() -> void:
 		card["name"].text = player["participant"]
 		card["skeleton"].show_player(player, Ui.player_colour(slot))
 		card["pose"].text = Ui.pose_text(player.get("pose"))
-		card["count"].text = tr("EXERCISE_DONE") % int(player.get("exercises_done", 0))
+		var done := int(player.get("exercises_done", 0))
+		card["count"].text = tr("EXERCISE_DONE") % done
+		if done > 0 and player.get("score") is float:  # the exercise room's score: the last movement match
+			card["count"].text += "\n" + tr("EXERCISE_MATCH") % roundi(player["score"])
 		match player.get("status"):
 			"no_person":
 				card["status"].text = tr("STATUS_NOT_SEEN")

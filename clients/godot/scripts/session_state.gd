@@ -58,7 +58,8 @@ func _apply_event(event: Dictionary) -> void:
 		var data: Dictionary = event.get("data") if event.get("data") is Dictionary else {}
 		var entry: Dictionary = results.get_or_add(slot, {"repetitions": 0, "quality_sum": 0.0, "points": 0.0})
 		entry["repetitions"] += 1
-		entry["quality_sum"] += clampf(_number(data.get("quality", data.get("pose_accuracy")), 0.0), 0.0, 1.0)
+		# quality: the movement match / 100 of the repetition or game move (docs/templates.md)
+		entry["quality_sum"] += clampf(_number(data.get("quality"), 0.0), 0.0, 1.0)
 
 
 func _apply_round_result(event: Dictionary) -> void:
