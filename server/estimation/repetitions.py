@@ -38,7 +38,7 @@ HOME = 0.15  # progress at or below which a person is back in the start posture
 REACH = 0.35  # progress an excursion must pass to count (a third of the template's range)
 MAX_SLOWNESS = 4.0  # a repetition may last up to this many times the template's duration
 SMOOTH_FRAMES = 5  # progress is the median of the last frames' (one glitched frame moves nothing)
-MIN_MATCH = 15.0  # a repetition that matches less than this is another movement, not counted
+MIN_MATCH = 35.0  # less is another movement, not counted (walking seen side-on matched arms_side 25-30)
 
 
 def features(angles: np.ndarray) -> np.ndarray:

@@ -1,5 +1,5 @@
 """The dashboard in a real headless Chromium (Debian's, via Playwright) on a tablet-sized screen:
-a caregiver on a server seeded with six weeks of replayed sessions reads the trends off the DTW
+a caregiver on a server seeded with six weeks of replayed sessions reads the trends off the movement match
 and range-of-motion charts, the calendar and the CSV, and adds a note; staff create a rhythm
 session with its tempo and an exercise session, and watch a replayed phone connect. Every page
 is photographed into docs/screenshots/dashboard-*.png."""
@@ -55,7 +55,7 @@ def _expected_theta3_spans(results: list[dict], arm: str) -> list[float]:
     best: dict[int, dict] = {}
     for r in results:
         old = best.get(r["session_id"])
-        if r["range_of_motion"] and (old is None or r["dtw_score"] < old["dtw_score"]):
+        if r["range_of_motion"] and (old is None or r["movement_match"] > old["movement_match"]):
             best[r["session_id"]] = r
     spans = []
     for session_id in sorted(best, key=lambda s: max(x["ended_at"] for x in results if x["session_id"] == s)):
@@ -98,11 +98,12 @@ def _caregiver(chromium, dep: Deployment, seed: Seeded, newcomer: dict, tmp_path
         "els => els.map(e => [e.dataset.time, Number(e.dataset.value)])")
     results = dep.carl.get(f"/api/participants/{seed.participant['id']}/results").json()
     best: dict[int, float] = {}
-    for r in results:
-        best[r["session_id"]] = min(best.get(r["session_id"], float("inf")), r["dtw_score"])
+    for r in results:  # each session's best movement match (0-100, higher is better)
+        best[r["session_id"]] = max(best.get(r["session_id"], 0.0), r["movement_match"])
     assert [round(v, 3) for _, v in points] == [round(best[s["id"]], 3) for s in seed.sessions]
     values = [v for _, v in points]
-    assert _slope(values) < 0 and sum(values[:2]) > sum(values[-2:])  # the noise shrank week by week
+    assert all(0 <= v <= 100 for v in values)
+    assert _slope(values) > 0 and sum(values[:2]) < sum(values[-2:])  # wider, cleaner week by week
     times = [datetime.fromisoformat(t) for t, _ in points]
     assert (times[-1] - times[0]).days >= 7 * (seed.weeks - 1)
     assert page.locator("svg.calendar .day.attended").count() == len(seed.sessions)
