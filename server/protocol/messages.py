@@ -189,6 +189,8 @@ class Feedback(_Message):
     angles: Angles | None = None
     problem: str | None = None
     keypoints: Skeleton | None = None
+    repetitions: int | None = None  # the player's scored repetitions / game moves so far
+    match: float | None = None  # the last one's movement match, 0-100 (docs/templates.md)
 
 
 class Pong(_Message):

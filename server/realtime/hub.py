@@ -108,15 +108,17 @@ class CameraFeed:
     mode: str | None = None  # "keypoints" | "pictures": what the phone last sent
 
 
-def _feedback(item: CaptureInput, ev: Any) -> Feedback:
+def _feedback(item: CaptureInput, ev: Any, result: tuple[int, float] | None = None) -> Feedback:
     """The phone's result for one frame; the detector's skeleton only for pictures (a phone that
-    sends keypoints drew them already, and this message goes out for every frame)."""
+    sends keypoints drew them already, and this message goes out for every frame); `result`: the
+    player's (repetitions, last movement match) so far."""
     ref = item.frame
     angles = None if ev.angles is None else np.asarray(ev.angles, dtype=float).tolist()
     keypoints = skeleton(getattr(ev, "keypoints", None)) if item.keypoints is None else None
     return Feedback(camera=ref.camera, frame=ref.frame, t=ref.t, status=ev.status, pose=ev.pose,
                     pose_confidence=float(ev.pose_confidence), angles=angles, problem=ev.problem,
-                    keypoints=keypoints)
+                    keypoints=keypoints, repetitions=result[0] if result else None,
+                    match=result[1] if result else None)
 
 
 class LiveSession:
@@ -135,6 +137,7 @@ class LiveSession:
         self.displays: dict[Connection, int] = {}  # display -> last event seq sent to it
         self.events: deque[RoomEvent] = deque(maxlen=hub.settings.event_buffer)
         self.event_seq = 0
+        self.results: dict[int, tuple[int, float]] = {}  # slot -> (repetitions, last match): the phone shows it
         self.snapshot_seq = 0
         self.joined: set[int] = set()
         loop = asyncio.get_running_loop()
@@ -359,7 +362,7 @@ class LiveSession:
             return
         if conn is not None:
             self._prompt(feed, conn, ev)
-            conn.send(_feedback(item, ev))
+            conn.send(_feedback(item, ev, self.results.get(feed.slot)))
         if feed.primary and (feed.slot, feed.camera.id) in self.feeds:
             self.room.on_pose(PoseInput(feed.slot, item.frame, ev), now)
             if ev.status == "tracking" and not feed.calibration_saved:
@@ -383,6 +386,9 @@ class LiveSession:
         """Number the room's new events; hand its outcomes to the writer."""
         out = self.room.drain()
         for kind, slot, data in out.events:
+            if kind == "exercise_result" and slot is not None and isinstance(data.get("quality"), float):
+                done = self.results.get(slot, (0, 0.0))[0] + 1
+                self.results[slot] = (done, round(100.0 * data["quality"], 1))
             self.event_seq += 1
             self.events.append(RoomEvent(seq=self.event_seq, kind=kind, player=slot, data=data))
         for outcome in out.outcomes:

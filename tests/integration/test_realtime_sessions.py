@@ -89,6 +89,9 @@ def test_phone_to_display_with_results_written_as_they_happen(deployment: Deploy
     assert rows[0].dtw_score == pytest.approx(result["data"]["dtw_score"])
     assert 0.0 <= rows[0].pose_accuracy <= 1.0 and rows[0].frames == result["data"]["frames"]
     assert rows[0].quality * 100 == pytest.approx(result["data"]["match"]) and result["data"]["match"] >= 50
+    # the phone shows the count and the last match: its feedback carries them from then on
+    assert feedback[0]["repetitions"] is None and feedback[-1]["repetitions"] == 1
+    assert feedback[-1]["match"] == pytest.approx(result["data"]["match"], abs=0.05)
     kinds = [e["kind"] for e in display.events()]
     assert kinds[:2] == ["player_joined", "calibrated"]
     assert kinds.index("calibrated") < kinds.index("exercise_started") < kinds.index("exercise_result")

@@ -224,8 +224,10 @@ export class CaptureSession {
       ui.next.textContent = t("calibration.again");
     } else {
       ui.phaseTitle.textContent = t("ready.title");
-      ui.phaseText.textContent = this.feedback && this.feedback.status === "no_person"
-        ? t("placement.no_person") : t("ready.text");
+      const done = this.feedback && this.feedback.repetitions;
+      ui.phaseText.textContent = (this.feedback && this.feedback.status === "no_person"
+        ? t("placement.no_person") : t("ready.text"))
+        + (done ? ` ${t("result.count", { n: done, match: Math.round(this.feedback.match ?? 0) })}` : "");
       ui.next.textContent = t("ready.finish");
     }
     ui.modeName.textContent = t(`mode.${this.mode}`);
