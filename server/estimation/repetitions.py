@@ -37,6 +37,7 @@ from server.estimation.templates import Template, load_template
 HOME = 0.15  # progress at or below which a person is back in the start posture
 REACH = 0.35  # progress an excursion must pass to count (a third of the template's range)
 MAX_SLOWNESS = 4.0  # a repetition may last up to this many times the template's duration
+PAD_S = 0.5  # home before a repetition that its range of motion includes
 SMOOTH_FRAMES = 5  # progress is the median of the last frames' (one glitched frame moves nothing)
 MIN_MATCH = 35.0  # less is another movement, not counted (walking seen side-on matched arms_side 25-30)
 
@@ -155,7 +156,7 @@ class Repetition:
     angles: np.ndarray  # (n, 2, 4) the frames of the repetition
     match: Match
     dtw_score: float  # the thesis's DTW of the joint angles against the template (lower is better)
-    range_of_motion: dict | None
+    range_of_motion: dict | None  # of its frames and up to PAD_S at home before them
 
     @property
     def duration_s(self) -> float:
@@ -172,6 +173,7 @@ class RepetitionCounter:
     _excursions: _Excursions = field(default_factory=_Excursions)
     _times: list[float] = field(default_factory=list)  # frames since the last home frame before a repetition
     _frames: list[np.ndarray] = field(default_factory=list)
+    _start: int = 0  # where the repetition starts in them (before: home frames, for the range of motion)
     _recent: list[float] = field(default_factory=list)  # the last progress values, for the median
     rejected: int = 0  # movements that came home but matched the exercise too little
 
@@ -191,11 +193,15 @@ class RepetitionCounter:
         self._recent = [*self._recent[-(SMOOTH_FRAMES - 1):], float(self.model.progress(features(angles)))]
         p = float(np.median(self._recent))
         if p <= HOME and self._excursions.state != "out" and self._excursions.done == 0:
-            self._times, self._frames = [], []  # the repetition starts at the latest home frame
+            # the repetition starts at the latest home frame; PAD_S of home before it is kept for
+            # its range of motion (which should reach the start posture)
+            keep = next((i for i, old in enumerate(self._times) if old >= t - PAD_S), len(self._times))
+            self._times, self._frames = self._times[keep:], self._frames[keep:]
+            self._start = len(self._times)
         event = self._excursions.push(p)
         self._times.append(t)
         self._frames.append(angles)
-        if self._times[-1] - self._times[0] > MAX_SLOWNESS * self.model.duration:
+        if self._times[-1] - self._times[self._start] > MAX_SLOWNESS * self.model.duration:
             self._restart()  # far too slow, or held out: not one performance
             return None
         if event != "back" or self._excursions.done < self.model.excursions:
@@ -210,9 +216,9 @@ class RepetitionCounter:
     def _restart(self) -> None:
         home = self._excursions.state != "out"
         self._excursions = _Excursions(state="home" if home else "unknown")
-        self._times, self._frames = self._times[-1:], self._frames[-1:]
+        self._times, self._frames, self._start = self._times[-1:], self._frames[-1:], 0
 
     def _repetition(self) -> Repetition:
-        frames = np.array(self._frames)
-        return Repetition(self._times[0], self._times[-1], frames, movement_match(frames, self.core),
-                          dtw(frames, self.template.angles), range_of_motion(frames))
+        frames = np.array(self._frames[self._start:])
+        return Repetition(self._times[self._start], self._times[-1], frames, movement_match(frames, self.core),
+                          dtw(frames, self.template.angles), range_of_motion(self._frames))
