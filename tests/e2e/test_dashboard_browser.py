@@ -155,7 +155,7 @@ def _caregiver(chromium, dep: Deployment, seed: Seeded, newcomer: dict, tmp_path
 
     page.click("a.lang[lang=ja]")
     page.wait_for_selector("html[lang=ja]")
-    assert "セッションごとの一番良い動きのスコア" in page.content()
+    assert "セッションごとの一番良い動きの一致度" in page.content()
     assert page.locator(".trend").first.inner_text().endswith("良くなっています")
     shot(page, "participant-ja")
     page.click("a.lang[lang=en]")
