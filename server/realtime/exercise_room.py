@@ -4,9 +4,10 @@ repetition is scored and reported at once (so a crash loses at most the repetiti
 Tracking needs no T-pose (docs/estimation.md). A repetition is one performance of the template's
 movement, segmented from the tracked angle stream by `estimation.repetitions.RepetitionCounter`:
 standing still counts none, however long, and a movement left unfinished when the player leaves or
-the session ends is not one. Each is scored by its movement match (0-100, stored as `quality` = match / 100), the thesis's DTW distance against the
-template (lower is better; for researchers) and its range of motion; pose accuracy is the share of
-its frames classified as the template's pose at the moment DTW aligns them with.
+the session ends is not one. Each is scored by its movement match (0-100, stored as `quality` =
+match / 100), the thesis's DTW distance against the template (lower is better; for researchers)
+and its range of motion; pose accuracy is the share of its frames classified as the template's
+pose at the moment DTW aligns them with.
 """
 
 from __future__ import annotations
