@@ -25,7 +25,8 @@ from server.db.models import Assignment, AuthToken, Participant, Staff, utcnow
 
 ROLES = ("admin", "caregiver")
 _hasher = PasswordHasher()
-oauth2_scheme = OAuth2PasswordBearer(tokenUrl="/api/auth/token")
+# auto_error off: a missing token gets the same documented refusal as a wrong one (token_invalid).
+oauth2_scheme = OAuth2PasswordBearer(tokenUrl="/api/auth/token", auto_error=False)
 
 
 def hash_password(password: str) -> str:
@@ -79,8 +80,8 @@ class Actor:
         return self.staff.role == "admin"
 
 
-def current_actor(token: Annotated[str, Depends(oauth2_scheme)], db: DB) -> Actor:
-    row = db.scalar(select(AuthToken).where(AuthToken.token_hash == token_digest(token)))
+def current_actor(token: Annotated[str | None, Depends(oauth2_scheme)], db: DB) -> Actor:
+    row = db.scalar(select(AuthToken).where(AuthToken.token_hash == token_digest(token))) if token else None
     if row is None or aware(row.expires_at) < utcnow():
         raise HTTPException(status.HTTP_401_UNAUTHORIZED,
                             detail={"code": "token_invalid",

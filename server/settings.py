@@ -49,6 +49,11 @@ class Settings:
     # Worker processes for the estimator (0: one estimation thread in the server process).
     # `from_env` defaults to `default_estimation_processes()`; 0 here keeps embedded uses light.
     estimation_processes: int = 0
+    # Addresses of reverse proxies whose X-Forwarded-For/-Proto are believed (comma-separated, or
+    # "*"); none by default, so no client can forge the address the sign-in and join limits count.
+    trusted_proxies: str = ""
+    # /docs, /redoc and /openapi.json: off by default (they map the API for anyone who can reach it).
+    api_docs: bool = False
 
     @classmethod
     def from_env(cls, **overrides: object) -> Settings:
@@ -67,6 +72,8 @@ class Settings:
             "event_buffer": _int("TAISO_EVENT_BUFFER", cls.event_buffer),
             "estimation_processes": _int("TAISO_ESTIMATION_PROCESSES",
                                          default_estimation_processes()),
+            "trusted_proxies": os.environ.get("TAISO_TRUSTED_PROXIES", cls.trusted_proxies).strip(),
+            "api_docs": os.environ.get("TAISO_API_DOCS", "").strip().lower() in ("1", "true", "yes", "on"),
         }
         values.update(overrides)
         return cls(**values)

@@ -25,6 +25,11 @@ def local_addresses() -> list[str]:
     found = {"127.0.0.1"}
     with contextlib.suppress(OSError):
         found.update(info[4][0] for info in socket.getaddrinfo(socket.gethostname(), None, socket.AF_INET))
+    # The host name often resolves to 127.0.1.1 only; the address of the default route is the one
+    # phones on the LAN use. Connecting a UDP socket picks it without sending anything.
+    with contextlib.suppress(OSError), socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        probe.connect(("192.0.2.1", 9))  # TEST-NET-1: never routed, but it selects the outgoing interface
+        found.add(probe.getsockname()[0])
     return sorted(found)
 
 

@@ -34,7 +34,7 @@ def login(request: Request, form: Annotated[OAuth2PasswordRequestForm, Depends()
           db: DB) -> TokenOut:
     limit = sign_in_limit(request)
     address = request.client.host if request.client else "unknown"
-    wait = limit.retry_after(address, form.username)
+    wait = limit.reserve(address, form.username)  # counted as refused until the password is right
     if wait is not None:
         raise HTTPException(status.HTTP_429_TOO_MANY_REQUESTS,
                             detail={"code": "too_many_sign_ins",
@@ -42,19 +42,20 @@ def login(request: Request, form: Annotated[OAuth2PasswordRequestForm, Depends()
                             headers={"Retry-After": str(wait)})
     staff = authenticate(db, form.username, form.password)
     if staff is None:
-        limit.failed(address, form.username)
         raise HTTPException(status.HTTP_401_UNAUTHORIZED,
                             detail={"code": "login_failed",
                                     "message": "The user name or password is not right."},
                             headers={"WWW-Authenticate": "Bearer"})
     ttl = request.app.state.settings.token_ttl_s
-    return TokenOut(access_token=issue_token(db, staff, ttl), expires_in=int(ttl))
+    token = issue_token(db, staff, ttl)
+    limit.succeeded(address, form.username)
+    return TokenOut(access_token=token, expires_in=int(ttl))
 
 
 @router.delete("/auth/token", status_code=204)
-def logout(actor: CurrentActor, token: Annotated[str, Depends(oauth2_scheme)], db: DB) -> Response:
+def logout(actor: CurrentActor, token: Annotated[str | None, Depends(oauth2_scheme)], db: DB) -> Response:
     """Sign out: the bearer token of this request stops working at once (401 afterwards)."""
-    db.execute(delete(AuthToken).where(AuthToken.token_hash == token_digest(token)))
+    db.execute(delete(AuthToken).where(AuthToken.token_hash == token_digest(token or "")))
     db.commit()
     return Response(status_code=204)
 

@@ -5,19 +5,19 @@ but may read that their participant played in it, and which game it was."""
 
 from __future__ import annotations
 
-from datetime import datetime
 from typing import Annotated
 
 from fastapi import APIRouter, Query, Request
 from pydantic import BaseModel
 from sqlalchemy import func, select
 
+from server.api.schemas import INT64_MAX, PathId, UtcDatetime, refusals
 from server.auth import DB, CurrentActor, readable_participant
 from server.db.models import ExerciseResult, GameSession, SessionPlayer
 from server.games.registry import ROOMS
 from server.games.rhythm import MAX_BPM, MIN_BPM
 
-router = APIRouter(prefix="/api", tags=["dashboard data"])
+router = APIRouter(prefix="/api", tags=["dashboard data"], responses=refusals(401, 404))
 
 
 class ParticipantSession(BaseModel):
@@ -25,12 +25,12 @@ class ParticipantSession(BaseModel):
     game: str
     template: str | None
     status: str
-    created_at: datetime
-    ended_at: datetime | None
+    created_at: UtcDatetime
+    ended_at: UtcDatetime | None
     exercises: int
     mean_dtw: float | None
     best_dtw: float | None
-    last_result_at: datetime | None
+    last_result_at: UtcDatetime | None
 
 
 class ParticipantSessionPage(BaseModel):
@@ -74,8 +74,8 @@ def game_options(actor: CurrentActor) -> dict[str, list[GameOption]]:
 
 
 @router.get("/participants/{participant_id}/sessions", response_model=ParticipantSessionPage)
-def participant_sessions(participant_id: int, actor: CurrentActor, db: DB,
-                         offset: Annotated[int, Query(ge=0)] = 0,
+def participant_sessions(participant_id: PathId, actor: CurrentActor, db: DB,
+                         offset: Annotated[int, Query(ge=0, le=INT64_MAX)] = 0,
                          limit: Annotated[int, Query(ge=1, le=100)] = 20) -> ParticipantSessionPage:
     """The sessions this participant played, newest first, with their own results' scores."""
     person = readable_participant(db, actor, participant_id)

@@ -9,6 +9,7 @@ from fastapi import APIRouter, Query
 from sqlalchemy import select
 
 from server.api.schemas import (
+    INT64_MAX,
     BocciaThrowOut,
     ExerciseProgress,
     NoteIn,
@@ -16,14 +17,16 @@ from server.api.schemas import (
     ParticipantIn,
     ParticipantOut,
     ParticipantPatch,
+    PathId,
     ProgressPoint,
     ResultOut,
+    refusals,
 )
 from server.auth import DB, AdminActor, CurrentActor, readable_participant, visible_participant_ids
 from server.db import results as results_db
 from server.db.models import CaregiverNote, Participant, Staff, utcnow
 
-router = APIRouter(prefix="/api/participants", tags=["participants"])
+router = APIRouter(prefix="/api/participants", tags=["participants"], responses=refusals(401, 403, 404))
 
 
 @router.get("", response_model=list[ParticipantOut])
@@ -45,13 +48,13 @@ def add_participant(body: ParticipantIn, actor: AdminActor,
 
 
 @router.get("/{participant_id}", response_model=ParticipantOut)
-def get_participant(participant_id: int, actor: CurrentActor,
+def get_participant(participant_id: PathId, actor: CurrentActor,
                     db: DB) -> Participant:
     return readable_participant(db, actor, participant_id)
 
 
 @router.patch("/{participant_id}", response_model=ParticipantOut)
-def update_participant(participant_id: int, body: ParticipantPatch,
+def update_participant(participant_id: PathId, body: ParticipantPatch,
                        actor: AdminActor,
                        db: DB) -> Participant:
     person = readable_participant(db, actor, participant_id)
@@ -65,21 +68,21 @@ def update_participant(participant_id: int, body: ParticipantPatch,
 
 
 @router.get("/{participant_id}/results", response_model=list[ResultOut])
-def participant_results(participant_id: int, actor: CurrentActor, db: DB,
+def participant_results(participant_id: PathId, actor: CurrentActor, db: DB,
                         template: str | None = None) -> list:
     person = readable_participant(db, actor, participant_id)
     return results_db.results_for_participant(db, person.id, template)
 
 
 @router.get("/{participant_id}/boccia-throws", response_model=list[BocciaThrowOut])
-def participant_boccia_throws(participant_id: int, actor: CurrentActor, db: DB) -> list:
+def participant_boccia_throws(participant_id: PathId, actor: CurrentActor, db: DB) -> list:
     """Every boccia throw of this participant, oldest first (distance None: off the court)."""
     person = readable_participant(db, actor, participant_id)
     return results_db.boccia_throws_for_participant(db, person.id)
 
 
 @router.get("/{participant_id}/progress", response_model=list[ExerciseProgress])
-def participant_progress(participant_id: int, actor: CurrentActor,
+def participant_progress(participant_id: PathId, actor: CurrentActor,
                          db: DB) -> list[ExerciseProgress]:
     person = readable_participant(db, actor, participant_id)
     out = []
@@ -99,8 +102,8 @@ def _note_out(note: CaregiverNote, author: Staff | None) -> NoteOut:
 
 
 @router.get("/{participant_id}/notes", response_model=list[NoteOut])
-def notes(participant_id: int, actor: CurrentActor, db: DB,
-          offset: Annotated[int, Query(ge=0)] = 0,
+def notes(participant_id: PathId, actor: CurrentActor, db: DB,
+          offset: Annotated[int, Query(ge=0, le=INT64_MAX)] = 0,
           limit: Annotated[int, Query(ge=1, le=100)] = 20) -> list[NoteOut]:
     """Notes about the participant, newest first; readable by whoever may read the participant."""
     person = readable_participant(db, actor, participant_id)
@@ -112,7 +115,7 @@ def notes(participant_id: int, actor: CurrentActor, db: DB,
 
 
 @router.post("/{participant_id}/notes", response_model=NoteOut, status_code=201)
-def add_note(participant_id: int, body: NoteIn, actor: CurrentActor, db: DB) -> NoteOut:
+def add_note(participant_id: PathId, body: NoteIn, actor: CurrentActor, db: DB) -> NoteOut:
     """A dated note by the signed-in staff member; the text is stored as written (shown escaped)."""
     person = readable_participant(db, actor, participant_id)
     note = CaregiverNote(participant_id=person.id, author_id=actor.staff.id, text=body.text)

@@ -2,10 +2,27 @@
 
 from __future__ import annotations
 
-from datetime import datetime
+from datetime import UTC, datetime
 from typing import Annotated, Any, Literal
 
+from fastapi import Path
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field
+
+from server.api.passwords import acceptable_password
+
+# Row ids and counts are 64-bit in the database: anything bigger is refused (422), not an overflow.
+INT64_MAX = 2**63 - 1
+PathId = Annotated[int, Path(ge=0, le=INT64_MAX)]
+RowId = Annotated[int, Field(ge=0, le=INT64_MAX)]
+Seed = Annotated[int, Field(ge=0, le=2**31 - 1)]  # a 32-bit column
+
+
+def _utc(moment: datetime) -> datetime:
+    """SQLite hands back naive datetimes; everything stored is UTC, so every time reads `…Z`."""
+    return moment.replace(tzinfo=UTC) if moment.tzinfo is None else moment.astimezone(UTC)
+
+
+UtcDatetime = Annotated[datetime, AfterValidator(_utc)]
 
 
 def _printable(value: str) -> str:
@@ -40,6 +57,36 @@ class _Out(BaseModel):
     model_config = ConfigDict(from_attributes=True)
 
 
+class ErrorDetail(BaseModel):
+    code: str = Field(description="stable, for programs (docs/server.md lists them)")
+    message: str = Field(description="an English sentence, for people")
+    errors: list[dict[str, Any]] | None = Field(None, description="422 only: which fields, and why (no input echoed)")
+
+
+class ErrorOut(BaseModel):
+    """Every refusal of the API: `{"detail": {"code": …, "message": …}}`."""
+
+    detail: ErrorDetail
+
+
+REFUSALS = {
+    400: "the request body could not be read",
+    401: "not signed in, or the sign-in expired (code token_invalid)",
+    403: "this account's role may not do this (code forbidden)",
+    404: "no such row among the ones this account may see",
+    409: "conflicts with the current state (e.g. username_taken, session_not_live)",
+    422: "invalid request (invalid_request: which fields, no input echoed; or a game's own code)",
+    429: "too many refused sign-ins; see Retry-After",
+    500: "an unexpected error (logged)",
+    503: "the database is unavailable for a moment; see Retry-After",
+}
+
+
+def refusals(*codes: int) -> dict[int | str, dict[str, Any]]:
+    """`responses=` for FastAPI: these statuses, each with the error shape."""
+    return {code: {"model": ErrorOut, "description": REFUSALS[code]} for code in codes}
+
+
 class TokenOut(BaseModel):
     access_token: str
     token_type: Literal["bearer"] = "bearer"
@@ -54,7 +101,7 @@ class CentreOut(_Out):
 class StaffIn(_In):
     username: Annotated[str, Field(min_length=3, max_length=100, pattern=r"^[A-Za-z0-9_.@-]+$")]
     display_name: Name
-    password: Annotated[str, Field(min_length=8, max_length=256)]
+    password: Annotated[str, Field(min_length=8, max_length=256), AfterValidator(acceptable_password)]
     role: Role
 
 
@@ -81,15 +128,15 @@ class ParticipantOut(_Out):
     centre_id: int
     display_name: str
     consent: bool
-    consent_at: datetime | None
+    consent_at: UtcDatetime | None
     calibration: dict | None
 
 
 class SessionIn(_In):
     game: Annotated[str, Field(min_length=1, max_length=50)] = "exercise"
     template: Annotated[str | None, Field(max_length=100)] = None
-    participants: Annotated[list[int], Field(min_length=1, max_length=32)]
-    seed: int | None = None
+    participants: Annotated[list[RowId], Field(min_length=1, max_length=32)]
+    seed: Seed | None = None
     # Game settings, e.g. {"tempo_bpm": 60} (docs/games.md lists each game's); checked on creation.
     options: Annotated[dict[str, Any] | None, Field(max_length=20)] = None
 
@@ -99,7 +146,7 @@ class PlayerOut(BaseModel):
     participant_id: int
     display_name: str
     join_code: str
-    join_code_expires_at: datetime
+    join_code_expires_at: UtcDatetime
     join_url: str
 
 
@@ -110,8 +157,8 @@ class SessionOut(BaseModel):
     seed: int
     options: dict[str, Any] | None = None
     status: str
-    created_at: datetime
-    ended_at: datetime | None
+    created_at: UtcDatetime
+    ended_at: UtcDatetime | None
     players: list[PlayerOut]
     display_url: str
 
@@ -146,14 +193,14 @@ class ResultOut(_Out):
     pose_accuracy: float | None
     duration_s: float
     frames: int
-    started_at: datetime
-    ended_at: datetime
+    started_at: UtcDatetime
+    ended_at: UtcDatetime
     range_of_motion: RangeOfMotion | None = None
 
 
 class ProgressPoint(BaseModel):
     session_id: int
-    ended_at: datetime
+    ended_at: UtcDatetime
     dtw_score: float
     pose_accuracy: float | None
     duration_s: float
@@ -181,7 +228,7 @@ class NoteOut(_Out):
     author_id: int | None
     author_name: str | None = Field(description="the author's display name; None once the account is gone")
     text: str
-    created_at: datetime
+    created_at: UtcDatetime
 
 
 class SummaryOut(_Out):
@@ -190,7 +237,7 @@ class SummaryOut(_Out):
     exercises: int
     mean_dtw: float | None
     duration_s: float
-    created_at: datetime
+    created_at: UtcDatetime
 
 
 class BocciaThrowOut(_Out):
@@ -201,7 +248,7 @@ class BocciaThrowOut(_Out):
     throw_no: int
     ball: str
     distance_m: float | None = Field(description="where the ball stopped from the jack; None: off the court")
-    created_at: datetime
+    created_at: UtcDatetime
 
 
 class BocciaEndOut(_Out):
@@ -211,7 +258,7 @@ class BocciaEndOut(_Out):
     winner_participant_id: int | None = Field(description="whose ball was closest on the winning side; None: a tie")
     winner_side: str | None = Field(None, description='"red" or "blue" (one player alone plays both); None: a tie')
     points: int
-    created_at: datetime
+    created_at: UtcDatetime
 
 
 class BocciaResultsOut(BaseModel):

@@ -9,15 +9,18 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session, selectinload
 
 from server.api.schemas import (
+    INT64_MAX,
     BocciaResultsOut,
+    PathId,
     PlayerOut,
     ResultOut,
     SessionCreated,
     SessionIn,
     SessionOut,
     SummaryOut,
+    refusals,
 )
-from server.auth import DB, Actor, CurrentActor, not_found, readable_participant
+from server.auth import DB, Actor, CurrentActor, not_found, readable_participant, visible_participant_ids
 from server.db import results as results_db
 from server.db import sessions as sessions_db
 from server.db.models import GameSession, SessionPlayer, SessionSummary
@@ -25,7 +28,7 @@ from server.games.engine import GameConfigError
 from server.games.registry import ROOMS, make_room
 from server.realtime.estimation_link import exercise_templates
 
-router = APIRouter(prefix="/api/sessions", tags=["sessions"])
+router = APIRouter(prefix="/api/sessions", tags=["sessions"], responses=refusals(401, 404, 409))
 MAX_PAGE = 100  # sessions per page of GET /api/sessions
 
 
@@ -34,7 +37,8 @@ def _bad_request(code: str, message: str) -> HTTPException:
                          detail={"code": code, "message": message})
 
 
-def _out(request: Request, row: GameSession) -> dict:
+def _out(request: Request, row: GameSession, readable: set[int] | None = None) -> dict:
+    """The session as `actor` may see it: `readable` (None: all) limits the players shown."""
     base = str(request.base_url)
     ws_base = "ws" + base[len("http"):] if base.startswith("http") else base
     return dict(
@@ -43,7 +47,8 @@ def _out(request: Request, row: GameSession) -> dict:
         players=[PlayerOut(slot=p.slot, participant_id=p.participant_id,
                            display_name=p.participant.display_name, join_code=p.join_code,
                            join_code_expires_at=p.join_code_expires_at,
-                           join_url=f"{base}join?code={p.join_code}") for p in row.players])
+                           join_url=f"{base}join?code={p.join_code}") for p in row.players
+                 if readable is None or p.participant_id in readable])
 
 
 def _own_session(db: Session, actor: Actor, session_id: int) -> GameSession:
@@ -53,6 +58,12 @@ def _own_session(db: Session, actor: Actor, session_id: int) -> GameSession:
             not actor.is_admin and row.created_by != actor.staff.id):
         raise not_found("session")
     return row
+
+
+def _readable(db: Session, actor: Actor) -> set[int] | None:
+    """The participants whose part of a session this actor may see, checked at every read: a
+    caregiver's own session keeps only the players still assigned to them (None: all, for admins)."""
+    return None if actor.is_admin else set(visible_participant_ids(db, actor))
 
 
 @router.post("", response_model=SessionCreated, status_code=201)
@@ -88,7 +99,7 @@ def create(body: SessionIn, request: Request, actor: CurrentActor,
 
 @router.get("", response_model=list[SessionOut])
 def list_sessions(request: Request, response: Response, actor: CurrentActor, db: DB,
-                  offset: Annotated[int, Query(ge=0)] = 0,
+                  offset: Annotated[int, Query(ge=0, le=INT64_MAX)] = 0,
                   limit: Annotated[int, Query(ge=1, le=MAX_PAGE)] = 50) -> list[dict]:
     """One page of the sessions one may see, newest first (two queries whatever the page size).
     `X-Total-Count` has the number of all of them; `Link: <...>; rel="next"` the next page's URL."""
@@ -103,25 +114,27 @@ def list_sessions(request: Request, response: Response, actor: CurrentActor, db:
     if offset + limit < total:
         following = request.url.include_query_params(offset=offset + limit, limit=limit)
         response.headers["Link"] = f'<{following}>; rel="next"'
-    return [_out(request, row) for row in rows]
+    readable = _readable(db, actor)
+    return [_out(request, row, readable) for row in rows]
 
 
 @router.get("/{session_id}", response_model=SessionOut)
-def get(session_id: int, request: Request, actor: CurrentActor,
+def get(session_id: PathId, request: Request, actor: CurrentActor,
         db: DB) -> dict:
-    return _out(request, _own_session(db, actor, session_id))
+    return _out(request, _own_session(db, actor, session_id), _readable(db, actor))
 
 
 @router.post("/{session_id}/players/{slot}/code", response_model=SessionOut)
-def renew_code(session_id: int, slot: int, request: Request,
+def renew_code(session_id: PathId, slot: PathId, request: Request,
                actor: CurrentActor, db: DB) -> dict:
     """A fresh join code for one player (the old one stops working)."""
     row = _own_session(db, actor, session_id)
+    readable = _readable(db, actor)
     player = next((p for p in row.players if p.slot == slot), None)
-    if player is None:
+    if player is None or (readable is not None and player.participant_id not in readable):
         raise not_found("player")
     sessions_db.renew_join_code(db, player, request.app.state.settings.join_code_ttl_s)
-    return _out(request, sessions_db.load_session(db, session_id))
+    return _out(request, sessions_db.load_session(db, session_id), readable)
 
 
 def _pause(session_id: int, request: Request, actor: Actor, db: Session, paused: bool) -> dict:
@@ -132,24 +145,24 @@ def _pause(session_id: int, request: Request, actor: Actor, db: Session, paused:
                                          "message": "No phone or display is connected to this session yet."})
     if outcome == "not_pausable":
         raise HTTPException(409, detail={"code": "not_pausable", "message": "This session's game cannot be paused."})
-    return _out(request, _own_session(db, actor, session_id))
+    return _out(request, _own_session(db, actor, session_id), _readable(db, actor))
 
 
 # async: the hub's rooms live on the event loop, so they are only touched from its thread.
 @router.post("/{session_id}/pause", response_model=SessionOut)
-async def pause(session_id: int, request: Request, actor: CurrentActor, db: DB) -> dict:
+async def pause(session_id: PathId, request: Request, actor: CurrentActor, db: DB) -> dict:
     """Staff pause a live game (players keep their places; the round waits)."""
     return _pause(session_id, request, actor, db, True)
 
 
 @router.post("/{session_id}/resume", response_model=SessionOut)
-async def resume(session_id: int, request: Request, actor: CurrentActor, db: DB) -> dict:
+async def resume(session_id: PathId, request: Request, actor: CurrentActor, db: DB) -> dict:
     """Staff resume a paused game (after a short countdown)."""
     return _pause(session_id, request, actor, db, False)
 
 
 @router.post("/{session_id}/end", response_model=SessionOut)
-async def end(session_id: int, request: Request, actor: CurrentActor,
+async def end(session_id: PathId, request: Request, actor: CurrentActor,
               db: DB) -> dict:
     _own_session(db, actor, session_id)
     if not await request.app.state.hub.end(session_id):
@@ -157,26 +170,28 @@ async def end(session_id: int, request: Request, actor: CurrentActor,
         if db.get(SessionSummary, session_id) is None:
             results_db.write_summary(db, session_id, 0, 0.0)
     db.expire_all()
-    return _out(request, _own_session(db, actor, session_id))
+    return _out(request, _own_session(db, actor, session_id), _readable(db, actor))
 
 
 @router.get("/{session_id}/results", response_model=list[ResultOut])
-def session_results(session_id: int, actor: CurrentActor,
+def session_results(session_id: PathId, actor: CurrentActor,
                     db: DB) -> list:
     row = _own_session(db, actor, session_id)
-    return results_db.results_for_session(db, row.id)
+    readable = _readable(db, actor)
+    return [r for r in results_db.results_for_session(db, row.id) if readable is None or r.participant_id in readable]
 
 
 @router.get("/{session_id}/boccia", response_model=BocciaResultsOut)
-def session_boccia(session_id: int, actor: CurrentActor, db: DB) -> dict:
+def session_boccia(session_id: PathId, actor: CurrentActor, db: DB) -> dict:
     """A boccia session's throws (distance to the jack) and ends (points, winner); empty for other games."""
     row = _own_session(db, actor, session_id)
     throws, ends = results_db.boccia_for_session(db, row.id)
-    return {"throws": throws, "ends": ends}
+    readable = _readable(db, actor)
+    return {"throws": [t for t in throws if readable is None or t.participant_id in readable], "ends": ends}
 
 
 @router.get("/{session_id}/summary", response_model=SummaryOut)
-def summary(session_id: int, actor: CurrentActor,
+def summary(session_id: PathId, actor: CurrentActor,
             db: DB) -> SessionSummary:
     row = _own_session(db, actor, session_id)
     found = db.get(SessionSummary, row.id)

@@ -6,11 +6,11 @@ from fastapi import APIRouter, HTTPException, Response, status
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from server.api.schemas import ParticipantOut, StaffIn, StaffOut
+from server.api.schemas import ParticipantOut, PathId, StaffIn, StaffOut, refusals
 from server.auth import DB, Actor, AdminActor, hash_password, not_found
 from server.db.models import Assignment, Participant, Staff
 
-router = APIRouter(prefix="/api/staff", tags=["staff"])
+router = APIRouter(prefix="/api/staff", tags=["staff"], responses=refusals(401, 403, 404, 409))
 
 
 def create_staff(db: Session, centre_id: int, body: StaffIn) -> Staff:
@@ -45,7 +45,7 @@ def add_staff(body: StaffIn, actor: AdminActor,
 
 
 @router.get("/{staff_id}/participants", response_model=list[ParticipantOut])
-def assigned(staff_id: int, actor: AdminActor,
+def assigned(staff_id: PathId, actor: AdminActor,
              db: DB) -> list:
     staff = _own_staff(db, actor, staff_id)
     return list(db.scalars(select(Participant).join(
@@ -54,7 +54,7 @@ def assigned(staff_id: int, actor: AdminActor,
 
 
 @router.put("/{staff_id}/participants/{participant_id}", status_code=204)
-def assign(staff_id: int, participant_id: int, actor: AdminActor,
+def assign(staff_id: PathId, participant_id: PathId, actor: AdminActor,
            db: DB) -> Response:
     staff = _own_staff(db, actor, staff_id)
     person = db.get(Participant, participant_id)
@@ -67,7 +67,7 @@ def assign(staff_id: int, participant_id: int, actor: AdminActor,
 
 
 @router.delete("/{staff_id}/participants/{participant_id}", status_code=204)
-def unassign(staff_id: int, participant_id: int, actor: AdminActor,
+def unassign(staff_id: PathId, participant_id: PathId, actor: AdminActor,
              db: DB) -> Response:
     staff = _own_staff(db, actor, staff_id)
     row = db.get(Assignment, (staff.id, participant_id))

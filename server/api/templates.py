@@ -4,10 +4,11 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
+from server.api.schemas import refusals
 from server.auth import CurrentActor
 from server.realtime.estimation_link import exercise_templates
 
-router = APIRouter(prefix="/api/templates", tags=["templates"])
+router = APIRouter(prefix="/api/templates", tags=["templates"], responses=refusals(401))
 
 
 @router.get("", response_model=list[str])

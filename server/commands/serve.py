@@ -48,6 +48,9 @@ def make_server(app: FastAPI, settings: Settings, host: str, port: int,
                             # compressing 30 small messages/s per phone costs more server CPU
                             # than it saves on a centre's local network
                             ws_per_message_deflate=False, timeout_graceful_shutdown=5,
+                            # no "server: uvicorn" banner; forwarding headers only from TAISO_TRUSTED_PROXIES
+                            server_header=False, proxy_headers=bool(settings.trusted_proxies),
+                            forwarded_allow_ips=settings.trusted_proxies or None,
                             ssl_certfile=None if tls is None else str(tls[0]),
                             ssl_keyfile=None if tls is None else str(tls[1]))
     return _GracefulServer(app, config)

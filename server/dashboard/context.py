@@ -52,6 +52,17 @@ def signed_out(request: Request, expired: bool) -> RedirectResponse:
     return response
 
 
+def without_cookie(request: Request) -> Response:
+    """A request that came without the sign-in cookie. It may well exist: SameSite=Strict keeps the
+    browser from sending it when another site links here (a top-level cross-site navigation). So the
+    cookie is never deleted for its absence, and such a link (`Sec-Fetch-Site: cross-site`) gets a page
+    that reloads the same address from here, a same-site navigation that carries the cookie."""
+    if request.method == "GET" and request.headers.get("sec-fetch-site") == "cross-site":
+        target = request.url.path + (f"?{request.url.query}" if request.url.query else "")
+        return render(request, "same_site.html", target=target)
+    return RedirectResponse(f"{PREFIX}/sign-in", status_code=303)
+
+
 def page(handler: Callable[..., Awaitable[Response]]) -> Callable[..., Awaitable[Response]]:
     """Route handler taking a Page first; its other parameters stay FastAPI's path/query ones."""
     params = list(inspect.signature(handler).parameters.values())[1:]
@@ -60,7 +71,7 @@ def page(handler: Callable[..., Awaitable[Response]]) -> Callable[..., Awaitable
     async def wrapped(request: Request, **kwargs: Any) -> Response:
         token = request.cookies.get(TOKEN_COOKIE)
         if not token:
-            return signed_out(request, expired=False)
+            return without_cookie(request)
         lang = language(request)
         t = translator(lang)
         me: dict | None = None
@@ -72,7 +83,7 @@ def page(handler: Callable[..., Awaitable[Response]]) -> Callable[..., Awaitable
             except SignedOut:
                 return signed_out(request, expired=True)
             except ApiError as exc:
-                status = exc.status if exc.status in (403, 404, 503) else 400
+                status = exc.status if exc.status in (403, 404, 422, 503) else 400
                 return render(request, "problem.html", status=status, me=me,
                               message=error_text(t, exc.code))
 

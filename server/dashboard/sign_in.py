@@ -35,6 +35,9 @@ async def sign_in(request: Request) -> Response:
         try:
             body = await api.sign_in(username, password)
         except ApiError as exc:
+            if exc.status == 503:  # the database is away or refuses writes: the API's own sentence
+                return render(request, "sign_in.html", status=503, message="error.database_unavailable",
+                              username=username, headers={"Retry-After": exc.retry_after or "5"})
             if exc.status != 429:
                 raise
             return render(request, "sign_in.html", status=429, message="sign_in.too_many", username=username,

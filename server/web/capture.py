@@ -9,7 +9,7 @@ says how to build it.
 
 from __future__ import annotations
 
-import html
+import logging
 import os
 from pathlib import Path
 
@@ -23,25 +23,26 @@ MEDIA_TYPES = {".wasm": "application/wasm", ".data": "application/octet-stream",
                ".binarypb": "application/octet-stream", ".tflite": "application/octet-stream",
                ".js": "text/javascript", ".css": "text/css", ".json": "application/json"}
 NO_STORE = {"Cache-Control": "no-cache"}
+log = logging.getLogger(__name__)
 
 NOT_BUILT = """<!doctype html>
 <html lang="en"><head><meta charset="utf-8">
 <meta name="viewport" content="width=device-width, initial-scale=1">
 <title>Taiso camera page not installed</title>
-<style>body{{font:1.4rem/1.5 system-ui,sans-serif;background:#000;color:#fff;margin:1.5rem}}
-code{{background:#333;padding:0 .3em}}</style></head>
+<style>body{font:1.4rem/1.5 system-ui,sans-serif;background:#000;color:#fff;margin:1.5rem}
+code{background:#333;padding:0 .3em}</style></head>
 <body><h1>The camera page is not installed on this server</h1>
 <p>Please ask the person who runs the server to build it. They can run
 <code>scripts/setup</code> (or <code>npm ci &amp;&amp; npm run build</code> in
 <code>clients/phone_capture</code>) and then reload this page.</p>
 <p lang="ja">このサーバーにはカメラ用ページがまだ入っていません。サーバーの担当者に
-<code>scripts/setup</code> を実行してもらい、このページを読み込み直してください。</p>
-<p><small>Missing: {missing}</small></p></body></html>"""
+<code>scripts/setup</code> を実行してもらい、このページを読み込み直してください。</p></body></html>"""
 
 
 def _not_built(missing: Path) -> HTMLResponse:
-    return HTMLResponse(NOT_BUILT.format(missing=html.escape(str(missing))), status_code=503,
-                        headers=NO_STORE)
+    """The build is missing: say so (the server's log names the path; the page, seen by anyone, does not)."""
+    log.warning("the phone page is not built: %s is missing", missing)
+    return HTMLResponse(NOT_BUILT, status_code=503, headers=NO_STORE)
 
 
 def make_router(build_dir: Path = BUILD_DIR) -> APIRouter:

@@ -168,8 +168,7 @@ def test_progress_per_exercise_over_time(deployment: Deployment) -> None:
 
 def test_templates_and_openapi_docs(deployment: Deployment) -> None:
     assert "pose1" in deployment.ada.get("/api/templates").json()
-    assert deployment.ada.get("/docs").status_code == 200
-    paths = deployment.ada.get("/openapi.json").json()["paths"]
+    paths = deployment.server.app.openapi()["paths"]  # served only with TAISO_API_DOCS (test_rest_hardening.py)
     for path in ("/api/participants", "/api/sessions", "/api/templates",
                  "/api/participants/{participant_id}/progress",
                  "/api/staff/{staff_id}/participants/{participant_id}"):
@@ -221,15 +220,27 @@ def test_refused_sign_ins_are_limited_per_address_and_per_user_name(deployment: 
 def test_the_limit_forgets_refusals_after_its_window() -> None:
     now = [0.0]
     limit = SignInLimit(failures=2, window_s=60.0, clock=lambda: now[0])
-    limit.failed("a", "carl")
+    assert limit.reserve("a", "carl") is None
     now[0] = 10.0
-    limit.failed("b", "Carl ")  # user names count case- and space-insensitively
+    assert limit.reserve("b", "Carl ") is None  # user names count case- and space-insensitively
     assert limit.retry_after("c", "carl") == 50 and limit.retry_after("c", "ada") is None
     assert limit.retry_after("a", "ada") is None  # one refusal from "a" only
     now[0] = 59.2
     assert limit.retry_after("c", "carl") == 1  # the first refusal leaves the window in 0.8 s
     now[0] = 60.5
     assert limit.retry_after("c", "carl") is None
+
+
+def test_a_right_password_uncounts_its_try_and_spares_its_address_the_name_limit() -> None:
+    limit = SignInLimit(failures=2, window_s=60.0, clock=lambda: 0.0)
+    assert limit.reserve("tablet", "carl") is None
+    limit.succeeded("tablet", "carl")  # carl signs in from the centre's tablet
+    for _ in range(2):
+        assert limit.reserve("elsewhere", "carl") is None  # someone guesses carl's password
+    assert limit.reserve("elsewhere", "carl") is not None and limit.retry_after("other", "carl") is not None
+    assert limit.reserve("tablet", "carl") is None  # the tablet is not locked out by the guesser
+    assert limit.reserve("tablet", "carl") is None
+    assert limit.reserve("tablet", "carl") is not None  # but its own address limit holds
 
 
 def test_signing_out_revokes_only_that_token(deployment: Deployment) -> None:

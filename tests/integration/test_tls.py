@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ipaddress
 import ssl
 import subprocess
 import sys
@@ -23,6 +24,18 @@ def test_self_signed_certificate_is_made_once_and_names_this_machine(tmp_path) -
     assert self_signed(tmp_path) == (cert, key) and cert.read_bytes() == first  # reused, not remade
 
 
+def test_the_certificate_names_the_lan_addresses_phones_use(tmp_path) -> None:
+    """`hostname -I` lists the machine's addresses on its networks; phones reach the server at one of them."""
+    cert, _ = self_signed(tmp_path)
+    names = x509.load_pem_x509_certificate(cert.read_bytes()).extensions.get_extension_for_class(
+        x509.SubjectAlternativeName).value
+    in_cert = {str(a) for a in names.get_values_for_type(x509.IPAddress)}
+    lan = {a for a in subprocess.run(["hostname", "-I"], capture_output=True, text=True, check=True).stdout.split()
+           if ipaddress.ip_address(a).version == 4 and not ipaddress.ip_address(a).is_loopback}
+    assert lan, "this machine has no IPv4 network address to check against"
+    assert lan & in_cert, (lan, in_cert)  # at least the default route's address (usually the only one)
+
+
 def test_serve_answers_over_https(tmp_path) -> None:
     port = free_port()
     env = {"DATABASE_URL": f"sqlite:///{tmp_path}/taiso.db", "PATH": "/usr/bin:/bin", "HOME": str(tmp_path)}
@@ -41,6 +54,7 @@ def test_serve_answers_over_https(tmp_path) -> None:
                 assert time.monotonic() < deadline, "the https server did not come up"
                 time.sleep(0.5)
         assert r.status_code in (200, 401)  # the certificate verified and the API answered
+        assert r.headers["strict-transport-security"].startswith("max-age=")  # over TLS only
     finally:
         proc.terminate()
         proc.wait(timeout=30)
