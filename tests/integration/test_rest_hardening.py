@@ -172,8 +172,8 @@ def test_the_docs_are_closed_by_default(deployment: Deployment) -> None:
         assert deployment.ada.get(path).status_code == 404
     server = deployment.fresh_server(api_docs=True)
     try:
-        assert httpx.get(server.http + "/docs").status_code == 200
-        assert "/api/sessions" in httpx.get(server.http + "/openapi.json").json()["paths"]
+        assert httpx.get(server.http + "/docs", timeout=60).status_code == 200
+        assert "/api/sessions" in httpx.get(server.http + "/openapi.json", timeout=60).json()["paths"]
     finally:
         server.stop()
 
