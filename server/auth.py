@@ -11,6 +11,7 @@ import secrets
 from collections.abc import Iterator
 from dataclasses import dataclass
 from datetime import timedelta
+from functools import cache
 from typing import Annotated
 
 from argon2 import PasswordHasher
@@ -52,12 +53,27 @@ def issue_token(db: Session, staff: Staff, ttl_s: float) -> str:
     return token
 
 
+# User names are unique per centre only (so that no centre learns another's names), so a name may
+# belong to a few accounts; the password says which. Every sign-in checks this many hashes at
+# least, so the time it takes does not tell whether the name exists in none, one or two centres.
+SAME_COST_CHECKS = 2
+
+
+@cache
+def _dummy_hash() -> str:
+    return _hasher.hash(secrets.token_urlsafe(16))
+
+
 def authenticate(db: Session, username: str, password: str) -> Staff | None:
-    staff = db.scalar(select(Staff).where(Staff.username == username))
-    if staff is None:
-        _hasher.hash(password)  # same cost whether or not the user exists
-        return None
-    return staff if verify_password(staff.password_hash, password) else None
+    """The account with this name whose password this is (the oldest, should two centres' share both)."""
+    candidates = list(db.scalars(select(Staff).where(Staff.username == username).order_by(Staff.id)))
+    found = None
+    for staff in candidates:
+        if verify_password(staff.password_hash, password) and found is None:
+            found = staff
+    for _ in range(len(candidates), SAME_COST_CHECKS):
+        verify_password(_dummy_hash(), password)
+    return found
 
 
 def get_db(request: Request) -> Iterator[Session]:

@@ -14,10 +14,12 @@ router = APIRouter(prefix="/api/staff", tags=["staff"], responses=refusals(401, 
 
 
 def create_staff(db: Session, centre_id: int, body: StaffIn) -> Staff:
-    if db.scalar(select(Staff.id).where(Staff.username == body.username)) is not None:
+    """A staff account; its user name must be free in this centre only (what other centres use is
+    not told: no 409 there, migration 0005)."""
+    if db.scalar(select(Staff.id).where(Staff.centre_id == centre_id, Staff.username == body.username)) is not None:
         raise HTTPException(status.HTTP_409_CONFLICT,
                             detail={"code": "username_taken",
-                                    "message": "This user name is already in use."})
+                                    "message": "This user name is already in use in your centre."})
     staff = Staff(centre_id=centre_id, username=body.username, display_name=body.display_name,
                   password_hash=hash_password(body.password), role=body.role)
     db.add(staff)

@@ -38,9 +38,11 @@ class Centre(Base):
 
 class Staff(Base):
     __tablename__ = "staff"
+    # Unique per centre only (0005): another centre's names are none of an admin's business.
+    __table_args__ = (UniqueConstraint("centre_id", "username", name="uq_staff_centre_username"),)
     id: Mapped[int] = mapped_column(primary_key=True)
     centre_id: Mapped[int] = mapped_column(ForeignKey("centres.id", ondelete="CASCADE"), index=True)
-    username: Mapped[str] = mapped_column(String(100), unique=True)
+    username: Mapped[str] = mapped_column(String(100), index=True)
     display_name: Mapped[str] = mapped_column(String(200))
     password_hash: Mapped[str] = mapped_column(String(255))
     role: Mapped[str] = mapped_column(String(20))  # "admin" | "caregiver"

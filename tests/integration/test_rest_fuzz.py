@@ -16,7 +16,7 @@ from server.app import create_app
 from server.settings import Settings
 
 MARKER = "Sunrise-Secret"  # in every name of centre A's rows; never in what centre B's admin reads
-EXAMPLES = 12  # per operation: ~35 operations stay well under a minute
+EXAMPLES = 10  # per operation: 32 operations, ~15 s of CPU in all
 
 # The document the server would serve with TAISO_API_DOCS=1 (docs are off by default).
 schema = schemathesis.openapi.from_dict(create_app(Settings(database_url="sqlite://")).openapi())

@@ -224,3 +224,20 @@ def test_forwarded_for_is_ignored_unless_a_proxy_is_trusted(deployment: Deployme
         assert r.status_code == 200  # behind the trusted proxy, another tablet is another address
     finally:
         proxied.stop()
+
+
+def test_user_names_of_other_centres_cannot_be_probed(deployment: Deployment) -> None:
+    """Names are unique per centre: another centre's admin gets the same answer for a name used in
+    Sunrise as for a free one, and each account signs in with its own password."""
+    bob, ada = deployment.bob, deployment.ada
+    theirs = "harbour carl's own pass"
+    r = bob.post("/api/staff", json={"username": "carl", "display_name": "Harbour Carl", "password": theirs,
+                                     "role": "caregiver"})
+    assert r.status_code == 201, r.text  # "carl" exists in Sunrise: not told
+    again = ada.post("/api/staff", json={"username": "carl", "display_name": "Carl", "password": theirs,
+                                         "role": "caregiver"})
+    assert again.status_code == 409 and again.json()["detail"]["code"] == "username_taken"  # own centre only
+    sunrise, harbour = Api(deployment.server.http, "carl"), Api(deployment.server.http, "carl", theirs)
+    assert sunrise.get("/api/me").json()["centre_id"] == ada.get("/api/me").json()["centre_id"]
+    assert harbour.get("/api/me").json()["centre_id"] == bob.get("/api/me").json()["centre_id"]
+    assert harbour.get("/api/me").json()["display_name"] == "Harbour Carl"
