@@ -11,7 +11,7 @@ from fastapi import APIRouter, Query, Request
 from pydantic import BaseModel
 from sqlalchemy import func, select
 
-from server.api.schemas import INT64_MAX, PathId, UtcDatetime, refusals
+from server.api.schemas import DB_INT_MAX, PathId, UtcDatetime, refusals
 from server.auth import DB, CurrentActor, readable_participant
 from server.db.models import ExerciseResult, GameSession, SessionPlayer
 from server.games.registry import ROOMS
@@ -75,7 +75,7 @@ def game_options(actor: CurrentActor) -> dict[str, list[GameOption]]:
 
 @router.get("/participants/{participant_id}/sessions", response_model=ParticipantSessionPage)
 def participant_sessions(participant_id: PathId, actor: CurrentActor, db: DB,
-                         offset: Annotated[int, Query(ge=0, le=INT64_MAX)] = 0,
+                         offset: Annotated[int, Query(ge=0, le=DB_INT_MAX)] = 0,
                          limit: Annotated[int, Query(ge=1, le=100)] = 20) -> ParticipantSessionPage:
     """The sessions this participant played, newest first, with their own results' scores."""
     person = readable_participant(db, actor, participant_id)

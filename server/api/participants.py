@@ -9,7 +9,7 @@ from fastapi import APIRouter, Query
 from sqlalchemy import select
 
 from server.api.schemas import (
-    INT64_MAX,
+    DB_INT_MAX,
     BocciaThrowOut,
     ExerciseProgress,
     NoteIn,
@@ -103,7 +103,7 @@ def _note_out(note: CaregiverNote, author: Staff | None) -> NoteOut:
 
 @router.get("/{participant_id}/notes", response_model=list[NoteOut])
 def notes(participant_id: PathId, actor: CurrentActor, db: DB,
-          offset: Annotated[int, Query(ge=0, le=INT64_MAX)] = 0,
+          offset: Annotated[int, Query(ge=0, le=DB_INT_MAX)] = 0,
           limit: Annotated[int, Query(ge=1, le=100)] = 20) -> list[NoteOut]:
     """Notes about the participant, newest first; readable by whoever may read the participant."""
     person = readable_participant(db, actor, participant_id)

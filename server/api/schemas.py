@@ -10,11 +10,12 @@ from pydantic import AfterValidator, BaseModel, ConfigDict, Field
 
 from server.api.passwords import acceptable_password
 
-# Row ids and counts are 64-bit in the database: anything bigger is refused (422), not an overflow.
-INT64_MAX = 2**63 - 1
-PathId = Annotated[int, Path(ge=0, le=INT64_MAX)]
-RowId = Annotated[int, Field(ge=0, le=INT64_MAX)]
-Seed = Annotated[int, Field(ge=0, le=2**31 - 1)]  # a 32-bit column
+# Ids, offsets and seeds go to the database's Integer columns, 32-bit on PostgreSQL (SQLite's are
+# 64-bit): anything bigger is refused (422), never an overflow or "integer out of range" (500).
+DB_INT_MAX = 2**31 - 1
+PathId = Annotated[int, Path(ge=0, le=DB_INT_MAX)]
+RowId = Annotated[int, Field(ge=0, le=DB_INT_MAX)]
+Seed = Annotated[int, Field(ge=0, le=DB_INT_MAX)]
 
 
 def _utc(moment: datetime) -> datetime:

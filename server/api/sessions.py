@@ -9,7 +9,7 @@ from sqlalchemy import func, select
 from sqlalchemy.orm import Session, selectinload
 
 from server.api.schemas import (
-    INT64_MAX,
+    DB_INT_MAX,
     BocciaResultsOut,
     PathId,
     PlayerOut,
@@ -99,7 +99,7 @@ def create(body: SessionIn, request: Request, actor: CurrentActor,
 
 @router.get("", response_model=list[SessionOut])
 def list_sessions(request: Request, response: Response, actor: CurrentActor, db: DB,
-                  offset: Annotated[int, Query(ge=0, le=INT64_MAX)] = 0,
+                  offset: Annotated[int, Query(ge=0, le=DB_INT_MAX)] = 0,
                   limit: Annotated[int, Query(ge=1, le=MAX_PAGE)] = 50) -> list[dict]:
     """One page of the sessions one may see, newest first (two queries whatever the page size).
     `X-Total-Count` has the number of all of them; `Link: <...>; rel="next"` the next page's URL."""

@@ -33,9 +33,10 @@ def test_sign_in_while_the_database_refuses_writes_says_so(deployment: Deploymen
         r = client.post("/dashboard/sign-in", data={"username": "carl", "password": PASSWORD})
         assert r.status_code == 503 and sentence in r.text and r.headers["retry-after"]
         assert "taiso_dashboard" not in client.cookies
-        api = httpx.post(f"{server.http}/api/auth/token", data={"username": "carl", "password": PASSWORD})
+        api = httpx.post(f"{server.http}/api/auth/token", data={"username": "carl", "password": PASSWORD},
+                         timeout=60)
         assert api.status_code == 503 and api.json()["detail"]["code"] == "database_unavailable"
-        assert httpx.get(f"{server.http}/healthz").json() == {"status": "ok", "database": "ok"}  # it reads
+        assert httpx.get(f"{server.http}/healthz", timeout=60).json() == {"status": "ok", "database": "ok"}
     finally:
         server.stop()
 
@@ -43,7 +44,7 @@ def test_sign_in_while_the_database_refuses_writes_says_so(deployment: Deploymen
 def test_healthz_says_whether_the_database_answers(deployment: Deployment) -> None:
     server = deployment.fresh_server()
     try:
-        r = httpx.get(f"{server.http}/healthz")
+        r = httpx.get(f"{server.http}/healthz", timeout=60)
         assert r.status_code == 200 and r.json() == {"status": "ok", "database": "ok"}
         # the database goes away: a real driver connecting to a port nothing listens on
         server.app.state.sessions = session_factory(make_engine("postgresql://taiso@127.0.0.1:9/taiso"))

@@ -208,7 +208,7 @@ def test_refused_sign_ins_are_limited_per_address_and_per_user_name(deployment: 
         assert _login_from(server, "10.0.0.2", "carl", PASSWORD).status_code == 429  # the user name waits
         assert _login_from(server, "10.0.0.1", "ada", PASSWORD).status_code == 429  # and the address
         assert _login_from(server, "10.0.0.2", "ada", PASSWORD).status_code == 200  # others go on
-        client = httpx.Client(base_url=server.http)  # over real HTTP, names varied: the address is limited
+        client = httpx.Client(base_url=server.http, timeout=60)  # over real HTTP, names varied: the address is limited
         for k in range(SignInLimit().failures):
             assert client.post("/api/auth/token", data={"username": f"guess{k}", "password": "x"}).status_code == 401
         r = client.post("/api/auth/token", data={"username": "bob", "password": PASSWORD})

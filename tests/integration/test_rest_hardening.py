@@ -16,6 +16,7 @@ from server.db.engine import make_engine, session_factory
 from server.db.results import ExerciseOutcome, record_result
 
 BIG = 2**64 + 1  # beyond any 64-bit integer
+PG_BIG = 2**31  # beyond PostgreSQL's Integer columns
 
 
 def test_parallel_wrong_passwords_are_checked_no_more_than_the_limit(deployment: Deployment) -> None:
@@ -127,17 +128,20 @@ def test_integers_beyond_64_bits_in_paths_are_refused_not_crashed(deployment: De
 def test_integers_beyond_64_bits_in_queries_and_bodies_are_refused(deployment: Deployment) -> None:
     ada = deployment.ada
     person = ada.participant("Big Numbers")
-    for params in ({"offset": BIG}, {"limit": BIG}, {"offset": 2**63}):
+    for params in ({"offset": BIG}, {"limit": BIG}, {"offset": 2**63}, {"offset": PG_BIG}):
         r = ada.get("/api/sessions", params=params)
         assert r.status_code == 422, (params, r.text)
         assert ada.get(f"/api/participants/{person['id']}/notes", params=params).status_code == 422
     for body in ({"template": "pose1", "participants": [BIG]}, {"template": "pose1", "participants": [person["id"]],
                                                                  "seed": BIG},
-                 {"template": "pose1", "participants": [person["id"]], "seed": 2**40}):
+                 {"template": "pose1", "participants": [person["id"]], "seed": PG_BIG},
+                 {"template": "pose1", "participants": [PG_BIG]}):
         r = ada.post("/api/sessions", json=body)
         assert r.status_code in (404, 422), (body, r.text)
     assert ada.put(f"/api/staff/{BIG}/participants/{person['id']}").status_code in (404, 422)
     assert ada.put(f"/api/staff/1/participants/{BIG}").status_code in (404, 422)
+    for path in (f"/api/participants/{PG_BIG}", f"/api/sessions/{PG_BIG}", f"/api/staff/{PG_BIG}/participants"):
+        assert ada.get(path).status_code in (404, 422), path
 
 
 def test_the_password_never_comes_back_in_an_error(deployment: Deployment) -> None:
@@ -202,7 +206,7 @@ def test_forwarded_for_is_ignored_unless_a_proxy_is_trusted(deployment: Deployme
     """Without TAISO_TRUSTED_PROXIES, a forged X-Forwarded-For does not give fresh addresses to the limiter."""
     server = deployment.fresh_server()
     try:
-        client = httpx.Client(base_url=server.http)
+        client = httpx.Client(base_url=server.http, timeout=60)
         for k in range(SignInLimit().failures):
             r = client.post("/api/auth/token", data={"username": f"fwd{k}", "password": "x"},
                             headers={"X-Forwarded-For": f"203.0.113.{k}"})
@@ -214,7 +218,7 @@ def test_forwarded_for_is_ignored_unless_a_proxy_is_trusted(deployment: Deployme
         server.stop()
     proxied = deployment.fresh_server(trusted_proxies="127.0.0.1")
     try:
-        client = httpx.Client(base_url=proxied.http)
+        client = httpx.Client(base_url=proxied.http, timeout=60)
         for k in range(SignInLimit().failures):
             r = client.post("/api/auth/token", data={"username": f"fwd{k}", "password": "x"},
                             headers={"X-Forwarded-For": "203.0.113.7"})
