@@ -103,6 +103,7 @@ def test_unbuilt_page_says_how_to_build_it(tmp_path):  # noqa: ANN001
     for path in ("/capture", "/capture/app/main.js"):
         r = client.get(path)
         assert r.status_code == 503 and "scripts/setup" in r.text
+        assert str(tmp_path) not in r.text and "/dist" not in r.text  # no server path for anyone to read
     (tmp_path / "index.html").write_text("<!doctype html><title>built</title>")
     assert client.get("/capture").status_code == 200
     assert client.get("/capture/app/..%2F..%2Fetc%2Fpasswd").status_code == 404
