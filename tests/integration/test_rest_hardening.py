@@ -245,3 +245,19 @@ def test_user_names_of_other_centres_cannot_be_probed(deployment: Deployment) ->
     assert sunrise.get("/api/me").json()["centre_id"] == ada.get("/api/me").json()["centre_id"]
     assert harbour.get("/api/me").json()["centre_id"] == bob.get("/api/me").json()["centre_id"]
     assert harbour.get("/api/me").json()["display_name"] == "Harbour Carl"
+
+
+def test_every_time_is_utc_with_a_z_on_create_and_on_read(deployment: Deployment) -> None:
+    ada = deployment.ada
+    person = ada.participant("Zulu Time")
+    created = ada.session([person["id"]])
+    read = ada.get(f"/api/sessions/{created['id']}").json()
+    note = ada.post(f"/api/participants/{person['id']}/notes", json={"text": "on time"}).json()
+    _result(deployment, created["id"], person["id"])
+    times = [created["created_at"], read["created_at"], read["players"][0]["join_code_expires_at"],
+             created["players"][0]["join_code_expires_at"], person["consent_at"],
+             ada.get(f"/api/participants/{person['id']}").json()["consent_at"], note["created_at"],
+             ada.get(f"/api/participants/{person['id']}/notes").json()[0]["created_at"],
+             ada.get(f"/api/sessions/{created['id']}/results").json()[0]["ended_at"],
+             ada.get(f"/api/participants/{person['id']}/sessions").json()["sessions"][0]["created_at"]]
+    assert all(t.endswith("Z") for t in times), times
