@@ -192,9 +192,16 @@ def session_boccia(session_id: PathId, actor: CurrentActor, db: DB) -> dict:
 
 @router.get("/{session_id}/summary", response_model=SummaryOut)
 def summary(session_id: PathId, actor: CurrentActor,
-            db: DB) -> SessionSummary:
+            db: DB) -> SessionSummary | SummaryOut:
     row = _own_session(db, actor, session_id)
     found = db.get(SessionSummary, row.id)
     if found is None:
         raise not_found("summary")
-    return found
+    readable = _readable(db, actor)
+    if readable is None or {p.participant_id for p in row.players} <= readable:
+        return found
+    # a caregiver no longer assigned to every player: the figures of the players still theirs only
+    mine = [r.dtw_score for r in results_db.results_for_session(db, row.id) if r.participant_id in readable]
+    return SummaryOut(session_id=row.id, players=sum(p.participant_id in readable for p in row.players),
+                      exercises=len(mine), mean_dtw=sum(mine) / len(mine) if mine else None,
+                      duration_s=found.duration_s, created_at=found.created_at)

@@ -33,13 +33,13 @@ def test_parallel_wrong_passwords_are_checked_no_more_than_the_limit(deployment:
         server.stop()
 
 
-def _result(dep: Deployment, session_id: int, participant_id: int) -> None:
+def _result(dep: Deployment, session_id: int, participant_id: int, dtw: float = 42.0) -> None:
     from datetime import UTC, datetime, timedelta
 
     at = datetime(2026, 3, 1, 10, tzinfo=UTC)
     with session_factory(make_engine(dep.database_url))() as db:
         record_result(db, ExerciseOutcome(session_id=session_id, participant_id=participant_id, template="pose1",
-                                          dtw_score=42.0, pose_accuracy=0.5, duration_s=3.0, frames=90,
+                                          dtw_score=dtw, pose_accuracy=0.5, duration_s=3.0, frames=90,
                                           started_at=at, ended_at=at + timedelta(seconds=3)))
 
 
@@ -52,8 +52,8 @@ def test_an_unassigned_caregiver_loses_the_participant_in_their_own_sessions(dep
     for person in (kept, dropped):
         assert ada.put(f"/api/staff/{carl_id}/participants/{person['id']}").status_code == 204
     session = carl.session([kept["id"], dropped["id"]])
-    for person in (kept, dropped):
-        _result(deployment, session["id"], person["id"])
+    for person, dtw in ((kept, 40.0), (dropped, 60.0)):
+        _result(deployment, session["id"], person["id"], dtw)
     slot_of = {p["participant_id"]: p["slot"] for p in session["players"]}
     assert len(carl.get(f"/api/sessions/{session['id']}/results").json()) == 2
     assert ada.client.delete(f"/api/staff/{carl_id}/participants/{dropped['id']}").status_code == 204
@@ -67,7 +67,12 @@ def test_an_unassigned_caregiver_loses_the_participant_in_their_own_sessions(dep
     r = carl.post(f"/api/sessions/{session['id']}/players/{slot_of[dropped['id']]}/code")
     assert r.status_code == 404 and r.json()["detail"]["code"] == "player_not_found"
     assert carl.post(f"/api/sessions/{session['id']}/players/{slot_of[kept['id']]}/code").status_code == 200
+    ended = carl.post(f"/api/sessions/{session['id']}/end")
+    assert [p["participant_id"] for p in ended.json()["players"]] == [kept["id"]]
+    summary = carl.get(f"/api/sessions/{session['id']}/summary").json()
+    assert summary["players"] == 1 and summary["exercises"] == 1 and summary["mean_dtw"] == 40.0
     # the admin still sees everything of the centre's session
+    assert ada.get(f"/api/sessions/{session['id']}/summary").json()["mean_dtw"] == 50.0
     assert len(ada.get(f"/api/sessions/{session['id']}/results").json()) == 2
     assert len(ada.get(f"/api/sessions/{session['id']}").json()["players"]) == 2
 
