@@ -62,6 +62,11 @@ class Settings:
         """Transport limit of a joined socket: the largest camera picture plus its header (a
         longer message is refused from its frame header with 1009, unread)."""
         return self.max_frame_bytes + 4 + 4096
+    # Addresses of reverse proxies whose X-Forwarded-For/-Proto are believed (comma-separated, or
+    # "*"); none by default, so no client can forge the address the sign-in and join limits count.
+    trusted_proxies: str = ""
+    # /docs, /redoc and /openapi.json: off by default (they map the API for anyone who can reach it).
+    api_docs: bool = False
 
     @classmethod
     def from_env(cls, **overrides: object) -> Settings:
@@ -86,6 +91,8 @@ class Settings:
             "ws_per_address": _int("TAISO_WS_PER_ADDRESS", cls.ws_per_address),
             "join_timeout_s": _float("TAISO_JOIN_TIMEOUT_S", cls.join_timeout_s),
             "ws_messages_per_s": _float("TAISO_WS_MESSAGES_PER_S", cls.ws_messages_per_s),
+            "trusted_proxies": os.environ.get("TAISO_TRUSTED_PROXIES", cls.trusted_proxies).strip(),
+            "api_docs": os.environ.get("TAISO_API_DOCS", "").strip().lower() in ("1", "true", "yes", "on"),
         }
         values.update(overrides)
         return cls(**values)

@@ -6,18 +6,20 @@ from fastapi import APIRouter, HTTPException, Response, status
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from server.api.schemas import ParticipantOut, StaffIn, StaffOut
+from server.api.schemas import ParticipantOut, PathId, StaffIn, StaffOut, refusals
 from server.auth import DB, Actor, AdminActor, hash_password, not_found
 from server.db.models import Assignment, Participant, Staff
 
-router = APIRouter(prefix="/api/staff", tags=["staff"])
+router = APIRouter(prefix="/api/staff", tags=["staff"], responses=refusals(401, 403, 404, 409))
 
 
 def create_staff(db: Session, centre_id: int, body: StaffIn) -> Staff:
-    if db.scalar(select(Staff.id).where(Staff.username == body.username)) is not None:
+    """A staff account; its user name must be free in this centre only (what other centres use is
+    not told: no 409 there, migration 0005)."""
+    if db.scalar(select(Staff.id).where(Staff.centre_id == centre_id, Staff.username == body.username)) is not None:
         raise HTTPException(status.HTTP_409_CONFLICT,
                             detail={"code": "username_taken",
-                                    "message": "This user name is already in use."})
+                                    "message": "This user name is already in use in your centre."})
     staff = Staff(centre_id=centre_id, username=body.username, display_name=body.display_name,
                   password_hash=hash_password(body.password), role=body.role)
     db.add(staff)
@@ -45,7 +47,7 @@ def add_staff(body: StaffIn, actor: AdminActor,
 
 
 @router.get("/{staff_id}/participants", response_model=list[ParticipantOut])
-def assigned(staff_id: int, actor: AdminActor,
+def assigned(staff_id: PathId, actor: AdminActor,
              db: DB) -> list:
     staff = _own_staff(db, actor, staff_id)
     return list(db.scalars(select(Participant).join(
@@ -54,7 +56,7 @@ def assigned(staff_id: int, actor: AdminActor,
 
 
 @router.put("/{staff_id}/participants/{participant_id}", status_code=204)
-def assign(staff_id: int, participant_id: int, actor: AdminActor,
+def assign(staff_id: PathId, participant_id: PathId, actor: AdminActor,
            db: DB) -> Response:
     staff = _own_staff(db, actor, staff_id)
     person = db.get(Participant, participant_id)
@@ -67,7 +69,7 @@ def assign(staff_id: int, participant_id: int, actor: AdminActor,
 
 
 @router.delete("/{staff_id}/participants/{participant_id}", status_code=204)
-def unassign(staff_id: int, participant_id: int, actor: AdminActor,
+def unassign(staff_id: PathId, participant_id: PathId, actor: AdminActor,
              db: DB) -> Response:
     staff = _own_staff(db, actor, staff_id)
     row = db.get(Assignment, (staff.id, participant_id))
