@@ -49,6 +49,8 @@ class Settings:
     # Worker processes for the estimator (0: one estimation thread in the server process).
     # `from_env` defaults to `default_estimation_processes()`; 0 here keeps embedded uses light.
     estimation_processes: int = 0
+    # The centre's CA certificate (`taiso serve --tls-centre-ca`), offered to phones and displays.
+    centre_ca: Path | None = None
 
     @classmethod
     def from_env(cls, **overrides: object) -> Settings:

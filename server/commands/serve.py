@@ -35,6 +35,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     tls.add_argument("--tls-self-signed", type=Path, metavar="DIR", nargs="?", const=Path("taiso-tls"),
                      help="make (once) and use a self-signed certificate in DIR (default ./taiso-tls); "
                           "each phone accepts it once")
+    tls.add_argument("--tls-centre-ca", type=Path, metavar="DIR", nargs="?", const=Path("taiso-tls"),
+                     help="make (once) this centre's certificate authority in DIR (default ./taiso-tls) and "
+                          "a certificate for this machine's addresses signed by it; phones, tablets and "
+                          "the display trust the authority once (the dashboard's 'Phones and tablets' "
+                          "page offers it) and then see no warning")
+    p.add_argument("--centre", action="store_true",
+                   help="run for a centre's network: all addresses (--host 0.0.0.0) with https from the "
+                        "centre's certificate authority (--tls-centre-ca taiso-tls)")
     p.set_defaults(func=run)
 
 
@@ -82,6 +90,18 @@ def wait_and_migrate(url: str, seconds: float) -> str | None:
             time.sleep(1.0)
 
 
+def addresses_text(host: str, port: int, https: bool) -> str:
+    """What staff need to read at start: the addresses the dashboard and phones open."""
+    from server.tls import lan_urls
+
+    urls = lan_urls(host, port, https)
+    lines = ["Open the dashboard at " + " or ".join(f"{u}/dashboard" for u in urls)]
+    lines += [f"Phones join at {urls[0]}/capture (the big screen shows their codes)"]
+    if not https and not host.startswith("127.") and host != "localhost":
+        lines += ["Phones can use their cameras only over https: start with --centre (docs/centre-guide.md)"]
+    return "\n".join(lines)
+
+
 def run(args: argparse.Namespace) -> int:
     from server.app import create_app
 
@@ -94,8 +114,19 @@ def run(args: argparse.Namespace) -> int:
         return 1
     if args.record is not None:
         settings = dataclasses.replace(settings, record_dir=args.record)
+    if args.centre:
+        args.host = "0.0.0.0"
+        args.tls_centre_ca = args.tls_centre_ca or Path("taiso-tls")
     tls = None
-    if args.tls_self_signed is not None:
+    if args.tls_centre_ca is not None:
+        from server.tls import CA_CERT, centre_certificate, fingerprint
+
+        tls = centre_certificate(args.tls_centre_ca)
+        ca = args.tls_centre_ca / CA_CERT
+        settings = dataclasses.replace(settings, centre_ca=ca.resolve())
+        print(f"https with the centre's certificate authority {ca} (SHA-256 {fingerprint(ca)})",
+              file=sys.stderr)
+    elif args.tls_self_signed is not None:
         from server.tls import self_signed
 
         tls = self_signed(args.tls_self_signed)
@@ -106,6 +137,7 @@ def run(args: argparse.Namespace) -> int:
             return 2
         tls = (args.tls_cert, args.tls_key)
     server = make_server(create_app(settings), settings, args.host, args.port, args.log_level, tls)
+    print(addresses_text(args.host, args.port, tls is not None), file=sys.stderr)
     with contextlib.suppress(KeyboardInterrupt):  # uvicorn re-raises Ctrl-C after shutting down
         server.run()
     return 0

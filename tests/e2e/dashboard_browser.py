@@ -18,7 +18,7 @@ TABLET = {"width": 1180, "height": 820}
 T = TypeVar("T")
 
 
-def with_chromium(body: Callable[[object], T]) -> T:
+def with_chromium(body: Callable[[object], T], env: dict | None = None) -> T:
     """body(browser) on its own thread with its own Playwright driver; its exception is re-raised."""
     from playwright.sync_api import sync_playwright
 
@@ -27,7 +27,7 @@ def with_chromium(body: Callable[[object], T]) -> T:
     def run() -> None:
         try:
             with sync_playwright() as driver:
-                browser = launch(driver)
+                browser = launch(driver, env=env)
                 try:
                     out["value"] = body(browser)
                 finally:

@@ -63,11 +63,11 @@ class LiveServer:
     """`taiso serve`'s uvicorn configuration, run on a thread of the test process."""
 
     def __init__(self, settings: Settings,
-                 pipeline_factory: PipelineFactory = realtime_pipeline):
+                 pipeline_factory: PipelineFactory = realtime_pipeline, tls: tuple | None = None):
         self.settings = settings
         self.port = free_port()
         self.app = create_app(settings, pipeline_factory)
-        self.server = make_server(self.app, settings, "127.0.0.1", self.port, "warning")
+        self.server = make_server(self.app, settings, "127.0.0.1", self.port, "warning", tls)
         self.thread = threading.Thread(target=self.server.run, daemon=True)
         self.thread.start()
         deadline = time.monotonic() + 30
@@ -75,8 +75,9 @@ class LiveServer:
             if not self.thread.is_alive() or time.monotonic() > deadline:
                 raise RuntimeError("the test server did not start")
             time.sleep(0.02)
-        self.http = f"http://127.0.0.1:{self.port}"
-        self.ws = f"ws://127.0.0.1:{self.port}"
+        secure = "s" if tls else ""
+        self.http = f"http{secure}://127.0.0.1:{self.port}"
+        self.ws = f"ws{secure}://127.0.0.1:{self.port}"
 
     def stop(self) -> None:
         self.server.should_exit = True

@@ -20,6 +20,8 @@ const SILENT_S := 5.0
 var url := ""
 var session_id := 0
 var token := ""
+## The centre's CA certificate (PEM, `ca` setting): wss:// is then trusted through it alone.
+var tls_ca := ""
 var last_seq := 0
 var state := ""
 var _socket: WebSocketPeer = null
@@ -50,10 +52,20 @@ func _open() -> void:
 	_socket.inbound_buffer_size = 1 << 22
 	_subscribed = false
 	_last_heard_ms = Time.get_ticks_msec()
-	if _socket.connect_to_url(url) != OK:
+	if _socket.connect_to_url(url, _tls_options()) != OK:
 		_lost(0)
 		return
 	set_process(true)
+
+
+func _tls_options() -> TLSOptions:
+	if tls_ca == "" or not url.begins_with("wss://"):
+		return null
+	var certificate := X509Certificate.new()
+	if certificate.load(tls_ca) != OK:
+		push_warning("cannot read the CA certificate %s; using the system's" % tls_ca)
+		return null
+	return TLSOptions.client(certificate)
 
 
 func _process(_delta: float) -> void:

@@ -65,6 +65,7 @@ func _ready() -> void:
 		_show("message", {"title": "MSG_NOT_SET_UP", "body": "MSG_NOT_SET_UP_BODY"})
 		return
 	_show("lobby")
+	connection.tls_ca = str(settings.get("ca", ""))
 	connection.start(str(settings["server"]), int(settings["session"]), str(settings.get("token", "")))
 
 

@@ -25,11 +25,12 @@ def camera_flags(video: Path) -> list[str]:
             f"--use-file-for-fake-video-capture={video}"]
 
 
-def launch(playwright, extra: list[str] | None = None):  # noqa: ANN001, ANN201 - Playwright types
+def launch(playwright, extra: list[str] | None = None, env: dict | None = None):  # noqa: ANN001, ANN201
+    """`env` e.g. a HOME whose NSS database (~/.pki/nssdb) trusts a certificate authority."""
     if not Path(CHROMIUM).is_file():
         pytest.fail(f"Chromium is not installed at {CHROMIUM}: run scripts/setup")
     return playwright.chromium.launch(executable_path=CHROMIUM, headless=True,
-                                      args=QUIET_FLAGS + (extra or []))
+                                      args=QUIET_FLAGS + (extra or []), env=env)
 
 
 def phone_page(browser, locale: str = "en-GB"):  # noqa: ANN001, ANN201
