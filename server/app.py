@@ -18,6 +18,7 @@ from server.protocol.errors import ErrorCode, message_for
 from server.realtime import capture, display
 from server.realtime.estimation_link import PipelineFactory, realtime_pipeline
 from server.realtime.hub import SessionHub
+from server.realtime.pairing import DisplayPairings
 from server.settings import Settings
 
 log = logging.getLogger(__name__)
@@ -45,6 +46,8 @@ def create_app(settings: Settings | None = None,
     app = FastAPI(title="Taiso community server", version="1", lifespan=lifespan,
                   description="Group exercise games for older adults. WebSocket protocol: "
                               "docs/protocol.md.")
+
+    app.state.pairings = DisplayPairings()  # kiosk displays (server/realtime/pairing.py)
 
     @app.exception_handler(RequestValidationError)
     async def _invalid(_request: Request, exc: RequestValidationError) -> JSONResponse:

@@ -8,7 +8,8 @@ import sys
 
 # Module names under server.commands; each defines `register(subparsers)` which adds its parser
 # and sets `func` (called with the parsed args, returns an exit status).
-COMMANDS = ("estimate", "score", "synth", "serve", "admin", "replay", "detect", "models", "import_cmd", "boccia")
+COMMANDS = ("estimate", "score", "synth", "serve", "admin", "replay", "detect", "models", "import_cmd", "boccia",
+            "display")
 
 
 def build_parser() -> argparse.ArgumentParser:

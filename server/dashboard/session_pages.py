@@ -117,14 +117,16 @@ async def create_session(p: Page) -> Response:
 
 @router.get("/sessions/{session_id}")
 @page
-async def run_session(p: Page, session_id: int) -> Response:
+async def run_session(p: Page, session_id: int, error: str = "") -> Response:
     session = await p.api.get(f"/api/sessions/{session_id}")
     qr = {pl["slot"]: qr_svg(pl["join_url"]) for pl in session["players"]}
     live_texts = {k: p.t(f"live.{k}") for k in (
         "connected", "away", "no_token", "connecting", "live", "closed", "fps", "in_pose", "calibrated",
         "none", "mode.keypoints", "mode.pictures", "second_camera",
         *(f"status.{s}" for s in ("waiting", "calibrating", "tracking", "no_person", "bad_input", "left")))}
-    return p.render("session_run.html", session=session, qr=qr, live_texts=live_texts)
+    displays = await p.api.get("/api/displays")
+    return p.render("session_run.html", session=session, qr=qr, live_texts=live_texts, displays=displays,
+                    display_error=error_text(p.t, error) if error else None)
 
 
 @router.post("/sessions/{session_id}/players/{slot}/code")

@@ -81,10 +81,20 @@ def find_join_code(db: Session, code: str) -> tuple[SlotGrant | None, str | None
                      player.participant.display_name, player.participant.consent), None
 
 
-def display_token_valid(db: Session, session_id: int, token: str) -> bool:
+def display_token_valid(db: Session, session_id: int, token: str, paired: bool = False) -> bool:
+    """The session is open and the token is its display token (or `paired`: the token is the key of
+    a display staff attached to it, server/realtime/pairing.py)."""
     row = db.get(GameSession, session_id)
-    return row is not None and row.status != "ended" and hmac.compare_digest(
-        row.display_token_hash, token_digest(token))
+    return row is not None and row.status != "ended" and (paired or hmac.compare_digest(
+        row.display_token_hash, token_digest(token)))
+
+
+def renew_display_token(db: Session, row: GameSession) -> str:
+    """A new display token (only its hash is stored, so the old one cannot be shown again)."""
+    token = secrets.token_urlsafe(24)
+    row.display_token_hash = token_digest(token)
+    db.commit()
+    return token
 
 
 def join_codes(db: Session, session_id: int) -> list[str]:

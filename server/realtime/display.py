@@ -47,8 +47,9 @@ async def _subscribe(ws: WebSocket, hub: SessionHub, conn: Connection) -> LiveSe
         if not isinstance(msg, SubscribeMessage):
             raise ProtocolError(ErrorCode.NOT_JOINED, f"first message was {msg.type!r}", msg.id,
                                 CloseCode.NOT_JOINED)
+        paired = ws.app.state.pairings.may_watch(msg.token, msg.session)
         valid = await asyncio.to_thread(hub.with_db, sessions_db.display_token_valid,
-                                        msg.session, msg.token)
+                                        msg.session, msg.token, paired)
         live = await hub.get(msg.session) if valid else None
         if live is None:
             raise ProtocolError(ErrorCode.DISPLAY_TOKEN_INVALID, ref=msg.id,

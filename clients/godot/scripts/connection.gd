@@ -47,6 +47,18 @@ func start(server_url: String, session: int, display_token: String) -> void:
 	_open()
 
 
+## Forget the session (a kiosk display moved to another one by staff).
+func stop() -> void:
+	_retry.stop()
+	set_process(false)
+	if _socket != null:
+		_socket.close()
+	_socket = null
+	last_seq = 0
+	_attempt = 0
+	state = ""
+
+
 func _open() -> void:
 	_socket = WebSocketPeer.new()
 	_socket.inbound_buffer_size = 1 << 22

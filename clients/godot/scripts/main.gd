@@ -17,6 +17,7 @@ const SCREENS := {
 	"boccia": preload("res://scenes/boccia.tscn"),
 	"results": preload("res://scenes/results.tscn"),
 	"message": preload("res://scenes/message.tscn"),
+	"pairing": preload("res://scenes/pairing.tscn"),
 }
 const BUNDLED_FONT := "res://fonts/display.ttf"
 const FONT_PATHS := [
@@ -30,9 +31,11 @@ const FONT_PATHS := [
 var settings := {}
 var font_path := ""
 var screen := ""
+var pairing: Node = null  # kiosk mode: server/realtime/pairing.py's other half
 var _current: Control = null
 var _banner: Label
 var _notice: Label
+var _screen_code: Label
 @onready var connection: Node = $Connection
 @onready var session: Node = $SessionState
 
@@ -61,12 +64,40 @@ func _ready() -> void:
 	session.changed.connect(_on_session_changed)
 	if settings.has("record") or settings.has("shots"):
 		add_child(preload("res://scripts/probe.gd").new())
-	if str(settings.get("server", "")) == "" or int(settings.get("session", 0)) <= 0:
+	connection.tls_ca = str(settings.get("ca", ""))
+	if str(settings.get("server", "")) == "":
 		_show("message", {"title": "MSG_NOT_SET_UP", "body": "MSG_NOT_SET_UP_BODY"})
 		return
+	if int(settings.get("session", 0)) <= 0:  # kiosk: staff attach it from the dashboard
+		_start_pairing()
+		return
 	_show("lobby")
-	connection.tls_ca = str(settings.get("ca", ""))
 	connection.start(str(settings["server"]), int(settings["session"]), str(settings.get("token", "")))
+
+
+func _start_pairing() -> void:
+	_screen_code = Ui.label("", Ui.SMALL, Ui.MUTED)
+	_screen_code.set_anchors_and_offsets_preset(Control.PRESET_TOP_RIGHT, Control.PRESET_MODE_MINSIZE, 24)
+	add_child(_screen_code)
+	pairing = preload("res://scripts/pairing.gd").new()
+	add_child(pairing)
+	pairing.paired.connect(_on_paired)
+	_show("pairing")
+	pairing.start(str(settings["server"]), str(settings.get("ca", "")))
+
+
+func _on_paired(code: String, session_id: int) -> void:
+	_screen_code.text = tr("SCREEN_CODE") % ("%s %s" % [code.left(3), code.substr(3)])
+	_screen_code.visible = session_id > 0
+	if session_id > 0 and session_id == connection.session_id and connection.state != "":
+		return
+	connection.stop()
+	session.reset()
+	if session_id <= 0:
+		_show("pairing", {"code": code})
+		return
+	_show("lobby")
+	connection.start(str(settings["server"]), session_id, pairing.key)
 
 
 ## `--key=value` user arguments win over display.cfg's [display] section.
@@ -101,7 +132,7 @@ func _theme() -> Theme:
 
 
 func _on_session_changed() -> void:
-	if connection.state == "live" or session.ended:
+	if connection.state == "live" or (session.ended and connection.state != ""):
 		var next: String = session.screen()
 		if next == "exercise" and SCREENS.has(session.game):
 			next = session.game  # a game with a screen of its own that session_state does not name (boccia)
@@ -128,7 +159,7 @@ func _on_ignored(_reason: String) -> void:
 
 
 func _show(screen_name: String, options: Dictionary = {}) -> void:
-	var key := screen_name + str(options.get("title", ""))
+	var key := screen_name + str(options.get("title", "")) + str(options.get("code", ""))
 	if key == screen:
 		return
 	screen = key

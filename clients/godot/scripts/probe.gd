@@ -95,6 +95,9 @@ func _finish(status: int) -> void:
 
 ## Written at every screen and connection change too, so a test can wait for a screen.
 func _save() -> void:
+	if _main.pairing != null:
+		record["pairing_code"] = _main.pairing.code
+		record["paired_session"] = _main.pairing.session_id
 	if _settings.has("record"):
 		var file := FileAccess.open(str(_settings["record"]), FileAccess.WRITE)
 		file.store_string(JSON.stringify(record, "  "))

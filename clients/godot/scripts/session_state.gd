@@ -18,6 +18,19 @@ var t := 0.0
 var _cameras := {}  # slot -> {camera id: true}
 
 
+## A fresh start, for the next session on the same display.
+func reset() -> void:
+	game = ""
+	join_codes = []
+	players = {}
+	game_state = {}
+	results = {}
+	ended = false
+	t = 0.0
+	_cameras = {}
+	changed.emit()
+
+
 func apply_snapshot(message: Dictionary) -> void:
 	game = str(message.get("game", game))
 	t = _number(message.get("t"), t)
