@@ -9,7 +9,7 @@ from contextlib import asynccontextmanager
 from fastapi import FastAPI, Request
 from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import JSONResponse
+from fastapi.responses import JSONResponse, RedirectResponse
 
 from server import api, dashboard, web
 from server.api import dashboard_data
@@ -62,6 +62,10 @@ def create_app(settings: Settings | None = None,
 
     for unreachable in UNREACHABLE:
         app.add_exception_handler(unreachable, _unreachable)
+
+    @app.get("/", include_in_schema=False)
+    def root() -> RedirectResponse:  # staff who type only the address land on the dashboard
+        return RedirectResponse("/dashboard/", status_code=307)
 
     @app.get("/healthz", tags=["health"])
     def healthz() -> dict:

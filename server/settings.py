@@ -51,6 +51,8 @@ class Settings:
     estimation_processes: int = 0
     # The centre's CA certificate (`taiso serve --tls-centre-ca`), offered to phones and displays.
     centre_ca: Path | None = None
+    # The centre's time zone (IANA name, e.g. Asia/Tokyo) for times staff read; "" = this machine's.
+    time_zone: str = ""
 
     @classmethod
     def from_env(cls, **overrides: object) -> Settings:
@@ -70,5 +72,6 @@ class Settings:
             "estimation_processes": _int("TAISO_ESTIMATION_PROCESSES",
                                          default_estimation_processes()),
         }
+        values["time_zone"] = os.environ.get("TAISO_TIME_ZONE", "")
         values.update(overrides)
         return cls(**values)

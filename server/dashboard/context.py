@@ -6,8 +6,10 @@ import functools
 import inspect
 from collections.abc import Awaitable, Callable
 from dataclasses import dataclass
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
+from zoneinfo import ZoneInfo, ZoneInfoNotFoundError
 
 from fastapi import Request
 from fastapi.responses import HTMLResponse, RedirectResponse, Response
@@ -42,8 +44,45 @@ def render(request: Request, name: str, status: int = 200, headers: dict[str, st
            **values: Any) -> HTMLResponse:
     lang = language(request)
     body = templates.get_template(name).render(t=translator(lang), lang=lang, prefix=PREFIX,
-                                               path=request.url.path, **values)
+                                               path=request.url.path, template_title=template_titles(lang),
+                                               local_time=local_times(request.app.state.settings.time_zone),
+                                               **values)
     return HTMLResponse(body, status_code=status, headers={"Cache-Control": "no-store", **(headers or {})})
+
+
+def local_times(zone: str) -> Callable[..., str]:
+    """local_time(iso, minutes=True): a stored UTC time as the centre's clock shows it
+    ("2026-12-20 09:30", or the date alone), in `zone` (IANA) or this machine's zone."""
+    try:
+        tz = ZoneInfo(zone) if zone else None
+    except (ZoneInfoNotFoundError, ValueError):
+        tz = None
+
+    def local_time(value: str | None, minutes: bool = True) -> str:
+        if not value:
+            return "–"
+        try:
+            moment = datetime.fromisoformat(value)
+        except ValueError:
+            return value
+        moment = (moment if moment.tzinfo else moment.replace(tzinfo=UTC)).astimezone(tz)
+        return moment.strftime("%Y-%m-%d %H:%M" if minutes else "%Y-%m-%d")
+
+    return local_time
+
+
+def template_titles(lang: str) -> Callable[[str], str]:
+    """An exercise template's title in `lang` (its file has en and ja), not its id (`arms_forward`)."""
+    from server.estimation.templates import load_template
+
+    def title(name: str) -> str:
+        try:
+            titles = load_template(name).title
+        except KeyError:
+            return name
+        return titles.get(lang) or titles.get("en") or name
+
+    return title
 
 
 def signed_out(request: Request, expired: bool) -> RedirectResponse:

@@ -90,7 +90,7 @@ async def create_session(p: Page) -> Response:
     if not chosen:
         return await _form(p, 422, "session.error.no_players", chosen=typed)
     body: dict = {"game": game, "participants": chosen}
-    if form.get("template"):
+    if game == "exercise" and form.get("template"):  # the games have no exercise template
         body["template"] = str(form["template"])
     offered = {o["name"]: o for o in (await p.api.get("/api/game-options")).get(game, [])}
     options = {}
@@ -125,7 +125,11 @@ async def run_session(p: Page, session_id: int, error: str = "") -> Response:
         "none", "mode.keypoints", "mode.pictures", "second_camera",
         *(f"status.{s}" for s in ("waiting", "calibrating", "tracking", "no_person", "bad_input", "left")))}
     displays = await p.api.get("/api/displays")
-    return p.render("session_run.html", session=session, qr=qr, live_texts=live_texts, displays=displays,
+    counts: dict[int, int] = {}
+    if session["status"] == "ended":  # the page is its summary now (issue 18)
+        for result in await p.api.get(f"/api/sessions/{session_id}/results"):
+            counts[result["participant_id"]] = counts.get(result["participant_id"], 0) + 1
+    return p.render("session_run.html", session=session, qr=qr, live_texts=live_texts, displays=displays, counts=counts,
                     display_error=error_text(p.t, error) if error else None)
 
 

@@ -65,6 +65,7 @@ from server.settings import Settings
 log = logging.getLogger(__name__)
 NO_PERSON = np.full((17, 3), np.nan)
 CALIBRATION_STEP = 0.1  # send a calibration prompt every 10 % of progress
+GAME_OVER_END_S = 3.0  # a finished game's session ends this long after (its results reach the displays)
 FLUSH_S = 10.0  # how long closing a session waits for its writes before it lets them retry on
 
 
@@ -141,6 +142,8 @@ class LiveSession:
         self._t0 = loop.time()
         self._wake = asyncio.Event()
         self._closed = False
+        self._game_state: dict = {}
+        self._game_over = False
         self._idle_epoch = 0
         self._lane_tasks: set[asyncio.Task] = set()
         self._tasks = [asyncio.create_task(self._estimate_loop()),
@@ -405,6 +408,7 @@ class LiveSession:
         self.snapshot_seq += 1
         now = self.now()
         players, game_state = self.room.state(now)
+        self._game_state = game_state
         players = [p.model_copy(update={"cameras": self._camera_links(p.slot)}) for p in players]
         rendered: dict[int, str] = {}
         for conn, cursor in list(self.displays.items()):
@@ -437,8 +441,11 @@ class LiveSession:
             if self.displays:
                 self._broadcast()
             else:
-                self.room.state(self.now())  # a game's clock runs whether or not a display watches
+                self._game_state = self.room.state(self.now())[1]  # a game's clock runs unwatched too
             self._after_room()
+            if self._game_state.get("phase") == "finished" and not self._game_over:
+                self._game_over = True  # the session is over with its game: late phones are refused
+                loop.call_later(GAME_OVER_END_S, lambda: asyncio.ensure_future(self.hub.end(self.id)))
 
     # ---- lifecycle -------------------------------------------------------------------------
     def _check_idle(self) -> None:
