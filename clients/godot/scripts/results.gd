@@ -43,7 +43,7 @@ func _refresh() -> void:
 		line.add_child(title)
 		var score: String
 		if session.game in games:
-			score = tr("RESULTS_POINTS") % roundi(session.score_of(slot))
+			score = Ui.points_text(roundi(session.score_of(slot)))
 		else:
 			score = tr("RESULTS_REPETITIONS") % int(session.players[slot].get("exercises_done", 0))
 		var score_label := Ui.label(score, Ui.LARGE, Ui.YELLOW)

@@ -73,7 +73,7 @@ func _draw_track(canvas: Control, slot: int) -> void:
 	canvas.draw_string(
 		font,
 		Vector2(0, 52),
-		"%s   %s" % [session.player_name(slot), tr("RESULTS_POINTS") % roundi(float(track.get("points", 0)))],
+		"%s   %s" % [session.player_name(slot), Ui.points_text(roundi(float(track.get("points", 0))))],
 		HORIZONTAL_ALIGNMENT_CENTER,
 		canvas.size.x,
 		Ui.MEDIUM,

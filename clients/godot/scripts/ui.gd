@@ -66,3 +66,8 @@ static func full(node: Control, margin: int = 60) -> Control:
 ## Pose names the server sends -> translation keys ("arms_up" -> "POSE_ARMS_UP").
 static func pose_text(pose) -> String:
 	return TranslationServer.translate("POSE_" + str(pose).to_upper()) if pose is String else ""
+
+
+## "1 point", "2 points" (Japanese has one form: both keys say "%d 点").
+static func points_text(points: int) -> String:
+	return TranslationServer.translate("RESULTS_POINT_ONE" if points == 1 else "RESULTS_POINTS") % points
