@@ -112,7 +112,8 @@ def test_a_new_staff_member_runs_a_two_player_session_from_the_guide(tmp_path: P
         server.terminate()
         out = server.communicate(timeout=60)[0]
     assert "Open the dashboard at https://" in out and "0.0.0.0" not in out.split("Open the dashboard")[1][:80]
-    assert seen["names"] == ["Hana", "Kenji"] and all(n >= 1 for n in seen["counts"]), (seen, display.record.get("results"))
+    assert seen["names"] == ["Hana", "Kenji"], seen
+    assert all(n >= 1 for n in seen["counts"]), (seen, record.get("results"))
     assert status == 0 and not display.errors(), (record, display.errors())
     screens = record["screens"]
     assert screens[0] == "pairing" and "exercise" in screens and screens[-1] == "results", screens
