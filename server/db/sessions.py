@@ -103,6 +103,12 @@ def join_codes(db: Session, session_id: int) -> list[str]:
                            .order_by(SessionPlayer.slot)))  # fmt: skip
 
 
+def player_names(db: Session, session_id: int) -> list[str]:
+    """Every player slot's participant name, in slot order (the lobby shows names, not "Player 1")."""
+    return list(db.scalars(select(Participant.display_name).join(SessionPlayer)
+                           .where(SessionPlayer.session_id == session_id).order_by(SessionPlayer.slot)))
+
+
 def load_session(db: Session, session_id: int) -> GameSession | None:
     return db.scalar(select(GameSession).where(GameSession.id == session_id).options(
         selectinload(GameSession.players).selectinload(SessionPlayer.participant)))

@@ -280,6 +280,7 @@ class Subscribed(_Message):
     grace_s: float
     replayed: int = 0
     join_codes: list[str] = Field(default_factory=list)  # one per player slot, for the lobby's QR codes
+    player_names: list[str] = Field(default_factory=list)  # one per player slot, for the lobby before they join
 
 
 ServerMessage = Annotated[

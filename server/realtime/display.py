@@ -55,6 +55,7 @@ async def _subscribe(ws: WebSocket, hub: SessionHub, conn: Connection) -> LiveSe
             raise ProtocolError(ErrorCode.DISPLAY_TOKEN_INVALID, ref=msg.id,
                                 close_code=CloseCode.AUTH_FAILED)
         codes = await asyncio.to_thread(hub.with_db, sessions_db.join_codes, live.id)
+        names = await asyncio.to_thread(hub.with_db, sessions_db.player_names, live.id)
     except ProtocolError as exc:
         await conn.close(exc.close_code or CloseCode.NOT_JOINED, exc.to_message())
         return None
@@ -65,7 +66,8 @@ async def _subscribe(ws: WebSocket, hub: SessionHub, conn: Connection) -> LiveSe
         return None
     replayed = live.subscribe(conn, msg.last_seq)
     conn.send(Subscribed(session=live.id, game=live.game, snapshot_hz=hub.settings.snapshot_hz,
-                         grace_s=hub.settings.grace_s, replayed=replayed, join_codes=codes))
+                         grace_s=hub.settings.grace_s, replayed=replayed, join_codes=codes,
+                         player_names=names))
     return live
 
 

@@ -42,6 +42,7 @@ def test_a_kiosk_display_pairs_and_is_moved_to_the_next_session(deployment: Depl
     assert record["connection"] == ["connecting", "live", "connecting", "live", "ended"], record
     assert record["pairing_code"] == code
     assert record["paired_session"] == sessions[1]["id"]
+    assert [n for n in record["shown"]["names"] if n] == ["Hana", "Kenji"]  # names before anyone joined
     assert record["screens"][-1] == "msg_ended"  # the second session's end (nobody played in it)
     assert (tmp_path / "display-pairing.png").stat().st_size > 10_000
     display.keep_screenshots(only=("pairing",))

@@ -8,6 +8,7 @@ const Skeleton := preload("res://scripts/skeleton.gd")
 
 var session: Node
 var options := {}
+var shown := {}  # what the screen says now (the test probe records it)
 var _cards := {}  # slot -> {"status": Label, "skeleton": Control}
 var _row: HBoxContainer
 
@@ -39,18 +40,22 @@ func _refresh() -> void:
 		if slot not in slots:
 			slots.append(slot)
 	slots.sort()
+	var names := []
 	for slot in slots.slice(0, 6):
 		if not _cards.has(slot):
 			_cards[slot] = _card(slot, codes[slot] if slot < codes.size() else "")
 		var player: Dictionary = session.players.get(slot, {})
 		var card: Dictionary = _cards[slot]
-		card["name"].text = player.get("participant", tr("PLAYER_N") % (slot + 1))
+		var known: String = session.player_names[slot] if slot < session.player_names.size() else ""
+		card["name"].text = player.get("participant", known if known != "" else tr("PLAYER_N") % (slot + 1))
+		names.append(card["name"].text)
 		var cameras: Array = player.get("cameras", [])
 		if player.get("connected", false):
 			card["status"].text = tr("LOBBY_JOINED") % cameras.size()
 		else:
 			card["status"].text = tr("LOBBY_WAITING")
 		card["skeleton"].show_player(player, Ui.player_colour(slot))
+	shown["names"] = ", ".join(names)
 
 
 func _card(slot: int, code: String) -> Dictionary:

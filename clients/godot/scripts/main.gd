@@ -59,7 +59,7 @@ func _ready() -> void:
 	add_child(_banner)
 	connection.state_changed.connect(_on_connection_state)
 	connection.snapshot.connect(session.apply_snapshot)
-	connection.subscribed.connect(func(message): session.join_codes = message.get("join_codes", []))
+	connection.subscribed.connect(session.apply_subscribed)
 	connection.ignored.connect(_on_ignored)
 	session.changed.connect(_on_session_changed)
 	if settings.has("record") or settings.has("shots"):

@@ -9,6 +9,7 @@ const MAX_NAME := 24
 
 var game := ""
 var join_codes: Array = []  # one per player slot, from the server's `subscribed`
+var player_names: Array = []  # one per player slot, from `subscribed` (the lobby before they join)
 var players := {}  # slot -> player state of the last snapshot (+ "cameras")
 var game_state := {}
 var results := {}  # slot -> {"repetitions", "quality_sum", "points"}
@@ -22,6 +23,7 @@ var _cameras := {}  # slot -> {camera id: true}
 func reset() -> void:
 	game = ""
 	join_codes = []
+	player_names = []
 	players = {}
 	game_state = {}
 	results = {}
@@ -29,6 +31,11 @@ func reset() -> void:
 	t = 0.0
 	_cameras = {}
 	changed.emit()
+
+
+func apply_subscribed(message: Dictionary) -> void:
+	join_codes = _list(message.get("join_codes"))
+	player_names = _list(message.get("player_names")).map(func(n): return short_name(str(n)))
 
 
 func apply_snapshot(message: Dictionary) -> void:
