@@ -235,6 +235,11 @@ def test_the_display_shows_court_faults_calmly(faults: list[dict], lang: str, tm
     expected = {line[:1].upper() + line[1:] for line in expected}
     assert expected and all(any(line in said for said in shown["message"]) for line in expected), (
         expected, shown["message"])
+    # each player in their side's colour on every screen that names them (the lobby too, and the results)
+    colours = {"red": "d55e00", "blue": "56b4e9"}
+    for side in ("red", "blue"):
+        for slot in final["sides"][side]["slots"]:
+            assert shown[f"colour_{slot}"] == [colours[side]], (slot, shown[f"colour_{slot}"])
     display.keep_screenshots("" if lang == "en" else f"-{lang}", only=("boccia",))
 
 

@@ -33,7 +33,8 @@ func _refresh() -> void:
 		var progress := clampf(float(player.get("calibration_progress", 0.0)), 0.0, 1.0)
 		card["name"].text = player["participant"]
 		card["bar"].value = progress * 100
-		card["skeleton"].show_player(player, Ui.player_colour(slot))
+		card["name"].add_theme_color_override("font_color", session.colour_of(slot))
+		card["skeleton"].show_player(player, session.colour_of(slot))
 		if progress >= 1.0:
 			card["status"].text = tr("CALIBRATION_DONE")
 		elif player.get("status") == "no_person":

@@ -54,7 +54,10 @@ func _refresh() -> void:
 			card["status"].text = tr("LOBBY_JOINED") % cameras.size()
 		else:
 			card["status"].text = tr("LOBBY_WAITING")
-		card["skeleton"].show_player(player, Ui.player_colour(slot))
+		card["name"].add_theme_color_override("font_color", session.colour_of(slot))
+		card["skeleton"].show_player(player, session.colour_of(slot))
+		if player.has("participant"):
+			shown["colour_%d" % slot] = session.colour_of(slot).to_html(false)
 	shown["names"] = ", ".join(names)
 
 

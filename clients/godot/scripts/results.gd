@@ -38,7 +38,8 @@ func _refresh() -> void:
 		var panel := Ui.panel()
 		panel.add_child(line)
 		_rows.add_child(panel)
-		var title := Ui.label(session.player_name(slot), Ui.LARGE, Ui.player_colour(slot))
+		var title := Ui.label(session.player_name(slot), Ui.LARGE, session.colour_of(slot))
+		shown["colour_%d" % slot] = session.colour_of(slot).to_html(false)
 		title.custom_minimum_size = Vector2(480, 0)
 		line.add_child(title)
 		var score: String

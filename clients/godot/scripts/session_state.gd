@@ -6,6 +6,9 @@ extends Node
 signal changed
 
 const MAX_NAME := 24
+const Ui := preload("res://scripts/ui.gd")
+## Boccia players wear their side's colour on every screen (issue 18: red in the match, blue in the lobby).
+const SIDE_COLOURS := {"red": Ui.VERMILLION, "blue": Ui.SKY_BLUE}
 
 var game := ""
 var join_codes: Array = []  # one per player slot, from the server's `subscribed`
@@ -109,6 +112,19 @@ func screen() -> String:
 	if active.any(func(p): return p.get("status") == "calibrating"):
 		return "calibration"
 	return "exercise"
+
+
+func colour_of(slot: int) -> Color:
+	var sides = game_state.get("sides")
+	if sides is Dictionary:
+		for side in sides:
+			if (
+				SIDE_COLOURS.has(side)
+				and sides[side] is Dictionary
+				and _list(sides[side].get("slots")).has(float(slot))
+			):
+				return SIDE_COLOURS[side]
+	return Ui.player_colour(slot)
 
 
 func player_name(slot: int) -> String:
