@@ -192,6 +192,7 @@ def _staff(chromium, dep: Deployment, newcomer: dict, tmp_path: Path) -> None:  
     assert not page.is_visible("#rhythm-tempo_bpm")
     page.select_option("#game", "rhythm")
     assert page.is_visible("#rhythm-tempo_bpm") and not page.is_visible("#whack_a_mole-moles")
+    assert not page.is_visible("#boccia-ends") and not page.is_visible("#template")  # no exercise for a game
     assert page.inner_text("#rhythm-tempo_bpm-range") == "From 30 to 120 (standard: 60)"
     page.fill("#rhythm-tempo_bpm", "50")
     page.fill("#rhythm-rounds", "2")
@@ -203,7 +204,8 @@ def _staff(chromium, dep: Deployment, newcomer: dict, tmp_path: Path) -> None:  
     rhythm_id = int(page.url.rstrip("/").rsplit("/", 1)[1])
     assert dep.ada.get(f"/api/sessions/{rhythm_id}").json()["options"] == {"tempo_bpm": 50.0, "rounds": 2}
     page.click("#end-session")
-    page.wait_for_selector("#live-status >> text=This session has ended.")
+    page.wait_for_selector("#session-summary >> text=This session has ended")  # its summary, no codes
+    assert page.locator(".join-code").count() == 0 and page.locator("#live-status").count() == 0
 
     page.click("nav a[href='/dashboard/sessions']")
     page.click("#new-session")
@@ -235,7 +237,8 @@ def _staff(chromium, dep: Deployment, newcomer: dict, tmp_path: Path) -> None:  
     page.wait_for_selector("dl.live[data-slot='0'][data-connected='false']")
     assert box.locator(".mode").inner_text() == "–" and box.locator(".rate").inner_text() == "–"
     page.click("#end-session")
-    page.wait_for_selector("#live-status >> text=This session has ended.")
+    page.wait_for_selector("#session-summary")
+    assert page.locator("#session-summary .count").inner_text() != "0"  # the phone's results
     page.click(".tools button[type=submit]")  # sign out: the cookie goes, the token is revoked
     page.wait_for_url("**/dashboard/sign-in")
     page.goto(f"{base}/dashboard/sessions")
