@@ -10,7 +10,7 @@ from typing import Literal
 from fastapi import FastAPI, Request
 from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import JSONResponse
+from fastapi.responses import JSONResponse, RedirectResponse
 from pydantic import BaseModel
 from sqlalchemy import text
 from sqlalchemy.exc import InternalError
@@ -24,6 +24,7 @@ from server.protocol.errors import ErrorCode, message_for
 from server.realtime import capture, display
 from server.realtime.estimation_link import PipelineFactory, realtime_pipeline
 from server.realtime.hub import SessionHub
+from server.realtime.pairing import DisplayPairings
 from server.security_headers import SecurityHeaders
 from server.settings import Settings
 
@@ -65,6 +66,8 @@ def create_app(settings: Settings | None = None,
                   responses=refusals(400, 422, 500, 503))
     app.add_middleware(SecurityHeaders)
 
+    app.state.pairings = DisplayPairings()  # kiosk displays (server/realtime/pairing.py)
+
     @app.exception_handler(RequestValidationError)
     async def _invalid(_request: Request, exc: RequestValidationError) -> JSONResponse:
         # which field and why, never what was sent (it may be a password)
@@ -93,6 +96,10 @@ def create_app(settings: Settings | None = None,
 
     for unreachable in UNREACHABLE:
         app.add_exception_handler(unreachable, _unreachable)
+
+    @app.get("/", include_in_schema=False)
+    def root() -> RedirectResponse:  # staff who type only the address land on the dashboard
+        return RedirectResponse("/dashboard/", status_code=307)
 
     @app.exception_handler(InternalError)
     async def _internal(request: Request, exc: InternalError) -> JSONResponse:

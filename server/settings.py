@@ -57,16 +57,21 @@ class Settings:
     join_timeout_s: float = 10.0
     ws_messages_per_s: float = 100.0
 
-    @property
-    def ws_max_bytes(self) -> int:
-        """Transport limit of a joined socket: the largest camera picture plus its header (a
-        longer message is refused from its frame header with 1009, unread)."""
-        return self.max_frame_bytes + 4 + 4096
     # Addresses of reverse proxies whose X-Forwarded-For/-Proto are believed (comma-separated, or
     # "*"); none by default, so no client can forge the address the sign-in and join limits count.
     trusted_proxies: str = ""
     # /docs, /redoc and /openapi.json: off by default (they map the API for anyone who can reach it).
     api_docs: bool = False
+    # The centre's CA certificate (`taiso serve --tls-centre-ca`), offered to phones and displays.
+    centre_ca: Path | None = None
+    # The centre's time zone (IANA name, e.g. Asia/Tokyo) for times staff read; "" = this machine's.
+    time_zone: str = ""
+
+    @property
+    def ws_max_bytes(self) -> int:
+        """Transport limit of a joined socket: the largest camera picture plus its header (a
+        longer message is refused from its frame header with 1009, unread)."""
+        return self.max_frame_bytes + 4 + 4096
 
     @classmethod
     def from_env(cls, **overrides: object) -> Settings:
@@ -94,5 +99,6 @@ class Settings:
             "trusted_proxies": os.environ.get("TAISO_TRUSTED_PROXIES", cls.trusted_proxies).strip(),
             "api_docs": os.environ.get("TAISO_API_DOCS", "").strip().lower() in ("1", "true", "yes", "on"),
         }
+        values["time_zone"] = os.environ.get("TAISO_TIME_ZONE", "")
         values.update(overrides)
         return cls(**values)

@@ -81,16 +81,32 @@ def find_join_code(db: Session, code: str) -> tuple[SlotGrant | None, str | None
                      player.participant.display_name, player.participant.consent), None
 
 
-def display_token_valid(db: Session, session_id: int, token: str) -> bool:
+def display_token_valid(db: Session, session_id: int, token: str, paired: bool = False) -> bool:
+    """The session is open and the token is its display token (or `paired`: the token is the key of
+    a display staff attached to it, server/realtime/pairing.py)."""
     row = db.get(GameSession, session_id)
-    return row is not None and row.status != "ended" and hmac.compare_digest(
-        row.display_token_hash, token_digest(token))
+    return row is not None and row.status != "ended" and (paired or hmac.compare_digest(
+        row.display_token_hash, token_digest(token)))
+
+
+def renew_display_token(db: Session, row: GameSession) -> str:
+    """A new display token (only its hash is stored, so the old one cannot be shown again)."""
+    token = secrets.token_urlsafe(24)
+    row.display_token_hash = token_digest(token)
+    db.commit()
+    return token
 
 
 def join_codes(db: Session, session_id: int) -> list[str]:
     """The current join code of every player slot of a session, in slot order."""
     return list(db.scalars(select(SessionPlayer.join_code).where(SessionPlayer.session_id == session_id)
                            .order_by(SessionPlayer.slot)))  # fmt: skip
+
+
+def player_names(db: Session, session_id: int) -> list[str]:
+    """Every player slot's participant name, in slot order (the lobby shows names, not "Player 1")."""
+    return list(db.scalars(select(Participant.display_name).join(SessionPlayer)
+                           .where(SessionPlayer.session_id == session_id).order_by(SessionPlayer.slot)))
 
 
 def load_session(db: Session, session_id: int) -> GameSession | None:

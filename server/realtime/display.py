@@ -57,13 +57,15 @@ async def _subscribe(ws: WebSocket, hub: SessionHub, conn: Connection) -> LiveSe
         if not isinstance(msg, SubscribeMessage):
             raise ProtocolError(ErrorCode.NOT_JOINED, f"first message was {msg.type!r}", msg.id,
                                 CloseCode.NOT_JOINED)
+        paired = ws.app.state.pairings.may_watch(msg.token, msg.session)
         valid = await asyncio.to_thread(hub.with_db, sessions_db.display_token_valid,
-                                        msg.session, msg.token)
+                                        msg.session, msg.token, paired)
         live = await hub.get(msg.session) if valid else None
         if live is None:
             raise ProtocolError(ErrorCode.DISPLAY_TOKEN_INVALID, ref=msg.id,
                                 close_code=CloseCode.AUTH_FAILED)
         codes = await asyncio.to_thread(hub.with_db, sessions_db.join_codes, live.id)
+        names = await asyncio.to_thread(hub.with_db, sessions_db.player_names, live.id)
     except ProtocolError as exc:
         await conn.close(exc.close_code or CloseCode.NOT_JOINED, exc.to_message())
         return None
@@ -74,7 +76,8 @@ async def _subscribe(ws: WebSocket, hub: SessionHub, conn: Connection) -> LiveSe
         return None
     replayed = live.subscribe(conn, msg.last_seq)
     conn.send(Subscribed(session=live.id, game=live.game, snapshot_hz=hub.settings.snapshot_hz,
-                         grace_s=hub.settings.grace_s, replayed=replayed, join_codes=codes))
+                         grace_s=hub.settings.grace_s, replayed=replayed, join_codes=codes,
+                         player_names=names))
     return live
 
 

@@ -38,12 +38,13 @@ func _refresh() -> void:
 		var panel := Ui.panel()
 		panel.add_child(line)
 		_rows.add_child(panel)
-		var title := Ui.label(session.player_name(slot), Ui.LARGE, Ui.player_colour(slot))
+		var title := Ui.label(session.player_name(slot), Ui.LARGE, session.colour_of(slot))
+		shown["colour_%d" % slot] = session.colour_of(slot).to_html(false)
 		title.custom_minimum_size = Vector2(480, 0)
 		line.add_child(title)
 		var score: String
 		if session.game in games:
-			score = tr("RESULTS_POINTS") % roundi(session.score_of(slot))
+			score = Ui.points_text(roundi(session.score_of(slot)))
 		else:
 			score = tr("RESULTS_REPETITIONS") % int(session.players[slot].get("exercises_done", 0))
 		var score_label := Ui.label(score, Ui.LARGE, Ui.YELLOW)

@@ -6,9 +6,13 @@ extends Node
 signal changed
 
 const MAX_NAME := 24
+const Ui := preload("res://scripts/ui.gd")
+## Boccia players wear their side's colour on every screen (issue 18: red in the match, blue in the lobby).
+const SIDE_COLOURS := {"red": Ui.VERMILLION, "blue": Ui.SKY_BLUE}
 
 var game := ""
 var join_codes: Array = []  # one per player slot, from the server's `subscribed`
+var player_names: Array = []  # one per player slot, from `subscribed` (the lobby before they join)
 var players := {}  # slot -> player state of the last snapshot (+ "cameras")
 var game_state := {}
 var results := {}  # slot -> {"repetitions", "quality_sum", "points"}
@@ -16,6 +20,25 @@ var ended := false
 var unknown_player_events := 0
 var t := 0.0
 var _cameras := {}  # slot -> {camera id: true}
+
+
+## A fresh start, for the next session on the same display.
+func reset() -> void:
+	game = ""
+	join_codes = []
+	player_names = []
+	players = {}
+	game_state = {}
+	results = {}
+	ended = false
+	t = 0.0
+	_cameras = {}
+	changed.emit()
+
+
+func apply_subscribed(message: Dictionary) -> void:
+	join_codes = _list(message.get("join_codes"))
+	player_names = _list(message.get("player_names")).map(func(n): return short_name(str(n)))
 
 
 func apply_snapshot(message: Dictionary) -> void:
@@ -90,6 +113,19 @@ func screen() -> String:
 	if active.any(func(p): return p.get("status") == "calibrating"):
 		return "calibration"
 	return "exercise"
+
+
+func colour_of(slot: int) -> Color:
+	var sides = game_state.get("sides")
+	if sides is Dictionary:
+		for side in sides:
+			if (
+				SIDE_COLOURS.has(side)
+				and sides[side] is Dictionary
+				and _list(sides[side].get("slots")).has(float(slot))
+			):
+				return SIDE_COLOURS[side]
+	return Ui.player_colour(slot)
 
 
 func player_name(slot: int) -> String:
