@@ -55,7 +55,7 @@ def make_server(app: FastAPI, settings: Settings, host: str, port: int,
     (and stores the exercises in progress) before uvicorn drops their sockets."""
     import uvicorn
 
-    from server.realtime.transport import LimitedWebSocketProtocol
+    from server.realtime.transport import IdleClosingHttpProtocol, LimitedWebSocketProtocol
 
     class GracefulServer(uvicorn.Server):
         async def shutdown(self, sockets: list | None = None) -> None:
@@ -65,7 +65,8 @@ def make_server(app: FastAPI, settings: Settings, host: str, port: int,
             await super().shutdown(sockets)
 
     config = uvicorn.Config(app, host=host, port=port, log_level=log_level,
-                            ws=LimitedWebSocketProtocol, ws_max_size=settings.ws_max_bytes,
+                            http=IdleClosingHttpProtocol, ws=LimitedWebSocketProtocol,
+                            ws_max_size=settings.ws_max_bytes,
                             ws_ping_interval=20.0, ws_ping_timeout=20.0,
                             # compressing 30 small messages/s per phone costs more server CPU
                             # than it saves on a centre's local network

@@ -1,4 +1,10 @@
-"""uvicorn's WebSocket protocol with a message size limit per connection that the app can raise.
+"""uvicorn's protocols with Taiso's limits: an HTTP connection must say something, and a WebSocket
+has a message size limit per connection that the app can raise.
+
+`IdleClosingHttpProtocol` starts uvicorn's keep-alive timer as soon as a connection opens, not only
+after a first response: a client that connects and sends nothing is closed after the keep-alive
+timeout (5 s) instead of holding a file descriptor for ever (a thousand such sockets used to
+exhaust them, and `/healthz` and joins failed).
 
 A socket starts with the small pre-join limit, so a message above it is refused from its frame
 header alone (1009), before it is buffered, let alone parsed; once a phone has joined, the
@@ -15,11 +21,20 @@ from __future__ import annotations
 from typing import Any
 
 from starlette.websockets import WebSocket
+from uvicorn.protocols.http.httptools_impl import HttpToolsProtocol
 from uvicorn.protocols.websockets.websockets_sansio_impl import WebSocketsSansIOProtocol
 
 EXTENSION = "taiso.message_limit"
 PREJOIN_BYTES = 8 * 1024  # a join or subscribe message is well under 1 KiB
 HANG_UP_S = 1.0
+
+
+class IdleClosingHttpProtocol(HttpToolsProtocol):
+    def connection_made(self, transport: Any) -> None:  # type: ignore[override]
+        super().connection_made(transport)
+        # cancelled by the first bytes received (data_received), like the keep-alive timer itself
+        self.timeout_keep_alive_task = self.loop.call_later(self.timeout_keep_alive,
+                                                            self.timeout_keep_alive_handler)
 
 
 class LimitedWebSocketProtocol(WebSocketsSansIOProtocol):

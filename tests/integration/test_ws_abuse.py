@@ -392,3 +392,25 @@ def test_a_failing_room_ends_its_game_cleanly_and_no_other(deployment: Deploymen
         display_b.close()
     finally:
         hub.games = {**hub.games, "exercise": default}
+
+
+def test_a_connection_that_sends_nothing_is_closed(deployment: Deployment) -> None:
+    """Raw TCP connections that never send a request are closed after the keep-alive timeout
+    (they used to be kept for ever, and a thousand of them exhausted the file descriptors)."""
+
+    async def idle_then_request(port: int) -> tuple[list[bytes], bytes]:
+        idle = [await asyncio.open_connection("127.0.0.1", port) for _ in range(20)]
+        # the server closes them: read returns end-of-file (bounded wait: this is no timing test)
+        ends = await asyncio.wait_for(asyncio.gather(*(r.read(100) for r, _ in idle)), 60)
+        for _, w in idle:
+            w.close()
+        reader, writer = await asyncio.open_connection("127.0.0.1", port)
+        writer.write(f"GET /healthz HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\n\r\n".encode())
+        status = await reader.readline()
+        writer.close()
+        return ends, status
+
+    with server_with(deployment) as server:
+        ends, status = asyncio.run(idle_then_request(server.port))
+    assert ends == [b""] * 20
+    assert status.startswith(b"HTTP/1.1 200")
