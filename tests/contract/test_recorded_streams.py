@@ -75,7 +75,10 @@ def test_replayed_stream_reaches_display_and_database(deployment: Deployment,
     events = display.events()
     assert [e["seq"] for e in events] == list(range(1, len(events) + 1))  # complete, in order
     kinds = [e["kind"] for e in events]
-    assert kinds[:3] == ["player_joined", "calibrated", "exercise_started"]
+    # tracking starts at once (no T-pose gate); a repetition starts when the movement does, so a
+    # pose may be classified before it (issue 15, issue 18)
+    assert kinds[:2] == ["player_joined", "calibrated"]
+    assert "exercise_started" in kinds and kinds.index("exercise_started") < kinds.index("exercise_result")
     assert kinds[-2:] == ["player_left", "session_ended"]
     frames_seen = [s["players"][0]["last_frame"]["frame"] for s in snapshots
                    if s["players"] and s["players"][0]["last_frame"]]
