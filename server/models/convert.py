@@ -39,9 +39,10 @@ SOURCES = {
     "pose_landmark_heavy": "pose_landmark_heavy.tflite",
 }
 # Outputs kept in the ONNX file: detector boxes+keypoints and score logits; landmark model's 39x5
-# landmarks and pose-presence flag. The landmark model's segmentation mask, heatmap and world
-# landmarks are cut off, so onnxruntime skips the decoder branches the server never reads.
-OUTPUTS = ("Identity", "Identity_1")
+# landmarks, pose-presence flag and 39x3 world landmarks (metres, hip-centred: the pose model's own
+# depth). The segmentation mask and heatmap are cut off, so onnxruntime skips those decoder branches.
+DETECTOR_OUTPUTS = ("Identity", "Identity_1")
+LANDMARK_OUTPUTS = ("Identity", "Identity_1", "Identity_4")
 # Largest accepted |ONNX - TFLite| per output (landmarks are in pixels of the 256 px crop, scores
 # are logits); the measured figures go into the report.
 TOLERANCE = 0.05
@@ -91,7 +92,7 @@ def densify(src: Path, dst: Path) -> int:
     return replaced
 
 
-def to_onnx(tflite: Path, onnx_path: Path, provenance: str) -> None:
+def to_onnx(tflite: Path, onnx_path: Path, outputs: tuple[str, ...], provenance: str) -> None:
     """Convert with tf2onnx, byte for byte reproducibly (fixed hash seed, no temp path inside)."""
     cmd = [
         sys.executable,
@@ -104,7 +105,7 @@ def to_onnx(tflite: Path, onnx_path: Path, provenance: str) -> None:
         "--opset",
         str(OPSET),
         "--outputs",
-        ",".join(OUTPUTS),
+        ",".join(outputs),
     ]
     # tf2onnx names constants in set-iteration order, which follows the string hash seed.
     env = {**os.environ, "PYTHONHASHSEED": "0"}
@@ -190,7 +191,8 @@ def main(src_dir: Path, out_dir: Path, report_path: Path) -> None:
             dense = Path(tmp) / f"{name}.tflite"
             replaced = densify(src, dense)
             onnx_path = out_dir / f"{name}.onnx"
-            to_onnx(dense, onnx_path, f"converted by taiso from {file} of {package}")
+            outputs = DETECTOR_OUTPUTS if name == "pose_detection" else LANDMARK_OUTPUTS
+            to_onnx(dense, onnx_path, outputs, f"converted by taiso from {file} of {package}")
             diffs = compare(src, onnx_path)  # against the original, sparse file
             report[name] = {"source": file, "densified_ops": replaced, "max_abs_diff": diffs}
             worst = max(diffs.values())

@@ -8,7 +8,8 @@ Conventions follow MediaPipe's pose graphs (pose_detection_cpu, pose_landmark_by
   that p0 -> p1 points up in the crop;
 - landmark model: the ROI warped to 1x256x256x3 RGB in [0, 1]; 39 x (x, y, z, visibility,
   presence) in crop pixels plus a pose-presence probability; landmarks 33/34 play the roles of
-  key points 0/1 and give the next frame's ROI.
+  key points 0/1 and give the next frame's ROI; 39 x (x, y, z) world landmarks in metres about the
+  hips, in the crop's axes (MediaPipe's WorldLandmarkProjection turns them by the ROI's rotation).
 Everything here is in original-frame pixels; `Roi` is the only state carried between frames.
 """
 
@@ -29,6 +30,10 @@ ROI_SCALE = 1.25
 NMS_IOU = 0.3
 # BlazePose index of each COCO-17 joint, in COCO order.
 COCO_FROM_BLAZEPOSE = np.array([0, 2, 5, 7, 8, 11, 12, 13, 14, 15, 16, 23, 24, 25, 26, 27, 28])
+# BlazePose index of each landmark's mirror image (left <-> right); 0 (nose) and 33-38 (alignment
+# and auxiliary points) are their own.
+MIRROR = np.array([0, 4, 5, 6, 1, 2, 3, 8, 7, 10, 9, 12, 11, 14, 13, 16, 15, 18, 17, 20, 19, 22, 21,
+                   24, 23, 26, 25, 28, 27, 30, 29, 32, 31, 33, 34, 35, 36, 37, 38])  # fmt: skip
 
 
 @cache
@@ -183,6 +188,14 @@ def detect_people(sess: ort.InferenceSession, image_bgr: np.ndarray, min_score: 
 class Landmarks:
     points: np.ndarray  # (39, 5): x, y (frame pixels), z (crop pixels), visibility, presence in [0, 1]
     presence: float  # probability that a person fills the crop
+    # (39, 3) world landmarks, metres, camera-aligned (x right, y down, z away), origin at the hip
+    # midpoint; None from a model built without them.
+    world: np.ndarray | None = None
+
+    def mirrored(self) -> Landmarks:
+        """The same landmarks with left and right exchanged (repairs a left/right swap)."""
+        world = None if self.world is None else self.world[MIRROR]
+        return Landmarks(self.points[MIRROR], self.presence, world)
 
     def alignment(self) -> np.ndarray:
         """(2, 2) hip centre and scale point (landmarks 33, 34), like detector key points 0, 1."""
@@ -201,6 +214,10 @@ class Landmarks:
         pts = self.points[COCO_FROM_BLAZEPOSE]
         return np.column_stack([pts[:, :2], pts[:, 3]])
 
+    def coco17_world(self) -> np.ndarray | None:
+        """(17, 3) world landmarks in COCO-17 order, or None."""
+        return None if self.world is None else self.world[COCO_FROM_BLAZEPOSE]
+
 
 def landmarks(sess: ort.InferenceSession, image_bgr: np.ndarray, roi: Roi) -> Landmarks:
     m = roi.crop_to_frame()
@@ -212,8 +229,14 @@ def landmarks(sess: ort.InferenceSession, image_bgr: np.ndarray, roi: Roi) -> La
         borderMode=cv2.BORDER_REPLICATE,
     )
     tensor = cv2.cvtColor(crop, cv2.COLOR_BGR2RGB).astype(np.float32)[None] * (1 / 255)
-    raw, flag = sess.run(None, {sess.get_inputs()[0].name: tensor})
+    raw, flag, *rest = sess.run(None, {sess.get_inputs()[0].name: tensor})
     pts = raw.reshape(NUM_LANDMARKS, 5).astype(np.float64)
     xy = pts[:, :2] @ m[:, :2].T + m[:, 2]
     probs = 1 / (1 + np.exp(-np.clip(pts[:, 3:5], -80, 80)))
-    return Landmarks(np.column_stack([xy, pts[:, 2], probs]), float(flag.reshape(-1)[0]))
+    world = None
+    if rest:  # turn from the crop's axes into the camera's, then centre on the hip midpoint
+        world = rest[0].reshape(NUM_LANDMARKS, 3).astype(np.float64)
+        c, s = np.cos(roi.rotation), np.sin(roi.rotation)
+        world[:, :2] = world[:, :2] @ np.array([[c, -s], [s, c]]).T
+        world -= world[23:25].mean(0)
+    return Landmarks(np.column_stack([xy, pts[:, 2], probs]), float(flag.reshape(-1)[0]), world)

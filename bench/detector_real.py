@@ -1,0 +1,267 @@
+"""The detector's tracks on real footage: left/right swaps, epipolar distance, ghosts, speed.
+
+Side by side on the same frames (../shared/data, read in place):
+- Taiso's detector as it is (tracks confirmed after 3 frames, duplicates merged, swaps repaired),
+  the same with the swap repair off ("raw model labels"), the heavy landmark model, and
+  MediaPipe's own Python pipeline (`mediapipe==0.10.14`, legacy Pose solution, full model, one
+  person) run by bench/mediapipe_dump.py in a throwaway venv given with --mediapipe-python (its
+  numpy/protobuf pins do not fit the server's venv; skipped when not given);
+- pose2sim_multiperson (4 synchronised cameras, 100 frames at 60 fps, file calibration):
+  * epipolar distance: for every camera pair, every person matched across the pair (assignment of
+    least median distance, gate 40 px) and every COCO-17 joint confident (>= 0.5) in both, the mean
+    of the two point-to-epipolar-line distances (points undistorted with the file's K and
+    distortion); median, p95, worst;
+  * left/right swaps: in a pair of views, a person's labels agree when the joints as labelled lie
+    closer to the other view's epipolar lines than with one view's left and right exchanged
+    (shoulders, elbows, wrists, hips, knees, ankles; undecided when the two differ by < 2 px). A
+    person-frame of one camera is swapped when most of the (at least two) views it is matched in
+    disagree with it. Share of person-frames swapped, per camera;
+- sports2d/demo.mp4 (two people: a man on a roof who later jumps down, a woman who walks through):
+  track ids, tracks shorter than 5 frames, frames in which two output tracks are one person.
+- speed: CPU ms per frame (process time, one onnxruntime thread) tracking the one person of the
+  demo's first 60 frames, frames/s per core against the 60 frames/s target.
+
+Usage: .venv/bin/python bench/detector_real.py [--mediapipe-python /path/to/venv/bin/python]
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import subprocess
+import sys
+import tempfile
+import time
+import tomllib
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from common import table  # noqa: E402  (bench/common.py)
+
+from server.estimation import detector as detector_module  # noqa: E402
+from server.estimation.detector import Detector  # noqa: E402
+
+DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
+MULTI = DATA / "pose2sim_multiperson"
+CAMERAS = ("cam01", "cam02", "cam03", "cam04")
+DEMO = DATA / "sports2d" / "demo.mp4"
+COCO_MIRROR = np.array([0, 2, 1, 4, 3, 6, 5, 8, 7, 10, 9, 12, 11, 14, 13, 16, 15])
+SIDE_JOINTS = np.arange(5, 17)
+MIN_CONF = 0.5
+MATCH_GATE_PX = 40.0
+UNDECIDED_PX = 2.0
+TARGET_FPS = 60.0
+
+
+def calibration() -> dict[str, dict]:
+    raw = tomllib.loads((MULTI / "calibration" / "Calib.toml").read_text())
+    cams = {}
+    for key, c in raw.items():
+        if not isinstance(c, dict) or "matrix" not in c:
+            continue
+        name = "cam" + key.split("_")[-1]
+        R, _ = cv2.Rodrigues(np.array(c["rotation"], float))
+        cams[name] = {"K": np.array(c["matrix"], float), "dist": np.array(c["distortions"], float),
+                      "R": R, "t": np.array(c["translation"], float)}  # fmt: skip
+    return cams
+
+
+def fundamental(a: dict, b: dict) -> np.ndarray:
+    """F with x_b^T F x_a = 0 for world -> camera x = R X + t."""
+    R = b["R"] @ a["R"].T
+    t = b["t"] - R @ a["t"]
+    tx = np.array([[0, -t[2], t[1]], [t[2], 0, -t[0]], [-t[1], t[0], 0]])
+    return np.linalg.inv(b["K"]).T @ tx @ R @ np.linalg.inv(a["K"])
+
+
+def undistort(kp: np.ndarray, cam: dict) -> np.ndarray:
+    """(..., 17, 3) keypoints with x, y undistorted (pixels of the same K)."""
+    out = kp.copy()
+    flat = kp[..., :2].reshape(-1, 1, 2).astype(np.float64)
+    ok = np.isfinite(flat).all(-1)[:, 0]
+    und = flat.copy()
+    if ok.any():
+        und[ok] = cv2.undistortPoints(flat[ok], cam["K"], cam["dist"], P=cam["K"])
+    out[..., :2] = und.reshape(kp[..., :2].shape)
+    return out
+
+
+def epi_dist(F: np.ndarray, pa: np.ndarray, pb: np.ndarray) -> np.ndarray:
+    """Symmetric point-to-epipolar-line distance of (n, 2) points a (view a) and b (view b)."""
+    ha = np.column_stack([pa, np.ones(len(pa))])
+    hb = np.column_stack([pb, np.ones(len(pb))])
+    la = ha @ F.T  # lines in b
+    lb = hb @ F  # lines in a
+    da = np.abs((hb * la).sum(1)) / np.hypot(la[:, 0], la[:, 1])
+    db = np.abs((ha * lb).sum(1)) / np.hypot(lb[:, 0], lb[:, 1])
+    return 0.5 * (da + db)
+
+
+def joint_dists(F, ka, kb, mirror_a=False) -> np.ndarray:
+    if mirror_a:
+        ka = ka[COCO_MIRROR]
+    ok = (ka[:, 2] >= MIN_CONF) & (kb[:, 2] >= MIN_CONF) & np.isfinite(ka[:, 0]) & np.isfinite(kb[:, 0])
+    d = np.full(17, np.nan)
+    if ok.any():
+        d[ok] = epi_dist(F, ka[ok, :2], kb[ok, :2])
+    return d
+
+
+def match(F, people_a: list, people_b: list) -> list[tuple[int, int, np.ndarray]]:
+    """Pairs (i, j, per-joint distances) of the assignment with the least summed median distance."""
+    if not people_a or not people_b:
+        return []
+    cost = np.full((len(people_a), len(people_b)), np.inf)
+    dists = {}
+    for i, ka in enumerate(people_a):
+        for j, kb in enumerate(people_b):
+            d = joint_dists(F, ka, kb)
+            dists[i, j] = d
+            if np.isfinite(d).sum() >= 4:
+                cost[i, j] = np.nanmedian(d)
+    best, best_cost = [], np.inf
+    n = min(len(people_a), len(people_b))
+    for rows in itertools.permutations(range(len(people_a)), n):
+        for cols in itertools.permutations(range(len(people_b)), n):
+            pairs = [(r, c) for r, c in zip(rows, cols, strict=True) if cost[r, c] < MATCH_GATE_PX]
+            total = sum(cost[r, c] for r, c in pairs) - 1000 * len(pairs)
+            if total < best_cost:
+                best, best_cost = pairs, total
+    return [(i, j, dists[i, j]) for i, j in best]
+
+
+def score(per_cam: dict[str, list[list[np.ndarray]]], cams: dict) -> tuple[np.ndarray, dict]:
+    """Epipolar distances of all matched joints, and per camera (swapped, person-frames)."""
+    all_d = []
+    swaps = {c: [0, 0] for c in per_cam}
+    frames = min(len(v) for v in per_cam.values())
+    names = list(per_cam)
+    for f in range(frames):
+        people = {c: [undistort(k, cams[c]) for k in per_cam[c][f]] for c in names}
+        votes: dict[tuple[str, int], list[bool]] = {}
+        for a, b in itertools.combinations(names, 2):
+            F = fundamental(cams[a], cams[b])
+            for i, j, d in match(F, people[a], people[b]):
+                all_d.extend(d[np.isfinite(d)])
+                same = np.nanmedian(d[SIDE_JOINTS]) if np.isfinite(d[SIDE_JOINTS]).any() else np.nan
+                dm = joint_dists(F, people[a][i], people[b][j], mirror_a=True)[SIDE_JOINTS]
+                mirrored = np.nanmedian(dm) if np.isfinite(dm).any() else np.nan
+                if not (np.isfinite(same) and np.isfinite(mirrored)) or abs(same - mirrored) < UNDECIDED_PX:
+                    continue
+                agree = bool(same < mirrored)
+                votes.setdefault((a, i), []).append(agree)
+                votes.setdefault((b, j), []).append(agree)
+        for (c, _), v in votes.items():
+            if len(v) >= 2:
+                swaps[c][1] += 1
+                swaps[c][0] += int(sum(not x for x in v) > len(v) / 2)
+    return np.array(all_d), swaps
+
+
+def read(path: Path, count: int | None = None) -> list[np.ndarray]:
+    cap = cv2.VideoCapture(str(path))
+    out = []
+    while count is None or len(out) < count:
+        ok, frame = cap.read()
+        if not ok:
+            break
+        out.append(frame)
+    return out
+
+
+def run_taiso(frames: list[np.ndarray], **kwargs) -> tuple[list[list], Detector]:
+    det = Detector(threads=1, **kwargs)
+    return [[p.keypoints for p in det.detect(f)] for f in frames], det
+
+
+def run_mediapipe(python: str, video: Path) -> list[list[np.ndarray]]:
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "kp.npy"
+        subprocess.run([python, str(Path(__file__).with_name("mediapipe_dump.py")), str(video), str(out)],
+                       check=True, capture_output=True)  # fmt: skip
+        kp = np.load(out)
+    return [[k] if np.isfinite(k[:, 0]).all() else [] for k in kp]
+
+
+def tracks_report(frames: list[np.ndarray], **kwargs) -> list:
+    det = Detector(threads=1, **kwargs)
+    life: dict[int, int] = {}
+    dup_frames = 0
+    for f in frames:
+        people = det.detect(f)
+        for p in people:
+            life[p.id] = life.get(p.id, 0) + 1
+        if any(detector_module._duplicate(a.lm, b.lm) for a, b in itertools.combinations(people, 2)):
+            dup_frames += 1
+    return [len(life), sum(n < 5 for n in life.values()), dup_frames, sorted(life.values(), reverse=True)]
+
+
+def speed(frames: list[np.ndarray]) -> tuple[float, float]:
+    det = Detector(threads=1, max_people=1)
+    det.detect(frames[0])
+    cpu = []
+    for f in frames:
+        c = time.process_time()
+        det.detect(f)
+        cpu.append(1000 * (time.process_time() - c))
+    return float(np.median(cpu)), float(np.percentile(cpu, 95))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--mediapipe-python", help="python of a venv with mediapipe==0.10.14")
+    args = parser.parse_args()
+    cv2.setNumThreads(1)
+    cams = calibration()
+    videos = {c: read(MULTI / "videos" / f"{c}.mp4") for c in CAMERAS}
+    variants = {
+        "taiso full": {},
+        "taiso full, swap repair off": {"repair_swaps": False},
+        "taiso heavy": {"model": "heavy"},
+    }
+    results = {}
+    for name, kw in variants.items():
+        results[name] = {c: run_taiso(v, **kw)[0] for c, v in videos.items()}
+    if args.mediapipe_python:
+        results["mediapipe 0.10.14 full (1 person)"] = {
+            c: run_mediapipe(args.mediapipe_python, MULTI / "videos" / f"{c}.mp4") for c in CAMERAS
+        }
+    rows, swap_rows = [], []
+    medians = {}
+    for name, per_cam in results.items():
+        d, swaps = score(per_cam, cams)
+        medians[name] = float(np.median(d))
+        rows.append([name, len(d), medians[name], float(np.percentile(d, 95)), float(d.max())])
+        swap_rows.append([name, *(f"{100 * s / max(n, 1):.1f} % ({s}/{n})" for s, n in swaps.values()),
+                          max(100 * s / max(n, 1) for s, n in swaps.values())])  # fmt: skip
+    best = min(medians.values())
+    for r in rows:
+        r.append(r[2] / best)
+    print("pose2sim_multiperson, 4 cameras x 100 frames: epipolar distance of matched joints (px)")
+    print(table(rows, ["detector", "joints", "median", "p95", "worst", "x best median"]))
+    print()
+    print("left/right swapped person-frames per camera (against the other views' epipolar lines)")
+    print(table(swap_rows, ["detector", *CAMERAS, "worst camera %"]))
+    print()
+    demo = read(DEMO)
+    track_rows = [["taiso full", *tracks_report(demo)],
+                  ["taiso full, no confirmation", *tracks_report(demo, confirm_frames=1)]]  # fmt: skip
+    print(f"sports2d demo ({len(demo)} frames, 2 people): tracks")
+    print(table(track_rows, ["detector", "track ids", "tracks < 5 frames", "frames with a duplicate",
+                             "frames per track"]))  # fmt: skip
+    print()
+    med, p95 = speed(demo[:60])
+    print(f"speed, full model tracking one person (demo, 1768x994): median {med:.1f} CPU ms, "
+          f"p95 {p95:.1f}; {1000 / med:.0f} frames/s per core = {1000 / med / TARGET_FPS:.2f} x the "
+          f"{TARGET_FPS:.0f} frames/s target")  # fmt: skip
+    taiso = medians["taiso full"]
+    print(f"target median epipolar distance <= 1.2 x best ({best:.2f} px): taiso full {taiso:.2f} px = "
+          f"{taiso / best:.2f} x -> {'met' if taiso <= 1.2 * best else 'NOT met'}")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
