@@ -109,8 +109,12 @@ class _Track:
     votes: tuple[float, float] = (0.0, 0.0)  # weighted frames in labelling 0 and 1
     flip: bool = False  # whether the output is the mirror image of `raw`
 
-    def update(self, raw: blazepose.Landmarks) -> blazepose.Landmarks:
-        """Take this frame's landmarks; returns them in the track's majority labelling."""
+    def update(self, raw: blazepose.Landmarks, repair: bool = True) -> blazepose.Landmarks:
+        """Take this frame's landmarks; returns them in the track's majority labelling (as the
+        model labelled them if not `repair`)."""
+        if not repair:
+            self.raw, self.seen = raw, self.seen + 1
+            return raw
         if _swapped(raw, self.raw):
             self.labelling ^= 1
         votes = list(self.votes)
@@ -172,7 +176,7 @@ class Detector:
             raw = blazepose.landmarks(self._landmarker, image, track.raw.next_roi())
             if raw.presence < self.min_presence:
                 continue
-            lm = track.update(raw) if self.repair_swaps else raw
+            lm = track.update(raw, self.repair_swaps)
             self.swaps_repaired += track.flip
             found.append((track, DetectedPerson(track.id, lm)))
         lost = len(found) < len(self._tracks)

@@ -1,6 +1,7 @@
 // The pose model on the phone: MediaPipe's web pose solution (npm @mediapipe/pose, the same
 // BlazePose model the server runs), its files served by our server under /capture/app/mediapipe/.
-// Gives COCO-17 [x, y, confidence] in pixels of the picture, as the server's detector does.
+// Gives COCO-17 [x, y, confidence] in pixels of the picture, as the server's detector does, and
+// the model's own 3D world landmarks (metres, hip-centred) for the stream's optional `world` field.
 
 const BASE = "/capture/app/mediapipe/";
 // BlazePose's 33 landmarks -> COCO-17 (nose, eyes, ears, shoulders, elbows, wrists, hips, knees, ankles).
@@ -23,6 +24,14 @@ export function cocoKeypoints(landmarks, width, height) {
   });
 }
 
+/** COCO-17 [x, y, z] in metres, origin at the hip midpoint (MediaPipe's world landmarks: x right,
+ * y down, z away from the camera), or null. */
+export function cocoWorld(world) {
+  if (!world || world.length < 33) return null;
+  const hip = ["x", "y", "z"].map((k) => (world[23][k] + world[24][k]) / 2);
+  return COCO_FROM_BLAZEPOSE.map((i) => ["x", "y", "z"].map((k, j) => world[i][k] - hip[j]));
+}
+
 export class PoseOnPhone {
   static async load() {
     if (!window.Pose) await loadScript(`${BASE}pose.js`);
@@ -41,17 +50,26 @@ export class PoseOnPhone {
     model.onResults((results) => {
       const done = this.pending;
       this.pending = null;
-      if (done) done(results.poseLandmarks || null);
+      if (done) done(results.poseLandmarks ? results : null);
     });
   }
 
-  /** COCO-17 keypoints of the person in `canvas`, or null when there is nobody. One detection
-   * at a time (the model answers through a single callback), so callers queue up. */
-  detect(canvas) {
+  /** COCO-17 keypoints of the person in `canvas`, or null when there is nobody. */
+  async detect(canvas) {
+    const person = await this.detectPerson(canvas);
+    return person ? person.keypoints : null;
+  }
+
+  /** { keypoints, world } of the person in `canvas` (world null when the model gave none), or
+   * null. One detection at a time (the model answers through a single callback): callers queue. */
+  detectPerson(canvas) {
     const run = () => new Promise((resolve, reject) => {
       this.pending = resolve;
       this.model.send({ image: canvas }).catch(reject);
-    }).then((landmarks) => (landmarks ? cocoKeypoints(landmarks, canvas.width, canvas.height) : null));
+    }).then((results) => (results ? {
+      keypoints: cocoKeypoints(results.poseLandmarks, canvas.width, canvas.height),
+      world: cocoWorld(results.poseWorldLandmarks),
+    } : null));
     const result = this.queue.then(run, run);
     this.queue = result.catch(() => null);
     return result;

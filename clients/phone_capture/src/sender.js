@@ -118,9 +118,11 @@ export function keypointsProducer(picture, cameraId, pose, seen) {
   return async (ref, frame, t) => {
     if (!picture.grab()) return null;
     shown.getContext("2d").drawImage(picture.canvas, 0, 0);
-    const keypoints = await pose.detect(picture.canvas);
+    const person = await pose.detectPerson(picture.canvas);
+    const keypoints = person ? person.keypoints : null;
     seen(keypoints, shown);
-    return { type: "keypoints", v: PROTOCOL, id: ref, camera: cameraId, t, frame,
-      people: keypoints ? [{ id: 0, keypoints }] : [] };
+    const people = !person ? [] : person.world ? [{ id: 0, keypoints, world: person.world }]
+      : [{ id: 0, keypoints }];
+    return { type: "keypoints", v: PROTOCOL, id: ref, camera: cameraId, t, frame, people };
   };
 }

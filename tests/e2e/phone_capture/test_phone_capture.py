@@ -101,6 +101,10 @@ def test_on_device_keypoints_reach_the_display(live, phone_browser, new_session)
         assert state["players"][0]["participant"] == "Kenji"
         people = [m["people"] for m in sent.text if m["type"] == "keypoints"]
         assert any(len(p) == 1 and len(p[0]["keypoints"]) == 17 for p in people)
+        # the model's own 3D landmarks go along (metres, hip midpoint at the origin)
+        worlds = [p[0]["world"] for p in people if p and p[0].get("world")]
+        assert worlds and all(len(w) == 17 and all(len(j) == 3 for j in w) for w in worlds)
+        assert all(abs(sum(w[11][k] + w[12][k] for k in range(3))) < 1e-6 for w in worlds)
         assert sent.binary == 0  # no picture left the phone
         page.wait_for_selector("#seen-by", state="visible", timeout=60_000)  # the phone's skeleton is drawn
         screenshot(page, "on-device")
