@@ -116,13 +116,16 @@ def test_a_one_frame_ghost_never_gets_an_id(run):
 
 def test_a_person_found_twice_is_one_track(run):
     person = Body(300, 250)
-    # The same body found again through a crop that saw only its upper body: its legs fold up
-    # under the hips (a small box that hardly overlaps) and its alignment points differ.
-    folded = np.tile([300.0, 280.0], (10, 1)) + np.linspace(-20, 20, 10)[:, None]
-    twice = Body(300, 250, legs=folded)
-    frames = [[person] for _ in range(15)]
-    out = run(Scene(frames, extra={i: (twice, (0.0, 0.6)) for i in range(4, 9)}))
+    # The same body found again through a tilted crop: the upper body lands on the person (with
+    # left and right exchanged), the legs somewhere beside; the boxes hardly overlap.
+    legs = person.landmarks().points[23:33, :2] + (300.0, 0.0)
+    twice = Body(300, 250, mirrored=True, legs=legs)
+    assert blazepose.iou(person.landmarks().body_box(), twice.landmarks().body_box()) < 0.3
+    frames = [[person] for _ in range(20)]
+    # the person detector runs every 10 frames while fewer than max_people are tracked
+    out = run(Scene(frames, extra={i: (twice, (0.0, 0.6)) for i in range(8, 16)}))
     assert {p.id for f in out for p in f} == {0}
+    assert all(len(f) == 1 for f in out[2:])
 
 
 def test_a_left_right_swap_of_the_model_is_undone(run):
