@@ -64,6 +64,12 @@ CONFIRM_FRAMES = 3
 # for at least SAME_BODY_SHARE of them, are one person found twice.
 SAME_JOINT_DISTANCE = 0.1
 SAME_BODY_SHARE = 0.5
+# A re-detection through a crop turned sideways: body axis (p0 -> p1) turned by more than this from
+# the other's and joints within TILTED_DISTANCE (median) of it. Measured on the sports2d clip: such
+# duplicates lie 0.3-0.4 half heights from the person at 60-75 degrees; people upright side by side
+# are not turned against each other.
+TILTED_DEGREES = 30.0
+TILTED_DISTANCE = 0.45
 # Left/right swap test on shoulders, elbows, wrists, hips, knees, ankles: exchanging the labels
 # must bring them at least this much closer to the previous frame (median distance), and the
 # unexchanged ones must have jumped by more than SWAP_MIN_JUMP of the half height.
@@ -233,7 +239,7 @@ def _duplicate(a: blazepose.Landmarks, b: blazepose.Landmarks) -> bool:
     people one behind the other differ in most joints even when their boxes overlap."""
     if blazepose.same_person(a.alignment(), b.alignment()):
         return True
-    return _same_body(a, b) or _same_body(a.mirrored(), b)
+    return _same_body(a, b) or _same_body(a.mirrored(), b) or _tilted_copy(a, b)
 
 
 def _half_height(a: blazepose.Landmarks, b: blazepose.Landmarks) -> float:
@@ -256,6 +262,20 @@ def _side_weight(lm: blazepose.Landmarks) -> float:
     pairs = lm.points[[11, 23], :2] - lm.points[[12, 24], :2]
     scale = max(float(np.hypot(*(lm.alignment()[1] - lm.alignment()[0]))), 1e-6)
     return float(min(1.0, np.hypot(*pairs.T).mean() / (SIDE_ON_WIDTH * scale)))
+
+
+def _tilted_copy(a: blazepose.Landmarks, b: blazepose.Landmarks) -> bool:
+    (a0, a1), (b0, b1) = a.alignment(), b.alignment()
+    da, db = a1 - a0, b1 - b0
+    cos = float(da @ db) / max(float(np.hypot(*da) * np.hypot(*db)), 1e-9)
+    if np.degrees(np.arccos(np.clip(cos, -1, 1))) <= TILTED_DEGREES:
+        return False
+    ka, kb, km = a.coco17(), b.coco17(), a.mirrored().coco17()
+    ok = (ka[:, 2] > 0.5) & (kb[:, 2] > 0.5)
+    if ok.sum() < 4:
+        return False
+    d = min(np.median(np.hypot(*(k[ok, :2] - kb[ok, :2]).T)) for k in (ka, km))
+    return bool(d < TILTED_DISTANCE * _half_height(a, b))
 
 
 def _swap_features(lm: blazepose.Landmarks, scale: float) -> np.ndarray:

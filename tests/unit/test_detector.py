@@ -89,6 +89,8 @@ def test_two_people_found_and_kept_apart(video):
     clip = frames(video, 20, step=3)
     det = Detector(model="full")
     results = [det.detect(f) for f in clip]
+    assert [len(r) for r in results[:2]] == [0, 0], "new tracks are confirmed on their third frame"
+    results = results[2:]
     assert all(len(r) == 2 for r in results), [len(r) for r in results]
     assert all([p.id for p in r] == [0, 1] for r in results), "ids should stay the same"
     for r in results:
@@ -99,9 +101,39 @@ def test_two_people_found_and_kept_apart(video):
         assert np.linalg.norm(hip_a - hip_b) > 150, "two different people, not one found twice"
 
 
+def test_the_sports2d_clip_gives_one_track_per_person_and_no_ghosts():
+    # Two people: a man on a roof who jumps down (his track is lost in the jump and found again
+    # below), a woman who walks through. The detector before track confirmation and joint-based
+    # merging gave 5 ids here, two of them 1- and 3-frame duplicates.
+    clip = frames(DEMO, 230)
+    det = Detector(model="full")
+    life: dict[int, int] = {}
+    for f in clip:
+        for p in det.detect(f):
+            life[p.id] = life.get(p.id, 0) + 1
+    assert len(life) <= 3, life
+    assert min(life.values()) >= 10, life
+
+
+def test_world_landmarks_on_real_frames():
+    clip = frames(TWO_PEOPLE[0], 3)
+    det = Detector(model="full")
+    people = [det.detect(f) for f in clip][-1]
+    assert len(people) == 2
+    for p in people:
+        w = p.world
+        assert w.shape == (17, 3) and np.isfinite(w).all()
+        np.testing.assert_allclose(w[11:13].mean(0), 0, atol=1e-9)  # hip midpoint at the origin
+        shoulders, ankles = w[5:7].mean(0), w[15:17].mean(0)
+        assert -0.7 < shoulders[1] < -0.3, "shoulders 0.3-0.7 m above the hips (y down)"
+        assert 0.6 < ankles[1] < 1.1, "ankles 0.6-1.1 m below the hips"
+        assert 0.2 < np.linalg.norm(w[5] - w[6]) < 0.55, "shoulder width in metres"
+        assert len(p.to_protocol().world) == 17
+
+
 def test_models_agree_on_real_frames():
     frame = frames(TWO_PEOPLE[0], 1)[0]
-    found = {m: Detector(model=m).detect(frame) for m in ("lite", "full", "heavy")}
+    found = {m: Detector(model=m, confirm_frames=1).detect(frame) for m in ("lite", "full", "heavy")}
     assert all(len(people) == 2 for people in found.values())
     torso = np.linalg.norm(found["heavy"][0].keypoints[5, :2] - found["heavy"][0].keypoints[11, :2])
     for m in ("lite", "full"):
@@ -112,7 +144,7 @@ def test_models_agree_on_real_frames():
 
 def test_tracking_follows_without_the_detector_and_reset_forgets():
     clip = frames(TWO_PEOPLE[1], 12)
-    det = Detector(max_people=2)
+    det = Detector(max_people=2, confirm_frames=1)  # a still image: no confirmation wait
     for f in clip:
         assert len(det.detect(f)) == 2
     assert det.detector_runs == 1  # both people tracked from the first frame on
@@ -127,7 +159,7 @@ def test_tracking_follows_without_the_detector_and_reset_forgets():
 
 def test_max_people_caps_the_result():
     frame = frames(TWO_PEOPLE[2], 1)[0]
-    people = Detector(max_people=1).detect(frame)
+    people = Detector(max_people=1, confirm_frames=1).detect(frame)
     assert len(people) == 1
 
 
@@ -142,19 +174,19 @@ def test_blank_and_grey_frames_have_nobody(value):
 
 def test_greyscale_and_bgra_frames_are_accepted():
     frame = frames(TWO_PEOPLE[0], 1)[0]
-    grey = Detector().detect(cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY))
+    grey = Detector(confirm_frames=1).detect(cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY))
     assert grey, "a greyscale camera frame still shows people"  # (1 of 2 without colour)
     assert_plausible(grey[0].keypoints, frame.shape)
     bgra = cv2.cvtColor(frame, cv2.COLOR_BGR2BGRA)
-    assert len(Detector().detect(bgra)) == 2
+    assert len(Detector(confirm_frames=1).detect(bgra)) == 2
 
 
 def test_jpeg_bytes_give_the_same_people_as_the_array():
     frame = frames(TWO_PEOPLE[0], 1)[0]
     ok, jpeg = cv2.imencode(".jpg", frame, [cv2.IMWRITE_JPEG_QUALITY, 95])
     assert ok
-    from_array = Detector().detect(cv2.imdecode(jpeg, cv2.IMREAD_COLOR))
-    from_bytes = Detector().detect(jpeg.tobytes())
+    from_array = Detector(confirm_frames=1).detect(cv2.imdecode(jpeg, cv2.IMREAD_COLOR))
+    from_bytes = Detector(confirm_frames=1).detect(jpeg.tobytes())
     assert len(from_bytes) == 2
     for a, b in zip(from_array, from_bytes, strict=True):
         np.testing.assert_allclose(a.keypoints, b.keypoints, atol=1e-6)

@@ -1,0 +1,238 @@
+"""One camera, real people: `taiso detect` + one-camera `taiso estimate` of each of the four
+pose2sim cameras, scored against the four-camera triangulation with the file calibration.
+
+Reference: both people triangulated (DLT, server.estimation.multiview.triangulation) from all four
+cameras' detections (Taiso's detector, full model, points undistorted with the file's K and
+distortion; a joint needs >= 3 views, and the view farthest from the others (> 15 px reprojection)
+is dropped while 3 remain). People are matched across cameras by their track ids (the majority of
+per-frame epipolar assignments to the camera that sees both people most often).
+
+Scored per camera on every frame where the estimator gave angles (`status: tracking`), in that
+camera's frame:
+- elbow and wrist position about the shoulder, as % of the person's arm length (reference upper arm
+  + forearm, median over frames); the estimate's joints3d (pixels at the shoulders' depth) are
+  turned into metres with the reference shoulder depth and the file focal length;
+- elbow flexion (angle between upper arm and forearm) and upper-arm elevation (angle between the
+  upper arm and the reference trunk's downward axis, used for every method) MAE in degrees;
+- each against two baselines on the same frames: "flat" (every joint at the shoulder's depth: the
+  2D keypoints lifted to z = 0) and BlazePose's own world landmarks (the stream's `world`);
+- coverage: share of the frames where the camera saw the person (confirmed track) that got
+  angles, and the time from the first such frame to the first angles.
+When the estimator gives no angles at all (e.g. it waits for a T-pose nobody holds), the baselines
+are scored on every visible frame and the estimator's row says so.
+
+Usage: [TAISO_DATA=.../shared/data] .venv/bin/python bench/real_monocular.py
+"""
+
+from __future__ import annotations
+
+import collections
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from common import table  # noqa: E402  (bench/common.py)
+from detector_real import CAMERAS, MULTI, calibration, fundamental, match, read, undistort  # noqa: E402
+
+from server.estimation.detector import Detector  # noqa: E402
+from server.estimation.multiview.triangulation import triangulate_views  # noqa: E402
+from server.estimation.stream_estimation import StreamEstimator  # noqa: E402
+from server.protocol.stream import FORMAT_NAME, FORMAT_VERSION, CameraInfo, FrameLine, StreamHeader  # noqa: E402
+
+FPS = 60.0
+MIN_CONF = 0.5
+REPROJ_PX = 15.0
+ARM = {"left": (5, 7, 9), "right": (6, 8, 10)}
+NAMES = {5: "left_shoulder", 7: "left_elbow", 9: "left_wrist",
+         6: "right_shoulder", 8: "right_elbow", 10: "right_wrist"}  # fmt: skip
+
+
+def detect(frames: list[np.ndarray]) -> list[list]:
+    det = Detector(threads=1)
+    return [det.detect(f) for f in frames]
+
+
+def identities(found: dict[str, list[list]], cams: dict) -> dict[str, dict[int, int]]:
+    """camera -> {track id: global person id (the reference camera's track id)}."""
+    ref = max(found, key=lambda c: sum(len(f) >= 2 for f in found[c]))
+    out = {ref: {p.id: p.id for f in found[ref] for p in f}}
+    for c in found:
+        if c == ref:
+            continue
+        F = fundamental(cams[ref], cams[c])
+        votes: dict[int, collections.Counter] = collections.defaultdict(collections.Counter)
+        for fr, fc in zip(found[ref], found[c], strict=False):
+            a = [undistort(p.keypoints, cams[ref]) for p in fr]
+            b = [undistort(p.keypoints, cams[c]) for p in fc]
+            for i, j, _ in match(F, a, b):
+                votes[fc[j].id][fr[i].id] += 1
+        out[c] = {tid: v.most_common(1)[0][0] for tid, v in votes.items()}
+    return out
+
+
+def reference(found, ids, cams) -> dict[int, np.ndarray]:
+    """global person -> (frames, 17, 3) triangulated joints (world frame), NaN where unknown."""
+    frames = min(len(v) for v in found.values())
+    P = {c: cams[c]["K"] @ np.hstack([cams[c]["R"], cams[c]["t"][:, None]]) for c in CAMERAS}
+    people = sorted({g for m in ids.values() for g in m.values()})
+    out = {g: np.full((frames, 17, 3), np.nan) for g in people}
+    for f in range(frames):
+        for g in people:
+            x = np.full((len(CAMERAS), 17, 2), np.nan)
+            for v, c in enumerate(CAMERAS):
+                for p in found[c][f]:
+                    if ids[c].get(p.id) == g:
+                        kp = undistort(p.keypoints, cams[c])
+                        x[v] = np.where(kp[:, 2:3] >= MIN_CONF, kp[:, :2], np.nan)
+            Pv = np.array([P[c] for c in CAMERAS])
+            X = triangulate_views(Pv, x)
+            for _ in range(len(CAMERAS) - 3):  # drop the worst view of a joint while 3 remain
+                proj = np.einsum("vij,nj->vni", Pv, np.column_stack([X, np.ones(17)]))
+                err = np.linalg.norm(proj[..., :2] / proj[..., 2:] - x, axis=-1)
+                err = np.where(np.isfinite(err), err, -1)
+                worst = err.argmax(0)
+                bad = (err.max(0) > REPROJ_PX) & (np.isfinite(x).all(-1).sum(0) > 3)
+                if not bad.any():
+                    break
+                x[worst[bad], np.flatnonzero(bad)] = np.nan
+                X = triangulate_views(Pv, x)
+            X[np.isfinite(x).all(-1).sum(0) < 3] = np.nan
+            out[g][f] = X
+    return out
+
+
+def estimate(found: list[list], camera: str) -> tuple[dict, float]:
+    """(track id, frame) -> {joint index: xyz} of `tracking` records, and seconds spent."""
+    h, w = 1920, 1088
+    header = StreamHeader(format=FORMAT_NAME, version=FORMAT_VERSION, fps=FPS,
+                          cameras=[CameraInfo(id=camera, width=w, height=h)])  # fmt: skip
+    est = StreamEstimator(header)
+    out = {}
+    start = time.process_time()
+    for i, people in enumerate(found):
+        line = FrameLine(camera=camera, t=i / FPS, frame=i, people=[p.to_protocol() for p in people])
+        for rec in est.frame(line):
+            if rec.get("status") == "tracking" and rec.get("joints3d"):
+                j = rec["joints3d"]
+                out[rec["person"], i] = {k: np.array(j[n], float) for k, n in NAMES.items() if j.get(n)}
+    return out, time.process_time() - start
+
+
+def angle(a: np.ndarray, b: np.ndarray) -> float:
+    c = np.dot(a, b) / (np.linalg.norm(a) * np.linalg.norm(b))
+    return float(np.degrees(np.arccos(np.clip(c, -1, 1))))
+
+
+def score_camera(c, found_c, ids, ref3d, cams, est):
+    cam = cams[c]
+    f_px = 0.5 * (cam["K"][0, 0] + cam["K"][1, 1])
+    arm_len = {}
+    for g, X in ref3d.items():
+        for side, (s, e, w) in ARM.items():
+            arm_len[g, side] = np.nanmedian(np.linalg.norm(X[:, e] - X[:, s], axis=-1)
+                                            + np.linalg.norm(X[:, w] - X[:, e], axis=-1))  # fmt: skip
+    methods = ("taiso estimate", "flat lift", "blazepose world")
+    acc = {m: collections.defaultdict(list) for m in methods}
+    visible, tracked, first_seen, first_angles = 0, 0, {}, {}
+    any_est = bool(est)
+    for f, people in enumerate(found_c):
+        for p in people:
+            g = ids[c].get(p.id)
+            if g is None or g not in ref3d:
+                continue
+            visible += 1
+            first_seen.setdefault(g, f)
+            has = (p.id, f) in est
+            if has:
+                tracked += 1
+                first_angles.setdefault(g, f)
+            if any_est and not has:
+                continue
+            Xw = ref3d[g][f]
+            Xc = Xw @ cam["R"].T + cam["t"]
+            sh_mid = Xc[5:7].mean(0)
+            hip_mid = Xc[11:13].mean(0)
+            if not np.isfinite(sh_mid).all():
+                continue
+            down = hip_mid - sh_mid if np.isfinite(hip_mid).all() else np.array([0.0, 1.0, 0.0])
+            k = sh_mid[2] / f_px  # metres per pixel at the shoulders' depth
+            kp = p.keypoints
+            for side, (s, e, w) in ARM.items():
+                if not np.isfinite(Xc[[s, e, w]]).all():
+                    continue
+                truth = {e: Xc[e] - Xc[s], w: Xc[w] - Xc[s]}
+                cand = {"flat lift": {j: np.array([*(kp[j, :2] - kp[s, :2]) * k, 0.0]) for j in (e, w)}}
+                if p.world is not None:
+                    cand["blazepose world"] = {j: p.world[j] - p.world[s] for j in (e, w)}
+                if has and all(j in est[p.id, f] for j in (s, e, w)):
+                    j3 = est[p.id, f]
+                    cand["taiso estimate"] = {j: (j3[j] - j3[s]) * k for j in (e, w)}
+                for m, v in cand.items():
+                    a = acc[m]
+                    a["elbow"].append(100 * np.linalg.norm(v[e] - truth[e]) / arm_len[g, side])
+                    a["wrist"].append(100 * np.linalg.norm(v[w] - truth[w]) / arm_len[g, side])
+                    a["flex"].append(abs(angle(v[e], v[w] - v[e]) - angle(truth[e], truth[w] - truth[e])))
+                    a["elev"].append(abs(angle(v[e], down) - angle(truth[e], down)))
+    delays = [(first_angles[g] - first_seen[g]) / FPS for g in first_angles]
+    return acc, visible, tracked, delays, len(first_seen)
+
+
+def main() -> None:
+    cv2.setNumThreads(1)
+    cams = calibration()
+    found = {}
+    for c in CAMERAS:
+        found[c] = detect(read(MULTI / "videos" / f"{c}.mp4"))
+    ids = identities(found, cams)
+    ref3d = reference(found, ids, cams)
+    rows, cover = [], []
+    pooled = {m: collections.defaultdict(list) for m in ("taiso estimate", "flat lift", "blazepose world")}
+    for c in CAMERAS:
+        est, secs = estimate(found[c], c)
+        acc, visible, tracked, delays, people = score_camera(c, found[c], ids, ref3d, cams, est)
+        first = f"{max(delays):.2f} s" if delays else "never"
+        cover.append([c, people, visible, tracked, 100 * tracked / max(visible, 1), first,
+                      f"{1000 * secs / max(visible, 1):.1f}"])  # fmt: skip
+        for m, a in acc.items():
+            for k, v in a.items():
+                pooled[m][k].extend(v)
+    for m, a in pooled.items():
+        if not a["elbow"]:
+            rows.append([m, 0, *["n/a"] * 10])
+            continue
+        row = [m, len(a["elbow"])]
+        for k in ("elbow", "wrist"):
+            row += [float(np.median(a[k])), float(np.percentile(a[k], 95))]
+        row += [float(np.mean(a["flex"])), float(np.mean(a["elev"]))]
+        rows.append(row)
+    base = {r[0]: r for r in rows}
+    out_rows = []
+    for r in rows:
+        ratios = []
+        for b in ("flat lift", "blazepose world"):
+            ref = base[b]
+            ok = isinstance(r[2], float) and isinstance(ref[2], float)
+            ratios.append(" / ".join(f"{r[i] / ref[i]:.2f}" for i in (2, 4, 6, 7)) if ok else "n/a")
+        out_rows.append([*r[:8], *ratios])
+    print("pose2sim_multiperson, 4 cameras x 100 frames, each camera alone against the 4-camera "
+          "triangulation (arm-vector errors, % of arm length; angles in degrees)")  # fmt: skip
+    print(table(out_rows, ["method", "arm-frames", "elbow med %", "elbow p95 %", "wrist med %", "wrist p95 %",
+                           "elbow flexion MAE", "elevation MAE", "x flat (elbow, wrist med, flex, elev)",
+                           "x world (same)"]))  # fmt: skip
+    if not pooled["taiso estimate"]["elbow"]:
+        print("taiso estimate gave no angles on any camera: baselines scored on every visible frame")
+    print()
+    print("coverage of the one-camera estimate (frames where the camera saw the person)")
+    print(table(cover, ["camera", "people", "visible person-frames", "with angles", "% with angles",
+                        "time to first angles (worst person)", "estimate CPU ms per person-frame"]))  # fmt: skip
+    print("targets (issue 15): angles in >= 90 % of visible frames within 1 s; elbow flexion MAE <= 10 deg, "
+          "elevation MAE <= 6 deg")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
