@@ -58,8 +58,9 @@ SAME_PERSON_IOU = 0.6
 # Pose presence a further person needs while someone is already tracked: false detections next to
 # a tracked person (tilted crops, foliage) score 0.5-0.85 on the test videos, people walking in 1.0.
 EXTRA_PERSON_PRESENCE = 0.9
-# Frames a new track must be seen in a row before it is output (at 30-60 fps: 33-67 ms late).
-CONFIRM_FRAMES = 3
+# Frames a new track must be seen in a row before it is output (at 30-60 fps: 67-133 ms late).
+# Ghosts measured on the sports2d clip lived 1 and 3 frames.
+CONFIRM_FRAMES = 4
 # Two people whose confident joints lie this close (share of the body's half height |p1 - p0|),
 # for at least SAME_BODY_SHARE of them, are one person found twice.
 SAME_JOINT_DISTANCE = 0.1

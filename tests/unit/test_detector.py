@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from server import models
-from server.estimation.detector import Detector
+from server.estimation.detector import CONFIRM_FRAMES, Detector
 from server.estimation.keypoints import JOINT
 from server.protocol.stream import keypoint_problem
 
@@ -72,7 +72,7 @@ def test_one_person_tracked_through_the_demo_video():
     results = [det.detect(f) for f in video]
     counts = [len(r) for r in results]
     assert max(counts) == 1
-    assert sum(counts) >= 0.9 * len(video)
+    assert sum(counts) >= 0.9 * (len(video) - CONFIRM_FRAMES + 1)
     ids = {p.id for r in results for p in r}
     assert len(ids) == 1, "the one person should keep one track id"
     for r in results:
@@ -86,11 +86,12 @@ def test_one_person_tracked_through_the_demo_video():
 
 @pytest.mark.parametrize("video", TWO_PEOPLE, ids=lambda p: p.stem)
 def test_two_people_found_and_kept_apart(video):
-    clip = frames(video, 20, step=3)
+    clip = frames(video, 30, step=3)
     det = Detector(model="full")
     results = [det.detect(f) for f in clip]
-    assert [len(r) for r in results[:2]] == [0, 0], "new tracks are confirmed on their third frame"
-    results = results[2:]
+    wait = CONFIRM_FRAMES - 1
+    assert [len(r) for r in results[:wait]] == [0] * wait, "new tracks are confirmed after a wait"
+    results = results[wait:]
     assert all(len(r) == 2 for r in results), [len(r) for r in results]
     assert all([p.id for p in r] == [0, 1] for r in results), "ids should stay the same"
     for r in results:
@@ -116,7 +117,7 @@ def test_the_sports2d_clip_gives_one_track_per_person_and_no_ghosts():
 
 
 def test_world_landmarks_on_real_frames():
-    clip = frames(TWO_PEOPLE[0], 3)
+    clip = frames(TWO_PEOPLE[0], CONFIRM_FRAMES)
     det = Detector(model="full")
     people = [det.detect(f) for f in clip][-1]
     assert len(people) == 2

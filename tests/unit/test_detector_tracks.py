@@ -10,7 +10,7 @@ import pytest
 from server import models
 from server.estimation import detector as detector_module
 from server.estimation.detection import blazepose
-from server.estimation.detector import Detector
+from server.estimation.detector import CONFIRM_FRAMES, Detector
 
 # A person facing the camera, in units of the half height |p1 - p0|, hip centre at the origin,
 # y down; the person's left is +x in the image.
@@ -102,16 +102,19 @@ def run(monkeypatch):
     return go
 
 
-def test_a_one_frame_ghost_never_gets_an_id(run):
+@pytest.mark.parametrize("ghost_frames", [1, CONFIRM_FRAMES - 1])
+def test_a_short_lived_ghost_never_gets_an_id(run, ghost_frames):
     person = Body(200, 250)
     ghost = Body(500, 250, presence=0.95)
-    frames = [[person] for _ in range(12)]
-    frames[5] = [person, ghost]
+    frames = [[person] for _ in range(25)]
+    for i in range(10, 10 + ghost_frames):  # the person detector runs on frame 10
+        frames[i] = [person, ghost]
     out = run(Scene(frames))
     assert {p.id for f in out for p in f} == {0}
     assert all(len(f) <= 1 for f in out)
-    # confirmed after three frames in a row, then in every frame
-    assert [len(f) for f in out[:4]] == [0, 0, 1, 1]
+    # confirmed after CONFIRM_FRAMES frames in a row, then in every frame
+    wait = CONFIRM_FRAMES - 1
+    assert [len(f) for f in out[: wait + 2]] == [0] * wait + [1, 1]
 
 
 def test_a_person_found_twice_is_one_track(run):
@@ -125,14 +128,14 @@ def test_a_person_found_twice_is_one_track(run):
     # the person detector runs every 10 frames while fewer than max_people are tracked
     out = run(Scene(frames, extra={i: (twice, (0.0, 0.6)) for i in range(8, 16)}))
     assert {p.id for f in out for p in f} == {0}
-    assert all(len(f) == 1 for f in out[2:])
+    assert all(len(f) == 1 for f in out[CONFIRM_FRAMES - 1 :])
 
 
 def test_a_left_right_swap_of_the_model_is_undone(run):
     # swapped for 8 frames after 15 right ones (the majority labelling wins)
     frames = [[Body(300, 250, mirrored=15 <= i < 23)] for i in range(35)]
     out = run(Scene(frames))
-    for f in out[2:]:
+    for f in out[CONFIRM_FRAMES - 1 :]:
         (p,) = f
         # facing the camera: the left shoulder (COCO 5) is on the image's right
         assert p.keypoints[5, 0] > p.keypoints[6, 0]
@@ -156,12 +159,12 @@ def test_a_person_partly_behind_another_is_found(run):
     front = Body(300, 250, arms=2.5)
     behind = Body(355, 200, half=150, arms=2.5)  # further away: smaller, higher; boxes overlap
     assert blazepose.iou(front.landmarks().body_box(), behind.landmarks().body_box()) > 0.3
-    out = run(Scene([[front, behind] for _ in range(6)]))
-    assert [len(f) for f in out[2:]] == [2, 2, 2, 2]
+    out = run(Scene([[front, behind] for _ in range(8)]))
+    assert [len(f) for f in out[CONFIRM_FRAMES - 1 :]] == [2] * (9 - CONFIRM_FRAMES)
 
 
 def test_world_landmarks_reach_the_stream(run):
-    out = run(Scene([[Body(300, 250)] for _ in range(4)]))
+    out = run(Scene([[Body(300, 250)] for _ in range(CONFIRM_FRAMES)]))
     msg = out[-1][0].to_protocol()
     world = np.array(msg.world)
     assert world.shape == (17, 3)
