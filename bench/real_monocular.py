@@ -3,8 +3,10 @@ pose2sim cameras, scored against the four-camera triangulation with the file cal
 
 Reference: both people triangulated (DLT, server.estimation.multiview.triangulation) from all four
 cameras' detections (Taiso's detector, full model, points undistorted with the file's K and
-distortion; a joint needs >= 3 views, and the view farthest from the others (> 15 px reprojection)
-is dropped while 3 remain). People are matched across cameras by their track ids (the majority of
+distortion; each view's left/right labelling chosen to fit the other views best; a joint needs
+>= 3 views, and the view farthest from the others (> 15 px reprojection) is dropped while 3
+remain). The reference is built from the same detector's keypoints, so it shares its biases but
+not its depth guesses. People are matched across cameras by their track ids (the majority of
 per-frame epipolar assignments to the camera that sees both people most often).
 
 Scored per camera on every frame where the estimator gave angles (`status: tracking`), in that
@@ -27,6 +29,7 @@ Usage: [TAISO_DATA=.../shared/data] .venv/bin/python bench/real_monocular.py
 from __future__ import annotations
 
 import collections
+import itertools
 import sys
 import time
 from pathlib import Path
@@ -37,7 +40,16 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from common import table  # noqa: E402  (bench/common.py)
-from detector_real import CAMERAS, MULTI, calibration, fundamental, match, read, undistort  # noqa: E402
+from detector_real import (  # noqa: E402
+    CAMERAS,
+    COCO_MIRROR,
+    MULTI,
+    calibration,
+    fundamental,
+    match,
+    read,
+    undistort,
+)
 
 from server.estimation.detector import Detector  # noqa: E402
 from server.estimation.multiview.triangulation import triangulate_views  # noqa: E402
@@ -75,10 +87,18 @@ def identities(found: dict[str, list[list]], cams: dict) -> dict[str, dict[int, 
     return out
 
 
+def _reprojection(Pv: np.ndarray, X: np.ndarray, x: np.ndarray) -> np.ndarray:
+    proj = np.einsum("vij,nj->vni", Pv, np.column_stack([X, np.ones(len(X))]))
+    return np.linalg.norm(proj[..., :2] / proj[..., 2:] - x, axis=-1)  # (V, 17), NaN where unseen
+
+
 def reference(found, ids, cams) -> dict[int, np.ndarray]:
-    """global person -> (frames, 17, 3) triangulated joints (world frame), NaN where unknown."""
+    """global person -> (frames, 17, 3) triangulated joints (world frame), NaN where unknown.
+    Each view's left/right labelling is the one (as detected or exchanged) that fits the others
+    best (least median reprojection error over the 16 combinations)."""
     frames = min(len(v) for v in found.values())
     P = {c: cams[c]["K"] @ np.hstack([cams[c]["R"], cams[c]["t"][:, None]]) for c in CAMERAS}
+    Pv = np.array([P[c] for c in CAMERAS])
     people = sorted({g for m in ids.values() for g in m.values()})
     out = {g: np.full((frames, 17, 3), np.nan) for g in people}
     for f in range(frames):
@@ -89,12 +109,20 @@ def reference(found, ids, cams) -> dict[int, np.ndarray]:
                     if ids[c].get(p.id) == g:
                         kp = undistort(p.keypoints, cams[c])
                         x[v] = np.where(kp[:, 2:3] >= MIN_CONF, kp[:, :2], np.nan)
-            Pv = np.array([P[c] for c in CAMERAS])
+            best = None
+            for flips in itertools.product((False, True), repeat=len(CAMERAS) - 1):
+                xf = x.copy()
+                for v, flip in enumerate(flips, start=1):
+                    if flip:
+                        xf[v] = x[v, COCO_MIRROR]
+                err = _reprojection(Pv, triangulate_views(Pv, xf), xf)
+                med = np.nanmedian(err) if np.isfinite(err).any() else np.inf
+                if best is None or med < best[0]:
+                    best = (med, xf)
+            x = best[1]
             X = triangulate_views(Pv, x)
             for _ in range(len(CAMERAS) - 3):  # drop the worst view of a joint while 3 remain
-                proj = np.einsum("vij,nj->vni", Pv, np.column_stack([X, np.ones(17)]))
-                err = np.linalg.norm(proj[..., :2] / proj[..., 2:] - x, axis=-1)
-                err = np.where(np.isfinite(err), err, -1)
+                err = np.nan_to_num(_reprojection(Pv, X, x), nan=-1.0)
                 worst = err.argmax(0)
                 bad = (err.max(0) > REPROJ_PX) & (np.isfinite(x).all(-1).sum(0) > 3)
                 if not bad.any():
