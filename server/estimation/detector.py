@@ -18,8 +18,9 @@ nobody is tracked, when a track was lost, and every `detect_every` frames while 
 `max_people` are tracked (to pick up newcomers). A track ends when the landmark model's presence
 falls below `min_presence`.
 
-Track hygiene (docs/models.md, "Tracks"): a new track is confirmed, and gets an id and appears in
-the output, only after `confirm_frames` consecutive frames (a one-frame ghost never shows); two
+Track hygiene (docs/models.md, "Tracks"): a new track beside people already tracked is confirmed,
+and gets an id and appears in the output, only after `confirm_frames` consecutive frames (a
+one-frame ghost never shows; the first people found in an empty scene are taken at once); two
 tracks on one person (same alignment points, or most joints together, also mirrored) are merged,
 the older kept; a left/right swap of the landmark model (every left/right pair exchanged from one
 frame to the next, far faster than anyone turns) flips the track between two labellings, and the
@@ -178,6 +179,9 @@ class Detector:
         if image.shape != self._shape:  # crops are in the previous frame size's pixels
             self._tracks, self._shape = [], image.shape
         self._since_detection += 1
+        # In an empty scene the first people found are taken at once (a phone pointed at a player);
+        # ghosts and duplicates appear beside people already tracked.
+        empty = all(t.id is None for t in self._tracks)
         found: list[tuple[_Track, DetectedPerson]] = []
         for track in self._tracks:
             raw = blazepose.landmarks(self._landmarker, image, track.raw.next_roi())
@@ -188,7 +192,11 @@ class Detector:
             found.append((track, DetectedPerson(track.id, lm)))
         lost = len(found) < len(self._tracks)
         if not found or lost or (len(found) < self.max_people and self._since_detection >= self.detect_every):
-            found += self._find_new(image, [p for _, p in found])
+            new = self._find_new(image, [p for _, p in found])
+            if empty and not found:
+                for track, _ in new:
+                    track.seen = self.confirm_frames
+            found += new
         found = _merge(found)
         self._tracks = [t for t, _ in found]
         out = []
@@ -218,7 +226,7 @@ class Detector:
                 for p in others
             ):
                 continue
-            track = _Track(None, 1, self._born, lm)
+            track = _Track(None, 1, self._born, lm, votes=(_side_weight(lm), 0.0))
             self._born += 1
             found.append((track, DetectedPerson(None, lm)))
         return found

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from server import models
-from server.estimation.detector import CONFIRM_FRAMES, Detector
+from server.estimation.detector import Detector
 from server.estimation.keypoints import JOINT
 from server.protocol.stream import keypoint_problem
 
@@ -72,7 +72,7 @@ def test_one_person_tracked_through_the_demo_video():
     results = [det.detect(f) for f in video]
     counts = [len(r) for r in results]
     assert max(counts) == 1
-    assert sum(counts) >= 0.9 * (len(video) - CONFIRM_FRAMES + 1)
+    assert sum(counts) >= 0.9 * len(video)
     ids = {p.id for r in results for p in r}
     assert len(ids) == 1, "the one person should keep one track id"
     for r in results:
@@ -86,12 +86,9 @@ def test_one_person_tracked_through_the_demo_video():
 
 @pytest.mark.parametrize("video", TWO_PEOPLE, ids=lambda p: p.stem)
 def test_two_people_found_and_kept_apart(video):
-    clip = frames(video, 30, step=3)
+    clip = frames(video, 20, step=3)
     det = Detector(model="full")
     results = [det.detect(f) for f in clip]
-    wait = CONFIRM_FRAMES - 1
-    assert [len(r) for r in results[:wait]] == [0] * wait, "new tracks are confirmed after a wait"
-    results = results[wait:]
     assert all(len(r) == 2 for r in results), [len(r) for r in results]
     assert all([p.id for p in r] == [0, 1] for r in results), "ids should stay the same"
     for r in results:
@@ -117,9 +114,7 @@ def test_the_sports2d_clip_gives_one_track_per_person_and_no_ghosts():
 
 
 def test_world_landmarks_on_real_frames():
-    clip = frames(TWO_PEOPLE[0], CONFIRM_FRAMES)
-    det = Detector(model="full")
-    people = [det.detect(f) for f in clip][-1]
+    people = Detector(model="full").detect(frames(TWO_PEOPLE[0], 1)[0])
     assert len(people) == 2
     for p in people:
         w = p.world
@@ -134,7 +129,7 @@ def test_world_landmarks_on_real_frames():
 
 def test_models_agree_on_real_frames():
     frame = frames(TWO_PEOPLE[0], 1)[0]
-    found = {m: Detector(model=m, confirm_frames=1).detect(frame) for m in ("lite", "full", "heavy")}
+    found = {m: Detector(model=m).detect(frame) for m in ("lite", "full", "heavy")}
     assert all(len(people) == 2 for people in found.values())
     torso = np.linalg.norm(found["heavy"][0].keypoints[5, :2] - found["heavy"][0].keypoints[11, :2])
     for m in ("lite", "full"):
@@ -145,7 +140,7 @@ def test_models_agree_on_real_frames():
 
 def test_tracking_follows_without_the_detector_and_reset_forgets():
     clip = frames(TWO_PEOPLE[1], 12)
-    det = Detector(max_people=2, confirm_frames=1)  # a still image: no confirmation wait
+    det = Detector(max_people=2)
     for f in clip:
         assert len(det.detect(f)) == 2
     assert det.detector_runs == 1  # both people tracked from the first frame on
@@ -160,7 +155,7 @@ def test_tracking_follows_without_the_detector_and_reset_forgets():
 
 def test_max_people_caps_the_result():
     frame = frames(TWO_PEOPLE[2], 1)[0]
-    people = Detector(max_people=1, confirm_frames=1).detect(frame)
+    people = Detector(max_people=1).detect(frame)
     assert len(people) == 1
 
 
@@ -175,19 +170,19 @@ def test_blank_and_grey_frames_have_nobody(value):
 
 def test_greyscale_and_bgra_frames_are_accepted():
     frame = frames(TWO_PEOPLE[0], 1)[0]
-    grey = Detector(confirm_frames=1).detect(cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY))
+    grey = Detector().detect(cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY))
     assert grey, "a greyscale camera frame still shows people"  # (1 of 2 without colour)
     assert_plausible(grey[0].keypoints, frame.shape)
     bgra = cv2.cvtColor(frame, cv2.COLOR_BGR2BGRA)
-    assert len(Detector(confirm_frames=1).detect(bgra)) == 2
+    assert len(Detector().detect(bgra)) == 2
 
 
 def test_jpeg_bytes_give_the_same_people_as_the_array():
     frame = frames(TWO_PEOPLE[0], 1)[0]
     ok, jpeg = cv2.imencode(".jpg", frame, [cv2.IMWRITE_JPEG_QUALITY, 95])
     assert ok
-    from_array = Detector(confirm_frames=1).detect(cv2.imdecode(jpeg, cv2.IMREAD_COLOR))
-    from_bytes = Detector(confirm_frames=1).detect(jpeg.tobytes())
+    from_array = Detector().detect(cv2.imdecode(jpeg, cv2.IMREAD_COLOR))
+    from_bytes = Detector().detect(jpeg.tobytes())
     assert len(from_bytes) == 2
     for a, b in zip(from_array, from_bytes, strict=True):
         np.testing.assert_allclose(a.keypoints, b.keypoints, atol=1e-6)

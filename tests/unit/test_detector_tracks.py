@@ -112,9 +112,17 @@ def test_a_short_lived_ghost_never_gets_an_id(run, ghost_frames):
     out = run(Scene(frames))
     assert {p.id for f in out for p in f} == {0}
     assert all(len(f) <= 1 for f in out)
-    # confirmed after CONFIRM_FRAMES frames in a row, then in every frame
-    wait = CONFIRM_FRAMES - 1
-    assert [len(f) for f in out[: wait + 2]] == [0] * wait + [1, 1]
+    assert all(len(f) == 1 for f in out)  # the first person in an empty scene is taken at once
+
+
+def test_a_newcomer_beside_a_tracked_person_waits_for_confirmation(run):
+    first, second = Body(200, 250), Body(500, 250)
+    frames = [[first] for _ in range(10)] + [[first, second] for _ in range(10)]
+    out = run(Scene(frames))
+    counts = [len(f) for f in out]
+    assert counts[:10] == [1] * 10
+    assert counts[10:] == [1] * (CONFIRM_FRAMES - 1) + [2] * (11 - CONFIRM_FRAMES)
+    assert [p.id for p in out[-1]] == [0, 1]
 
 
 def test_a_person_found_twice_is_one_track(run):
@@ -145,8 +153,9 @@ def test_a_left_right_swap_of_the_model_is_undone(run):
 def test_a_swapped_start_is_corrected_once_the_model_agrees_longer(run):
     frames = [[Body(300, 250, mirrored=i < 3)] for i in range(20)]
     out = run(Scene(frames))
-    right = [f[0].keypoints[5, 0] > f[0].keypoints[6, 0] for f in out if f]
-    assert all(right[4:]), right
+    right = [f[0].keypoints[5, 0] > f[0].keypoints[6, 0] for f in out]
+    # the model's first 3 frames are outvoted 3 frames after it changed its mind (a tie keeps)
+    assert right == [False] * 6 + [True] * 14, right
 
 
 def test_swap_repair_can_be_turned_off(run):
