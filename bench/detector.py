@@ -34,7 +34,7 @@ from server.estimation.detector import MODELS, Detector  # noqa: E402
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 SOURCES = {1: DATA / "sports2d" / "demo.mp4", 2: DATA / "pose2sim_multiperson/videos/cam04.mp4"}
 SIZES = ((640, 480), (1280, 720))
-TARGET_FPS = 30.0
+TARGET_FPS = 60.0  # issue 16: >= 60 frames/s per core tracking one person
 
 
 def fit(frame: np.ndarray, size: tuple[int, int]) -> np.ndarray:
@@ -130,7 +130,7 @@ def main() -> None:
     print(f"Latency per frame, onnxruntime intra_op threads = 1, {args.frames} frames per row, "
           f"{os.cpu_count()} cores, load average {busy:.1f} when done")  # fmt: skip
     print(table(rows, ["frame", "people", "mode", "model", "median ms", "p95 ms", "median cpu ms",
-                       "frames/s/core", "x 30 fps target", "people found"]))  # fmt: skip
+                       "frames/s/core", "x 60 fps target", "people found"]))  # fmt: skip
     print()
     print("Accuracy against the heavy model (tracking mode, same frames)")
     print(table(acc_rows, ["frame", "people", "model", "median px", "PCK@0.1 torso %", "joints"]))
