@@ -4,8 +4,10 @@ Side by side on the same frames (../shared/data, read in place):
 - Taiso's detector as it is (tracks confirmed after 3 frames, duplicates merged, swaps repaired),
   the same with the swap repair off ("raw model labels"), the heavy landmark model, and
   MediaPipe's own Python pipeline (`mediapipe==0.10.14`, legacy Pose solution, full model, one
-  person) run by bench/mediapipe_dump.py in a throwaway venv given with --mediapipe-python (its
-  numpy/protobuf pins do not fit the server's venv; skipped when not given);
+  person, its landmark smoothing and heatmap refinement on) run by bench/mediapipe_dump.py in a
+  throwaway venv given with --mediapipe-python (its numpy/protobuf pins do not fit the server's
+  venv; skipped when not given), and Taiso's detections of the same person MediaPipe chose in each
+  frame (like for like);
 - pose2sim_multiperson (4 synchronised cameras, 100 frames at 60 fps, file calibration):
   * epipolar distance: for every camera pair, every person matched across the pair (assignment of
     least median distance, gate 40 px) and every COCO-17 joint confident (>= 0.5) in both, the mean
@@ -176,6 +178,15 @@ def read(path: Path, count: int | None = None) -> list[np.ndarray]:
     return out
 
 
+def same_person_as(people: list[np.ndarray], ref: list[np.ndarray]) -> list[np.ndarray]:
+    """The one of `people` whose hips are within 100 px of the one person in `ref`, as a list."""
+    if not ref or not people:
+        return []
+    hip = ref[0][11:13, :2].mean(0)
+    best = min(people, key=lambda k: np.linalg.norm(k[11:13, :2].mean(0) - hip))
+    return [best] if np.linalg.norm(best[11:13, :2].mean(0) - hip) < 100 else []
+
+
 def run_taiso(frames: list[np.ndarray], **kwargs) -> tuple[list[list], Detector]:
     det = Detector(threads=1, **kwargs)
     return [[p.keypoints for p in det.detect(f)] for f in frames], det
@@ -232,6 +243,12 @@ def main() -> None:
     if args.mediapipe_python:
         results["mediapipe 0.10.14 full (1 person)"] = {
             c: run_mediapipe(args.mediapipe_python, MULTI / "videos" / f"{c}.mp4") for c in CAMERAS
+        }
+    mp_name = "mediapipe 0.10.14 full (1 person)"
+    if mp_name in results:  # like for like: Taiso's detection of the person MediaPipe chose
+        results["taiso full, MediaPipe's person only"] = {
+            c: [same_person_as(t, m) for t, m in zip(results["taiso full"][c], results[mp_name][c], strict=True)]
+            for c in CAMERAS
         }
     rows, swap_rows = [], []
     medians = {}
