@@ -189,3 +189,14 @@ def test_confirm_frames_is_validated():
 def test_mirror_is_an_involution():
     assert np.array_equal(blazepose.MIRROR[blazepose.MIRROR], np.arange(39))
     assert detector_module.SWAP_JOINTS.size == 12
+
+
+def test_heatmap_refinement_moves_landmarks_to_a_confident_peak_only():
+    pts = np.zeros((39, 5))
+    pts[:33, :2] = (100.0, 100.0)  # crop pixels: heatmap cell (25, 25) of 64
+    heat = np.full((64, 64, 39), -10.0)
+    heat[27, 26, 0] = 10.0  # landmark 0: a confident peak two rows down, one column right
+    heat[26, 25, 1] = -0.5  # landmark 1: a weak peak (confidence 0.38 < 0.5): left alone
+    blazepose.refine_from_heatmap(pts, heat)
+    np.testing.assert_allclose(pts[0, :2], np.array([26, 27]) * 4.0, atol=0.05)
+    np.testing.assert_allclose(pts[1, :2], (100.0, 100.0))

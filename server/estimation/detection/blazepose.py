@@ -8,8 +8,9 @@ Conventions follow MediaPipe's pose graphs (pose_detection_cpu, pose_landmark_by
   that p0 -> p1 points up in the crop;
 - landmark model: the ROI warped to 1x256x256x3 RGB in [0, 1]; 39 x (x, y, z, visibility,
   presence) in crop pixels plus a pose-presence probability; landmarks 33/34 play the roles of
-  key points 0/1 and give the next frame's ROI; 39 x (x, y, z) world landmarks in metres about the
-  hips, in the crop's axes (MediaPipe's WorldLandmarkProjection turns them by the ROI's rotation).
+  key points 0/1 and give the next frame's ROI; a 64x64x39 heatmap that refines the 33 body
+  landmarks; 39 x (x, y, z) world landmarks in metres about the hips, in the crop's axes
+  (MediaPipe's WorldLandmarkProjection turns them by the ROI's rotation).
 Everything here is in original-frame pixels; `Roi` is the only state carried between frames.
 """
 
@@ -219,6 +220,32 @@ class Landmarks:
         return None if self.world is None else self.world[COCO_FROM_BLAZEPOSE]
 
 
+# MediaPipe's RefineLandmarksFromHeatmap as its pose graph sets it: a 7x7 window of the 64x64
+# heatmap around each body landmark; where its peak confidence reaches 0.5, the landmark moves to
+# the window's confidence-weighted centre (cell indices, as MediaPipe computes it). On the pose2sim
+# cameras this lowers the median epipolar distance from 12.5 to 11.2 px (bench/detector_real.py).
+HEATMAP_KERNEL = 7
+HEATMAP_MIN_CONFIDENCE = 0.5
+
+
+def refine_from_heatmap(pts: np.ndarray, heatmap: np.ndarray) -> None:
+    """Refine pts[:33, :2] (crop pixels) in place from the (H, W, 39) heatmap logits."""
+    h, w = heatmap.shape[:2]
+    half = HEATMAP_KERNEL // 2
+    for i in range(33):
+        col, row = int(pts[i, 0] / LANDMARK_SIZE * w), int(pts[i, 1] / LANDMARK_SIZE * h)
+        if not (0 <= col < w and 0 <= row < h):
+            continue
+        r0, r1, c0, c1 = max(0, row - half), min(h, row + half + 1), max(0, col - half), min(w, col + half + 1)
+        conf = 1 / (1 + np.exp(-heatmap[r0:r1, c0:c1, i].astype(np.float64)))
+        total = conf.sum()
+        if conf.max() < HEATMAP_MIN_CONFIDENCE or total <= 0:
+            continue
+        rows, cols = np.mgrid[r0:r1, c0:c1]
+        pts[i, 0] = (cols * conf).sum() / total / w * LANDMARK_SIZE
+        pts[i, 1] = (rows * conf).sum() / total / h * LANDMARK_SIZE
+
+
 def landmarks(sess: ort.InferenceSession, image_bgr: np.ndarray, roi: Roi) -> Landmarks:
     m = roi.crop_to_frame()
     crop = cv2.warpAffine(
@@ -229,13 +256,17 @@ def landmarks(sess: ort.InferenceSession, image_bgr: np.ndarray, roi: Roi) -> La
         borderMode=cv2.BORDER_REPLICATE,
     )
     tensor = cv2.cvtColor(crop, cv2.COLOR_BGR2RGB).astype(np.float32)[None] * (1 / 255)
-    raw, flag, *rest = sess.run(None, {sess.get_inputs()[0].name: tensor})
-    pts = raw.reshape(NUM_LANDMARKS, 5).astype(np.float64)
+    names = [o.name for o in sess.get_outputs()]
+    out = dict(zip(names, sess.run(None, {sess.get_inputs()[0].name: tensor}), strict=True))
+    pts = out["Identity"].reshape(NUM_LANDMARKS, 5).astype(np.float64)
+    if "Identity_3" in out:
+        refine_from_heatmap(pts, out["Identity_3"][0])
     xy = pts[:, :2] @ m[:, :2].T + m[:, 2]
     probs = 1 / (1 + np.exp(-np.clip(pts[:, 3:5], -80, 80)))
+    flag = out["Identity_1"]
     world = None
-    if rest:  # turn from the crop's axes into the camera's, then centre on the hip midpoint
-        world = rest[0].reshape(NUM_LANDMARKS, 3).astype(np.float64)
+    if "Identity_4" in out:  # turn from the crop's axes into the camera's, then centre on the hips
+        world = out["Identity_4"].reshape(NUM_LANDMARKS, 3).astype(np.float64)
         c, s = np.cos(roi.rotation), np.sin(roi.rotation)
         world[:, :2] = world[:, :2] @ np.array([[c, -s], [s, c]]).T
         world -= world[23:25].mean(0)
