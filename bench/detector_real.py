@@ -278,9 +278,15 @@ def main() -> None:
     print(f"speed, full model tracking one person (demo, 1768x994): median {med:.1f} CPU ms, "
           f"p95 {p95:.1f}; {1000 / med:.0f} frames/s per core = {1000 / med / TARGET_FPS:.2f} x the "
           f"{TARGET_FPS:.0f} frames/s target")  # fmt: skip
-    taiso = medians["taiso full"]
-    print(f"target median epipolar distance <= 1.2 x best ({best:.2f} px): taiso full {taiso:.2f} px = "
-          f"{taiso / best:.2f} x -> {'met' if taiso <= 1.2 * best else 'NOT met'}")  # fmt: skip
+    # Like for like: MediaPipe follows one person per camera, so it is compared with Taiso's
+    # detections of that same person; Taiso's other models on all people.
+    pairs = [("taiso full", "taiso heavy")]
+    if mp_name in medians:
+        pairs.append(("taiso full, MediaPipe's person only", mp_name))
+    for mine, other in pairs:
+        ratio = medians[mine] / medians[other]
+        print(f"median epipolar distance, {mine} {medians[mine]:.2f} px vs {other} {medians[other]:.2f} px: "
+              f"{ratio:.2f} x (target <= 1.2 x: {'met' if ratio <= 1.2 else 'NOT met'})")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -39,10 +39,11 @@ SOURCES = {
     "pose_landmark_heavy": "pose_landmark_heavy.tflite",
 }
 # Outputs kept in the ONNX file: detector boxes+keypoints and score logits; landmark model's 39x5
-# landmarks, pose-presence flag and 39x3 world landmarks (metres, hip-centred: the pose model's own
-# depth). The segmentation mask and heatmap are cut off, so onnxruntime skips those decoder branches.
+# landmarks, pose-presence flag, 64x64x39 heatmap (refines the landmarks) and 39x3 world landmarks
+# (metres, hip-centred: the pose model's own depth). The segmentation mask is cut off, so
+# onnxruntime skips that decoder branch.
 DETECTOR_OUTPUTS = ("Identity", "Identity_1")
-LANDMARK_OUTPUTS = ("Identity", "Identity_1", "Identity_4")
+LANDMARK_OUTPUTS = ("Identity", "Identity_1", "Identity_3", "Identity_4")
 # Largest accepted |ONNX - TFLite| per output (landmarks are in pixels of the 256 px crop, scores
 # are logits); the measured figures go into the report.
 TOLERANCE = 0.05
