@@ -34,7 +34,9 @@ def test_built_models_are_intact_and_load():
     for file in models.LANDMARK_FILES.values():
         sess = ort.InferenceSession(str(models.model_path(file)))
         assert [tuple(i.shape) for i in sess.get_inputs()] == [(1, 256, 256, 3)]
-        assert [tuple(o.shape) for o in sess.get_outputs()] == [(1, 195), (1, 1)]
+        # landmarks, pose presence, heatmap, world landmarks
+        assert [tuple(o.shape) for o in sess.get_outputs()] == [(1, 195), (1, 1), (1, 64, 64, 39), (1, 117)]
+        assert [o.name for o in sess.get_outputs()] == ["Identity", "Identity_1", "Identity_3", "Identity_4"]
 
 
 def test_onnx_matched_tflite_in_the_build():
