@@ -232,18 +232,25 @@ def refine_from_heatmap(pts: np.ndarray, heatmap: np.ndarray) -> None:
     """Refine pts[:33, :2] (crop pixels) in place from the (H, W, 39) heatmap logits."""
     h, w = heatmap.shape[:2]
     half = HEATMAP_KERNEL // 2
-    for i in range(33):
-        col, row = int(pts[i, 0] / LANDMARK_SIZE * w), int(pts[i, 1] / LANDMARK_SIZE * h)
-        if not (0 <= col < w and 0 <= row < h):
-            continue
-        r0, r1, c0, c1 = max(0, row - half), min(h, row + half + 1), max(0, col - half), min(w, col + half + 1)
-        conf = 1 / (1 + np.exp(-heatmap[r0:r1, c0:c1, i].astype(np.float64)))
-        total = conf.sum()
-        if conf.max() < HEATMAP_MIN_CONFIDENCE or total <= 0:
-            continue
-        rows, cols = np.mgrid[r0:r1, c0:c1]
-        pts[i, 0] = (cols * conf).sum() / total / w * LANDMARK_SIZE
-        pts[i, 1] = (rows * conf).sum() / total / h * LANDMARK_SIZE
+    cols = (pts[:33, 0] / LANDMARK_SIZE * w).astype(int)  # truncation, as MediaPipe's int cast
+    rows = (pts[:33, 1] / LANDMARK_SIZE * h).astype(int)
+    idx = np.flatnonzero((cols >= 0) & (cols < w) & (rows >= 0) & (rows < h))
+    if not idx.size:
+        return
+    # Cells outside the heatmap have confidence 0, the same as cutting the window at the edge.
+    padded = np.pad(heatmap[..., :33].astype(np.float64), ((half, half), (half, half), (0, 0)),
+                    constant_values=-np.inf)  # fmt: skip
+    dr, dc = np.mgrid[-half : half + 1, -half : half + 1]
+    r = rows[idx, None, None] + dr
+    c = cols[idx, None, None] + dc
+    conf = 1 / (1 + np.exp(-padded[r + half, c + half, idx[:, None, None]]))
+    total = conf.sum((1, 2))
+    ok = (conf.max((1, 2)) >= HEATMAP_MIN_CONFIDENCE) & (total > 0)
+    if not ok.any():
+        return
+    sel, t = idx[ok], total[ok]
+    pts[sel, 0] = (c[ok] * conf[ok]).sum((1, 2)) / t / w * LANDMARK_SIZE
+    pts[sel, 1] = (r[ok] * conf[ok]).sum((1, 2)) / t / h * LANDMARK_SIZE
 
 
 def landmarks(sess: ort.InferenceSession, image_bgr: np.ndarray, roi: Roi) -> Landmarks:
