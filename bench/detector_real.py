@@ -235,6 +235,7 @@ def main() -> None:
     variants = {
         "taiso full": {},
         "taiso full, swap repair off": {"repair_swaps": False},
+        "taiso full, heatmap refinement": {"refine_landmarks": True},
         "taiso heavy": {"model": "heavy"},
     }
     results = {}

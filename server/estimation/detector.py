@@ -145,6 +145,7 @@ class Detector:
         min_presence: float = 0.5,
         confirm_frames: int = CONFIRM_FRAMES,
         repair_swaps: bool = True,
+        refine_landmarks: bool = False,
     ):
         if model not in MODELS:
             raise ValueError(f"unknown model {model!r}; choose one of {', '.join(MODELS)}")
@@ -159,6 +160,9 @@ class Detector:
         self.min_presence = min_presence
         self.confirm_frames = confirm_frames
         self.repair_swaps = repair_swaps  # False: the model's own labels (for comparison)
+        # Heatmap refinement: better epipolar agreement (docs/models.md), but off by default until
+        # its effect on the multi-camera estimate is understood (test_multiview_real loses arms).
+        self.refine_landmarks = refine_landmarks
         self._detector = blazepose.session(models.model_path(models.DETECTOR_FILE), threads)
         self._landmarker = blazepose.session(models.model_path(models.LANDMARK_FILES[model]), threads)
         self.reset()
@@ -184,7 +188,7 @@ class Detector:
         empty = all(t.id is None for t in self._tracks)
         found: list[tuple[_Track, DetectedPerson]] = []
         for track in self._tracks:
-            raw = blazepose.landmarks(self._landmarker, image, track.raw.next_roi())
+            raw = blazepose.landmarks(self._landmarker, image, track.raw.next_roi(), self.refine_landmarks)
             if raw.presence < self.min_presence:
                 continue
             lm = track.update(raw, self.repair_swaps)
@@ -219,7 +223,7 @@ class Detector:
             # A tracked person found again: skip without running the landmark model.
             if any(blazepose.same_person(det.alignment(), p.alignment) for p in others):
                 continue
-            lm = blazepose.landmarks(self._landmarker, image, det.roi())
+            lm = blazepose.landmarks(self._landmarker, image, det.roi(), self.refine_landmarks)
             needed = EXTRA_PERSON_PRESENCE if others else self.min_presence
             if lm.presence < needed or any(
                 _duplicate(lm, p.lm) or blazepose.iou(lm.body_box(), p.box) > SAME_PERSON_IOU

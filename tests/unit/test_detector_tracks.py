@@ -64,7 +64,7 @@ class Scene:
             out.append(_detection(body.landmarks(shift)))
         return out
 
-    def landmarks(self, _sess, _image, roi):
+    def landmarks(self, _sess, _image, roi, _refine=False):
         cands = [(b, (0.0, 0.0)) for b in self.frames[self.i]]
         if self.i in self.extra:
             cands.append(self.extra[self.i])

@@ -253,7 +253,7 @@ def refine_from_heatmap(pts: np.ndarray, heatmap: np.ndarray) -> None:
     pts[sel, 1] = (r[ok] * conf[ok]).sum((1, 2)) / t / h * LANDMARK_SIZE
 
 
-def landmarks(sess: ort.InferenceSession, image_bgr: np.ndarray, roi: Roi) -> Landmarks:
+def landmarks(sess: ort.InferenceSession, image_bgr: np.ndarray, roi: Roi, refine: bool = False) -> Landmarks:
     m = roi.crop_to_frame()
     crop = cv2.warpAffine(
         image_bgr,
@@ -266,7 +266,7 @@ def landmarks(sess: ort.InferenceSession, image_bgr: np.ndarray, roi: Roi) -> La
     names = [o.name for o in sess.get_outputs()]
     out = dict(zip(names, sess.run(None, {sess.get_inputs()[0].name: tensor}), strict=True))
     pts = out["Identity"].reshape(NUM_LANDMARKS, 5).astype(np.float64)
-    if "Identity_3" in out:
+    if refine and "Identity_3" in out:
         refine_from_heatmap(pts, out["Identity_3"][0])
     xy = pts[:, :2] @ m[:, :2].T + m[:, 2]
     probs = 1 / (1 + np.exp(-np.clip(pts[:, 3:5], -80, 80)))
