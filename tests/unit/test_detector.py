@@ -99,6 +99,34 @@ def test_two_people_found_and_kept_apart(video):
         assert np.linalg.norm(hip_a - hip_b) > 150, "two different people, not one found twice"
 
 
+def test_the_sports2d_clip_gives_one_track_per_person_and_no_ghosts():
+    # Two people: a man on a roof who jumps down (his track is lost in the jump and found again
+    # below), a woman who walks through. The detector before track confirmation and joint-based
+    # merging gave 5 ids here, two of them 1- and 3-frame duplicates.
+    clip = frames(DEMO, 230)
+    det = Detector(model="full")
+    life: dict[int, int] = {}
+    for f in clip:
+        for p in det.detect(f):
+            life[p.id] = life.get(p.id, 0) + 1
+    assert len(life) <= 3, life
+    assert min(life.values()) >= 10, life
+
+
+def test_world_landmarks_on_real_frames():
+    people = Detector(model="full").detect(frames(TWO_PEOPLE[0], 1)[0])
+    assert len(people) == 2
+    for p in people:
+        w = p.world
+        assert w.shape == (17, 3) and np.isfinite(w).all()
+        np.testing.assert_allclose(w[11:13].mean(0), 0, atol=1e-9)  # hip midpoint at the origin
+        shoulders, ankles = w[5:7].mean(0), w[15:17].mean(0)
+        assert -0.7 < shoulders[1] < -0.3, "shoulders 0.3-0.7 m above the hips (y down)"
+        assert 0.4 < ankles[1] < 1.1, "ankles 0.4-1.1 m below the hips (0.58 measured on cam01)"
+        assert 0.2 < np.linalg.norm(w[5] - w[6]) < 0.55, "shoulder width in metres"
+        assert len(p.to_protocol().world) == 17
+
+
 def test_models_agree_on_real_frames():
     frame = frames(TWO_PEOPLE[0], 1)[0]
     found = {m: Detector(model=m).detect(frame) for m in ("lite", "full", "heavy")}

@@ -8,7 +8,9 @@ Conventions follow MediaPipe's pose graphs (pose_detection_cpu, pose_landmark_by
   that p0 -> p1 points up in the crop;
 - landmark model: the ROI warped to 1x256x256x3 RGB in [0, 1]; 39 x (x, y, z, visibility,
   presence) in crop pixels plus a pose-presence probability; landmarks 33/34 play the roles of
-  key points 0/1 and give the next frame's ROI.
+  key points 0/1 and give the next frame's ROI; a 64x64x39 heatmap that refines the 33 body
+  landmarks; 39 x (x, y, z) world landmarks in metres about the hips, in the crop's axes
+  (MediaPipe's WorldLandmarkProjection turns them by the ROI's rotation).
 Everything here is in original-frame pixels; `Roi` is the only state carried between frames.
 """
 
@@ -29,6 +31,10 @@ ROI_SCALE = 1.25
 NMS_IOU = 0.3
 # BlazePose index of each COCO-17 joint, in COCO order.
 COCO_FROM_BLAZEPOSE = np.array([0, 2, 5, 7, 8, 11, 12, 13, 14, 15, 16, 23, 24, 25, 26, 27, 28])
+# BlazePose index of each landmark's mirror image (left <-> right); 0 (nose) and 33-38 (alignment
+# and auxiliary points) are their own.
+MIRROR = np.array([0, 4, 5, 6, 1, 2, 3, 8, 7, 10, 9, 12, 11, 14, 13, 16, 15, 18, 17, 20, 19, 22, 21,
+                   24, 23, 26, 25, 28, 27, 30, 29, 32, 31, 33, 34, 35, 36, 37, 38])  # fmt: skip
 
 
 @cache
@@ -183,6 +189,14 @@ def detect_people(sess: ort.InferenceSession, image_bgr: np.ndarray, min_score: 
 class Landmarks:
     points: np.ndarray  # (39, 5): x, y (frame pixels), z (crop pixels), visibility, presence in [0, 1]
     presence: float  # probability that a person fills the crop
+    # (39, 3) world landmarks, metres, camera-aligned (x right, y down, z away), origin at the hip
+    # midpoint; None from a model built without them.
+    world: np.ndarray | None = None
+
+    def mirrored(self) -> Landmarks:
+        """The same landmarks with left and right exchanged (repairs a left/right swap)."""
+        world = None if self.world is None else self.world[MIRROR]
+        return Landmarks(self.points[MIRROR], self.presence, world)
 
     def alignment(self) -> np.ndarray:
         """(2, 2) hip centre and scale point (landmarks 33, 34), like detector key points 0, 1."""
@@ -201,8 +215,45 @@ class Landmarks:
         pts = self.points[COCO_FROM_BLAZEPOSE]
         return np.column_stack([pts[:, :2], pts[:, 3]])
 
+    def coco17_world(self) -> np.ndarray | None:
+        """(17, 3) world landmarks in COCO-17 order, or None."""
+        return None if self.world is None else self.world[COCO_FROM_BLAZEPOSE]
 
-def landmarks(sess: ort.InferenceSession, image_bgr: np.ndarray, roi: Roi) -> Landmarks:
+
+# MediaPipe's RefineLandmarksFromHeatmap as its pose graph sets it: a 7x7 window of the 64x64
+# heatmap around each body landmark; where its peak confidence reaches 0.5, the landmark moves to
+# the window's confidence-weighted centre (cell indices, as MediaPipe computes it). On the pose2sim
+# cameras this lowers the median epipolar distance from 12.5 to 11.2 px (bench/detector_real.py).
+HEATMAP_KERNEL = 7
+HEATMAP_MIN_CONFIDENCE = 0.5
+
+
+def refine_from_heatmap(pts: np.ndarray, heatmap: np.ndarray) -> None:
+    """Refine pts[:33, :2] (crop pixels) in place from the (H, W, 39) heatmap logits."""
+    h, w = heatmap.shape[:2]
+    half = HEATMAP_KERNEL // 2
+    cols = (pts[:33, 0] / LANDMARK_SIZE * w).astype(int)  # truncation, as MediaPipe's int cast
+    rows = (pts[:33, 1] / LANDMARK_SIZE * h).astype(int)
+    idx = np.flatnonzero((cols >= 0) & (cols < w) & (rows >= 0) & (rows < h))
+    if not idx.size:
+        return
+    # Cells outside the heatmap have confidence 0, the same as cutting the window at the edge.
+    padded = np.pad(heatmap[..., :33].astype(np.float64), ((half, half), (half, half), (0, 0)),
+                    constant_values=-np.inf)  # fmt: skip
+    dr, dc = np.mgrid[-half : half + 1, -half : half + 1]
+    r = rows[idx, None, None] + dr
+    c = cols[idx, None, None] + dc
+    conf = 1 / (1 + np.exp(-padded[r + half, c + half, idx[:, None, None]]))
+    total = conf.sum((1, 2))
+    ok = (conf.max((1, 2)) >= HEATMAP_MIN_CONFIDENCE) & (total > 0)
+    if not ok.any():
+        return
+    sel, t = idx[ok], total[ok]
+    pts[sel, 0] = (c[ok] * conf[ok]).sum((1, 2)) / t / w * LANDMARK_SIZE
+    pts[sel, 1] = (r[ok] * conf[ok]).sum((1, 2)) / t / h * LANDMARK_SIZE
+
+
+def landmarks(sess: ort.InferenceSession, image_bgr: np.ndarray, roi: Roi, refine: bool = False) -> Landmarks:
     m = roi.crop_to_frame()
     crop = cv2.warpAffine(
         image_bgr,
@@ -212,8 +263,18 @@ def landmarks(sess: ort.InferenceSession, image_bgr: np.ndarray, roi: Roi) -> La
         borderMode=cv2.BORDER_REPLICATE,
     )
     tensor = cv2.cvtColor(crop, cv2.COLOR_BGR2RGB).astype(np.float32)[None] * (1 / 255)
-    raw, flag = sess.run(None, {sess.get_inputs()[0].name: tensor})
-    pts = raw.reshape(NUM_LANDMARKS, 5).astype(np.float64)
+    names = [o.name for o in sess.get_outputs()]
+    out = dict(zip(names, sess.run(None, {sess.get_inputs()[0].name: tensor}), strict=True))
+    pts = out["Identity"].reshape(NUM_LANDMARKS, 5).astype(np.float64)
+    if refine and "Identity_3" in out:
+        refine_from_heatmap(pts, out["Identity_3"][0])
     xy = pts[:, :2] @ m[:, :2].T + m[:, 2]
     probs = 1 / (1 + np.exp(-np.clip(pts[:, 3:5], -80, 80)))
-    return Landmarks(np.column_stack([xy, pts[:, 2], probs]), float(flag.reshape(-1)[0]))
+    flag = out["Identity_1"]
+    world = None
+    if "Identity_4" in out:  # turn from the crop's axes into the camera's, then centre on the hips
+        world = out["Identity_4"].reshape(NUM_LANDMARKS, 3).astype(np.float64)
+        c, s = np.cos(roi.rotation), np.sin(roi.rotation)
+        world[:, :2] = world[:, :2] @ np.array([[c, -s], [s, c]]).T
+        world -= world[23:25].mean(0)
+    return Landmarks(np.column_stack([xy, pts[:, 2], probs]), float(flag.reshape(-1)[0]), world)
