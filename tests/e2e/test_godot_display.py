@@ -54,7 +54,9 @@ def test_the_display_follows_a_live_session_from_lobby_to_results(deployment: De
 
     screens = record["screens"]
     assert screens[0] == "lobby" and screens[-1] == "results"
-    assert screens.index("lobby") < screens.index("calibration") < screens.index("exercise") < screens.index("results")
+    # tracking needs no T-pose (issue 15): the calibration screen shows only while nobody is tracked
+    assert screens.index("lobby") < screens.index("exercise") < screens.index("results")
+    assert "calibration" not in screens or screens.index("calibration") < screens.index("exercise")
     assert screens[-2] == "lobby"
     assert record["connection"][:2] == ["connecting", "live"] and record["connection"][-1] == "ended"
     assert record["players"]["0"] == "Hana"
@@ -72,7 +74,7 @@ def test_the_display_follows_a_live_session_from_lobby_to_results(deployment: De
     lobby = cv2.imread(str(tmp_path / "display-lobby.png"))
     text, _, _ = cv2.QRCodeDetector().detectAndDecode(lobby[:, : lobby.shape[1] // 2])
     assert text == f"{deployment.server.http}/capture?code={codes[0]}"
-    for screen in ("lobby", "calibration", "exercise", "results"):
+    for screen in set(screens):
         assert (tmp_path / f"display-{screen}.png").stat().st_size > 10_000
     display.keep_screenshots()
 
@@ -88,8 +90,8 @@ def test_the_display_reconnects_and_resumes_when_the_network_drops(deployment: D
     try:
         display.wait_screen("lobby")
         phone = replay(deployment, code, stay=False)  # leaves at the end: its last repetition is scored then
-        display.wait_screen("calibration")
-        assert relay.drop_all() == 1
+        display.wait_screen("exercise")
+        assert relay.drop_all() >= 1  # the WebSocket, and the coach's motion request if still open
         out, _ = phone.communicate(timeout=120)
         assert phone.returncode == 0, out
         # Back in the lobby once the player has left, with every result; only then end the session
@@ -104,7 +106,7 @@ def test_the_display_reconnects_and_resumes_when_the_network_drops(deployment: D
     assert status == 0 and not display.errors(), (record, display.errors())
     assert record["connection"] == ["connecting", "live", "reconnecting", "live", "ended"]
     assert len(record["replayed"]) == 2 and record["replayed"][1] >= 0  # resubscribed with last_seq
-    assert record["screens"] == ["lobby", "calibration", "exercise", "lobby", "results"]
+    assert [s for s in record["screens"] if s != "calibration"] == ["lobby", "exercise", "lobby", "results"]
     assert record["players"] == {"0": "Kenji"}
     final = watcher.snapshots[-1]["players"][0]
     assert record["results"]["0"]["exercises_done"] == final["exercises_done"] >= 1
