@@ -47,5 +47,6 @@ def bulk_sessions(dep: Deployment, participant_id: int, count: int) -> None:
             db.flush()
             db.add(ExerciseResult(session_id=row.id, participant_id=participant_id, template="pose1",
                                   dtw_score=10.0 + (i % 7), pose_accuracy=0.8, duration_s=4.0, frames=120,
+                                  quality=0.5 + 0.05 * (i % 7),  # the movement match / 100 (charted)
                                   started_at=when - timedelta(seconds=4), ended_at=when))
         db.commit()

@@ -43,7 +43,7 @@ class SentMessages:
         return {m["type"] for m in self.text}
 
 
-def test_frames_join_placement_and_calibration(live, phone_browser, new_session):  # noqa: ANN001
+def test_frames_join_placement_and_tracking(live, phone_browser, new_session):  # noqa: ANN001
     session = new_session("Hana")
     display = DisplayRecorder(live.server, session)
     page = phone_page(phone_browser)
@@ -66,21 +66,18 @@ def test_frames_join_placement_and_calibration(live, phone_browser, new_session)
         screenshot(page, "placement")
         assert page.inner_text("#mode-name") == "Sending pictures."
         page.wait_for_selector("body[data-awake=yes]", state="attached")  # Wake Lock held: the screen stays on
-        # Placement is good once the server sees the arms: the page moves on to the T-pose.
-        page.wait_for_selector("body[data-phase=calibration]", timeout=60_000)
-        assert page.inner_text("#phase-title") == "Make a T"
-        assert page.is_visible("#tpose") and page.is_visible("#progress")
-        # The T-pose instruction shows while the server sees the arms (else placement advice).
-        page.wait_for_function("document.getElementById('phase-text').textContent.includes('stretch both arms')",
-                               timeout=60_000)
-        screenshot(page, "calibration")
+        # The server tracks without a T-pose (issue 15): its first `tracking` feedback moves the
+        # page on to "All set!" (the T-pose is guidance the server asks for, not a gate).
+        page.wait_for_selector("body[data-phase=ready]", timeout=60_000)
+        assert page.inner_text("#phase-title") == "All set!"
+        assert not page.is_visible("#tpose")
+        screenshot(page, "ready")
         state = phone_seen(display)
         assert state["players"][0]["participant"] == "Hana"
         assert any(e["kind"] == "player_joined" for e in display.events())
         assert sent.binary > 0 and "keypoints" not in sent.kinds()
-        # The player is done: the page leaves, the camera goes off at once.
-        page.click("#next")  # "Start the T again" during calibration: a recalibration request
-        assert "recalibrate" in {m["type"] for m in sent.text}
+        page.click("#next")  # "I have finished": the page leaves
+        assert "leave" in {m["type"] for m in sent.text}
     finally:
         page.context.close()
         display.close()
