@@ -55,10 +55,11 @@ def test_results_finished_while_the_database_restarts_are_written_when_it_is_bac
         game = dep.ada.session([person["id"], latecomer["id"]])
         staff = dashboard(dep.server.http, "ada", lang="ja")
         tpl = load_template("pose1").angles
-        angles = np.concatenate([synthetic.tpose_lead_in(tpl[0]), tpl, tpl, tpl[:10]])
+        lead_in = synthetic.tpose_lead_in(tpl[0])
+        angles = np.concatenate([lead_in, tpl, tpl, tpl[:10]])
         camera = synthetic.Camera(id="front")
         _, frames = synthetic.to_stream([synthetic.render(angles, [camera], noise_px=1.0)], [camera])
-        first_rep_done = 190  # the first repetition (from the end of the T-pose) is over
+        first_rep_done = len(lead_in) + len(tpl) + 15  # the first repetition is over and counted
         display = DisplayRecorder(dep.server, game)
         ws, welcome = join(dep.server, game["players"][0]["join_code"],
                            camera=camera.info().model_dump(exclude_none=True))
@@ -103,7 +104,7 @@ def test_results_finished_while_the_database_restarts_are_written_when_it_is_bac
         late.close()
         assert dep.ada.post(f"/api/sessions/{game['id']}/end").status_code == 200
         summary = dep.ada.get(f"/api/sessions/{game['id']}/summary").json()
-        assert summary["exercises"] == 3  # the repetition in progress was scored at the end
+        assert summary["exercises"] == 2  # two repetitions; the unfinished one is not a repetition
         ws.close()
         display.close()
         dep.server.stop()
