@@ -8,11 +8,12 @@ from typing import Annotated
 from fastapi import APIRouter, HTTPException, Request
 from pydantic import BaseModel, Field
 
+from server.api.schemas import PathId, refusals
 from server.api.sessions import _own_session
 from server.auth import DB, CurrentActor
 from server.db import sessions as sessions_db
 
-router = APIRouter(prefix="/api", tags=["displays"])
+router = APIRouter(prefix="/api", tags=["displays"], responses=refusals(401, 404, 409))
 
 
 class PairIn(BaseModel):
@@ -48,7 +49,7 @@ def list_displays(request: Request, actor: CurrentActor) -> list[dict]:
 
 
 @router.post("/sessions/{session_id}/displays", response_model=DisplayOut)
-def attach(session_id: int, body: AttachIn, request: Request, actor: CurrentActor, db: DB) -> dict:
+def attach(session_id: PathId, body: AttachIn, request: Request, actor: CurrentActor, db: DB) -> dict:
     """Show this session on the display with this pairing code (attaching it, or moving it here)."""
     row = _own_session(db, actor, session_id)
     if row.status == "ended":
@@ -61,7 +62,7 @@ def attach(session_id: int, body: AttachIn, request: Request, actor: CurrentActo
 
 
 @router.post("/sessions/{session_id}/display-token")
-def renew_display_token(session_id: int, actor: CurrentActor, db: DB) -> dict:
+def renew_display_token(session_id: PathId, actor: CurrentActor, db: DB) -> dict:
     """A new display token for the session (the old one stops working for new connections)."""
     row = _own_session(db, actor, session_id)
     return {"display_token": sessions_db.renew_display_token(db, row)}

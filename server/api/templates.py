@@ -19,7 +19,7 @@ def templates(actor: CurrentActor) -> list[str]:
 MOTION_FPS = 15.0  # enough for the big screen's coach figure; a few kB per template
 
 
-@router.get("/{name}/motion")
+@router.get("/{name}/motion", responses=refusals(404))
 def motion(name: str) -> dict:
     """A template's movement for the big screen's coach figure (docs/display.md): its titles and
     its arm angles (per frame both arms' θ1…θ4, radians) at MOTION_FPS. No sign-in: a display has
