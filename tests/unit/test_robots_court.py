@@ -101,8 +101,12 @@ def test_touching_balls_are_reported_merged_and_keep_their_names(calibrated):
     r = w.geometry.ball_radius_m
     contact = w.pos[0] + (2 * r + 0.002, 0.0)
     codes: list[str] = []
-    for _ in range(45):  # ball1 is rolled by hand, slowing down, until it touches ball0
-        w.place(1, tuple(w.pos[1] + 0.15 * (contact - w.pos[1])))
+    # ball1 is rolled by hand, slowing down, until it touches ball0: at most 3 cm a frame (0.9 m/s;
+    # where the calibration left the balls depends on the machine's floating point, and a fixed
+    # share of a long way was a 5 m/s throw that no tracker follows)
+    for _ in range(120):
+        step = 0.15 * (contact - w.pos[1])
+        w.place(1, tuple(w.pos[1] + step * min(1.0, 0.03 / max(np.linalg.norm(step), 1e-9))))
         codes += [e.code for e in court.tick().events]
     w.place(1, tuple(contact))
     codes += ticks(court, 10)
