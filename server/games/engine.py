@@ -175,6 +175,9 @@ class GameRoom:
         self.hold_config = hold or HoldConfig()
         self.period = 1.0 / tick_hz
         self.seats: dict[int, Seat] = {}
+        # the session's players: with tracking from the first frame, the first phone would start
+        # the round alone; the others are waited for like slow calibrators (CALIBRATION_WAIT_S)
+        self.expected_players = 0
         self.phase = Phase.LOBBY
         self.round = 0
         self.play_time = 0.0
@@ -435,8 +438,9 @@ class GameRoom:
             self._set_phase(Phase.LOBBY, now)
             return
         waiting = [s for s in present if not s.calibrated]
+        not_joined = self.expected_players - len(self.seats)
         waited = now - self._phase_since >= CALIBRATION_WAIT_S
-        if len(ready) >= self.min_players and (not waiting or waited):
+        if len(ready) >= self.min_players and ((not waiting and not_joined <= 0) or waited):
             for seat in waiting:
                 self.emit("sitting_out", seat.slot, message="game.calibration.sitting_out",
                           name=seat.info.name)

@@ -44,7 +44,12 @@ def make_room(game: str, session_id: int, seed: int = 0, options: Mapping[str, A
 
 
 def _factory(game: str) -> Callable[[_Session], LiveGameRoom]:
-    return lambda live: make_room(game, live.id, live.seed, getattr(live, "options", None))
+    def make(live: _Session) -> LiveGameRoom:
+        room = make_room(game, live.id, live.seed, getattr(live, "options", None))
+        room.room.expected_players = len(getattr(live, "players", {}))
+        return room
+
+    return make
 
 
 ROOM_FACTORIES: dict[str, Callable[[_Session], LiveGameRoom]] = {name: _factory(name) for name in ROOMS}

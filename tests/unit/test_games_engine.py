@@ -265,3 +265,37 @@ def test_the_hub_adapter_turns_a_sync_result_into_a_stored_outcome():
     syncs = [o for o in live.drain().outcomes if isinstance(o, SyncOutcome)]
     assert len(syncs) == 1 and (syncs[0].participant_a, syncs[0].participant_b) == (100, 101)
     assert syncs[0].session_id == 9 and syncs[0].round == 1
+
+
+def test_the_first_phone_waits_for_the_sessions_other_players():
+    """Tracking starts at the first frame (no T-pose), so the first player is ready at once; the
+    round waits for the session's other players (up to CALIBRATION_WAIT_S), not for no one."""
+    room = RhythmRoom(RhythmSettings(gates=2, chart=CHART[:2], rounds=1))
+    room.expected_players = 2
+    sim = Simulation(room)
+    sim.join(0)
+    bots = Bots(sim, {0: follower, 1: follower})
+    t = bots.calibrate(0.0, slots=[0])
+    bots.run(t, t + 5.0, slots=[0])
+    assert not sim.kinds("round_started")  # player 1 has not joined yet
+    sim.join(1)
+    t = bots.calibrate(t + 5.0, slots=[1])
+    bots.run(t, t + 10.0)
+    assert sim.kinds("round_started")[0].data["players"] == [0, 1]
+
+
+def test_a_player_who_never_joins_is_waited_for_only_so_long():
+    room = RhythmRoom(RhythmSettings(gates=2, chart=CHART[:2], rounds=1))
+    room.expected_players = 2
+    sim = Simulation(room)
+    sim.join(0)
+    bots = Bots(sim, {0: follower})
+    t = bots.calibrate(0.0, slots=[0])
+    bots.run(t, t + CALIBRATION_WAIT_S + 10.0, slots=[0])
+    started = sim.kinds("round_started")
+    assert started and started[0].data["players"] == [0] and started[0].data["at"] >= CALIBRATION_WAIT_S
+
+
+def test_live_rooms_know_the_sessions_players():
+    live = SimpleNamespace(id=1, seed=0, options=None, players={0: None, 1: None, 2: None})
+    assert ROOM_FACTORIES["rhythm"](live).room.expected_players == 3
