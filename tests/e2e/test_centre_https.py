@@ -9,15 +9,14 @@ import os
 import shutil
 import subprocess
 from collections.abc import Iterator
-from dataclasses import replace
 from pathlib import Path
 
 import pytest
-from integration.serverkit import Deployment, LiveServer, deploy, fresh_database
+from integration.serverkit import Deployment, LiveServer, centre_https
 
 from e2e.dashboard_browser import shot, sign_in, tablet, with_chromium
 from e2e.phone_capture.browser import PHONE
-from server.tls import CA_CERT, centre_certificate, fingerprint
+from server.tls import fingerprint
 
 pytestmark = pytest.mark.e2e
 
@@ -36,16 +35,8 @@ def trusting_home(home: Path, ca: Path) -> dict:
 
 @pytest.fixture(scope="module")
 def centre(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Deployment, LiveServer, Path]]:
-    tls_dir = tmp_path_factory.mktemp("tls")
-    tls = centre_certificate(tls_dir, ["localhost", "127.0.0.1"])
-    with fresh_database("sqlite", str(tmp_path_factory.mktemp("db"))) as url:
-        dep = deploy(url)
-        server = LiveServer(replace(dep.server.settings, centre_ca=tls_dir / CA_CERT), tls=tls)
-        try:
-            yield dep, server, tls_dir / CA_CERT
-        finally:
-            server.stop()
-            dep.server.stop()
+    with centre_https(tmp_path_factory) as running:
+        yield running
 
 
 def test_phone_page_and_dashboard_open_without_a_warning_once_the_ca_is_trusted(centre, tmp_path) -> None:

@@ -7,15 +7,14 @@ from __future__ import annotations
 import ssl
 import time
 from collections.abc import Iterator
-from dataclasses import replace
 from pathlib import Path
 
 import httpx
 import pytest
-from integration.serverkit import PASSWORD, Deployment, LiveServer, deploy, fresh_database
+from integration.serverkit import PASSWORD, Deployment, LiveServer, centre_https
 
 from e2e.godotkit import Display, require_godot
-from server.tls import CA_CERT, centre_certificate
+from server.tls import CA_CERT
 
 pytestmark = pytest.mark.e2e
 
@@ -23,16 +22,8 @@ pytestmark = pytest.mark.e2e
 @pytest.fixture(scope="module")
 def https_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Deployment, LiveServer, Path]]:
     require_godot()
-    tls_dir = tmp_path_factory.mktemp("tls")
-    tls = centre_certificate(tls_dir, ["localhost", "127.0.0.1"])
-    with fresh_database("sqlite", str(tmp_path_factory.mktemp("db"))) as url:
-        dep = deploy(url)
-        server = LiveServer(replace(dep.server.settings, centre_ca=tls_dir / CA_CERT), tls=tls)
-        try:
-            yield dep, server, tls_dir / CA_CERT
-        finally:
-            server.stop()
-            dep.server.stop()
+    with centre_https(tmp_path_factory) as running:
+        yield running
 
 
 def test_the_display_connects_over_wss_when_it_trusts_the_centre_ca(https_server, tmp_path: Path) -> None:

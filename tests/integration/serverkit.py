@@ -14,6 +14,7 @@ import time
 import uuid
 from collections.abc import Iterator
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 import httpx
 import pytest
@@ -318,3 +319,21 @@ class DisplayRecorder:
     def close(self) -> None:
         self.ws.close()
         self._thread.join(timeout=10)
+
+
+@contextlib.contextmanager
+def centre_https(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Deployment, LiveServer, Path]]:
+    """A deployment with a second server over https with the centre's CA (`taiso serve --centre`),
+    and the CA certificate's path, for the tests of a browser or display that trusts it."""
+    from server.tls import CA_CERT, centre_certificate
+
+    tls_dir = tmp_path_factory.mktemp("tls")
+    tls = centre_certificate(tls_dir, ["localhost", "127.0.0.1"])
+    with fresh_database("sqlite", str(tmp_path_factory.mktemp("db"))) as url:
+        dep = deploy(url)
+        server = LiveServer(replace(dep.server.settings, centre_ca=tls_dir / CA_CERT), tls=tls)
+        try:
+            yield dep, server, tls_dir / CA_CERT
+        finally:
+            server.stop()
+            dep.server.stop()
