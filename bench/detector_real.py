@@ -23,7 +23,7 @@ Side by side on the same frames (../shared/data, read in place):
 - speed: CPU ms per frame (process time, one onnxruntime thread) tracking the one person of the
   demo's first 60 frames, frames/s per core against the 60 frames/s target.
 
-Usage: [TAISO_DATA=.../shared/data] .venv/bin/python bench/detector_real.py \
+Usage: [TAISO_SHARED_DATA=.../shared/data] .venv/bin/python bench/detector_real.py \
            [--mediapipe-python /path/to/venv/bin/python]
 """
 
@@ -49,8 +49,8 @@ from common import table  # noqa: E402  (bench/common.py)
 from server.estimation import detector as detector_module  # noqa: E402
 from server.estimation.detector import Detector  # noqa: E402
 
-# ../shared/data next to the repository, or TAISO_DATA (a worktree elsewhere)
-DATA = Path(os.environ.get("TAISO_DATA") or Path(__file__).resolve().parents[2] / "shared" / "data")
+# ../shared/data next to the repository, or TAISO_SHARED_DATA (a worktree elsewhere)
+DATA = Path(os.environ.get("TAISO_SHARED_DATA") or Path(__file__).resolve().parents[2] / "shared" / "data")
 MULTI = DATA / "pose2sim_multiperson"
 CAMERAS = ("cam01", "cam02", "cam03", "cam04")
 DEMO = DATA / "sports2d" / "demo.mp4"

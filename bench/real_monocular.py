@@ -23,7 +23,7 @@ camera's frame:
 When the estimator gives no angles at all (e.g. it waits for a T-pose nobody holds), the baselines
 are scored on every visible frame and the estimator's row says so.
 
-Usage: [TAISO_DATA=.../shared/data] .venv/bin/python bench/real_monocular.py
+Usage: [TAISO_SHARED_DATA=.../shared/data] .venv/bin/python bench/real_monocular.py
 """
 
 from __future__ import annotations
