@@ -33,20 +33,21 @@ def launch(playwright, extra: list[str] | None = None, env: dict | None = None):
                                       args=QUIET_FLAGS + (extra or []), env=env)
 
 
-def phone_page(browser, locale: str = "en-GB"):  # noqa: ANN001, ANN201
-    """A new phone-sized page in its own context (fresh storage), English unless told."""
-    context = browser.new_context(viewport=PHONE, device_scale_factor=1, locale=locale,
+def phone_page(browser, locale: str = "en-GB", scale: float = 1):  # noqa: ANN001, ANN201
+    """A new phone-sized page in its own context (fresh storage), English unless told; `scale`:
+    device pixels per CSS pixel (3 on the 390x844 phones of issue 18)."""
+    context = browser.new_context(viewport=PHONE, device_scale_factor=scale, locale=locale,
                                   is_mobile=True, has_touch=True)
     page = context.new_page()
     page.set_default_timeout(30_000)
     return page
 
 
-def demo_camera_flags() -> list[str]:
-    return camera_flags(demo_y4m())
+def demo_camera_flags(upright: bool = False) -> list[str]:
+    return camera_flags(demo_y4m(upright))
 
 
 def screenshot(page, name: str) -> None:  # noqa: ANN001
-    """docs/screenshots/phone-NAME.png at phone size."""
+    """docs/screenshots/phone-NAME.png at phone size (in CSS pixels, whatever the device scale)."""
     SCREENSHOTS.mkdir(parents=True, exist_ok=True)
-    page.screenshot(path=str(SCREENSHOTS / f"phone-{name}.png"))
+    page.screenshot(path=str(SCREENSHOTS / f"phone-{name}.png"), scale="css")

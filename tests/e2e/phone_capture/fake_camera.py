@@ -28,9 +28,18 @@ def y4m_frame(bgr: np.ndarray) -> bytes:
     return b"FRAME\n" + yuv.tobytes()
 
 
-def demo_y4m() -> Path:
-    """The cached Y4M of the demo video (made on first use)."""
-    out = cache_dir() / f"demo-{WIDTH}x{HEIGHT}-{FPS}fps.y4m"
+def portrait(bgr: np.ndarray) -> np.ndarray:
+    """The middle of a landscape picture, 3:4 upright: what a phone held upright films."""
+    h, w = bgr.shape[:2]
+    crop = (w - h * 3 // 4) // 2
+    return bgr[:, crop:w - crop]
+
+
+def demo_y4m(upright: bool = False) -> Path:
+    """The cached Y4M of the demo video (made on first use); `upright`: 360x480, as a phone held
+    upright films (the tallest preview the page has to fit)."""
+    width, height = (HEIGHT, HEIGHT * 4 // 3) if upright else (WIDTH, HEIGHT)
+    out = cache_dir() / f"demo-{width}x{height}-{FPS}fps.y4m"
     if out.is_file():
         return out
     if not DEMO_VIDEO.is_file():
@@ -40,14 +49,15 @@ def demo_y4m() -> Path:
     out.parent.mkdir(parents=True, exist_ok=True)
     partial = out.with_suffix(".partial")
     with partial.open("wb") as f:
-        f.write(f"YUV4MPEG2 W{WIDTH} H{HEIGHT} F{FPS}:1 Ip A1:1 C420jpeg\n".encode())
+        f.write(f"YUV4MPEG2 W{width} H{height} F{FPS}:1 Ip A1:1 C420jpeg\n".encode())
         index = 0
         while True:
             ok, frame = video.read()
             if not ok:
                 break
             if index % step == 0:
-                f.write(y4m_frame(cv2.resize(frame, (WIDTH, HEIGHT), interpolation=cv2.INTER_AREA)))
+                picture = portrait(frame) if upright else frame
+                f.write(y4m_frame(cv2.resize(picture, (width, height), interpolation=cv2.INTER_AREA)))
             index += 1
     video.release()
     if index == 0:

@@ -1,13 +1,16 @@
 """A TCP relay on loopback between the browser and the server, so that a test can cut every
 connection at once, as a dropped Wi-Fi does (both ends see the socket die), while new
-connections still go through."""
+connections still go through; or hold what the server sends for `delay_s` (a slow network, or a
+server that answers late), changeable while it runs."""
 
 from __future__ import annotations
 
 import contextlib
+import queue
 import socket
 import struct
 import threading
+import time
 
 
 class TcpRelay:
@@ -18,6 +21,7 @@ class TcpRelay:
         self.lock = threading.Lock()
         self.open: list[socket.socket] = []
         self.closed = False
+        self.delay_s = 0.0  # how long the server's bytes are held before the browser gets them
         threading.Thread(target=self._accept, daemon=True).start()
 
     def _accept(self) -> None:
@@ -32,8 +36,8 @@ class TcpRelay:
             server = socket.create_connection(self.target)
             with self.lock:
                 self.open += [client, server]
-            for a, b in ((client, server), (server, client)):
-                threading.Thread(target=self._pipe, args=(a, b), daemon=True).start()
+            threading.Thread(target=self._pipe, args=(client, server), daemon=True).start()
+            threading.Thread(target=self._delayed_pipe, args=(server, client), daemon=True).start()
 
     @staticmethod
     def _pipe(src: socket.socket, dst: socket.socket) -> None:
@@ -43,6 +47,27 @@ class TcpRelay:
         for s in (src, dst):
             with contextlib.suppress(OSError):
                 s.shutdown(socket.SHUT_RDWR)
+
+    def _delayed_pipe(self, src: socket.socket, dst: socket.socket) -> None:
+        """As _pipe, each chunk sent `delay_s` after it came (in order; a shorter delay applies at once)."""
+        held: queue.Queue[tuple[float, bytes] | None] = queue.Queue()
+
+        def release() -> None:
+            with contextlib.suppress(OSError):
+                while (item := held.get()) is not None:
+                    came, data = item
+                    while (wait := came + self.delay_s - time.monotonic()) > 0:
+                        time.sleep(min(wait, 0.05))
+                    dst.sendall(data)
+            for s in (src, dst):
+                with contextlib.suppress(OSError):
+                    s.shutdown(socket.SHUT_RDWR)
+
+        threading.Thread(target=release, daemon=True).start()
+        with contextlib.suppress(OSError):
+            while data := src.recv(65536):
+                held.put((time.monotonic(), data))
+        held.put(None)
 
     def drop_all(self) -> int:
         """Reset every connection now (RST, no WebSocket close); returns how many were cut."""
