@@ -6,13 +6,12 @@ import { adviceFromFeedback, adviceFromKeypoints } from "./placement.js";
 import { drawCover } from "./picture.js";
 import { PoseOnPhone } from "./pose_on_phone.js";
 import { framesProducer, keypointsProducer, PacedSender } from "./sender.js";
+import { SlowWatch } from "./slowness.js";
 import { drawKeypoints } from "./skeleton.js";
 
 const PLACED_FOR_MS = 2000; // placement good this long -> on to the T-pose
 const DEVICE_FAST_MS = 120; // on-phone detection at least ~8 a second -> the phone does it
 const DEVICE_TOO_SLOW_MS = 300;
-const SLOW_RATE = 2; // fewer answered pictures a second than this for SLOW_AFTER_MS: tell the user
-const SLOW_AFTER_MS = 10000;
 
 export class CaptureSession {
   /** ui: {preview, seenBy, phaseTitle, phaseText, progress, progressBar, tpose, notice, modeName,
@@ -30,11 +29,11 @@ export class CaptureSession {
     this.phase = welcome.resumed ? "ready" : "placement";
     this.placedSince = null;
     this.calibration = null;
-    this.slowSince = null;
+    this.slow = new SlowWatch();
+    this.slowShown = false;
     this.wakeLock = null;
     this.stopped = false;
     this.sender = null;
-    this.startedAt = performance.now();
     this.#setMode(forcedMode === "device" ? "device" : "frames", forcedMode ? "chosen" : "checking");
     if (!forcedMode) this.#tryOnPhone();
     this.frameLoop = requestAnimationFrame(() => this.#draw());
@@ -196,8 +195,7 @@ export class CaptureSession {
         && this.sender.produceMs > DEVICE_TOO_SLOW_MS) {
       this.#setMode("frames", "phone_slow");
     }
-    const slow = this.link.open && now - this.startedAt > SLOW_AFTER_MS && this.sender.rate < SLOW_RATE;
-    this.slowSince = slow ? (this.slowSince ?? now) : null;
+    this.slowShown = this.slow.check(now, this.sender, this.link.open);
     this.render();
   }
 
@@ -235,7 +233,8 @@ export class CaptureSession {
     ui.switchMode.textContent = t(this.mode === "device" ? "mode.use_frames" : "mode.use_device");
     ui.seenBy.textContent = t(this.mode === "device" ? "preview.seen_by_phone" : "preview.seen_by_server");
     const notice = this.linkState === "reconnecting" ? t("notice.reconnecting")
-      : this.slowSince !== null ? t("notice.slow") : "";
+      : this.slowShown ? t("notice.slow") : "";
+    document.body.dataset.notice = this.linkState === "reconnecting" ? "reconnecting" : this.slowShown ? "slow" : "";
     ui.notice.textContent = notice;
     ui.notice.hidden = !notice;
   }
