@@ -3,7 +3,7 @@
 // keeps the screen awake, and stops everything when it ends.
 import { t } from "./i18n.js";
 import { adviceFromFeedback, adviceFromKeypoints } from "./placement.js";
-import { drawCover } from "./picture.js";
+import { drawCover, SentPictures } from "./picture.js";
 import { PoseOnPhone } from "./pose_on_phone.js";
 import { framesProducer, keypointsProducer, PacedSender } from "./sender.js";
 import { SlowWatch } from "./slowness.js";
@@ -12,6 +12,7 @@ import { drawKeypoints } from "./skeleton.js";
 const PLACED_FOR_MS = 2000; // placement good this long -> on to the T-pose
 const DEVICE_FAST_MS = 120; // on-phone detection at least ~8 a second -> the phone does it
 const DEVICE_TOO_SLOW_MS = 300;
+const FEEDBACK_STALE_MS = 3000; // no newer feedback this long: back to the live camera, no skeleton
 
 export class CaptureSession {
   /** ui: {preview, seenBy, phaseTitle, phaseText, progress, progressBar, tpose, notice, modeName,
@@ -25,6 +26,8 @@ export class CaptureSession {
     this.mode = null;
     this.modeWhy = null;
     this.feedback = null;
+    this.feedbackAt = 0;
+    this.sent = new SentPictures(picture.width, picture.height);
     this.keypoints = null;
     this.phase = welcome.resumed ? "ready" : "placement";
     this.placedSince = null;
@@ -79,7 +82,8 @@ export class CaptureSession {
         return;
       }
     } else {
-      producer = framesProducer(this.picture, this.cameraId, () => this.sender);
+      producer = framesProducer(this.picture, this.cameraId, () => this.sender,
+        (frame, canvas) => this.sent.keep(frame, canvas));
     }
     if (this.stopped || this.mode !== mode) return;
     this.sender = new PacedSender(this.link, this.cameraId, this.clock, producer);
@@ -118,6 +122,7 @@ export class CaptureSession {
       if (this.sender) this.sender.answered(msg.ref);
     } else if (msg.type === "feedback") {
       this.feedback = msg;
+      this.feedbackAt = performance.now();
       if (msg.status === "tracking") this.phase = "ready";
       else if (msg.status === "calibrating" && this.phase === "ready") this.phase = "calibration"; // resumed mid-T
       this.render();
@@ -248,15 +253,29 @@ export class CaptureSession {
     if (canvas.height !== height) canvas.height = height;
     canvas.classList.toggle("mirror", this.facing === "user");
     // On-phone mode shows the picture the keypoints were found in (a slow phone finds them late);
-    // otherwise the live camera.
-    if (this.mode === "device" && this.shown) ctx.drawImage(this.shown, 0, 0, width, height);
-    else drawCover(ctx, this.video, width, height);
+    // pictures mode the picture the server's last feedback is about, with its skeleton (the live
+    // camera, without a skeleton, when that picture is gone or the feedback is old).
     let drawn = false;
-    if (this.mode === "device" && this.keypoints) {
-      drawn = drawKeypoints(ctx, this.keypoints, width / this.picture.width);
-    } else if (this.mode === "frames" && this.feedback && this.feedback.keypoints) {
-      drawn = drawKeypoints(ctx, this.feedback.keypoints, width / this.picture.width);
+    let shownFrame = "live";
+    let skeletonFrame = "";
+    if (this.mode === "device") {
+      if (this.shown) ctx.drawImage(this.shown, 0, 0, width, height);
+      else drawCover(ctx, this.video, width, height);
+      if (this.keypoints) drawn = drawKeypoints(ctx, this.keypoints, width / this.picture.width);
+    } else {
+      const fb = this.feedback;
+      const sent = fb && performance.now() - this.feedbackAt < FEEDBACK_STALE_MS ? this.sent.get(fb.frame) : null;
+      if (sent) {
+        ctx.drawImage(sent, 0, 0, width, height);
+        shownFrame = String(fb.frame);
+        if (fb.keypoints) drawn = drawKeypoints(ctx, fb.keypoints, width / this.picture.width);
+        if (drawn) skeletonFrame = String(fb.frame);
+      } else {
+        drawCover(ctx, this.video, width, height);
+      }
     }
+    canvas.dataset.pictureFrame = shownFrame; // read by the end-to-end tests: the skeleton belongs
+    canvas.dataset.skeletonFrame = skeletonFrame; // to the picture shown
     this.ui.seenBy.hidden = !drawn;
     this.frameLoop = requestAnimationFrame(() => this.#draw());
   }

@@ -54,3 +54,31 @@ export async function encodeCost(video, longSide, tries = 3) {
   }
   return (performance.now() - start) / tries;
 }
+
+/** The last few pictures sent to the server, by frame number: the server's skeleton for frame N
+ * (its feedback) is drawn on picture N, not on the live camera that has moved on since. */
+export class SentPictures {
+  constructor(width, height, keep = 4) {
+    this.slots = Array.from({ length: keep }, () => {
+      const canvas = document.createElement("canvas");
+      canvas.width = width;
+      canvas.height = height;
+      return { frame: null, canvas };
+    });
+    this.next = 0;
+  }
+
+  /** Keep a copy of `source` (the picture just grabbed) as frame `frame`. */
+  keep(frame, source) {
+    const slot = this.slots[this.next];
+    this.next = (this.next + 1) % this.slots.length;
+    slot.frame = frame;
+    slot.canvas.getContext("2d").drawImage(source, 0, 0);
+  }
+
+  /** Picture `frame`, or null when it is gone (or was never sent from this page). */
+  get(frame) {
+    const slot = this.slots.find((s) => s.frame === frame);
+    return slot ? slot.canvas : null;
+  }
+}

@@ -98,10 +98,12 @@ export class PacedSender {
   }
 }
 
-/** Camera pictures for the server's detector; quality follows the round trip. */
-export function framesProducer(picture, cameraId, sender) {
+/** Camera pictures for the server's detector; quality follows the round trip. `grabbed(frame,
+ * canvas)` sees each picture as it is taken (the preview keeps it for the server's answer). */
+export function framesProducer(picture, cameraId, sender, grabbed = () => {}) {
   return async (ref, frame, t) => {
     if (!picture.grab()) return null;
+    grabbed(frame, picture.canvas);
     const quality = sender().rttMs > 400 ? 0.5 : sender().rttMs > 200 ? 0.65 : 0.8;
     const jpeg = await picture.jpeg(quality);
     return frameMessage({ type: "frame", v: PROTOCOL, id: ref, camera: cameraId, t, frame, format: "jpeg" },
