@@ -239,7 +239,6 @@ export class CaptureSession {
     ui.seenBy.textContent = t(this.mode === "device" ? "preview.seen_by_phone" : "preview.seen_by_server");
     const notice = this.linkState === "reconnecting" ? t("notice.reconnecting")
       : this.slowShown ? t("notice.slow") : "";
-    document.body.dataset.notice = this.linkState === "reconnecting" ? "reconnecting" : this.slowShown ? "slow" : "";
     ui.notice.textContent = notice;
     ui.notice.hidden = !notice;
   }

@@ -21,8 +21,13 @@ TEXT_PX = 20  # instructions' font size (1.375rem = 22 px): not shrunk to make t
 BUTTON_TEXT_PX = 24
 TITLE_PX = 28
 
-MEASURE = """([ids, text]) => {
+MEASURE = """([ids, text, notice]) => {
   if (text !== null) document.getElementById("phase-text").textContent = text;
+  if (notice !== null) {
+    const el = document.getElementById("notice");
+    el.textContent = notice;
+    el.hidden = false;
+  }
   const box = (id) => {
     const el = document.getElementById(id);
     const r = el.getBoundingClientRect();
@@ -74,10 +79,10 @@ class HeldPhase:
         server.on_message(forward)
 
 
-def fits(page, where: str, ids: list[str], text: str | None = None) -> dict:  # noqa: ANN001
-    """Measures the page as it is (with `text` as the instruction, if given) and checks that every
-    element of `ids` is shown whole in the first screen, unscrolled, with large text."""
-    seen = page.evaluate(MEASURE, [ids, text])
+def fits(page, where: str, ids: list[str], text: str | None = None, notice: str | None = None) -> dict:  # noqa: ANN001
+    """Measures the page as it is (with `text` as the instruction and a banner saying `notice`, if
+    given) and checks that every element of `ids` is shown whole in the first screen, unscrolled."""
+    seen = page.evaluate(MEASURE, [ids, text, notice])
     assert seen["scroll"] == 0, f"{where}: the page is scrolled"
     for id_, box in seen["boxes"].items():
         assert box is not None, f"{where}: #{id_} is not shown"
@@ -151,5 +156,12 @@ def test_first_screen_holds_the_instruction_and_the_button(live: Deployment, upr
         big(fits(page, "ready", ids), "next", "phase-text", "phase-title")
         screenshot(page, f"390x844-ready-{lang}")
         fits(page, "ready, longest instruction", ids, longest["ready"])
+        # with the longest banner as well (the slow phone, the lost connection): beside, not over
+        notices = catalogue(lang)["notice"]
+        seen = fits(page, "ready, longest instruction and banner", [*ids, "notice"], longest["ready"],
+                    max(notices.values(), key=len))
+        for id_ in ids:
+            a, b = seen["boxes"]["notice"], seen["boxes"][id_]
+            assert a["bottom"] <= b["top"] or b["bottom"] <= a["top"], f"the banner covers #{id_}: {seen}"
     finally:
         page.context.close()
