@@ -53,11 +53,15 @@ from detector_real import (  # noqa: E402
 
 from server.estimation.detector import Detector  # noqa: E402
 from server.estimation.multiview.triangulation import triangulate_views  # noqa: E402
-from server.estimation.stream_estimation import StreamEstimator  # noqa: E402
+from server.estimation.optimisers import SSGAConfig  # noqa: E402
+from server.estimation.stream_estimation import EstimationOptions, StreamEstimator  # noqa: E402
 from server.protocol.stream import FORMAT_NAME, FORMAT_VERSION, CameraInfo, FrameLine, StreamHeader  # noqa: E402
 
 FPS = 60.0
 MIN_CONF = 0.5
+# The estimator as `taiso estimate` runs it, and without the pose model's depth prior (ablation).
+VARIANTS = {"taiso estimate": EstimationOptions(),
+            "  without pose-model depth": EstimationOptions(ssga=SSGAConfig(prior_world=0.0))}
 REPROJ_PX = 15.0
 ARM = {"left": (5, 7, 9), "right": (6, 8, 10)}
 NAMES = {5: "left_shoulder", 7: "left_elbow", 9: "left_wrist",
@@ -134,12 +138,12 @@ def reference(found, ids, cams) -> dict[int, np.ndarray]:
     return out
 
 
-def estimate(found: list[list], camera: str) -> tuple[dict, float]:
+def estimate(found: list[list], camera: str, options: EstimationOptions | None = None) -> tuple[dict, float]:
     """(track id, frame) -> {joint index: xyz} of `tracking` records, and seconds spent."""
     h, w = 1920, 1088
     header = StreamHeader(format=FORMAT_NAME, version=FORMAT_VERSION, fps=FPS,
                           cameras=[CameraInfo(id=camera, width=w, height=h)])  # fmt: skip
-    est = StreamEstimator(header)
+    est = StreamEstimator(header, options)
     out = {}
     start = time.process_time()
     for i, people in enumerate(found):
@@ -156,7 +160,10 @@ def angle(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.degrees(np.arccos(np.clip(c, -1, 1))))
 
 
-def score_camera(c, found_c, ids, ref3d, cams, est):
+def score_camera(c, found_c, ids, ref3d, cams, ests: dict[str, dict]):
+    """Errors per method; `ests` maps each estimator variant to its records (the first one's
+    frames and coverage are the ones scored, for every method)."""
+    est = next(iter(ests.values()))
     cam = cams[c]
     f_px = 0.5 * (cam["K"][0, 0] + cam["K"][1, 1])
     arm_len = {}
@@ -164,7 +171,7 @@ def score_camera(c, found_c, ids, ref3d, cams, est):
         for side, (s, e, w) in ARM.items():
             arm_len[g, side] = np.nanmedian(np.linalg.norm(X[:, e] - X[:, s], axis=-1)
                                             + np.linalg.norm(X[:, w] - X[:, e], axis=-1))  # fmt: skip
-    methods = ("taiso estimate", "flat lift", "blazepose world")
+    methods = (*ests, "flat lift", "blazepose world")
     acc = {m: collections.defaultdict(list) for m in methods}
     visible, tracked, first_seen, first_angles = 0, 0, {}, {}
     any_est = bool(est)
@@ -197,9 +204,10 @@ def score_camera(c, found_c, ids, ref3d, cams, est):
                 cand = {"flat lift": {j: np.array([*(kp[j, :2] - kp[s, :2]) * k, 0.0]) for j in (e, w)}}
                 if p.world is not None:
                     cand["blazepose world"] = {j: p.world[j] - p.world[s] for j in (e, w)}
-                if has and all(j in est[p.id, f] for j in (s, e, w)):
-                    j3 = est[p.id, f]
-                    cand["taiso estimate"] = {j: (j3[j] - j3[s]) * k for j in (e, w)}
+                for name, variant in ests.items():
+                    if has and (p.id, f) in variant and all(j in variant[p.id, f] for j in (s, e, w)):
+                        j3 = variant[p.id, f]
+                        cand[name] = {j: (j3[j] - j3[s]) * k for j in (e, w)}
                 for m, v in cand.items():
                     a = acc[m]
                     a["elbow"].append(100 * np.linalg.norm(v[e] - truth[e]) / arm_len[g, side])
@@ -219,10 +227,13 @@ def main() -> None:
     ids = identities(found, cams)
     ref3d = reference(found, ids, cams)
     rows, cover = [], []
-    pooled = {m: collections.defaultdict(list) for m in ("taiso estimate", "flat lift", "blazepose world")}
+    pooled = {m: collections.defaultdict(list) for m in (*VARIANTS, "flat lift", "blazepose world")}
     for c in CAMERAS:
-        est, secs = estimate(found[c], c)
-        acc, visible, tracked, delays, people = score_camera(c, found[c], ids, ref3d, cams, est)
+        ests, secs = {}, 0.0
+        for name, options in VARIANTS.items():
+            ests[name], spent = estimate(found[c], c, options)
+            secs = secs or spent
+        acc, visible, tracked, delays, people = score_camera(c, found[c], ids, ref3d, cams, ests)
         first = f"{max(delays):.2f} s" if delays else "never"
         cover.append([c, people, visible, tracked, 100 * tracked / max(visible, 1), first,
                       f"{1000 * secs / max(visible, 1):.1f}"])  # fmt: skip

@@ -74,9 +74,10 @@ def arm_joint_points(g, lengths, side, table, out):
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
 def arm_residuals(g, lane, obs, table, prior, pts, res):
-    """Weighted residuals of one lane: V views x 2 joints x 2 coordinates, 2 depth-prior terms and
-    2 shoulder-limit terms; returns f = sum of res^2 (eq. 4.21 plus the priors)."""
-    target, weight, lengths, side, rot, trans, anchor, intr, mode = obs
+    """Weighted residuals of one lane: V views x 2 joints x 2 coordinates, 2 depth-prior terms,
+    2 shoulder-limit terms and 2 pose-model depth terms; returns f = sum of res^2 (eq. 4.21 plus
+    the priors)."""
+    target, weight, lengths, side, rot, trans, anchor, intr, mode, world, world_ok = obs
     arm_joint_points(g, lengths[lane], side[lane], table, pts)
     n_views = target.shape[1]
     k = 0
@@ -113,8 +114,13 @@ def arm_residuals(g, lane, obs, table, prior, pts, res):
     w = prior[2] * lengths[lane, 0]
     res[k + 2] = w * behind
     res[k + 3] = w * medial
+    # The pose model's own depth (BlazePose world landmarks scaled to the model's limbs, in the
+    # person frame) where the lane has it: prior[3] per px^2 of depth difference.
+    sw = np.sqrt(prior[3] * world_ok[lane])
+    for m in range(2):
+        res[k + 4 + m] = sw * (pts[m, 2] - world[lane, m, 2])
     f = 0.0
-    for i in range(k + 4):
+    for i in range(k + 6):
         f += res[i] * res[i]
     return f
 
@@ -154,7 +160,7 @@ def arm_points_many(angles, lengths, side, table, out):
 def fitness_many(cands, obs, table, prior, out):
     b, n = cands.shape[0], cands.shape[1]
     pts = np.empty((2, 3))
-    res = np.empty(obs[0].shape[1] * 4 + 4)
+    res = np.empty(obs[0].shape[1] * 4 + 6)
     for lane in range(b):
         for i in range(n):
             out[lane, i] = arm_fitness(cands[lane, i], lane, obs, table, prior, pts, res)
@@ -163,7 +169,7 @@ def fitness_many(cands, obs, table, prior, out):
 @numba.njit(cache=True, error_model="numpy")
 def residuals_one(g, lane, obs, table, prior):
     pts = np.empty((2, 3))
-    res = np.empty(obs[0].shape[1] * 4 + 4)
+    res = np.empty(obs[0].shape[1] * 4 + 6)
     arm_residuals(g, lane, obs, table, prior, pts, res)
     return res
 
@@ -192,7 +198,7 @@ def ssga_kernel(pop, fit, ranges, obs, table, prior, alpha, beta, iterations, se
     np.random.seed(seed)
     b, p, n = pop.shape
     pts = np.empty((2, 3))
-    res = np.empty(obs[0].shape[1] * 4 + 4)
+    res = np.empty(obs[0].shape[1] * 4 + 6)
     child = np.empty(n)
     heap = np.empty(p, dtype=np.int64)
     for lane in range(b):
@@ -232,7 +238,7 @@ def pso_kernel(x, vel, pbest, pbest_f, ranges, obs, table, prior, inertia, c1, c
     np.random.seed(seed)
     b, p, n = x.shape
     pts = np.empty((2, 3))
-    res = np.empty(obs[0].shape[1] * 4 + 4)
+    res = np.empty(obs[0].shape[1] * 4 + 6)
     for lane in range(b):
         if not active[lane]:
             continue

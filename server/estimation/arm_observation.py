@@ -19,6 +19,9 @@ class ArmObservation:
     and trans (B, V, 3) take shoulder-relative points of the person frame into the view's camera
     frame (trans is the shoulder's position; perspective only), anchor (B, V, 2) is the shoulder's
     pixel (orthographic only), intrinsics (B, V, 4) fx, fy, cx, cy (perspective only); mode (V,).
+    world (B, 2, 3): the pose model's own elbow and wrist about the shoulder in the person frame,
+    scaled to the lane's limb lengths, and world_ok (B,) 1 where a lane has them (the depth prior
+    of `SSGAConfig.prior_world`); None: no lane has them.
     """
 
     target: np.ndarray
@@ -30,6 +33,8 @@ class ArmObservation:
     anchor: np.ndarray
     intrinsics: np.ndarray
     mode: np.ndarray
+    world: np.ndarray | None = None
+    world_ok: np.ndarray | None = None
 
     @property
     def lanes(self) -> int:
@@ -50,6 +55,8 @@ class ArmObservation:
             np.ascontiguousarray(self.anchor, dtype=np.float64),
             np.ascontiguousarray(self.intrinsics, dtype=np.float64),
             np.ascontiguousarray(self.mode, dtype=np.int64),
+            np.ascontiguousarray(np.zeros((self.lanes, 2, 3)) if self.world is None else self.world, dtype=np.float64),
+            np.ascontiguousarray(np.zeros(self.lanes) if self.world_ok is None else self.world_ok, dtype=np.float64),
         )
 
     @classmethod
@@ -62,12 +69,13 @@ class ArmObservation:
                    anchor[:, None], np.zeros((b, 1, 4)), np.array([ORTHOGRAPHIC]))  # fmt: skip
 
     def residual_size(self) -> int:
-        return self.target.shape[1] * 4 + 4
+        return self.target.shape[1] * 4 + 6
 
 
-def _prior(prior: tuple[float, ...]) -> tuple[float, float, float]:
-    """(behind, frontal, shoulder limits) weights; a 2-tuple leaves the limits off."""
-    return float(prior[0]), float(prior[1]), float(prior[2]) if len(prior) > 2 else 0.0
+def _prior(prior: tuple[float, ...]) -> tuple[float, float, float, float]:
+    """(behind, frontal, shoulder limits, pose-model depth) weights; missing ones are off."""
+    full = [float(v) for v in prior] + [0.0] * (4 - len(prior))
+    return full[0], full[1], full[2], full[3]
 
 
 def fitness(cands: np.ndarray, obs: ArmObservation, prior: tuple[float, ...] = (0.0, 0.0, 0.0)) -> np.ndarray:

@@ -59,7 +59,7 @@ class ArmTracker:
         self.last_shoulders = np.where(np.isfinite(sh), sh, self.last_shoulders)
         return sh, ok
 
-    def observation(self, kp: Keypoints2D, calib: list[BodyCalibration],
+    def observation(self, kp: Keypoints2D, calib: list[BodyCalibration], world: np.ndarray | None = None,
                     ) -> tuple[ArmObservation, np.ndarray, np.ndarray]:
         arm, vis = kp.arm()
         n = self.people
@@ -80,11 +80,15 @@ class ArmTracker:
         else:
             trans, intr, mode = np.zeros((b, 1, 3)), np.zeros((b, 1, 4)), np.array([ORTHOGRAPHIC])
         obs = ArmObservation(target[:, None], weight[:, None], lengths, side, rot, trans, anchor[:, None], intr, mode)
+        if world is not None:
+            obs.world, obs.world_ok = world_targets(world, lengths)
         return obs, active, shoulders
 
-    def step(self, kp: Keypoints2D, calib: list[BodyCalibration], guide: np.ndarray | None = None) -> ArmFrame:
-        """Estimate one frame. kp has leading shape (N,); guide (N, 2, 4) is DTW-SSGA's step."""
-        obs, active, shoulders = self.observation(kp, calib)
+    def step(self, kp: Keypoints2D, calib: list[BodyCalibration], guide: np.ndarray | None = None,
+             world: np.ndarray | None = None) -> ArmFrame:
+        """Estimate one frame. kp has leading shape (N,); guide (N, 2, 4) is DTW-SSGA's step;
+        world (N, 17, 3) the pose model's 3D landmarks (NaN where it has none)."""
+        obs, active, shoulders = self.observation(kp, calib, world)
         begin = np.repeat(~self.started, 2) & active
         if begin.any():
             if self.start is not None:  # e.g. right after a T-pose calibration: start there
@@ -101,3 +105,23 @@ class ArmTracker:
         joints = arms + offset[:, :, None, :]
         ok = np.isfinite(shoulders).all(-1).all(-1)
         return ArmFrame(self.angles.copy(), joints, active.reshape(-1, 2), ok)
+
+
+ARM_INDEX = np.array([[5, 7, 9], [6, 8, 10]])  # COCO-17 shoulder, elbow, wrist per side
+
+
+def world_targets(world: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Elbow and wrist about the shoulder per lane (2N, 2, 3), in the lanes' length units, from
+    the pose model's 3D landmarks world (N, 17, 3): the model's segment directions, our limb
+    lengths (its metres and our pixels never need to agree). A lane with any joint unknown gets
+    world_ok 0."""
+    arms = np.asarray(world, dtype=float)[:, ARM_INDEX].reshape(-1, 3, 3)  # (2N, joint, xyz)
+    upper, fore = arms[:, 1] - arms[:, 0], arms[:, 2] - arms[:, 1]
+    nu = np.linalg.norm(upper, axis=-1, keepdims=True)
+    nf = np.linalg.norm(fore, axis=-1, keepdims=True)
+    ok = (np.isfinite(arms).all((-1, -2)) & (nu[:, 0] > 1e-6) & (nf[:, 0] > 1e-6))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        elbow = upper / nu * lengths[:, :1]
+        wrist = elbow + fore / nf * lengths[:, 1:]
+    targets = np.where(ok[:, None, None], np.stack([elbow, wrist], 1), 0.0)
+    return targets, ok.astype(float)

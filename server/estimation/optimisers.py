@@ -59,6 +59,7 @@ class SSGAConfig:
     prior_behind: float = 0.02  # depth prior weights (per px^2 of depth, arm_kernels); 0 disables
     prior_frontal: float = 0.0002
     shoulder_limits: float = 3.0  # weight of the shoulder's limits per direction (arm_kernels); 0 disables
+    prior_world: float = 0.05  # weight of the pose model's own depth (per px^2, arm_kernels) where given
     guide_gain: float = 1.0  # beta_j of eq. 3.44 (same for every joint)
     reseed: float = 0.1  # share of the tracked population (its worst) drawn afresh every frame
 
@@ -123,7 +124,7 @@ class SSGA:
             if n > 0:
                 self.pop[tracked, cfg.agents - n:] = self.rng.uniform(lo[tracked], hi[tracked],
                                                                      size=(tracked.sum(), n, 4))
-        prior = (cfg.prior_behind, cfg.prior_frontal, cfg.shoulder_limits)
+        prior = (cfg.prior_behind, cfg.prior_frontal, cfg.shoulder_limits, cfg.prior_world)
         ssga_kernel(self.pop, self.fit, np.ascontiguousarray(ranges), obs.packed(), TABLE, prior,
                     cfg.alpha, cfg.beta, cfg.iterations, _seed(self.rng), active, self.best)
         self.fresh[active] = False
@@ -145,6 +146,7 @@ class PSOConfig:
     prior_behind: float = 0.02
     prior_frontal: float = 0.0002
     shoulder_limits: float = 3.0
+    prior_world: float = 0.05
 
 
 class PSO:
@@ -189,7 +191,7 @@ class PSO:
         x = np.where(self.fresh[:, None, None], x, np.clip(around, lo, hi))
         vel = np.zeros_like(x)
         pbest, pbest_f = np.empty_like(x), np.empty((b, p))
-        prior = (cfg.prior_behind, cfg.prior_frontal, cfg.shoulder_limits)
+        prior = (cfg.prior_behind, cfg.prior_frontal, cfg.shoulder_limits, cfg.prior_world)
         pso_kernel(x, vel, pbest, pbest_f, np.ascontiguousarray(ranges), obs.packed(), TABLE, prior,
                    cfg.inertia, cfg.c1, cfg.c2, cfg.iterations, _seed(self.rng), active, self.best)
         self.fresh[active] = False

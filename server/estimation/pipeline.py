@@ -134,7 +134,9 @@ class PersonPipeline:
         nxt = min(m + steps, len(tpl) - 1)
         return (tpl[nxt] - tpl[m])[None]
 
-    def push(self, keypoints: np.ndarray, t: float) -> PoseEvent:
+    def push(self, keypoints: np.ndarray, t: float, world: np.ndarray | None = None) -> PoseEvent:
+        """One frame: keypoints (17, 3) pixel triples; world (17, 3) the pose model's 3D landmarks
+        (NaN where unknown), a depth prior when `SSGAConfig.prior_world` > 0."""
         progress = self.calibrator.progress if self.calibration is None else 1.0
         keypoints = np.asarray(keypoints, dtype=float)
         problem = keypoint_problem(keypoints)
@@ -161,7 +163,8 @@ class PersonPipeline:
         if lengths is None:
             return PoseEvent(t, "calibrating", progress, problem=tpose_problem or "body_not_measured",
                              keypoints=seen, body_source=None)  # fmt: skip
-        frame = self.tracker.step(_batch(kp), [lengths], self._guide(t))
+        world = None if world is None or np.shape(world) != (NUM_JOINTS, 3) else np.asarray(world, float)[None]
+        frame = self.tracker.step(_batch(kp), [lengths], self._guide(t), world)
         source = self.body_source
         if not frame.shoulders_ok[0]:
             return PoseEvent(t, "no_person", 1.0, problem="no_shoulders", keypoints=seen, body_source=source)

@@ -20,7 +20,15 @@ from server.estimation.multiview.estimate import MultiviewConfig, MultiviewIssue
 from server.estimation.optimisers import SSGAConfig
 from server.estimation.pipeline import PersonPipeline, PipelineConfig, PoseEvent
 from server.estimation.poses import classify
-from server.protocol.stream import FrameLine, LineIssue, Stream, StreamHeader, keypoint_array, keypoint_problem
+from server.protocol.stream import (
+    FrameLine,
+    LineIssue,
+    Stream,
+    StreamHeader,
+    keypoint_array,
+    keypoint_problem,
+    world_array,
+)
 
 JOINT_NAMES = ("shoulder", "elbow", "wrist")
 
@@ -88,7 +96,7 @@ class StreamEstimator:
                 out.append({"camera": line.camera, "frame": line.frame, "t": line.t, "person": pid,
                             "status": "bad_input", "problem": "wrong_keypoint_count", "detail": problem})
                 continue
-            event = self.pipeline(line.camera, pid).push(keypoint_array(person), line.t)
+            event = self.pipeline(line.camera, pid).push(keypoint_array(person), line.t, world_array(person))
             out.append(event_record(line.camera, line.frame, pid, event))
         return out
 

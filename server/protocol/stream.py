@@ -94,6 +94,15 @@ def keypoint_array(person: PersonKeypoints) -> np.ndarray:
     return np.array([[np.nan if v is None else v for v in kp] for kp in person.keypoints], dtype=float)
 
 
+def world_array(person: PersonKeypoints) -> np.ndarray | None:
+    """(17, 3) float array of the pose model's 3D landmarks, null as NaN; None when absent or not
+    17 triples."""
+    w = person.world
+    if w is None or len(w) != 17 or any(len(p) != 3 for p in w):
+        return None
+    return np.array([[np.nan if v is None else v for v in p] for p in w], dtype=float)
+
+
 class StreamError(ValueError):
     """A stream that cannot be read at all (bad header, not JSON lines)."""
 
