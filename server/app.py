@@ -25,6 +25,7 @@ from server.realtime import capture, display
 from server.realtime.estimation_link import PipelineFactory, realtime_pipeline
 from server.realtime.hub import SessionHub
 from server.realtime.pairing import DisplayPairings
+from server.realtime.visitors import VisitorPresence
 from server.security_headers import SecurityHeaders
 from server.settings import Settings
 
@@ -67,6 +68,7 @@ def create_app(settings: Settings | None = None,
     app.add_middleware(SecurityHeaders)
 
     app.state.pairings = DisplayPairings()  # kiosk displays (server/realtime/pairing.py)
+    app.state.visitors = VisitorPresence()  # depth watchers' "someone interested now"
 
     @app.exception_handler(RequestValidationError)
     async def _invalid(_request: Request, exc: RequestValidationError) -> JSONResponse:

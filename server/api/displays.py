@@ -23,6 +23,8 @@ class PairIn(BaseModel):
 class PairOut(BaseModel):
     code: str
     session: int | None = None
+    attract: bool = Field(False, description="someone lingers in front of this screen (a depth watcher "
+                                             "says so): an idle screen invites them to join")
 
 
 class AttachIn(BaseModel):
@@ -39,7 +41,8 @@ def pair(body: PairIn, request: Request) -> dict:
     """A display asks (no sign-in: it has only its own key): its pairing code, and the session
     staff attached it to, if any."""
     entry = request.app.state.pairings.poll(body.key)
-    return {"code": entry.code, "session": entry.session_id}
+    return {"code": entry.code, "session": entry.session_id,
+            "attract": request.app.state.visitors.attract(entry.centre_id)}
 
 
 @router.get("/displays", response_model=list[DisplayOut])

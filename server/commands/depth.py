@@ -11,11 +11,12 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
 
-from server.estimation.depth.synthetic import MOTIONS
-
 VISIT = "visit"
+# estimation/depth/synthetic.py's MOTIONS (a test holds them equal; importing it would load numpy for --help)
+MOTIONS = ("raise_sideways", "raise_forward", "elbow_bend", "wave", "swing")
 SCENES = (VISIT, *MOTIONS)
 MISSED_READS = 3  # a camera that gives no frame this many times in a row has stopped
 
@@ -37,6 +38,39 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     rec.add_argument("--seconds", type=float, default=None, help="stop after this many seconds of frames")
     _source_options(rec)
     rec.set_defaults(func=run_record)
+
+    watch = sub.add_parser("watch", help="count visitors and tell the big screen who lingers",
+                           description="Track the people in front of the depth camera and report to the "
+                                       "server only counts and events (someone arrived, became "
+                                       "'interested' by staying, left): the dashboard counts visitors per "
+                                       "day and an idle big screen invites whoever lingers to join. No "
+                                       "image leaves this machine. An admin issues the --token on the "
+                                       "dashboard's Visitors page.",
+                           epilog="examples:\n  taiso depth watch --server https://192.168.1.20:8000 --token TOKEN\n"
+                                  "  taiso depth watch --server http://127.0.0.1:8000 --token TOKEN --simulated visit",
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
+    _server_options(watch)
+    watch.add_argument("--token", required=True, help="the watcher's token (dashboard: Visitors, Add a depth camera)")
+    watch.add_argument("--camera-height", type=float, default=1.25, metavar="M",
+                       help="the camera's height above the floor in metres (default: %(default)s)")
+    watch.add_argument("--linger", type=float, default=4.0, metavar="S",
+                       help="seconds in view before a person counts as interested (default: %(default)s)")
+    watch.add_argument("--realtime", action="store_true",
+                       help="play a --recording or --simulated scene at its own frame rate (default: as fast as "
+                            "it is processed)")
+    _source_options(watch)
+    watch.set_defaults(func=run_watch)
+
+
+def _server_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--server", required=True, help="the server's address, e.g. https://192.168.1.20:8000")
+    p.add_argument("--ca", type=Path, default=None, metavar="FILE",
+                   help="the centre's CA certificate for https (default: ./taiso-tls/centre-ca.pem if there)")
+
+
+def _verify(args: argparse.Namespace) -> bool | str:
+    ca = args.ca or (Path("taiso-tls") / "centre-ca.pem")
+    return str(ca) if args.server.startswith("https://") and ca.is_file() else True
 
 
 def _source_options(p: argparse.ArgumentParser) -> None:
@@ -141,5 +175,60 @@ def run_record(args: argparse.Namespace) -> int:
         recorder.close()
         source.close()
     print(f"{written} frames written to {args.out}")
+    return status
+
+
+def paced(frames, fps: float, on: bool):  # noqa: ANN001, ANN201
+    """The frames, at `fps` when `on` (a recording or scene played as a camera would give it)."""
+    start = time.monotonic()
+    for n, frame in enumerate(frames):
+        if on:
+            time.sleep(max(0.0, start + n / fps - time.monotonic()))
+        yield frame
+
+
+def run_watch(args: argparse.Namespace) -> int:
+    from server.estimation.depth.recording import DepthRecordingError  # noqa: PLC0415
+    from server.estimation.depth.sources import DepthCameraError  # noqa: PLC0415
+    from server.estimation.people.detection import Region  # noqa: PLC0415
+    from server.realtime.depth_watcher import Reporter, VisitWatch, WatchRefused  # noqa: PLC0415
+
+    if not args.server.startswith(("http://", "https://")):
+        print(f"taiso depth watch: --server must start with http:// or https://, not {args.server!r}", file=sys.stderr)
+        return 2
+    try:
+        source = open_source(args)
+    except (DepthCameraError, DepthRecordingError) as exc:
+        print(f"taiso depth watch: {exc}", file=sys.stderr)
+        return 1
+    fps = float(getattr(source, "fps", args.fps))
+    watch = VisitWatch(Region(floor_y_m=args.camera_height), seed=args.seed, fps=fps, linger_s=args.linger)
+    reporter = Reporter(args.server, args.token, _verify(args))
+    status, warned = 0, None
+    try:
+        for frame in paced(frames_of(source, args.frames, is_live(args)), fps, args.realtime and not is_live(args)):
+            events = watch.push(frame)
+            for e in events:
+                print(f"person {e['person']} {e['event']}", flush=True)
+            reporter.send(events, watch.in_view, watch.interested)
+            if reporter.unreachable != warned:
+                warned = reporter.unreachable
+                if warned:
+                    print(f"taiso depth watch: the server does not answer ({warned}); trying again", file=sys.stderr)
+        # the end of a recording or scene: everyone has left
+        watch.in_view = watch.interested = 0
+        reporter.send([], 0, 0, force=True)
+    except KeyboardInterrupt:
+        pass
+    except WatchRefused as exc:
+        print(f"taiso depth watch: the server refused the report: {exc}", file=sys.stderr)
+        status = 1
+    except DepthCameraError as exc:
+        print(f"taiso depth watch: {exc}", file=sys.stderr)
+        status = 1
+    finally:
+        source.close()
+        reporter.close()
+    print(f"visitors counted: {reporter.counted['visitors']}, interested: {reporter.counted['interested']}")
     return status
 

@@ -6,13 +6,13 @@ from pathlib import Path
 from fastapi import APIRouter, HTTPException
 from fastapi.responses import FileResponse
 
-from server.dashboard import device_pages, manage_pages, participant_pages, session_pages, sign_in
+from server.dashboard import device_pages, manage_pages, participant_pages, session_pages, sign_in, visitor_pages
 
 STATIC = Path(__file__).parent / "static"
 MEDIA_TYPES = {".css": "text/css", ".js": "text/javascript"}
 
 router = APIRouter()
-for module in (sign_in, participant_pages, session_pages, manage_pages, device_pages):
+for module in (sign_in, participant_pages, session_pages, manage_pages, device_pages, visitor_pages):
     router.include_router(module.router)
 
 

@@ -5,11 +5,12 @@ Every row that holds personal data hangs off a centre, so that access checks are
 
 from __future__ import annotations
 
-from datetime import UTC, datetime
+from datetime import UTC, date, datetime
 
 from sqlalchemy import (
     JSON,
     Boolean,
+    Date,
     DateTime,
     Float,
     ForeignKey,
@@ -207,3 +208,29 @@ class BocciaEnd(Base):
     winner_side: Mapped[str | None] = mapped_column(String(8), nullable=True)  # "red", "blue"; None: a tie
     points: Mapped[int] = mapped_column(Integer)
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+
+
+class DepthWatcher(Base):
+    """A depth camera watching a centre's play area (`taiso depth watch`); it reports with a token
+    staff issued, of which only the SHA-256 is stored."""
+
+    __tablename__ = "depth_watchers"
+    id: Mapped[int] = mapped_column(primary_key=True)
+    centre_id: Mapped[int] = mapped_column(ForeignKey("centres.id", ondelete="CASCADE"), index=True)
+    name: Mapped[str] = mapped_column(String(100))
+    token_hash: Mapped[str] = mapped_column(String(64), unique=True)
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
+    last_report_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
+
+
+class VisitorDay(Base):
+    """How many people came to a centre's play area on a day (its time zone), and how many of them
+    stayed long enough to be "interested". Counts only: nothing about who they were."""
+
+    __tablename__ = "visitor_days"
+    __table_args__ = (UniqueConstraint("centre_id", "day", name="uq_visitor_days_centre_day"),)
+    id: Mapped[int] = mapped_column(primary_key=True)
+    centre_id: Mapped[int] = mapped_column(ForeignKey("centres.id", ondelete="CASCADE"), index=True)
+    day: Mapped[date] = mapped_column(Date)
+    visitors: Mapped[int] = mapped_column(Integer, default=0)
+    interested: Mapped[int] = mapped_column(Integer, default=0)

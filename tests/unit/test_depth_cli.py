@@ -64,3 +64,10 @@ def test_depth_help_lists_its_actions(capsys):
     with pytest.raises(SystemExit):
         main(["depth", "--help"])
     assert "record" in capsys.readouterr().out
+
+
+def test_the_command_offers_every_generated_exercise():
+    from server.commands.depth import MOTIONS
+    from server.estimation.depth import synthetic
+
+    assert tuple(synthetic.MOTIONS) == MOTIONS

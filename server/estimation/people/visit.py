@@ -23,7 +23,7 @@ class VisitScene:
     fps: float = 15.0
     empty_s: float = 1.0  # nobody there: the background
     walk_s: float = 1.5  # walking in from the side, and later out on the other
-    linger_s: float = 2.5
+    linger_s: float = 4.0
     gone_s: float = 1.0  # empty again at the end
     distance_m: float = 3.0
     side_m: float = 2.4  # where the walk starts and ends, across from the camera's axis
