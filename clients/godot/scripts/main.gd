@@ -18,7 +18,9 @@ const SCREENS := {
 	"results": preload("res://scenes/results.tscn"),
 	"message": preload("res://scenes/message.tscn"),
 	"pairing": preload("res://scenes/pairing.tscn"),
+	"attract": preload("res://scenes/attract.tscn"),
 }
+const IDLE_SCREENS := ["pairing", "lobby"]  # an attract screen may stand in front of these
 const BUNDLED_FONT := "res://fonts/display.ttf"
 const FONT_PATHS := [
 	"/usr/share/fonts/opentype/ipafont-gothic/ipagp.ttf",
@@ -36,6 +38,8 @@ var _current: Control = null
 var _banner: Label
 var _notice: Label
 var _screen_code: Label
+var _attract := false
+var _idle := []  # the idle screen [name, options] asked for last; empty once another screen was
 @onready var connection: Node = $Connection
 @onready var session: Node = $SessionState
 
@@ -82,6 +86,7 @@ func _start_pairing() -> void:
 	pairing = preload("res://scripts/pairing.gd").new()
 	add_child(pairing)
 	pairing.paired.connect(_on_paired)
+	pairing.attract_changed.connect(_on_attract)
 	_show("pairing")
 	pairing.start(str(settings["server"]), str(settings.get("ca", "")))
 
@@ -131,6 +136,13 @@ func _theme() -> Theme:
 	return result
 
 
+## Someone lingers (or left): an idle screen invites them; a game screen stays as it is.
+func _on_attract(on: bool) -> void:
+	_attract = on
+	if not _idle.is_empty():
+		_show(_idle[0], _idle[1])
+
+
 func _on_session_changed() -> void:
 	if connection.state == "live" or (session.ended and connection.state != ""):
 		var next: String = session.screen()
@@ -161,6 +173,10 @@ func _on_ignored(_reason: String) -> void:
 
 
 func _show(screen_name: String, options: Dictionary = {}) -> void:
+	_idle = [screen_name, options] if screen_name in IDLE_SCREENS else []
+	if _attract and not _idle.is_empty():
+		screen_name = "attract"
+		options = {}
 	var key := screen_name + str(options.get("title", "")) + str(options.get("code", ""))
 	if key == screen:
 		return

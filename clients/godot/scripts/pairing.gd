@@ -4,6 +4,7 @@ extends Node
 ## attached it to — asking again every few seconds, so that staff can move it to the next session.
 
 signal paired(code: String, session: int)  # session 0: not attached yet
+signal attract_changed(on: bool)  # someone lingers in front of the screen (a depth watcher says so)
 
 const POLL_S := 3.0
 const KEY_FILE := "user://display-key"
@@ -11,6 +12,7 @@ const KEY_FILE := "user://display-key"
 var key := ""
 var code := ""
 var session_id := -1
+var attract := false
 var _url := ""
 var _http: HTTPRequest
 
@@ -45,6 +47,9 @@ func _on_answer(result: int, status: int, _headers: PackedStringArray, body: Pac
 				code = answer["code"]
 				session_id = session
 				paired.emit(code, session)
+			if (answer.get("attract") == true) != attract:
+				attract = not attract
+				attract_changed.emit(attract)
 	get_tree().create_timer(POLL_S).timeout.connect(_ask)
 
 
