@@ -18,6 +18,7 @@ VISIT = "visit"
 # estimation/depth/synthetic.py's MOTIONS (a test holds them equal; importing it would load numpy for --help)
 MOTIONS = ("raise_sideways", "raise_forward", "elbow_bend", "wave", "swing")
 SCENES = (VISIT, *MOTIONS)
+EMPTY_FRAMES = 10  # an exercise scene's empty room first: estimation/depth/foreground.py learns from 10
 MISSED_READS = 3  # a camera that gives no frame this many times in a row has stopped
 
 
@@ -44,7 +45,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                                        "server only counts and events (someone arrived, became "
                                        "'interested' by staying, left): the dashboard counts visitors per "
                                        "day and an idle big screen invites whoever lingers to join. No "
-                                       "image leaves this machine. An admin issues the --token on the "
+                                       "image leaves this machine. Start it with the area empty (its first "
+                                       "frames are the background). An admin issues the --token on the "
                                        "dashboard's Visitors page.",
                            epilog="examples:\n  taiso depth watch --server https://192.168.1.20:8000 --token TOKEN\n"
                                   "  taiso depth watch --server http://127.0.0.1:8000 --token TOKEN --simulated visit",
@@ -60,6 +62,20 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                             "it is processed)")
     _source_options(watch)
     watch.set_defaults(func=run_watch)
+
+    play = sub.add_parser("play", help="the person in front of the depth camera plays, like a phone",
+                          description="Join a session's player slot with its join code, as a phone would, and "
+                                      "send the person's skeleton from the depth camera: COCO-17 keypoints in "
+                                      "the camera's image with the metric joints as world landmarks. The "
+                                      "camera first sees the play area empty (its first frames are the background); "
+                                      "then the person steps in and holds a T-pose (arms out) for a moment so "
+                                      "the skeleton learns their size.",
+                          epilog="example:\n  taiso depth play --server https://192.168.1.20:8000 --code 123456",
+                          formatter_class=argparse.RawDescriptionHelpFormatter)
+    _server_options(play)
+    play.add_argument("--code", required=True, help="the player's join code (the lobby shows it)")
+    _source_options(play)
+    play.set_defaults(func=run_play)
 
 
 def _server_options(p: argparse.ArgumentParser) -> None:
@@ -102,9 +118,13 @@ def open_source(args: argparse.Namespace):  # noqa: ANN201 - a DepthSource
     return sources.RealSenseDepth(width, height, args.fps, args.serial)
 
 
-def simulated_source(scene: str, seed: int = 0, frames: int | None = None):  # noqa: ANN201 - SimulatedDepth
-    """A generated scene as a depth source: the visit, or a person doing one of the exercises
-    (a T-pose first, as the depth skeleton's calibration asks)."""
+def simulated_source(scene: str, seed: int = 0, frames: int | None = None, fps: float = 30.0):  # noqa: ANN201
+    """A generated scene as a depth source: the visit, or a person doing one of the exercises after
+    EMPTY_FRAMES of the empty room (the background a camera sees before they step in) and a T-pose
+    (the depth skeleton's calibration). `fps` is the exercise scene's camera rate."""
+    import numpy as np  # noqa: PLC0415
+
+    from server.estimation.depth.render import render_depth  # noqa: PLC0415
     from server.estimation.depth.sources import SimulatedDepth  # noqa: PLC0415
     from server.estimation.depth.synthetic import DepthScene  # noqa: PLC0415
     from server.estimation.people.visit import VisitScene  # noqa: PLC0415
@@ -114,9 +134,18 @@ def simulated_source(scene: str, seed: int = 0, frames: int | None = None):  # n
         images = visit.render()
         return SimulatedDepth(visit.intrinsics, lambda _i: next(images), visit.fps,
                               min(frames or visit.frames, visit.frames))
-    exercise = DepthScene(motion=scene, frames=frames or 300, seed=seed)
+    total = frames or int(10 * fps)
+    exercise = DepthScene(motion=scene, frames=max(1, total - EMPTY_FRAMES), fps=fps, seed=seed,
+                          tpose_frames=max(8, round(0.5 * fps)), transition_frames=max(4, round(0.6 * fps)))
     rendered = exercise.render()
-    return SimulatedDepth(exercise.intrinsics, lambda _i: next(rendered)[0].depth_mm, exercise.fps, exercise.frames)
+    rng = np.random.default_rng(seed + 99)
+
+    def draw(i: int) -> np.ndarray:
+        if i < EMPTY_FRAMES:
+            return render_depth(exercise.intrinsics, [], exercise.room, exercise.faults, rng)[0]
+        return next(rendered)[0].depth_mm
+
+    return SimulatedDepth(exercise.intrinsics, draw, fps, total)
 
 
 def frames_of(source, limit: int | None, live: bool):  # noqa: ANN001, ANN201
@@ -232,3 +261,35 @@ def run_watch(args: argparse.Namespace) -> int:
     print(f"visitors counted: {reporter.counted['visitors']}, interested: {reporter.counted['interested']}")
     return status
 
+
+def run_play(args: argparse.Namespace) -> int:
+    import asyncio  # noqa: PLC0415
+    import os  # noqa: PLC0415
+
+    from server.commands.display import socket_url  # noqa: PLC0415
+    from server.estimation.depth.recording import DepthRecordingError  # noqa: PLC0415
+    from server.estimation.depth.sources import DepthCameraError  # noqa: PLC0415
+    from server.realtime.depth_player import play  # noqa: PLC0415
+    from server.realtime.phone_client import ReplayError  # noqa: PLC0415
+
+    try:
+        source = open_source(args)
+    except (DepthCameraError, DepthRecordingError) as exc:
+        print(f"taiso depth play: {exc}", file=sys.stderr)
+        return 1
+    url = socket_url(args.server) + "/ws/capture"
+    verify = _verify(args)
+    if isinstance(verify, str):  # the centre's CA: the websockets client's default context reads it from here
+        os.environ["SSL_CERT_FILE"] = verify
+    try:
+        report = asyncio.run(play(frames_of(source, args.frames, is_live(args)), source.intrinsics, url, args.code))
+    except KeyboardInterrupt:
+        return 0
+    except (ReplayError, DepthCameraError, OSError) as exc:
+        print(f"taiso depth play: {exc}", file=sys.stderr)
+        return 1
+    finally:
+        source.close()
+    seen = ", ".join(f"{k} {v}" for k, v in sorted(report.statuses.items()))
+    print(f"{report.frames} frames sent ({seen}); the server acknowledged {report.replay.acked}")
+    return 0
