@@ -11,7 +11,7 @@ from pathlib import Path
 import cv2
 import httpx
 import numpy as np
-from integration.serverkit import Deployment
+from integration.serverkit import Deployment, join, keypoints_message, recv_until, send, synthetic_stream
 
 from e2e.godotkit import Display
 from e2e.test_godot_pairing import wait_record
@@ -68,8 +68,9 @@ def test_an_idle_display_invites_whoever_lingers(deployment: Deployment, tmp_pat
     ada = deployment.ada
     session = ada.session([ada.participant("Hana")["id"]])
     watcher = Watcher(deployment, "hall")
-    display = Display(tmp_path, f"--server={deployment.server.ws}", "--exit-on=msg_ended", "--timeout=150",
+    display = Display(tmp_path, f"--server={deployment.server.ws}", "--exit-on=results", "--timeout=150",
                       "--lang=en")
+    header, frames = synthetic_stream("pose1")
     try:
         code = wait_record(display, lambda r: len(r.get("pairing_code") or "") == 6)["pairing_code"]
         watcher.interested = 1
@@ -81,14 +82,25 @@ def test_an_idle_display_invites_whoever_lingers(deployment: Deployment, tmp_pat
         watcher.interested = 1
         display.wait_screen("attract", times=2)  # in front of the session's lobby too
         time.sleep(1.0)  # the screenshot of the attract screen
+        # the person joins with a phone and starts: the game's screen takes over while they still linger
+        ws, welcome = join(deployment.server, session["players"][0]["join_code"],
+                           camera=header.cameras[0].model_dump(exclude_none=True))
+        assert welcome["type"] == "welcome", welcome
+        for line in frames:
+            send(ws, keypoints_message(line))
+            recv_until(ws, "ack")
+            if "exercise" in display.record.get("screens", []):
+                break
+        display.wait_screen("exercise")
+        time.sleep(3.5)  # attract is still reported: the exercise screen stays
         assert ada.post(f"/api/sessions/{session['id']}/end").status_code in (200, 204)
         status, record = display.wait(timeout_s=60)
+        ws.close()
     finally:
         watcher.stop()
     assert status == 0 and not display.errors(), (record, display.errors())
     screens = record["screens"]
-    assert screens[-1] == "msg_ended"  # the session's own screen took over while someone still lingered
-    assert screens == ["pairing", "pairing", "attract", "pairing", "lobby", "attract", "msg_ended"], screens
-    assert yellow_share(tmp_path / "display-attract.png") > yellow_share(tmp_path / "display-pairing.png") * 0.5
+    assert screens[:6] == ["pairing", "pairing", "attract", "pairing", "lobby", "attract"], screens
+    assert "attract" not in screens[6:] and "exercise" in screens[6:] and screens[-1] == "results", screens
     assert yellow_share(tmp_path / "display-attract.png") > 0.002
     display.keep_screenshots(only=("attract",))
