@@ -71,3 +71,23 @@ def test_the_command_offers_every_generated_exercise():
     from server.estimation.depth import synthetic
 
     assert tuple(synthetic.MOTIONS) == MOTIONS
+
+
+def test_a_camera_that_stops_sending_ends_with_a_clear_error():
+    from server.commands.depth import MISSED_READS, frames_of
+    from server.estimation.depth.sources import DepthCameraError
+
+    class Stalling:  # two frames, then nothing (unplugged)
+        def __init__(self):
+            self.reads = 0
+
+        def read(self, timeout=1.0):
+            self.reads += 1
+            return "frame" if self.reads <= 2 else None
+
+    camera = Stalling()
+    got = []
+    with pytest.raises(DepthCameraError, match="stopped sending frames"):
+        got.extend(frames_of(camera, None, live=True))
+    assert got == ["frame", "frame"] and camera.reads == 2 + MISSED_READS
+    assert list(frames_of(Stalling(), None, live=False)) == ["frame", "frame"]  # a recording just ends
