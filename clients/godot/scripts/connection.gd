@@ -8,11 +8,8 @@ signal subscribed(message: Dictionary)
 signal snapshot(message: Dictionary)
 signal ignored(reason: String)  # a message the display does not understand (logged, not shown)
 
-const PROTOCOL_VERSION := 1
+const Protocol := preload("res://scripts/protocol.gd")  # generated from server/protocol/
 const BACKOFF_S := [1.0, 2.0, 4.0, 8.0, 15.0]
-const CLOSE_PROTOCOL_VERSION := 4000
-const CLOSE_REFUSED := 4003
-const CLOSE_SESSION_ENDED := 4011
 ## Snapshots come at a steady rate: this long without any message means the network is gone
 ## (a dropped Wi-Fi may never close the socket).
 const SILENT_S := 5.0
@@ -93,7 +90,7 @@ func _process(_delta: float) -> void:
 	if ready_state == WebSocketPeer.STATE_CLOSED:
 		set_process(false)
 		# What arrived with the close may be gone; the close reason is the server's error code.
-		_game_failed = _game_failed or _socket.get_close_reason() == "game_failed"
+		_game_failed = _game_failed or _socket.get_close_reason() == Protocol.ERROR_GAME_FAILED
 		_lost(_socket.get_close_code())
 	elif Time.get_ticks_msec() - _last_heard_ms > SILENT_S * 1000:
 		set_process(false)
@@ -102,7 +99,7 @@ func _process(_delta: float) -> void:
 
 
 func _send_subscribe() -> void:
-	var message := {"type": "subscribe", "v": PROTOCOL_VERSION, "session": session_id, "token": token}
+	var message := {"type": "subscribe", "v": Protocol.PROTOCOL_VERSION, "session": session_id, "token": token}
 	if last_seq > 0:
 		message["last_seq"] = last_seq
 	_socket.send_text(JSON.stringify(message))
@@ -115,9 +112,9 @@ func _handle(text: String) -> void:
 	if not message is Dictionary or not message.get("type") is String:
 		ignored.emit("not a JSON object with a type")
 		return
-	if message.get("v") is float and int(message["v"]) > PROTOCOL_VERSION:
+	if message.get("v") is float and int(message["v"]) > Protocol.PROTOCOL_VERSION:
 		_set_state("update")
-		_socket.close(1000, "protocol version")
+		_socket.close(Protocol.CLOSE_NORMAL, "protocol version")
 		return
 	match message["type"]:
 		"subscribed":
@@ -133,9 +130,9 @@ func _handle(text: String) -> void:
 					last_seq = maxi(last_seq, int(event["seq"]))
 			snapshot.emit(message)
 		"error":
-			if message.get("code") == "protocol_version":
+			if message.get("code") == Protocol.ERROR_PROTOCOL_VERSION:
 				_set_state("update")
-			elif message.get("code") == "game_failed":
+			elif message.get("code") == Protocol.ERROR_GAME_FAILED:
 				_game_failed = true
 		"pong":
 			pass
@@ -146,13 +143,13 @@ func _handle(text: String) -> void:
 func _lost(close_code: int) -> void:
 	if state in ["update", "ended", "failed"]:
 		return
-	if close_code == CLOSE_PROTOCOL_VERSION:
+	if close_code == Protocol.CLOSE_PROTOCOL_VERSION:
 		_set_state("update")
 		return
-	if close_code == CLOSE_SESSION_ENDED:
+	if close_code == Protocol.CLOSE_SESSION_ENDED:
 		_set_state("failed" if _game_failed else "ended")
 		return
-	if close_code == CLOSE_REFUSED:
+	if close_code == Protocol.CLOSE_AUTH_FAILED:
 		_set_state("refused")
 		return
 	_set_state("reconnecting")

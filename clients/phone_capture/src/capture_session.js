@@ -5,6 +5,7 @@ import { t } from "./i18n.js";
 import { adviceFromFeedback, adviceFromKeypoints } from "./placement.js";
 import { drawCover } from "./picture.js";
 import { PoseOnPhone } from "./pose_on_phone.js";
+import { PROTOCOL_VERSION } from "./protocol.js";
 import { framesProducer, keypointsProducer, PacedSender } from "./sender.js";
 import { drawKeypoints } from "./skeleton.js";
 
@@ -159,7 +160,7 @@ export class CaptureSession {
     if (this.phase === "placement") {
       this.phase = "calibration";
     } else if (this.phase === "calibration") {
-      this.link.send({ type: "recalibrate", v: 1 });
+      this.link.send({ type: "recalibrate", v: PROTOCOL_VERSION });
       this.calibration = null;
     } else {
       this.finish("finished");
@@ -173,7 +174,7 @@ export class CaptureSession {
     if (this.sender) this.sender.stop();
     await this.hooks.reopenCamera(this.facing);
     // Another camera sees the body at another size: measure it again.
-    this.link.send({ type: "recalibrate", v: 1 });
+    this.link.send({ type: "recalibrate", v: PROTOCOL_VERSION });
     this.calibration = null;
     this.phase = "placement";
     this.placedSince = null;

@@ -2,14 +2,21 @@
 // place back after a drop. While the session goes on, a closed socket is reopened with the
 // resume token (backing off 0.5 s, 1 s, 2 s, ...) until the server's grace period is over.
 
-const PROTOCOL = 1;
+import { CloseCode, ErrorCode, PROTOCOL_VERSION } from "./protocol.js";
+
 // Close codes after which trying again cannot help (docs/protocol.md, "Close codes").
-const FINAL_CLOSES = new Set([1000, 4000, 4001, 4003, 4008, 4009, 4010, 4011, 4029]);
+const FINAL_CLOSES = new Set([CloseCode.NORMAL, CloseCode.PROTOCOL_VERSION, CloseCode.NOT_JOINED,
+  CloseCode.AUTH_FAILED, CloseCode.TOO_MANY_MESSAGES, CloseCode.SLOT_TAKEN, CloseCode.REPLACED,
+  CloseCode.SESSION_ENDED, CloseCode.TOO_MANY_ATTEMPTS]);
+// The browser's own code for a connection that dropped without a close frame (RFC 6455, 7.1.5).
+const ABNORMAL_CLOSE = 1006;
 // Why the server ended a joined phone's session, by close code (and the fatal error before it).
 function endReason(closeCode, refusal) {
-  if (closeCode === 4011) return refusal && refusal.code === "game_failed" ? "game_failed" : "session_ended";
-  if (closeCode === 4010) return "replaced";
-  if (closeCode === 4008) return "too_many_messages";
+  if (closeCode === CloseCode.SESSION_ENDED) {
+    return refusal && refusal.code === ErrorCode.GAME_FAILED ? ErrorCode.GAME_FAILED : ErrorCode.SESSION_ENDED;
+  }
+  if (closeCode === CloseCode.REPLACED) return ErrorCode.REPLACED;
+  if (closeCode === CloseCode.TOO_MANY_MESSAGES) return ErrorCode.TOO_MANY_MESSAGES;
   return refusal ? refusal.code : "closed";
 }
 
@@ -49,7 +56,7 @@ export class CaptureLink {
 
   /** Join with a code and camera; resolves with the `welcome`, rejects with JoinRefused. */
   join(code, camera, resumeToken = null) {
-    this.joinMessage = { type: "join", v: PROTOCOL, id: "join", code, camera };
+    this.joinMessage = { type: "join", v: PROTOCOL_VERSION, id: "join", code, camera };
     if (resumeToken) this.joinMessage.resume_token = resumeToken;
     return this.#connect();
   }
@@ -118,7 +125,8 @@ export class CaptureLink {
         this.events.onState(welcome.resumed ? "resumed" : "online");
       } catch (err) {
         if (this.stopped) return;
-        if (err.code !== "unreachable" && err.closeCode !== 1006 && err.closeCode !== 1011) {
+        if (err.code !== "unreachable" && err.closeCode !== ABNORMAL_CLOSE
+          && err.closeCode !== CloseCode.INTERNAL_ERROR) {
           this.stopped = true;
           this.events.onEnd(err.code);
         } else if (Date.now() + delay < this.deadline) {
@@ -149,7 +157,7 @@ export class CaptureLink {
 
   /** The player is done: the server scores what is in progress and frees the place. */
   leave() {
-    this.send({ type: "leave", v: PROTOCOL });
+    this.send({ type: "leave", v: PROTOCOL_VERSION });
     this.close();
   }
 
@@ -157,7 +165,7 @@ export class CaptureLink {
   close() {
     this.stopped = true;
     if (this.retry !== null) clearTimeout(this.retry);
-    if (this.ws) this.ws.close(1000);
+    if (this.ws) this.ws.close(CloseCode.NORMAL);
     this.ws = null;
   }
 }

@@ -2,7 +2,8 @@
 // it is acknowledged (at most MAX_FPS a second). The rate so follows the server, the network and
 // the phone on its own; camera pictures also lower their JPEG quality when the round trip is long.
 
-const PROTOCOL = 1;
+import { PROTOCOL_VERSION } from "./protocol.js";
+
 const MAX_FPS = 15;
 const ACK_TIMEOUT_MS = 4000;
 const encoder = new TextEncoder();
@@ -104,7 +105,7 @@ export function framesProducer(picture, cameraId, sender) {
     if (!picture.grab()) return null;
     const quality = sender().rttMs > 400 ? 0.5 : sender().rttMs > 200 ? 0.65 : 0.8;
     const jpeg = await picture.jpeg(quality);
-    return frameMessage({ type: "frame", v: PROTOCOL, id: ref, camera: cameraId, t, frame, format: "jpeg" },
+    return frameMessage({ type: "frame", v: PROTOCOL_VERSION, id: ref, camera: cameraId, t, frame, format: "jpeg" },
       jpeg);
   };
 }
@@ -123,6 +124,6 @@ export function keypointsProducer(picture, cameraId, pose, seen) {
     seen(keypoints, shown);
     const people = !person ? [] : person.world ? [{ id: 0, keypoints, world: person.world }]
       : [{ id: 0, keypoints }];
-    return { type: "keypoints", v: PROTOCOL, id: ref, camera: cameraId, t, frame, people };
+    return { type: "keypoints", v: PROTOCOL_VERSION, id: ref, camera: cameraId, t, frame, people };
   };
 }

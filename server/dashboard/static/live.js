@@ -1,8 +1,10 @@
 // Live status of a running session's phones and players, from the display WebSocket
 // (docs/protocol.md): the page subscribes with the display token it got in its URL fragment at
 // creation (kept in sessionStorage for reloads of this tab). Texts come from the page (translated).
+// An ES module: the protocol's constants are generated (server/protocol/codegen.py).
+import { CloseCode, PROTOCOL_VERSION } from "./protocol.js";
+
 (() => {
-  "use strict";
   const config = JSON.parse(document.getElementById("live-config").textContent);
   const T = config.texts;
   const status = document.getElementById("live-status");
@@ -46,7 +48,7 @@
   };
   const open = () => {
     const ws = new WebSocket(config.url);
-    ws.onopen = () => ws.send(JSON.stringify({ type: "subscribe", v: 1, session: config.session, token }));
+    ws.onopen = () => ws.send(JSON.stringify({ type: "subscribe", v: PROTOCOL_VERSION, session: config.session, token }));
     ws.onmessage = (e) => {
       const msg = JSON.parse(e.data);
       if (msg.type === "subscribed") say(T.live);
@@ -54,7 +56,7 @@
       if (msg.type === "error") say(msg.message);
     };
     ws.onclose = (e) => {
-      if (e.code === 4011) { say(T.closed); return; }
+      if (e.code === CloseCode.SESSION_ENDED) { say(T.closed); return; }
       say(T.connecting);
       setTimeout(open, 2000);
     };
