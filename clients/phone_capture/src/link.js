@@ -20,6 +20,23 @@ function endReason(closeCode, refusal) {
   return refusal ? refusal.code : "closed";
 }
 
+/** A server message as an object with a `type`, or null (reported on the console) when it is not
+ * one: a malformed message from a proxy or a newer server is dropped, never thrown. */
+export function parseServerMessage(text) {
+  let msg;
+  try {
+    msg = JSON.parse(text);
+  } catch (err) {
+    console.warn("taiso: dropped a server message that is not JSON:", String(err), text.slice(0, 80));
+    return null;
+  }
+  if (msg === null || typeof msg !== "object" || Array.isArray(msg) || typeof msg.type !== "string") {
+    console.warn("taiso: dropped a server message without a type:", text.slice(0, 80));
+    return null;
+  }
+  return msg;
+}
+
 export class JoinRefused extends Error {
   constructor(code, message, closeCode) {
     super(message || code);
@@ -77,7 +94,8 @@ export class CaptureLink {
       ws.onopen = () => ws.send(JSON.stringify(this.joinMessage));
       ws.onmessage = (event) => {
         if (typeof event.data !== "string") return;
-        const msg = JSON.parse(event.data);
+        const msg = parseServerMessage(event.data);
+        if (msg === null) return; // reported and dropped: one bad message never ends the link
         if (!welcomed) {
           if (msg.type === "welcome") {
             welcomed = true;

@@ -50,9 +50,16 @@ import { CloseCode, PROTOCOL_VERSION } from "./protocol.js";
     const ws = new WebSocket(config.url);
     ws.onopen = () => ws.send(JSON.stringify({ type: "subscribe", v: PROTOCOL_VERSION, session: config.session, token }));
     ws.onmessage = (e) => {
-      const msg = JSON.parse(e.data);
+      let msg;
+      try {
+        msg = JSON.parse(e.data);
+      } catch (err) {
+        console.warn("taiso: dropped a server message that is not JSON:", String(err));
+        return;
+      }
+      if (msg === null || typeof msg !== "object") return;
       if (msg.type === "subscribed") say(T.live);
-      if (msg.type === "snapshot") msg.players.forEach(show);
+      if (msg.type === "snapshot" && Array.isArray(msg.players)) msg.players.forEach(show);
       if (msg.type === "error") say(msg.message);
     };
     ws.onclose = (e) => {
