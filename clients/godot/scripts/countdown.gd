@@ -1,22 +1,13 @@
 extends Control
-## Countdown before a round: "3, 2, 1", large and slow.
-
-const Ui := preload("res://scripts/ui.gd")
+## Countdown before a round: "3, 2, 1", large and slow. Layout: scenes/countdown.tscn.
 
 var session: Node
 var options := {}
-var _number: Label
-var _round: Label
+@onready var _number: Label = $Page/Number
+@onready var _round: Label = $Page/Round
 
 
 func _ready() -> void:
-	var page := Ui.column(40)
-	add_child(Ui.full(page))
-	_round = Ui.label("", Ui.LARGE, Ui.MUTED)
-	page.add_child(_round)
-	_number = Ui.label("", 360, Ui.YELLOW)
-	page.add_child(_number)
-	page.add_child(Ui.label(tr("COUNTDOWN_GET_READY"), Ui.LARGE))
 	session.changed.connect(_refresh)
 	_refresh()
 

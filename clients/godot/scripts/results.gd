@@ -1,25 +1,17 @@
 extends Control
 ## Results: each player's score, the quality of their exercise, and a word of encouragement.
-## Never a ranking of who did worst: every line is praise.
+## Never a ranking of who did worst: every line is praise. Layout: scenes/results.tscn.
 
 const Ui := preload("res://scripts/ui.gd")
 
 var session: Node
 var options := {}
 var shown := {}  # what the screen says, for the tests (probe.gd)
-var _rows: VBoxContainer
-var _winner: Label
+@onready var _rows: VBoxContainer = $Page/Rows
+@onready var _winner: Label = $Page/Winner
 
 
 func _ready() -> void:
-	var page := Ui.column(36)
-	add_child(Ui.full(page))
-	page.add_child(Ui.label(tr("RESULTS_TITLE"), Ui.LARGE))
-	_winner = Ui.label("", Ui.LARGE, Ui.YELLOW)
-	page.add_child(_winner)
-	_rows = Ui.column(24)
-	page.add_child(_rows)
-	page.add_child(Ui.label(tr("RESULTS_THANKS"), Ui.MEDIUM, Ui.MUTED))
 	session.changed.connect(_refresh)
 	_refresh()
 

@@ -4,23 +4,18 @@ extends Control
 
 const Ui := preload("res://scripts/ui.gd")
 const Beat := preload("res://scripts/beat.gd")
+const PlayerCard := preload("res://scenes/player_card.tscn")
 
 var session: Node
 var options := {}
-var _tracks: HBoxContainer
-var _info: Label
 var _beat: Node
 var _canvases := {}  # slot -> Control
+var _cards := {}  # slot -> player_card.gd: the name and points above the track
+@onready var _tracks: HBoxContainer = $Page/Tracks
+@onready var _info: Label = $Page/Info
 
 
 func _ready() -> void:
-	var page := Ui.column(20)
-	add_child(Ui.full(page, 40))
-	_info = Ui.label("", Ui.MEDIUM, Ui.MUTED)
-	page.add_child(_info)
-	_tracks = Ui.row(40)
-	_tracks.size_flags_vertical = Control.SIZE_EXPAND_FILL
-	page.add_child(_tracks)
 	_beat = Beat.new()
 	add_child(_beat)
 	session.changed.connect(_refresh)
@@ -55,6 +50,10 @@ func _refresh() -> void:
 			canvas.draw.connect(_draw_track.bind(canvas, slot))
 			_tracks.add_child(canvas)
 			_canvases[slot] = canvas
+			_cards[slot] = _card(canvas)
+		var points := float(tracks[key].get("points", 0)) if tracks[key] is Dictionary else 0.0
+		var title := "%s   %s" % [session.player_name(slot), Ui.points_text(roundi(points))]
+		_cards[slot].show_player(session.players[slot], title, Ui.player_colour(slot))
 		if tracks[key] is Dictionary and tracks[key].get("beat") is float and slot == _canvases.keys().min():
 			_beat.update(tracks[key]["beat"])
 
@@ -67,18 +66,8 @@ func _draw_track(canvas: Control, slot: int) -> void:
 	if lanes.is_empty():
 		return
 	var font := get_theme_default_font()
-	var colour := Ui.player_colour(slot)
 	var area := Rect2(Vector2(0, 150), canvas.size - Vector2(0, 260))
 	var lane_w := area.size.x / lanes.size()
-	canvas.draw_string(
-		font,
-		Vector2(0, 52),
-		"%s   %s" % [session.player_name(slot), Ui.points_text(roundi(float(track.get("points", 0))))],
-		HORIZONTAL_ALIGNMENT_CENTER,
-		canvas.size.x,
-		Ui.MEDIUM,
-		colour
-	)
 	canvas.draw_rect(area, Ui.PANEL)
 	for i in lanes.size():
 		var x := area.position.x + i * lane_w
@@ -107,3 +96,13 @@ func _draw_track(canvas: Control, slot: int) -> void:
 		ball_y = area.end.y + 60
 	canvas.draw_circle(Vector2(ball_x, ball_y), 34 + 10 * pulse, Color(Ui.VERMILLION, 0.25 + 0.25 * pulse))
 	canvas.draw_circle(Vector2(ball_x, ball_y), 30, Ui.VERMILLION)
+
+
+## The track's head: a player card with the name only, flat, across the top of the track.
+func _card(canvas: Control) -> Node:
+	var card := PlayerCard.instantiate()
+	canvas.add_child(card)
+	card.use([], Vector2.ZERO)
+	card.add_theme_stylebox_override("panel", StyleBoxEmpty.new())
+	card.set_anchors_and_offsets_preset(Control.PRESET_TOP_WIDE)
+	return card

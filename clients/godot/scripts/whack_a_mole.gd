@@ -1,29 +1,21 @@
 extends Control
 ## Whack-a-mole for two (docs/games.md): a 3 × 3 grid; player one's pose picks the column, player
-## two's the row; the mole is hit when both aim at it together. Drawn from game_state.
+## two's the row; the mole is hit when both aim at it together. Drawn from game_state; layout:
+## scenes/whack_a_mole.tscn.
 
 const Ui := preload("res://scripts/ui.gd")
 const Beat := preload("res://scripts/beat.gd")
 
 var session: Node
 var options := {}
-var _grid: Control
-var _info: Label
-var _roles: Label
 var _beat: Node
+@onready var _grid: Control = $Page/Grid
+@onready var _info: Label = $Page/Info
+@onready var _roles: Label = $Page/Roles
 
 
 func _ready() -> void:
-	var page := Ui.column(20)
-	add_child(Ui.full(page, 40))
-	_info = Ui.label("", Ui.MEDIUM, Ui.YELLOW)
-	page.add_child(_info)
-	_roles = Ui.label("", Ui.SMALL, Ui.MUTED)
-	page.add_child(_roles)
-	_grid = Control.new()
-	_grid.size_flags_vertical = Control.SIZE_EXPAND_FILL
 	_grid.draw.connect(_draw_grid)
-	page.add_child(_grid)
 	_beat = Beat.new()
 	add_child(_beat)
 	session.changed.connect(_refresh)
