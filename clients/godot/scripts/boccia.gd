@@ -3,7 +3,7 @@ extends Control
 ## proportion, whose turn it is, the end and the points, the last throw's distance to the jack, a
 ## calm banner while the game waits and gentle messages for what the court reports. Red balls are
 ## plain discs, blue ones carry a white ring, the jack is white: the shape tells the sides apart
-## without their colour. Drawn from game_state; holds no rules.
+## without their colour. Drawn from game_state; holds no rules. Layout: scenes/boccia.tscn.
 
 const Ui := preload("res://scripts/ui.gd")
 const SessionState := preload("res://scripts/session_state.gd")
@@ -42,87 +42,35 @@ const ROOM_MESSAGES := {
 var session: Node
 var options := {}
 var shown := {}  # what the screen says now (the test probe records it)
-var _headline: Label
-var _subline: Label
-var _court: Control
-var _end: Label
 var _side_labels := {}  # side -> {"title", "total", "ends", "left"}
-var _closest: Label
-var _last: Label
-var _message: Label
-var _banner: PanelContainer
-var _banner_text: Label
 var _seen_seq := -1
 var _message_at := -1000.0
+@onready var _headline: Label = $Page/Headline
+@onready var _subline: Label = $Page/Subline
+@onready var _court: Control = $Page/Body/Court
+@onready var _end: Label = $Page/Body/Sidebar/End
+@onready var _closest: Label = $Page/Body/Sidebar/Closest
+@onready var _last: Label = $Page/Body/Sidebar/Last
+@onready var _message: Label = $Page/Message
+@onready var _banner: PanelContainer = $Page/Body/Court/Banner
+@onready var _banner_text: Label = $Page/Body/Court/Banner/Text
 
 
 func _ready() -> void:
-	var page := Ui.column(16)
-	add_child(Ui.full(page, 36))
-	_headline = Ui.label("", Ui.HUGE)
-	_headline.autowrap_mode = TextServer.AUTOWRAP_OFF
-	_headline.text_overrun_behavior = TextServer.OVERRUN_TRIM_ELLIPSIS
-	page.add_child(_headline)
-	_subline = Ui.label("", Ui.MEDIUM, Ui.MUTED)
-	page.add_child(_subline)
-	var body := Ui.row(36)
-	body.size_flags_vertical = Control.SIZE_EXPAND_FILL
-	page.add_child(body)
-	_court = Control.new()
-	_court.size_flags_horizontal = Control.SIZE_EXPAND_FILL
-	_court.size_flags_vertical = Control.SIZE_EXPAND_FILL
 	_court.draw.connect(_draw_court)
 	_court.resized.connect(_place_banner)
-	body.add_child(_court)
-	body.add_child(_sidebar())
-	_message = Ui.label("", Ui.SMALL, Ui.TEXT)
-	_message.custom_minimum_size = Vector2(0, 64)
-	page.add_child(_message)
-	_banner = Ui.panel(Color(Ui.BACKGROUND, 0.92))
-	var box: StyleBoxFlat = _banner.get_theme_stylebox("panel")
-	box.border_color = Ui.ORANGE
-	box.set_border_width_all(6)
-	_banner_text = Ui.label("", Ui.MEDIUM, Ui.YELLOW)
-	_banner.add_child(_banner_text)
-	_banner.visible = false
-	_court.add_child(_banner)
+	for side in SIDES:
+		var lines := get_node("Page/Body/Sidebar/%s/Lines" % side.capitalize())
+		var symbol: Control = lines.get_node("Head/Symbol")
+		symbol.draw.connect(func(): _draw_ball(symbol, symbol.size / 2, 26.0, side, 1.0, false))
+		_side_labels[side] = {
+			"title": lines.get_node("Head/Title"),
+			"total": lines.get_node("Total"),
+			"ends": lines.get_node("Ends"),
+			"left": lines.get_node("Left"),
+		}
 	session.changed.connect(_refresh)
 	_refresh()
-
-
-func _sidebar() -> Control:
-	var side_column := Ui.column(18)
-	side_column.custom_minimum_size = Vector2(640, 0)
-	_end = Ui.label("", Ui.LARGE)
-	side_column.add_child(_end)
-	for side in SIDES:
-		var panel := Ui.panel()
-		var lines := Ui.column(4)
-		panel.add_child(lines)
-		var head := Ui.row(18)
-		var symbol := Control.new()
-		symbol.custom_minimum_size = Vector2(64, 64)
-		symbol.draw.connect(func(): _draw_ball(symbol, symbol.size / 2, 26.0, side, 1.0, false))
-		head.add_child(symbol)
-		var title := Ui.label("", Ui.MEDIUM, SIDE_COLOURS[side])
-		title.text_overrun_behavior = TextServer.OVERRUN_TRIM_ELLIPSIS
-		title.autowrap_mode = TextServer.AUTOWRAP_OFF
-		title.custom_minimum_size = Vector2(480, 0)
-		head.add_child(title)
-		lines.add_child(head)
-		var total := Ui.label("", Ui.LARGE, Ui.YELLOW)
-		lines.add_child(total)
-		var ends := Ui.label("", Ui.SMALL, Ui.MUTED)
-		lines.add_child(ends)
-		var left := Ui.label("", Ui.SMALL, Ui.MUTED)
-		lines.add_child(left)
-		side_column.add_child(panel)
-		_side_labels[side] = {"title": title, "total": total, "ends": ends, "left": left}
-	_closest = Ui.label("", Ui.SMALL)
-	side_column.add_child(_closest)
-	_last = Ui.label("", Ui.SMALL, Ui.TEXT)
-	side_column.add_child(_last)
-	return side_column
 
 
 func _process(_delta: float) -> void:
