@@ -88,6 +88,7 @@ def write() -> list[Path]:
 
 if __name__ == "__main__":
     if sys.argv[1:]:
-        sys.exit("usage: python -m server.protocol.codegen  (writes the clients' protocol constants)")
+        print(f"usage: python -m server.protocol.codegen (no arguments)\n\n{__doc__}")
+        sys.exit(0 if sys.argv[1:] in (["-h"], ["--help"]) else 2)
     for written in write():
         print(written.relative_to(ROOT))
