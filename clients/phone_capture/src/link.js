@@ -2,15 +2,39 @@
 // place back after a drop. While the session goes on, a closed socket is reopened with the
 // resume token (backing off 0.5 s, 1 s, 2 s, ...) until the server's grace period is over.
 
-const PROTOCOL = 1;
+import { CloseCode, ErrorCode, PROTOCOL_VERSION } from "./protocol.js";
+
 // Close codes after which trying again cannot help (docs/protocol.md, "Close codes").
-const FINAL_CLOSES = new Set([1000, 4000, 4001, 4003, 4008, 4009, 4010, 4011, 4029]);
+const FINAL_CLOSES = new Set([CloseCode.NORMAL, CloseCode.PROTOCOL_VERSION, CloseCode.NOT_JOINED,
+  CloseCode.AUTH_FAILED, CloseCode.TOO_MANY_MESSAGES, CloseCode.SLOT_TAKEN, CloseCode.REPLACED,
+  CloseCode.SESSION_ENDED, CloseCode.TOO_MANY_ATTEMPTS]);
+// The browser's own code for a connection that dropped without a close frame (RFC 6455, 7.1.5).
+const ABNORMAL_CLOSE = 1006;
 // Why the server ended a joined phone's session, by close code (and the fatal error before it).
 function endReason(closeCode, refusal) {
-  if (closeCode === 4011) return refusal && refusal.code === "game_failed" ? "game_failed" : "session_ended";
-  if (closeCode === 4010) return "replaced";
-  if (closeCode === 4008) return "too_many_messages";
+  if (closeCode === CloseCode.SESSION_ENDED) {
+    return refusal && refusal.code === ErrorCode.GAME_FAILED ? ErrorCode.GAME_FAILED : ErrorCode.SESSION_ENDED;
+  }
+  if (closeCode === CloseCode.REPLACED) return ErrorCode.REPLACED;
+  if (closeCode === CloseCode.TOO_MANY_MESSAGES) return ErrorCode.TOO_MANY_MESSAGES;
   return refusal ? refusal.code : "closed";
+}
+
+/** A server message as an object with a `type`, or null (reported on the console) when it is not
+ * one: a malformed message from a proxy or a newer server is dropped, never thrown. */
+export function parseServerMessage(text) {
+  let msg;
+  try {
+    msg = JSON.parse(text);
+  } catch (err) {
+    console.warn("taiso: dropped a server message that is not JSON:", String(err), text.slice(0, 80));
+    return null;
+  }
+  if (msg === null || typeof msg !== "object" || Array.isArray(msg) || typeof msg.type !== "string") {
+    console.warn("taiso: dropped a server message without a type:", text.slice(0, 80));
+    return null;
+  }
+  return msg;
 }
 
 export class JoinRefused extends Error {
@@ -49,7 +73,7 @@ export class CaptureLink {
 
   /** Join with a code and camera; resolves with the `welcome`, rejects with JoinRefused. */
   join(code, camera, resumeToken = null) {
-    this.joinMessage = { type: "join", v: PROTOCOL, id: "join", code, camera };
+    this.joinMessage = { type: "join", v: PROTOCOL_VERSION, id: "join", code, camera };
     if (resumeToken) this.joinMessage.resume_token = resumeToken;
     return this.#connect();
   }
@@ -70,7 +94,8 @@ export class CaptureLink {
       ws.onopen = () => ws.send(JSON.stringify(this.joinMessage));
       ws.onmessage = (event) => {
         if (typeof event.data !== "string") return;
-        const msg = JSON.parse(event.data);
+        const msg = parseServerMessage(event.data);
+        if (msg === null) return; // reported and dropped: one bad message never ends the link
         if (!welcomed) {
           if (msg.type === "welcome") {
             welcomed = true;
@@ -118,7 +143,8 @@ export class CaptureLink {
         this.events.onState(welcome.resumed ? "resumed" : "online");
       } catch (err) {
         if (this.stopped) return;
-        if (err.code !== "unreachable" && err.closeCode !== 1006 && err.closeCode !== 1011) {
+        if (err.code !== "unreachable" && err.closeCode !== ABNORMAL_CLOSE
+          && err.closeCode !== CloseCode.INTERNAL_ERROR) {
           this.stopped = true;
           this.events.onEnd(err.code);
         } else if (Date.now() + delay < this.deadline) {
@@ -149,7 +175,7 @@ export class CaptureLink {
 
   /** The player is done: the server scores what is in progress and frees the place. */
   leave() {
-    this.send({ type: "leave", v: PROTOCOL });
+    this.send({ type: "leave", v: PROTOCOL_VERSION });
     this.close();
   }
 
@@ -157,7 +183,7 @@ export class CaptureLink {
   close() {
     this.stopped = true;
     if (this.retry !== null) clearTimeout(this.retry);
-    if (this.ws) this.ws.close(1000);
+    if (this.ws) this.ws.close(CloseCode.NORMAL);
     this.ws = null;
   }
 }

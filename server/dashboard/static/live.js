@@ -1,8 +1,10 @@
 // Live status of a running session's phones and players, from the display WebSocket
 // (docs/protocol.md): the page subscribes with the display token it got in its URL fragment at
 // creation (kept in sessionStorage for reloads of this tab). Texts come from the page (translated).
+// An ES module: the protocol's constants are generated (server/protocol/codegen.py).
+import { CloseCode, PROTOCOL_VERSION } from "./protocol.js";
+
 (() => {
-  "use strict";
   const config = JSON.parse(document.getElementById("live-config").textContent);
   const T = config.texts;
   const status = document.getElementById("live-status");
@@ -46,15 +48,22 @@
   };
   const open = () => {
     const ws = new WebSocket(config.url);
-    ws.onopen = () => ws.send(JSON.stringify({ type: "subscribe", v: 1, session: config.session, token }));
+    ws.onopen = () => ws.send(JSON.stringify({ type: "subscribe", v: PROTOCOL_VERSION, session: config.session, token }));
     ws.onmessage = (e) => {
-      const msg = JSON.parse(e.data);
+      let msg;
+      try {
+        msg = JSON.parse(e.data);
+      } catch (err) {
+        console.warn("taiso: dropped a server message that is not JSON:", String(err));
+        return;
+      }
+      if (msg === null || typeof msg !== "object") return;
       if (msg.type === "subscribed") say(T.live);
-      if (msg.type === "snapshot") msg.players.forEach(show);
+      if (msg.type === "snapshot" && Array.isArray(msg.players)) msg.players.forEach(show);
       if (msg.type === "error") say(msg.message);
     };
     ws.onclose = (e) => {
-      if (e.code === 4011) { say(T.closed); return; }
+      if (e.code === CloseCode.SESSION_ENDED) { say(T.closed); return; }
       say(T.connecting);
       setTimeout(open, 2000);
     };
