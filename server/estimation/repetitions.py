@@ -7,12 +7,20 @@ vectors), which ignore the rotation of a straight arm about its own axis that on
 its limb directions, oriented towards its largest excursion from the start posture). Every frame
 becomes its *progress*: its displacement from the template's start posture along that direction,
 as a share of the template's own largest one (0 at the start posture, 1 at the template's extreme);
-p is the median progress of the last SMOOTH_FRAMES frames. An *excursion* leaves home (p <= HOME)
-for beyond REACH and comes back home; a repetition is as many excursions as the template itself has
+p is the median progress of the last SMOOTH_FRAMES frames. An *excursion* leaves home (p <= home)
+for beyond reach and comes back home; a repetition is as many excursions as the template itself has
 (arms_forward 1, pose2 2, pose3 4), all within MAX_SLOWNESS times the template's duration. Standing
 still never leaves home, so it counts nothing, however long. Only x and y of the limb directions
 are used (what the camera sees): one camera cannot tell how far a hanging arm points towards it, and
 the estimator's guesses there made a still person's progress jump.
+
+reach is REACH (a third of the range) and home HOME, but a movement done at half its range is still
+a repetition (issue 18): where the template done at half its range makes less progress than
+REACH / HALF_SHARE, reach is HALF_SHARE of that progress and home is lowered in proportion. That is
+the case of the forward swings (arms_forward, pose2): an arm swung forward from hanging foreshortens
+in the image as 1 - cos of its angle, so half of arms_forward's 83 degrees makes only 0.30 of the
+progress (reach 0.19, home 0.08 there). Likewise a counted repetition needs a match of MIN_MATCH or
+HALF_SHARE of the half-range performance's match, whichever is less (arms_forward: 13, pose2: 22).
 
 **Movement match.** A repetition's frames are aligned with the template by DTW (Euclidean distance
 between limb-direction vectors); each template frame's cost is the mean distance of the frames
@@ -24,7 +32,7 @@ person 0, half the range about half (docs/templates.md has the calibration on ge
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cache
 
 import numpy as np
@@ -35,11 +43,17 @@ from server.estimation.range_of_motion import range_of_motion
 from server.estimation.templates import Template, load_template
 
 HOME = 0.15  # progress at or below which a person is back in the start posture
-REACH = 0.35  # progress an excursion must pass to count (a third of the template's range)
+REACH = 0.35  # progress an excursion must pass to count (a third of the template's range) ...
+HALF_SHARE = 0.65  # ... or this share of what the template done at half its range reaches, if less
 MAX_SLOWNESS = 4.0  # a repetition may last up to this many times the template's duration
 PAD_S = 0.5  # home before a repetition that its range of motion includes
 SMOOTH_FRAMES = 5  # progress is the median of the last frames' (one glitched frame moves nothing)
 MIN_MATCH = 35.0  # less is another movement, not counted (walking seen side-on matched arms_side 25-30)
+
+
+def half_range(angles: np.ndarray) -> np.ndarray:
+    """The movement (n, 2, 4) with every angle's excursion from its first posture halved."""
+    return angles[0] + 0.5 * (angles - angles[0])
 
 
 def features(angles: np.ndarray) -> np.ndarray:
@@ -60,6 +74,8 @@ class MovementModel:
     span: float  # the template's largest displacement along the axis
     excursions: int  # excursions in one performance of the template
     still_cost: float  # c of a person still in the start posture
+    reach: float = REACH  # progress an excursion must pass
+    home: float = HOME  # progress at or below which a person is home
 
     @property
     def duration(self) -> float:
@@ -67,6 +83,9 @@ class MovementModel:
 
     def progress(self, feats: np.ndarray) -> np.ndarray:
         return (np.asarray(feats) - self.features[0]) @ self.axis / self.span
+
+    def excursion_counter(self, state: str = "unknown") -> _Excursions:
+        return _Excursions(self.reach, self.home, state)
 
 
 def model_for(angles: np.ndarray, name: str = "", fps: float = 30.0) -> MovementModel:
@@ -82,11 +101,13 @@ def model_for(angles: np.ndarray, name: str = "", fps: float = 30.0) -> Movement
     still_cost = float(np.linalg.norm(moved, axis=1).mean())
     if span <= 1e-6 or still_cost <= 1e-6:
         raise ValueError(f"template {name!r} does not move")
-    model = MovementModel(name, fps, angles, feats, axis, span, 1, still_cost)
-    count = _Excursions()
+    half = float(((features(half_range(angles)) - feats[0]) @ axis).max() / span)
+    reach = min(REACH, HALF_SHARE * half)
+    model = MovementModel(name, fps, angles, feats, axis, span, 1, still_cost, reach, reach * HOME / REACH)
+    count = model.excursion_counter()
     for p in model.progress(feats):
         count.push(float(p))
-    return MovementModel(name, fps, angles, feats, axis, span, max(1, count.done), still_cost)
+    return replace(model, excursions=max(1, count.done))
 
 
 @cache
@@ -103,10 +124,17 @@ def core_model(name: str) -> MovementModel:
     after its last one: the span a counted repetition has, so that a replay matches it fully."""
     model = template_model(name)
     progress = model.progress(model.features)
-    out = np.flatnonzero(progress >= REACH)
-    first = int(np.flatnonzero(progress[: out[0]] <= HOME)[-1])
-    last = out[-1] + int(np.flatnonzero(progress[out[-1]:] <= HOME)[0])
+    out = np.flatnonzero(progress >= model.reach)
+    first = int(np.flatnonzero(progress[: out[0]] <= model.home)[-1])
+    last = out[-1] + int(np.flatnonzero(progress[out[-1]:] <= model.home)[0])
     return model_for(model.angles[first: last + 1], name, model.fps)
+
+
+@cache
+def min_match(name: str) -> float:
+    """The least match a counted repetition of the template needs (see the module): of the whole
+    template at half its range, home frames and all (a counted one has fewer of them, so matches more)."""
+    return min(MIN_MATCH, HALF_SHARE * movement_match(half_range(template_model(name).angles), core_model(name)).score)
 
 
 @dataclass(frozen=True)
@@ -131,20 +159,22 @@ def movement_match(angles: np.ndarray, model: MovementModel) -> Match:
 
 @dataclass
 class _Excursions:
-    """Hysteresis on progress: leaving home, passing REACH, coming back home is one excursion."""
+    """Hysteresis on progress: leaving home, passing reach, coming back home is one excursion."""
 
+    reach: float
+    home: float
     state: str = "unknown"  # no home seen yet | home | out
     done: int = 0
 
     def push(self, p: float) -> str | None:
-        """The event this progress makes: "left" (passed REACH), "back" (home again) or None."""
-        if self.state == "out" and p <= HOME:
+        """The event this progress makes: "left" (passed reach), "back" (home again) or None."""
+        if self.state == "out" and p <= self.home:
             self.state, self.done = "home", self.done + 1
             return "back"
-        if self.state == "home" and p >= REACH:
+        if self.state == "home" and p >= self.reach:
             self.state = "out"
             return "left"
-        if self.state == "unknown" and p <= HOME:
+        if self.state == "unknown" and p <= self.home:
             self.state = "home"
         return None
 
@@ -170,7 +200,7 @@ class RepetitionCounter:
     template: Template
     model: MovementModel = field(init=False)  # progress
     core: MovementModel = field(init=False)  # matching: what a counted repetition spans
-    _excursions: _Excursions = field(default_factory=_Excursions)
+    _excursions: _Excursions = field(init=False)
     _times: list[float] = field(default_factory=list)  # frames since the last home frame before a repetition
     _frames: list[np.ndarray] = field(default_factory=list)
     _start: int = 0  # where the repetition starts in them (before: home frames, for the range of motion)
@@ -180,6 +210,7 @@ class RepetitionCounter:
     def __post_init__(self) -> None:
         self.model = template_model(self.template.name)
         self.core = core_model(self.template.name)
+        self._excursions = self.model.excursion_counter()
 
     @property
     def in_progress(self) -> bool:
@@ -192,7 +223,7 @@ class RepetitionCounter:
             return None
         self._recent = [*self._recent[-(SMOOTH_FRAMES - 1):], float(self.model.progress(features(angles)))]
         p = float(np.median(self._recent))
-        if p <= HOME and self._excursions.state != "out" and self._excursions.done == 0:
+        if p <= self.model.home and self._excursions.state != "out" and self._excursions.done == 0:
             # the repetition starts at the latest home frame; PAD_S of home before it is kept for
             # its range of motion (which should reach the start posture)
             keep = next((i for i, old in enumerate(self._times) if old >= t - PAD_S), len(self._times))
@@ -208,14 +239,14 @@ class RepetitionCounter:
             return None
         rep = self._repetition()
         self._restart()
-        if rep.match.score < MIN_MATCH:
+        if rep.match.score < min_match(self.template.name):
             self.rejected += 1
             return None
         return rep
 
     def _restart(self) -> None:
         home = self._excursions.state != "out"
-        self._excursions = _Excursions(state="home" if home else "unknown")
+        self._excursions = self.model.excursion_counter("home" if home else "unknown")
         self._times, self._frames, self._start = self._times[-1:], self._frames[-1:], 0
 
     def _repetition(self) -> Repetition:

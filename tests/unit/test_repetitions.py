@@ -8,12 +8,9 @@ import pytest
 from server.estimation import synthetic
 from server.estimation.pipeline import REALTIME_SSGA, PersonPipeline, PipelineConfig
 from server.estimation.repetitions import (
-    REACH,
     RepetitionCounter,
     core_model,
-    features,
     movement_match,
-    template_model,
 )
 from server.estimation.templates import load_template
 
@@ -43,13 +40,18 @@ def count(name: str, angles: np.ndarray) -> list:
 
 
 @pytest.mark.parametrize("name", ALL)
-def test_still_counts_nothing_and_speeds_count_the_truth(name: str) -> None:
+def test_still_counts_nothing_and_replay_speeds_and_half_range_count_the_truth(name: str) -> None:
+    """Issue 18 on every template: still 0; a replay, twice as fast, twice as slow and at half the
+    range within one of the 3 done (here, on the angles themselves, exactly 3)."""
     tpl = load_template(name)
     assert count(name, session(name, np.repeat(tpl.angles[:1], int(20 * FPS), axis=0), 1)) == []
-    for factor in (0.5, 1.0, 2.0):  # too fast, the template's pace, too slow
-        reps = count(name, session(name, at_speed(tpl.angles, factor), 3))
-        assert len(reps) == 3, (name, factor)
-        assert all(r.match.score >= 90 for r in reps), (factor, [r.match.score for r in reps])
+    for label, movement in (("replay", tpl.angles), ("fast", at_speed(tpl.angles, 0.5)),
+                            ("slow", at_speed(tpl.angles, 2.0)),
+                            ("half", synthetic.scaled_motion(tpl.angles, 0.5))):
+        reps = count(name, session(name, movement, 3))
+        assert len(reps) == 3, (name, label, len(reps))
+        if label != "half":
+            assert all(r.match.score >= 90 for r in reps), (label, [r.match.score for r in reps])
 
 
 def test_a_replay_matches_100_and_a_still_person_0() -> None:
@@ -59,11 +61,42 @@ def test_a_replay_matches_100_and_a_still_person_0() -> None:
         assert movement_match(np.repeat(core.angles[:1], 90, axis=0), core).score == pytest.approx(0.0, abs=1e-6)
 
 
-@pytest.mark.parametrize("name", ["arms_side", "arms_up", "left_up", "pose1", "pose3"])
-def test_half_the_range_counts_with_a_lower_match(name: str) -> None:
-    reps = count(name, session(name, synthetic.scaled_motion(load_template(name).angles, 0.5), 4))
-    assert len(reps) == 4
-    assert all(35 <= r.match.score <= 75 for r in reps), [r.match.score for r in reps]
+def degrees_travelled(rep, side: str, angle: str) -> float:
+    lo, hi = rep.range_of_motion[side][angle]
+    return hi - lo
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_half_the_range_counts_with_a_lower_match_and_half_the_range_of_motion(name: str) -> None:
+    tpl = load_template(name)
+    full = count(name, session(name, tpl.angles, 2))
+    half = count(name, session(name, synthetic.scaled_motion(tpl.angles, 0.5), 4))
+    assert len(half) == 4
+    assert all(h.match.score < min(r.match.score for r in full) for h in half), [h.match.score for h in half]
+    # every angle the template moves travels half as far (pose1 turns only theta1, which the range
+    # of motion leaves out: server/estimation/range_of_motion.py)
+    moved = [(s, a) for s in ("left", "right") for a in ("theta2", "theta3", "theta4")
+             if degrees_travelled(full[0], s, a) > 10.0]
+    assert moved or name == "pose1"
+    for rep in half:
+        for side, angle in moved:
+            assert degrees_travelled(rep, side, angle) == pytest.approx(
+                0.5 * degrees_travelled(full[0], side, angle), rel=0.1), (side, angle)
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_jitter_and_a_slow_drift_of_posture_count_nothing(name: str) -> None:
+    """A person standing in the start posture: 5 degrees of jitter on every angle (white, each frame),
+    then a slow drift of 10 degrees forward and out to the sides over 20 s and back."""
+    start = load_template(name).angles[0]
+    rng = np.random.default_rng(3)
+    jitter = start + rng.normal(0.0, np.radians(5.0), (int(30 * FPS), 2, 4))
+    drift = np.sin(np.linspace(0.0, np.pi, int(40 * FPS)))[:, None, None] * np.radians(10.0)
+    drifted = np.repeat(start[None], len(drift), axis=0)
+    drifted[:, :, 1] += drift[:, :, 0]  # forward
+    drifted[:, 0, 2] += drift[:, 0, 0]  # out to the sides (the right arm's theta3 is negative)
+    drifted[:, 1, 2] -= drift[:, 0, 0]
+    assert count(name, session(name, np.concatenate([jitter, drifted]), 1)) == []
 
 
 def test_fidgeting_and_another_movement_count_nothing() -> None:
@@ -73,14 +106,6 @@ def test_fidgeting_and_another_movement_count_nothing() -> None:
     angles = session("arms_forward", side, 3)
     assert [counter.push(i / FPS, a) for i, a in enumerate(angles)] == [None] * len(angles)
     assert counter.rejected == 3
-
-
-def test_a_forward_swing_of_half_the_range_is_below_what_one_camera_tells_from_stillness() -> None:
-    """Half of arms_forward's 83 degrees foreshortens the arm in the image by only a quarter; the
-    progress stays under REACH, so it is not counted (a documented limit, not a wish)."""
-    half = synthetic.scaled_motion(load_template("arms_forward").angles, 0.5)
-    assert template_model("arms_forward").progress(features(half)).max() < REACH
-    assert count("arms_forward", session("arms_forward", half, 3)) == []
 
 
 def test_counting_frames_with_lost_angles_skips_them() -> None:
