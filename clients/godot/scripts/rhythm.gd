@@ -1,12 +1,17 @@
 extends Control
 ## The rhythm game (docs/games.md): one track per player, five lanes (one per pose), gates falling
 ## towards the player's ball, each open in one lane. Drawn from game_state.tracks as it comes.
+## Every lane and every gate's open lane shows a pictogram of its pose (pose_pictogram.gd).
 
 const Ui := preload("res://scripts/ui.gd")
 const Beat := preload("res://scripts/beat.gd")
+const PosePictogram := preload("res://scripts/pose_pictogram.gd")
+const PICTOGRAM := 96  # px: a lane's pose figure
+const GATE_PICTOGRAM := 60  # px: the figure in a gate's open lane
 
 var session: Node
 var options := {}
+var shown := {}  # the pictograms drawn (the test probe records it)
 var _tracks: HBoxContainer
 var _info: Label
 var _beat: Node
@@ -68,7 +73,7 @@ func _draw_track(canvas: Control, slot: int) -> void:
 		return
 	var font := get_theme_default_font()
 	var colour := Ui.player_colour(slot)
-	var area := Rect2(Vector2(0, 150), canvas.size - Vector2(0, 260))
+	var area := Rect2(Vector2(0, 262), canvas.size - Vector2(0, 372))
 	var lane_w := area.size.x / lanes.size()
 	canvas.draw_string(
 		font,
@@ -80,12 +85,17 @@ func _draw_track(canvas: Control, slot: int) -> void:
 		colour
 	)
 	canvas.draw_rect(area, Ui.PANEL)
+	var figures := []
 	for i in lanes.size():
 		var x := area.position.x + i * lane_w
 		canvas.draw_line(Vector2(x, area.position.y), Vector2(x, area.end.y), Ui.BACKGROUND, 4)
+		var view := PosePictogram.draw(canvas, Vector2(x + lane_w / 2, 136), PICTOGRAM, lanes[i], Ui.TEXT)
+		figures.append("%s:%s" % [lanes[i], view])
 		canvas.draw_multiline_string(
-			font, Vector2(x, 94), Ui.pose_text(lanes[i]), HORIZONTAL_ALIGNMENT_CENTER, lane_w, 30, 2, Ui.MUTED
+			font, Vector2(x, 214), Ui.pose_text(lanes[i]), HORIZONTAL_ALIGNMENT_CENTER, lane_w, 30, 2, Ui.MUTED
 		)
+	shown["lanes_%d" % slot] = ",".join(figures)
+	var gate_figures := []
 	for gate in track.get("gates", []) if track.get("gates") is Array else []:
 		if not (gate is Dictionary and gate.get("y") is float and gate.get("lane") is float):
 			continue
@@ -96,9 +106,15 @@ func _draw_track(canvas: Control, slot: int) -> void:
 			var rect := Rect2(area.position.x + i * lane_w + 6, y - 14, lane_w - 12, 28)
 			if i == open_lane:
 				var edge := Ui.GREEN if gate.get("result") == "passed" else Ui.YELLOW
-				canvas.draw_rect(rect, edge, false, 6)
+				var box := rect.grow_individual(0, 22, 0, 22)
+				canvas.draw_rect(box, Ui.BACKGROUND)
+				canvas.draw_rect(box, edge, false, 6)
+				var pose = gate.get("pose", lanes[i])
+				var view := PosePictogram.draw(canvas, box.get_center(), GATE_PICTOGRAM, pose, Ui.TEXT)
+				gate_figures.append("%d:%s:%s" % [int(gate.get("index", -1)), pose, view])
 			else:
 				canvas.draw_rect(rect, bar)
+	shown["gates_%d" % slot] = ",".join(gate_figures)
 	var pulse: float = _beat.pulse
 	var ball_y := area.end.y - 40
 	var lane = track.get("lane")

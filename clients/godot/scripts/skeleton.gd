@@ -79,11 +79,18 @@ static func _place(point: Array, mid: Vector2, factor: float, centre: Vector2) -
 func _arm(side: int, unit: float) -> Array:
 	var shown = angles if angles != null else guide
 	var t: Array = [0.0, 0.0, 0.0, 0.0] if shown == null else shown[side]
+	var limbs := limb_directions(t, side)
+	var elbow := _screen(limbs[0], side) * unit * UPPER
+	return [elbow, elbow + _screen(limbs[1], side) * unit * FORE]
+
+
+## The upper arm's and the forearm's unit directions of one arm's angles θ1..θ4 (y up, +z forward,
+## x as the left arm's model: −x outwards); also the pose pictograms' (pose_pictogram.gd).
+static func limb_directions(t: Array, side: int) -> Array:
 	var mirror := 1.0 if side == 0 else -1.0  # the right arm: θ3, θ4 mirrored into the left's range
 	var upper_rot := Basis(Vector3(0, 0, 1), -t[2] * mirror) * Basis(Vector3(1, 0, 0), -t[1])
 	var fore_rot := upper_rot * Basis(Vector3(0, 1, 0), -t[0]) * Basis(Vector3(1, 0, 0), -t[3] * mirror)
-	var elbow := _screen(upper_rot * DOWN, side) * unit * UPPER
-	return [elbow, elbow + _screen(fore_rot * DOWN, side) * unit * FORE]
+	return [upper_rot * DOWN, fore_rot * DOWN]
 
 
 static func _screen(v: Vector3, side: int) -> Vector2:
