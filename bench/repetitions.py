@@ -4,7 +4,9 @@ exercise room's old counter (a "repetition" every template duration of tracked f
 Streams: server/estimation/synthetic.py renders a T-pose lead-in, then the template still / done
 3 times at its pace, twice as fast, twice as slow, and at half its range (2 px noise, 5 % of the
 joints dropped); the pipeline (REALTIME_SSGA, perspective) estimates the angles and both counters
-read the same angles. Prints per stream the truth and both counts, then the absolute count error
+read the same angles. Prints per stream the truth and both counts, the peak progress the counter saw
+once the person was first home against the pass mark it must exceed (for a still person: the
+margin), then the absolute count error
 (median, p95, worst) of each and the ratio of their mean errors. Optionally also a real recording:
 `--real STREAM.jsonl` (from `taiso detect`; nobody T-poses there, so each person is calibrated from
 the 95th percentile of their own 2D limb lengths) prints what each template counts per person.
@@ -22,7 +24,7 @@ from server.estimation import synthetic
 from server.estimation.calibration import BodyCalibration
 from server.estimation.keypoints import JOINT
 from server.estimation.pipeline import REALTIME_SSGA, PersonPipeline, PipelineConfig
-from server.estimation.repetitions import RepetitionCounter
+from server.estimation.repetitions import SMOOTH_FRAMES, RepetitionCounter, features, template_model
 from server.estimation.templates import load_template
 from server.protocol.stream import read_stream
 
@@ -47,22 +49,28 @@ def windows(times: list[float], duration: float) -> int:
     return count
 
 
-def estimate(name: str, pipe: PersonPipeline, frames: list[tuple[float, np.ndarray]]) -> tuple[int, int, list]:
+def estimate(name: str, pipe: PersonPipeline, frames: list[tuple[float, np.ndarray]]) -> tuple[int, int, list, float]:
+    """(counted, old windows, repetitions, the peak progress once first home: the counter's 5-frame median)."""
     counter = RepetitionCounter(load_template(name))
-    tracked, reps = [], []
+    tracked, reps, progress = [], [], []
     for t, kp in frames:
         ev = pipe.push(kp, t)
         if ev.status == "tracking" and ev.angles is not None:
             tracked.append(t)
+            if np.all(np.isfinite(ev.angles)):
+                progress.append(float(counter.model.progress(features(ev.angles))))
             if (rep := counter.push(t, ev.angles)) is not None:
                 reps.append(rep)
-    return len(reps), windows(tracked, load_template(name).duration), reps
+    p = np.array([np.median(progress[max(0, i - SMOOTH_FRAMES + 1): i + 1]) for i in range(len(progress))])
+    home = np.flatnonzero(p <= counter.model.home)
+    peak = float(p[home[0]:].max()) if len(home) else float("nan")
+    return len(reps), windows(tracked, load_template(name).duration), reps, peak
 
 
 def synthetic_runs(names: list[str]) -> None:
     cam = synthetic.Camera()
     ours, old = [], []
-    print(f"{'template':<13}{'stream':<8}{'truth':>6}{'counted':>8}{'old':>5}  matches")
+    print(f"{'template':<13}{'stream':<8}{'truth':>6}{'counted':>8}{'old':>5}{'peak':>6}{'pass':>6}  matches")
     for name in names:
         tpl = load_template(name)
         start, rest = tpl.angles[:1], np.repeat(tpl.angles[:1], int(0.5 * FPS), axis=0)
@@ -76,11 +84,12 @@ def synthetic_runs(names: list[str]) -> None:
             rendered = synthetic.render(angles, [cam], noise_px=2.0, drop_rate=0.05, seed=1)
             pipe = PersonPipeline(PipelineConfig(ssga=REALTIME_SSGA, intrinsics=(cam.fx, cam.fy, cam.cx, cam.cy)),
                                   seed=1, template=name)
-            counted, windowed, reps = estimate(name, pipe, [(i / FPS, rendered.keypoints[0, i])
-                                                            for i in range(len(angles))])
+            counted, windowed, reps, peak = estimate(name, pipe, [(i / FPS, rendered.keypoints[0, i])
+                                                                  for i in range(len(angles))])
             ours.append(abs(counted - truth))
             old.append(abs(windowed - truth))
-            print(f"{name:<13}{label:<8}{truth:>6}{counted:>8}{windowed:>5}  {[round(r.match.score) for r in reps]}")
+            print(f"{name:<13}{label:<8}{truth:>6}{counted:>8}{windowed:>5}{peak:>6.2f}{template_model(name).reach:>6.2f}"
+                  f"  {[round(r.match.score) for r in reps]}")
     for label, errors in (("counter", ours), ("old windows", old)):
         e = np.array(errors, dtype=float)
         print(f"{label}: |count - truth| median {np.median(e):.1f}, p95 {np.percentile(e, 95):.1f}, "
@@ -110,7 +119,7 @@ def real_run(path: str, names: list[str]) -> None:
         for name in names:
             pipe = PersonPipeline(PipelineConfig(ssga=REALTIME_SSGA), seed=0, template=name)
             pipe.calibrate_with(cal)
-            counted, windowed, reps = estimate(name, pipe, frames)
+            counted, windowed, reps, _ = estimate(name, pipe, frames)
             spans = [(round(r.t_start, 1), round(r.t_end, 1), round(r.match.score)) for r in reps]
             print(f"  {name:<13} counted {counted} (old windows {windowed}) {spans}")
 
