@@ -19,8 +19,9 @@ a repetition (issue 18): where the template done at half its range makes less pr
 REACH / HALF_SHARE, reach is HALF_SHARE of that progress and home is lowered in proportion. That is
 the case of the forward swings (arms_forward, pose2): an arm swung forward from hanging foreshortens
 in the image as 1 - cos of its angle, so half of arms_forward's 83 degrees makes only 0.30 of the
-progress (reach 0.21, home 0.09 there). Likewise a counted repetition needs a match of MIN_MATCH or
-HALF_SHARE of the half-range performance's match, whichever is less (arms_forward: 20, pose2: 27).
+progress (reach 0.24, home 0.10 there: through the estimator a still person's progress peaked at
+0.15-0.18, a half swing's at 0.32). Likewise a counted repetition needs a match of MIN_MATCH or
+HALF_SHARE of the half-range performance's match, whichever is less (arms_forward 23, pose2 30).
 
 **Movement match.** A repetition's frames are aligned with the template by DTW (Euclidean distance
 between limb-direction vectors); each template frame's cost is the mean distance of the frames
@@ -44,7 +45,7 @@ from server.estimation.templates import Template, load_template
 
 HOME = 0.15  # progress at or below which a person is back in the start posture
 REACH = 0.35  # progress an excursion must pass to count (a third of the template's range) ...
-HALF_SHARE = 0.7  # ... or this share of what the template done at half its range reaches, if less
+HALF_SHARE = 0.8  # ... or this share of what the template done at half its range reaches, if less
 MAX_SLOWNESS = 4.0  # a repetition may last up to this many times the template's duration
 PAD_S = 0.5  # home before a repetition that its range of motion includes
 SMOOTH_FRAMES = 5  # progress is the median of the last frames' (one glitched frame moves nothing)

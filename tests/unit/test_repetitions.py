@@ -61,9 +61,14 @@ def test_a_replay_matches_100_and_a_still_person_0() -> None:
         assert movement_match(np.repeat(core.angles[:1], 90, axis=0), core).score == pytest.approx(0.0, abs=1e-6)
 
 
-def degrees_travelled(rep, side: str, angle: str) -> float:
-    lo, hi = rep.range_of_motion[side][angle]
-    return hi - lo
+SIDE = {"left": 0, "right": 1}
+COLUMN = {"theta2": 1, "theta3": 2, "theta4": 3}
+
+
+def reach_of(rep, start: np.ndarray, side: str, angle: str) -> float:
+    """How far (degrees) the angle's range of motion reaches from the start posture."""
+    origin = np.degrees(start[SIDE[side], COLUMN[angle]])
+    return max(abs(bound - origin) for bound in rep.range_of_motion[side][angle])
 
 
 @pytest.mark.parametrize("name", ALL)
@@ -73,15 +78,15 @@ def test_half_the_range_counts_with_a_lower_match_and_half_the_range_of_motion(n
     half = count(name, session(name, synthetic.scaled_motion(tpl.angles, 0.5), 4))
     assert len(half) == 4
     assert all(h.match.score < min(r.match.score for r in full) for h in half), [h.match.score for h in half]
-    # every angle the template moves travels half as far (pose1 turns only theta1, which the range
-    # of motion leaves out: server/estimation/range_of_motion.py)
-    moved = [(s, a) for s in ("left", "right") for a in ("theta2", "theta3", "theta4")
-             if degrees_travelled(full[0], s, a) > 10.0]
+    # every angle the template moves reaches half as far from the start posture (pose1 turns only
+    # theta1, which the range of motion leaves out: server/estimation/range_of_motion.py)
+    start = tpl.angles[0]
+    moved = [(s, a) for s in SIDE for a in COLUMN if reach_of(full[0], start, s, a) > 10.0]
     assert moved or name == "pose1"
     for rep in half:
         for side, angle in moved:
-            assert degrees_travelled(rep, side, angle) == pytest.approx(
-                0.5 * degrees_travelled(full[0], side, angle), rel=0.1), (side, angle)
+            assert reach_of(rep, start, side, angle) == pytest.approx(
+                0.5 * reach_of(full[0], start, side, angle), rel=0.05), (side, angle)
 
 
 @pytest.mark.parametrize("name", ALL)
