@@ -24,7 +24,7 @@ def local_addresses() -> list[str]:
     """This machine's IP addresses as the local network sees them (best effort, no traffic sent)."""
     found = {"127.0.0.1"}
     with contextlib.suppress(OSError):
-        found.update(info[4][0] for info in socket.getaddrinfo(socket.gethostname(), None, socket.AF_INET))
+        found.update(str(info[4][0]) for info in socket.getaddrinfo(socket.gethostname(), None, socket.AF_INET))
     # The host name often resolves to 127.0.1.1 only; the address of the default route is the one
     # phones on the LAN use. Connecting a UDP socket picks it without sending anything.
     with contextlib.suppress(OSError), socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
@@ -41,7 +41,7 @@ def self_signed(folder: Path, days: int = 825) -> tuple[Path, Path]:
     folder.mkdir(parents=True, exist_ok=True)
     key = ec.generate_private_key(ec.SECP256R1())
     host = socket.gethostname()
-    names = [x509.DNSName(host), x509.DNSName("localhost")]
+    names: list[x509.GeneralName] = [x509.DNSName(host), x509.DNSName("localhost")]
     names += [x509.IPAddress(ipaddress.ip_address(a)) for a in local_addresses()]
     now = datetime.datetime.now(datetime.UTC)
     subject = x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, f"Taiso server {host}")])
@@ -77,8 +77,11 @@ def centre_ca(folder: Path, name: str = "", days: int = 3650) -> tuple[x509.Cert
     installing it again on every phone)."""
     cert_path, key_path = folder / CA_CERT, folder / CA_KEY
     if cert_path.is_file() and key_path.is_file():
-        return (x509.load_pem_x509_certificate(cert_path.read_bytes()),
-                serialization.load_pem_private_key(key_path.read_bytes(), None))  # type: ignore[return-value]
+        stored = serialization.load_pem_private_key(key_path.read_bytes(), None)
+        if not isinstance(stored, ec.EllipticCurvePrivateKey):
+            raise ValueError(f"{key_path} is not an elliptic-curve key (Taiso's CA key is one); "
+                             "move it away and a new CA is made")
+        return x509.load_pem_x509_certificate(cert_path.read_bytes()), stored
     folder.mkdir(parents=True, exist_ok=True)
     key = ec.generate_private_key(ec.SECP256R1())
     subject = x509.Name([x509.NameAttribute(NameOID.ORGANIZATION_NAME, "Taiso"),

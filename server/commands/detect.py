@@ -29,6 +29,7 @@ from server.models import LANDMARK_FILES
 if TYPE_CHECKING:  # OpenCV, numpy and onnxruntime load when a detection runs, not for --help
     import numpy as np
 
+    from server.estimation.detection.frames import FrameError
     from server.estimation.detector import DetectedPerson
     from server.estimation.importers.calibration_toml import CalibratedCamera
     from server.protocol.stream import PersonKeypoints
@@ -94,6 +95,7 @@ class Source:
         import cv2
 
         self.path = path
+        self.images: list[Path] | None
         if path.is_dir():
             self.images = sorted(p for p in path.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
             if not self.images:
@@ -121,13 +123,20 @@ class Source:
         """The default camera id: the file name without its suffix, or the folder's name."""
         return (self.path.name if self.images is not None else self.path.stem)[:64] or "cam"
 
-    def frames(self) -> Iterator[np.ndarray | bytes]:
+    def frames(self) -> Iterator[np.ndarray | bytes | FrameError]:
         import cv2
+
+        from server.estimation.detection.frames import FrameError
 
         if self.images is not None:
             for p in self.images:
                 # JPEGs go in as bytes: the same validated path as a phone's frames.
-                yield p.read_bytes() if p.suffix.lower() != ".png" else cv2.imread(str(p))
+                if p.suffix.lower() != ".png":
+                    yield p.read_bytes()
+                elif (image := cv2.imread(str(p))) is not None:
+                    yield image
+                else:
+                    yield FrameError("frame.corrupt_png", "the PNG could not be decoded")
             return
         cap = cv2.VideoCapture(str(self.path))
         try:
@@ -156,6 +165,7 @@ def draw(image: np.ndarray, people: list[DetectedPerson], min_conf: float) -> np
     out = image.copy()
     thick = max(2, round(max(image.shape[:2]) / 400))
     for person in people:
+        assert person.id is not None, "the detector returns confirmed tracks only"
         colour = COLOURS[person.id % len(COLOURS)]
         kp = person.keypoints
         ok = kp[:, 2] >= min_conf
@@ -290,7 +300,7 @@ def _detect(args: argparse.Namespace) -> int:
     if args.preview:
         for cid, source in zip(ids, sources, strict=True):
             path = preview_path(args.preview, cid, len(sources) > 1)
-            writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), source.fps,
+            writer = cv2.VideoWriter(str(path), cv2.VideoWriter.fourcc(*"mp4v"), source.fps,
                                      (source.width, source.height))  # fmt: skip
             if not writer.isOpened():
                 print(f"taiso detect: cannot write {path}", file=sys.stderr)
@@ -331,10 +341,13 @@ def _detect(args: argparse.Namespace) -> int:
                     active.remove(c)
                     continue
                 try:
+                    if isinstance(frame, FrameError):
+                        raise frame
                     found = detectors[c].detect(frame)
                 except FrameError as exc:
                     bad += 1
-                    name = sources[c].images[i].name if sources[c].images else f"{ids[c]} frame {i}"
+                    images = sources[c].images
+                    name = images[i].name if images else f"{ids[c]} frame {i}"
                     sys.stderr.write(f"\n{name}: {exc} [{exc.code}]\n")
                     found = []
                 seen = [p.to_protocol() for p in found]
@@ -346,7 +359,7 @@ def _detect(args: argparse.Namespace) -> int:
                 out.flush()
                 lines += 1
                 people += len(seen)
-                if writers:
+                if writers and not isinstance(frame, FrameError):
                     image = frame if isinstance(frame, np.ndarray) else cv2.imdecode(np.frombuffer(frame, np.uint8), 1)
                     if image is not None and image.shape[:2] == (sources[c].height, sources[c].width):
                         writers[c].write(draw(image, found, args.min_confidence))

@@ -116,7 +116,7 @@ def run_estimation(args: argparse.Namespace, on_record) -> int:
 
 def _run_estimation(args: argparse.Namespace, on_record) -> int:
     from server.estimation.stream_estimation import estimate_lines
-    from server.protocol.stream import LineIssue, StreamError, iter_stream
+    from server.protocol.stream import LineIssue, StreamError, open_stream
 
     if not args.stream.is_file():
         print(f"taiso: {args.stream}: no such file", file=sys.stderr)
@@ -125,8 +125,7 @@ def _run_estimation(args: argparse.Namespace, on_record) -> int:
     progress = Progress(args.stream, getattr(args, "progress", False) or sys.stderr.isatty())
     issues = 0
     try:
-        items = iter_stream(args.stream, progress.update)
-        header = next(items)
+        header, items = open_stream(args.stream, progress.update)
         if len(header.cameras) > 1 and not args.single_view:
             progress.close()
             return _run_all_views(args, options, on_record)

@@ -127,5 +127,6 @@ def page(handler: Callable[..., Awaitable[Response]]) -> Callable[..., Awaitable
                               message=error_text(t, exc.code))
 
     request_param = inspect.Parameter("request", inspect.Parameter.POSITIONAL_OR_KEYWORD, annotation=Request)
+    # FastAPI reads the parameters from __signature__, which typeshed does not declare on functions
     wrapped.__signature__ = inspect.Signature([request_param, *params])  # type: ignore[attr-defined]
     return wrapped

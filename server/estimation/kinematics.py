@@ -11,9 +11,11 @@ camera, origin at the shoulder. The person faces the camera, so their left arm i
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 HALF_PI = np.pi / 2
 
@@ -38,7 +40,7 @@ class DHChain:
     base: np.ndarray = field(default_factory=lambda: np.eye(4))
     points: dict[str, int] = field(default_factory=dict)  # name -> frame index (0 = base)
 
-    def resolve(self, lengths: dict[str, np.ndarray]) -> tuple[np.ndarray, ...]:
+    def resolve(self, lengths: Mapping[str, ArrayLike]) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
         """d and a of every row as arrays broadcastable against the lengths."""
 
         def value(v: float | str) -> np.ndarray:
@@ -47,7 +49,7 @@ class DHChain:
         return tuple((value(r.d), value(r.a)) for r in self.rows)
 
 
-def dh_matrix(theta: np.ndarray, d: np.ndarray, a: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+def dh_matrix(theta: ArrayLike, d: ArrayLike, a: ArrayLike, alpha: ArrayLike) -> np.ndarray:
     """Standard DH transform (eq. 3.19) for broadcastable inputs; returns (..., 4, 4)."""
     theta, d, a, alpha = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (theta, d, a, alpha)))
     ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha)
@@ -59,7 +61,7 @@ def dh_matrix(theta: np.ndarray, d: np.ndarray, a: np.ndarray, alpha: np.ndarray
     return out
 
 
-def chain_frames(chain: DHChain, q: np.ndarray, lengths: dict[str, np.ndarray]) -> np.ndarray:
+def chain_frames(chain: DHChain, q: np.ndarray, lengths: Mapping[str, ArrayLike]) -> np.ndarray:
     """All frames of the chain for joint vectors q (..., n); returns (..., rows + 1, 4, 4).
 
     Lengths broadcast against q's leading axes (e.g. one l1 per person).
@@ -72,7 +74,7 @@ def chain_frames(chain: DHChain, q: np.ndarray, lengths: dict[str, np.ndarray]) 
     return np.stack(frames, axis=-3)
 
 
-def chain_points(chain: DHChain, q: np.ndarray, lengths: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+def chain_points(chain: DHChain, q: np.ndarray, lengths: Mapping[str, ArrayLike]) -> dict[str, np.ndarray]:
     """Named points of the chain, each (..., 3)."""
     frames = chain_frames(chain, q, lengths)
     return {name: frames[..., i, :3, 3] for name, i in chain.points.items()}

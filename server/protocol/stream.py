@@ -11,13 +11,13 @@ import math
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import Final, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from pydantic.json_schema import models_json_schema
 
-FORMAT_NAME = "taiso-keypoints"
+FORMAT_NAME: Final = "taiso-keypoints"
 FORMAT_VERSION = 1
 MAX_LINE_BYTES = 1_000_000
 MAX_PEOPLE = 32
@@ -167,39 +167,43 @@ class Stream:
     issues: list[LineIssue]
 
 
-def iter_stream(path: Path | str, progress: Callable[[int], None] | None = None,
-                ) -> Iterator[StreamHeader | FrameLine | LineIssue]:
-    """Yield the header, then each frame line (or the issue that made it unusable).
+def open_stream(path: Path | str, progress: Callable[[int], None] | None = None,
+                ) -> tuple[StreamHeader, Iterator[FrameLine | LineIssue]]:
+    """The header (read at once: a bad or missing one raises StreamError here), and an iterator
+    over the frame lines that follow, each parsed or replaced by the issue that made it unusable.
 
     `progress`, if given, is called with the number of bytes read so far after each line.
     """
+    lines = _numbered_lines(path, progress)
+    for line_no, text in lines:
+        header = parse_header(text, line_no)
+        return header, (parse_frame(text, line_no, header) for line_no, text in lines)
+    raise StreamError(1, "empty stream: no header line")
+
+
+def _numbered_lines(path: Path | str, progress: Callable[[int], None] | None) -> Iterator[tuple[int, str]]:
+    """(line number, text) of each non-blank line, read lazily."""
     done = 0
     with open(path, encoding="utf-8", errors="replace") as fh:
-        header: StreamHeader | None = None
         for line_no, raw in enumerate(fh, start=1):
             done += len(raw.encode("utf-8"))
             if progress is not None:
                 progress(done)
             text = raw.strip()
-            if not text:
-                continue
-            if header is None:
-                header = parse_header(text, line_no)
-                yield header
-            else:
-                yield parse_frame(text, line_no, header)
-        if header is None:
-            raise StreamError(1, "empty stream: no header line")
+            if text:
+                yield line_no, text
 
 
 def read_stream(path: Path | str) -> Stream:
-    items = iter_stream(path)
-    header = next(items)
+    header, items = open_stream(path)
     frames: list[FrameLine] = []
     issues: list[LineIssue] = []
     for item in items:
-        (issues if isinstance(item, LineIssue) else frames).append(item)
-    return Stream(header=header, frames=frames, issues=issues)  # type: ignore[arg-type]
+        if isinstance(item, LineIssue):
+            issues.append(item)
+        else:
+            frames.append(item)
+    return Stream(header=header, frames=frames, issues=issues)
 
 
 def _clean(value: float | None) -> float | None:

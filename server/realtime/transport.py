@@ -30,7 +30,7 @@ HANG_UP_S = 1.0
 
 
 class IdleClosingHttpProtocol(HttpToolsProtocol):
-    def connection_made(self, transport: Any) -> None:  # type: ignore[override]
+    def connection_made(self, transport: Any) -> None:
         super().connection_made(transport)
         # cancelled by the first bytes received (data_received), like the keep-alive timer itself
         self.timeout_keep_alive_task = self.loop.call_later(self.timeout_keep_alive,

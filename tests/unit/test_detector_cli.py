@@ -63,16 +63,19 @@ def test_image_folder_reports_broken_images_and_keeps_frame_numbers(tmp_path, cl
     (folder / "001.jpg").write_bytes((folder / "000.jpg").read_bytes()[:3000])  # truncated
     cv2.imwrite(str(folder / "002.png"), clip[2])
     (folder / "003.jpg").write_bytes(b"not an image")
+    (folder / "004.png").write_bytes((folder / "002.png").read_bytes()[:100])  # truncated: not the end of the folder
+    cv2.imwrite(str(folder / "005.png"), clip[2])
     out = tmp_path / "frames.jsonl"
     assert main(["detect", str(folder), "-o", str(out), "--fps", "10", "--model", "lite"]) == 0
     stream = read_stream(out)
-    assert [len(f.people) for f in stream.frames] == [2, 0, 2, 0]
-    assert [f.t for f in stream.frames] == [0.0, 0.1, 0.2, pytest.approx(0.3)]
+    assert [len(f.people) for f in stream.frames] == [2, 0, 2, 0, 0, 2]
+    assert [f.t for f in stream.frames] == [0.0, 0.1, 0.2, pytest.approx(0.3), 0.4, 0.5]
     captured = capsys.readouterr()
-    assert "2 unusable frames" in captured.out
+    assert "3 unusable frames" in captured.out
     err = captured.err
     assert "001.jpg: the JPEG is truncated" in err and "[frame.truncated_jpeg]" in err
     assert "003.jpg" in err
+    assert "004.png: the PNG could not be decoded [frame.corrupt_png]" in err
 
 
 def test_missing_source_is_a_clear_error(tmp_path):

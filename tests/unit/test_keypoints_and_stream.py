@@ -12,8 +12,8 @@ from server.protocol.stream import (
     FrameLine,
     LineIssue,
     StreamError,
-    iter_stream,
     json_schema,
+    open_stream,
     read_stream,
     write_stream,
 )
@@ -84,7 +84,7 @@ def test_round_trip_keeps_missing_joints_as_null(tmp_path):
 def test_malformed_streams_are_rejected_with_line_and_reason(tmp_path, lines, line, reason):
     path = write(tmp_path, *lines)
     with pytest.raises(StreamError) as err:
-        list(iter_stream(path))
+        list(open_stream(path)[1])
     assert err.value.line == line and reason in err.value.reason
 
 
@@ -98,7 +98,7 @@ def test_bad_frame_lines_are_skipped_not_fatal(tmp_path):
         '{"camera": "cam0", "t": NaN, "frame": 3, "people": []}',
         good,
     )  # fmt: skip
-    items = list(iter_stream(path))
+    items = list(open_stream(path)[1])
     issues = [i for i in items if isinstance(i, LineIssue)]
     assert [i.line for i in issues] == [2, 3, 4, 5]
     assert "unknown camera" in issues[0].reason and "finite" in issues[3].reason

@@ -104,10 +104,13 @@ def match_by_name(ids: list[str], calibrated: list[CalibratedCamera]) -> dict[st
     by_key: dict[str, CalibratedCamera] = {}
     for cal in calibrated:
         by_key.setdefault(camera_key(cal.name), cal)
-    found = {i: by_key.get(camera_key(i)) for i in ids}
-    if any(c is None for c in found.values()) or len({id(c) for c in found.values()}) != len(ids):
-        return None
-    return found  # type: ignore[return-value]
+    found: dict[str, CalibratedCamera] = {}
+    for i in ids:
+        cal = by_key.get(camera_key(i))
+        if cal is None:
+            return None
+        found[i] = cal
+    return found if len({id(c) for c in found.values()}) == len(ids) else None
 
 
 def cameras_by_id(ids: list[str], calibrated: list[CalibratedCamera]) -> dict[str, Camera]:

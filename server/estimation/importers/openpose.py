@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
@@ -57,8 +58,8 @@ LAYOUTS: dict[str, tuple[str, ...]] = {
 # Index into each layout of every COCO-17 joint, in COCO-17 order.
 TO_COCO17 = {name: np.array([names.index(j) for j in COCO17_NAMES]) for name, names in LAYOUTS.items()}
 _BY_COUNT: dict[int, list[str]] = {}
-for _name, _names in LAYOUTS.items():
-    _BY_COUNT.setdefault(len(_names), []).append(_name)
+for _layout, _joints in LAYOUTS.items():
+    _BY_COUNT.setdefault(len(_joints), []).append(_layout)
 _FRAME_NUMBER = re.compile(r"(\d+)(?:_keypoints)?\.json$")
 
 
@@ -157,7 +158,7 @@ def recognise_25(people: list[np.ndarray]) -> str | None:
     return None
 
 
-def choose_layout(people: list[np.ndarray], layout: str | None, others: list[np.ndarray] = ()) -> str:
+def choose_layout(people: list[np.ndarray], layout: str | None, others: Sequence[np.ndarray] = ()) -> str:
     """The layout of one camera's people: the named one, after checking the keypoint count, else
     recognised from the data; a 25-point camera whose data cannot tell is decided by the
     25-point people of all cameras (`others`)."""
@@ -323,11 +324,12 @@ def import_openpose(
 def _frame_rates(ids: list[str], folders: list[Path], videos: list[VideoInfo | None], fps: float | None) -> list[float]:
     if fps is not None:
         return [fps] * len(ids)
-    missing = [str(f) for f, v in zip(folders, videos, strict=True) if v is None]
-    if missing:
+    rates = [v.fps for v in videos if v is not None]
+    if len(rates) < len(videos):
+        missing = [str(f) for f, v in zip(folders, videos, strict=True) if v is None]
         raise MissingInfo(f"OpenPose does not record the frame rate and there is no video next to {missing[0]} "
                             "to read it from: give --fps")
-    return [v.fps for v in videos]  # type: ignore[union-attr]
+    return rates
 
 
 def _camera_info(cid: str, calib: CalibratedCamera | None, video: VideoInfo | None, size: tuple[int, int] | None,
