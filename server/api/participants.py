@@ -19,6 +19,7 @@ from server.api.schemas import (
     ParticipantPatch,
     PathId,
     ProgressPoint,
+    RangeOfMotion,
     ResultOut,
     movement_match,
     refusals,
@@ -96,7 +97,9 @@ def participant_progress(participant_id: PathId, actor: CurrentActor,
             points=[ProgressPoint(session_id=r.session_id, ended_at=r.ended_at,
                                   dtw_score=r.dtw_score, movement_match=movement_match(r.quality),
                                   pose_accuracy=r.pose_accuracy,
-                                  duration_s=r.duration_s, range_of_motion=r.range_of_motion) for r in rows]))
+                                  duration_s=r.duration_s,
+                                  range_of_motion=None if r.range_of_motion is None
+                                  else RangeOfMotion.model_validate(r.range_of_motion)) for r in rows]))
     return out
 
 

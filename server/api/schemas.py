@@ -210,7 +210,8 @@ class ResultOut(_Out):
     range_of_motion: RangeOfMotion | None = None
     quality: float | None = Field(None, exclude=True)
 
-    @computed_field(description=MATCH_DESCRIPTION)
+    # mypy does not support decorators over @property; pydantic documents this ignore for computed_field
+    @computed_field(description=MATCH_DESCRIPTION)  # type: ignore[prop-decorator]
     @property
     def movement_match(self) -> float | None:
         return movement_match(self.quality)

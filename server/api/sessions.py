@@ -93,8 +93,10 @@ def create(body: SessionIn, request: Request, actor: CurrentActor,
         db, centre_id=actor.centre_id, created_by=actor.staff.id, game=body.game,
         template=body.template, seed=settings.seed if body.seed is None else body.seed, options=body.options,
         participants=people, code_ttl_s=settings.join_code_ttl_s)
-    row = sessions_db.load_session(db, row.id)
-    return {**_out(request, row), "display_token": token}
+    loaded = sessions_db.load_session(db, row.id)
+    if loaded is None:  # deleted between the commit and this read
+        raise not_found("session")
+    return {**_out(request, loaded), "display_token": token}
 
 
 @router.get("", response_model=list[SessionOut])
@@ -134,7 +136,10 @@ def renew_code(session_id: PathId, slot: PathId, request: Request,
     if player is None or (readable is not None and player.participant_id not in readable):
         raise not_found("player")
     sessions_db.renew_join_code(db, player, request.app.state.settings.join_code_ttl_s)
-    return _out(request, sessions_db.load_session(db, session_id), readable)
+    loaded = sessions_db.load_session(db, session_id)
+    if loaded is None:  # deleted meanwhile
+        raise not_found("session")
+    return _out(request, loaded, readable)
 
 
 def _pause(session_id: int, request: Request, actor: Actor, db: Session, paused: bool) -> dict:

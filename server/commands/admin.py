@@ -85,7 +85,8 @@ def create_user(args: argparse.Namespace) -> int:
         try:
             staff = create_staff(db, centre.id, body)
         except HTTPException as exc:
-            print(f"error: {exc.detail['message']}", file=sys.stderr)
+            detail = exc.detail  # create_staff's refusals carry {"code", "message"}
+            print(f"error: {detail['message'] if isinstance(detail, dict) else detail}", file=sys.stderr)
             return 1
         print(f"created {staff.role} {staff.id}: {staff.username} in {centre.name}")
     return 0

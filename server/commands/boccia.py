@@ -98,12 +98,14 @@ class Report:
     seconds: float
 
     def print(self) -> None:
+        from server.games.boccia_rules import Side
+
         room = self.room
         for i, end in enumerate(room.match.results):
             who = f"{end.side} wins" if end.side else "even"
-            print(f"end {i + 1}: red {end.points['red']}, blue {end.points['blue']} ({who})")
+            print(f"end {i + 1}: red {end.points[Side.RED]}, blue {end.points[Side.BLUE]} ({who})")
         totals = room.match.totals()
-        print(f"total: red {totals['red']}, blue {totals['blue']}")
+        print(f"total: red {totals[Side.RED]}, blue {totals[Side.BLUE]}")
         for side, seats in room.sides.items():
             print(f"{side}: {', '.join(s.info.name for s in seats)}")
         if not self.complete:
@@ -201,13 +203,15 @@ def _stream_players(paths: list[Path]) -> list[tuple[str, list]]:
             raise SystemExit(f"taiso: {path}: {exc}") from exc
         cam = stream.header.cameras[0]
         frames = [f for f in stream.frames if f.camera == cam.id]
-        ids = sorted({p.id for f in frames for p in f.people})
+        # A person without a tracking id is known by their place in the frame (as in estimate)
+        people = [(f.t, p.id if p.id is not None else i, p) for f in frames for i, p in enumerate(f.people)]
+        ids = sorted({pid for _, pid, _ in people})
         if not frames or not ids:
             raise SystemExit(f"taiso: {path}: no people in the stream")
-        k = cam.intrinsics
-        config = PipelineConfig(intrinsics=(k.fx, k.fy, k.cx, k.cy))
+        k = cam.intrinsics  # without it the pipeline projects orthographically
+        config = PipelineConfig(intrinsics=None if k is None else (k.fx, k.fy, k.cx, k.cy))
         for pid in ids:
-            kept = [(f.t, p) for f in frames for p in f.people if p.id == pid]
+            kept = [(t, p) for t, person_id, p in people if person_id == pid]
             kps = np.array([keypoint_array(p) for _, p in kept])
             players.append((f"{path.stem}:{pid}", pipeline_events(kps, [t for t, _ in kept], config, seed=pid)))
     return players

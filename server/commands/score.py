@@ -31,7 +31,7 @@ def best_match(trajectory: np.ndarray) -> tuple[str, dict[str, float]]:
     from server.estimation.templates import list_templates, load_template
 
     scores = {name: dtw(trajectory, load_template(name).angles) for name in list_templates()}
-    return min(scores, key=scores.get), scores
+    return min(scores, key=scores.__getitem__), scores
 
 
 def _run(args: argparse.Namespace) -> int:

@@ -114,7 +114,7 @@ async def add_note(p: Page, participant_id: int) -> Response:
 
 def _range_cells(row: dict) -> list:
     bounds = row.get("range_of_motion") or {}
-    cells = []
+    cells: list = []  # numbers from the API's JSON, or "" where none was measured
     for arm in stats.ARMS:
         for angle in stats.ANGLES:
             pair = (bounds.get(arm) or {}).get(angle)

@@ -81,7 +81,7 @@ async def new_session(p: Page) -> Response:
 async def create_session(p: Page) -> Response:
     form = await p.request.form()
     try:
-        chosen = [int(v) for v in form.getlist("participant")]
+        chosen = [int(v) for v in form.getlist("participant") if isinstance(v, str)]  # not a file
     except ValueError:
         chosen = []
     game = str(form.get("game", "exercise"))

@@ -72,8 +72,9 @@ class BocciaEndOutcome:
 
 
 Outcome = ExerciseOutcome | SyncOutcome | BocciaThrowOutcome | BocciaEndOutcome
-_ROWS = {ExerciseOutcome: ExerciseResult, SyncOutcome: SyncResult, BocciaThrowOutcome: BocciaThrow,
-         BocciaEndOutcome: BocciaEnd}
+_ROWS: dict[type, type[ExerciseResult | SyncResult | BocciaThrow | BocciaEnd]] = {
+    ExerciseOutcome: ExerciseResult, SyncOutcome: SyncResult, BocciaThrowOutcome: BocciaThrow,
+    BocciaEndOutcome: BocciaEnd}
 
 
 def record_result(db: Session, outcome: Outcome) -> int:

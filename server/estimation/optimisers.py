@@ -69,17 +69,18 @@ class SSGA:
     def __init__(self, config: SSGAConfig | None = None, seed: int = 0):
         self.config = config or SSGAConfig()
         self.rng = np.random.default_rng(seed)
-        self.pop: np.ndarray | None = None
-        self.fit: np.ndarray | None = None
-        self.best: np.ndarray | None = None
-        self.fresh: np.ndarray | None = None  # lanes that start from a uniform population
+        # Sized for the lanes on the first solve (_ensure); zero lanes until then.
+        self.pop = np.zeros((0, self.config.agents, 4))
+        self.fit = np.zeros((0, self.config.agents))
+        self.best = np.zeros((0, 4))
+        self.fresh = np.ones(0, dtype=bool)  # lanes that start from a uniform population
 
     @property
     def evaluations_per_frame(self) -> int:
         return self.config.agents + self.config.iterations
 
     def reset(self, lanes: np.ndarray | None = None) -> None:
-        if self.fresh is not None:
+        if self.fresh.size:
             self.fresh[slice(None) if lanes is None else lanes] = True
 
     def start_near(self, angles: np.ndarray, lanes: np.ndarray) -> None:
@@ -93,7 +94,7 @@ class SSGA:
 
     def _ensure(self, lanes: int) -> None:
         b, p = lanes, self.config.agents
-        if self.pop is None or self.pop.shape[0] != b:
+        if self.pop.shape[0] != b:
             self.pop = np.zeros((b, p, 4))
             self.fit = np.zeros((b, p))
             self.best = np.zeros((b, 4))
@@ -153,19 +154,19 @@ class PSO:
     def __init__(self, config: PSOConfig | None = None, seed: int = 0):
         self.config = config or PSOConfig()
         self.rng = np.random.default_rng(seed)
-        self.best: np.ndarray | None = None
-        self.fresh: np.ndarray | None = None
+        self.best = np.zeros((0, 4))  # sized for the lanes on the first solve (_ensure)
+        self.fresh = np.ones(0, dtype=bool)
 
     @property
     def evaluations_per_frame(self) -> int:
         return self.config.particles * (self.config.iterations + 1)
 
     def reset(self, lanes: np.ndarray | None = None) -> None:
-        if self.fresh is not None:
+        if self.fresh.size:
             self.fresh[slice(None) if lanes is None else lanes] = True
 
     def _ensure(self, lanes: int) -> None:
-        if self.best is None or self.best.shape[0] != lanes:
+        if self.best.shape[0] != lanes:
             self.best = np.zeros((lanes, 4))
             self.fresh = np.ones(lanes, dtype=bool)
 

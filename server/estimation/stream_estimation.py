@@ -45,10 +45,11 @@ def event_record(camera: str, frame: int, person: int, event: PoseEvent) -> dict
         rec["calibration_progress"] = round(event.calibration_progress, 3)
     if event.angles is not None:
         rec["angles"] = {side: _round(event.angles[s], 5) for s, side in enumerate(SIDES)}
-        rec["joints3d"] = {
-            f"{side}_{joint}": _round(event.joints3d[s, j], 2)
-            for s, side in enumerate(SIDES) for j, joint in enumerate(JOINT_NAMES)
-        }  # fmt: skip
+        if event.joints3d is not None:  # the pipeline's events have them; simulated ones do not
+            rec["joints3d"] = {
+                f"{side}_{joint}": _round(event.joints3d[s, j], 2)
+                for s, side in enumerate(SIDES) for j, joint in enumerate(JOINT_NAMES)
+            }  # fmt: skip
         rec["pose"] = event.pose
         rec["pose_confidence"] = round(event.pose_confidence, 3)
     if event.body_source is not None:
@@ -71,10 +72,9 @@ class StreamEstimator:
         key = (camera, person)
         if key not in self.pipelines:
             cam = self.cameras[camera]
-            use_k = cam.intrinsics is not None and self.options.projection in ("auto", "perspective")
-            k = cam.intrinsics
+            k = cam.intrinsics if self.options.projection in ("auto", "perspective") else None
             config = PipelineConfig(ssga=self.options.ssga,
-                                    intrinsics=(k.fx, k.fy, k.cx, k.cy) if use_k else None)  # fmt: skip
+                                    intrinsics=(k.fx, k.fy, k.cx, k.cy) if k is not None else None)  # fmt: skip
             seed = self.options.seed + 7919 * len(self.pipelines)
             self.pipelines[key] = PersonPipeline(config, seed=seed, template=self.options.template)
         return self.pipelines[key]
@@ -105,17 +105,21 @@ def estimate_lines(header: StreamHeader, lines: Iterable[FrameLine | LineIssue],
 
 
 def multiview_record(item: MultiviewRecord) -> dict:
-    """An output record (docs/estimate-output.md) for a record of the multi-view estimator."""
+    """An output record (docs/estimate-output.md) for a record of the multi-view estimator that
+    has angles (estimate_all_views takes the others through the monocular pipeline)."""
+    if item.angles is None:
+        raise ValueError("multiview_record: the record has no angles")
+    angles = item.angles
     rec: dict = {"camera": item.views[0], "frame": item.frame, "t": item.t, "person": item.person,
                  "status": "tracking", "views": list(item.views)}  # fmt: skip
-    rec["angles"] = {side: _round(item.angles[s], 5) for s, side in enumerate(SIDES)}
+    rec["angles"] = {side: _round(angles[s], 5) for s, side in enumerate(SIDES)}
     if item.points3d is not None:
         arms = item.points3d[ARM_JOINTS]  # (2 sides, 3 joints, 3), reference camera's frame, metres
         origin = 0.5 * (arms[0, 0] + arms[1, 0])
         rec["joints3d"] = {f"{side}_{joint}": _round(arms[s, j] - origin, 4)
                            for s, side in enumerate(SIDES) for j, joint in enumerate(JOINT_NAMES)}  # fmt: skip
         rec["units"] = "m"
-    pose, confidence, _ = classify(item.angles)
+    pose, confidence, _ = classify(angles)
     rec["pose"], rec["pose_confidence"] = pose, round(confidence, 3)
     replaced = int(item.replaced.sum())
     if replaced:

@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 from pydantic import TypeAdapter
 
@@ -21,7 +22,7 @@ from server.protocol.messages import (
 from server.protocol.stream import FrameLine, StreamHeader
 
 DOCS_DIR = Path(__file__).resolve().parents[2] / "docs" / "protocol"
-SCHEMAS: dict[str, object] = {
+SCHEMAS: dict[str, Any] = {  # models and unions of models (TypeAdapter takes either)
     "capture-client.schema.json": CaptureMessage,
     "display-client.schema.json": DisplayMessage,
     "server.schema.json": ServerMessage,

@@ -23,7 +23,9 @@ log = logging.getLogger(__name__)
 
 class Pipeline(Protocol):
     calibration: Any  # server.estimation.calibration.BodyCalibration once the T-pose is done
-    measured: Any  # (BodyCalibration, "tpose" | "stream") worth storing, or None
+
+    @property
+    def measured(self) -> Any: ...  # (BodyCalibration, "tpose" | "stream") worth storing, or None
 
     def push(self, keypoints: np.ndarray, t: float) -> Any: ...
     def recalibrate(self) -> None: ...

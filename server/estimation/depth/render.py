@@ -98,7 +98,9 @@ def render_depth(intrinsics: DepthIntrinsics, bodies: list[tuple[BodyShape, np.n
     starts, ends, radii = [np.zeros((0, 3))], [np.zeros((0, 3))], [np.zeros(0)]
     for shape, q, root in bodies:
         s, e, r = capsules(shape, joints(shape, q, root))
-        starts.append(s), ends.append(e), radii.append(r)
+        starts.append(s)
+        ends.append(e)
+        radii.append(r)
     depth, body = _raycast(intrinsics.rays(), np.concatenate(starts), np.concatenate(ends), np.concatenate(radii),
                            room.wall_z, room.floor_y, room.max_range)
     if faults is not None:

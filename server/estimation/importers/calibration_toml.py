@@ -106,10 +106,10 @@ def match_by_name(ids: list[str], calibrated: list[CalibratedCamera]) -> dict[st
         by_key.setdefault(camera_key(cal.name), cal)
     found: dict[str, CalibratedCamera] = {}
     for i in ids:
-        cal = by_key.get(camera_key(i))
-        if cal is None:
+        match = by_key.get(camera_key(i))
+        if match is None:
             return None
-        found[i] = cal
+        found[i] = match
     return found if len({id(c) for c in found.values()}) == len(ids) else None
 
 

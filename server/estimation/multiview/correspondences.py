@@ -51,7 +51,7 @@ def camera_tracks(stream: Stream, min_confidence: float = MIN_CONFIDENCE) -> dic
         if not frames:
             continue
         frames.sort(key=lambda f: f.t)
-        slots = {}
+        slots: dict[int, int] = {}
         for f in frames:
             for i, person in enumerate(f.people):
                 slots.setdefault(person.id if person.id is not None else i, len(slots))

@@ -185,8 +185,8 @@ def candidate_poses(F, H, K1, K2, p1, p2) -> list[tuple[np.ndarray, np.ndarray]]
     n2 = cv2.undistortPoints(b, K2, None)
     _, Rs, ts, normals = cv2.decomposeHomographyMat(np.linalg.inv(K2) @ H @ K1, np.eye(3))
     visible = cv2.filterHomographyDecompByVisibleRefpoints(Rs, normals, n1.astype(np.float32), n2.astype(np.float32))
-    for i in range(len(Rs)) if visible is None else visible.ravel():
-        t = np.asarray(ts[i], float).ravel()
+    for i in range(len(Rs)) if visible is None else [int(j) for j in visible.ravel()]:
+        t = np.asarray(ts[i], dtype=np.float64).ravel()
         if np.linalg.norm(t) > 1e-9:
             cands.append((np.asarray(Rs[i], float), t / np.linalg.norm(t)))
     return cands

@@ -9,6 +9,7 @@ singular values are equal.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 
 def skew(v: np.ndarray) -> np.ndarray:
@@ -39,7 +40,7 @@ def bougnoux(F: np.ndarray, pp1: np.ndarray, pp2: np.ndarray) -> tuple[float, fl
     return root(f1sq), root(f2sq)
 
 
-def essential_cost(F: np.ndarray, f1: np.ndarray, f2: np.ndarray, pp1: np.ndarray, pp2: np.ndarray) -> np.ndarray:
+def essential_cost(F: np.ndarray, f1: ArrayLike, f2: ArrayLike, pp1: np.ndarray, pp2: np.ndarray) -> np.ndarray:
     """(σ1 − σ2) / σ2 of E = K2ᵀ F K1 for focal arrays of any (broadcast) shape; 0 = valid."""
     f1, f2 = np.broadcast_arrays(np.asarray(f1, float), np.asarray(f2, float))
     K1 = np.zeros(f1.shape + (3, 3))

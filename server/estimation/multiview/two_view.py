@@ -38,7 +38,7 @@ class TwoViewGeometry:
 
     @classmethod
     def from_essac(cls, result: EssacResult, size1: tuple[int, int], size2: tuple[int, int]) -> TwoViewGeometry:
-        if result.f1 is None or result.R is None or result.t is None:
+        if result.f1 is None or result.f2 is None or result.R is None or result.t is None:
             raise ValueError("ESSAC ran without principal points: no focal lengths, no pose")
         return cls(intrinsics(result.f1, *size1), intrinsics(result.f2, *size2), result.R, result.t)
 

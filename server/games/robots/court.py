@@ -102,6 +102,7 @@ class RobotCourt:
         for name in robots or list(self.robots):
             result = aim(name, self._checked_frame, self.tracker, self.driver, params)
             if result.ok:
+                assert result.heading_offset is not None, "a successful aim has its heading"
                 robot = self.robots[name]
                 robot.track_id = result.track_id
                 robot.navigator = BallNavigator(result.heading_offset, self._nav)

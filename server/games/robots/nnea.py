@@ -101,7 +101,7 @@ class NNEASearch:
             fit[worst] = self._fitness(prefix, pop[worst])
         for _ in range(p.iterations):
             _, nearest = cKDTree(pop[:, :2]).query(pop[:, :2], k=2)
-            mate = pop[nearest[:, 1]]
+            mate = pop[np.asarray(nearest)[:, 1]]
             child = pop.copy()
             cross = self.rng.random(n) < p.p_crossover
             u = self.rng.random((n, 1))

@@ -48,9 +48,13 @@ class SpheroDriver(RobotDriver):
         from spherov2.commands.sphero import ReverseFlags, RollModes
 
         if toy_class is None:
-            from spherov2.toy.sprk2 import Sprk2 as toy_class
+            from spherov2.toy.sprk2 import Sprk2
+
+            toy_class = Sprk2
         if adapter_class is None:
-            from spherov2.adapter.bleak_adapter import BleakAdapter as adapter_class
+            from spherov2.adapter.bleak_adapter import BleakAdapter
+
+            adapter_class = BleakAdapter
         self._modes, self._reverse = RollModes, ReverseFlags
         self.command_timeout = command_timeout
         self._toys: dict[str, Any] = {}

@@ -367,7 +367,7 @@ class BallTracker:
         pairs = {(int(ids[i]), int(ids[j]))
                  for i, j in zip(*np.nonzero(np.triu(d < self.params.merge_factor
                                                      * self.params.radius_px, k=1)), strict=True)}
-        pairs = {tuple(sorted(pq)) for pq in pairs}
+        pairs = {(p, q) if p < q else (q, p) for p, q in pairs}
         alive = set(int(i) for i in self.ids)
         for pair in sorted(pairs - self._merged):
             events.append(TrackEvent("merged", pair))
