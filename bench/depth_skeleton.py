@@ -21,13 +21,13 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from server.estimation.depth.body import ARM_JOINTS, BodyShape, arm_angles, joints  # noqa: E402
-from server.estimation.depth.foreground import Foreground  # noqa: E402
-from server.estimation.depth.frames import point_cloud  # noqa: E402
-from server.estimation.depth.gng import GNGU  # noqa: E402
-from server.estimation.depth.pipeline import TPOSE_FRAMES  # noqa: E402
-from server.estimation.depth.skeleton import SkeletonConfig, SkeletonFitter  # noqa: E402
-from server.estimation.depth.synthetic import MOTIONS, DepthScene  # noqa: E402
+from server.estimation.depth.body import ARM_JOINTS, BodyShape, arm_angles, joints
+from server.estimation.depth.foreground import Foreground
+from server.estimation.depth.frames import point_cloud
+from server.estimation.depth.gng import GNGU
+from server.estimation.depth.pipeline import TPOSE_FRAMES
+from server.estimation.depth.skeleton import SkeletonConfig, SkeletonFitter
+from server.estimation.depth.synthetic import MOTIONS, DepthScene
 
 SHAPES = {
     "small": replace(BodyShape().scaled(0.85), l2=0.85 * 0.24 * 0.9),  # a shorter forearm than the priors

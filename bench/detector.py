@@ -27,9 +27,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from common import table  # noqa: E402  (bench/common.py)
+from common import table  # bench/common.py
 
-from server.estimation.detector import MODELS, Detector  # noqa: E402
+from server.estimation.detector import MODELS, Detector
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 SOURCES = {1: DATA / "sports2d" / "demo.mp4", 2: DATA / "pose2sim_multiperson/videos/cam04.mp4"}

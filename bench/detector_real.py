@@ -44,10 +44,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from common import table  # noqa: E402  (bench/common.py)
+from common import table  # bench/common.py
 
-from server.estimation import detector as detector_module  # noqa: E402
-from server.estimation.detector import Detector  # noqa: E402
+from server.estimation import detector as detector_module
+from server.estimation.detector import Detector
 
 # ../shared/data next to the repository, or TAISO_SHARED_DATA (a worktree elsewhere)
 DATA = Path(os.environ.get("TAISO_SHARED_DATA") or Path(__file__).resolve().parents[2] / "shared" / "data")

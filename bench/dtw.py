@@ -15,8 +15,8 @@ from dtaidistance import dtw_ndim
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from bench.common import table  # noqa: E402
-from server.estimation.dtw import dtw  # noqa: E402
+from bench.common import table
+from server.estimation.dtw import dtw
 
 
 def timed(fn, repeats: int) -> float:

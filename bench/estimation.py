@@ -17,12 +17,12 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from bench.common import errors, make_case, run, table  # noqa: E402
-from server.estimation.arm_observation import ArmObservation  # noqa: E402
-from server.estimation.dtw import dtw  # noqa: E402
-from server.estimation.kinematics import arm_points  # noqa: E402
-from server.estimation.optimisers import PSO, SSGA, LeastSquaresIK, PSOConfig, SSGAConfig  # noqa: E402
-from server.estimation.templates import THESIS_POSES, load_template  # noqa: E402
+from bench.common import errors, make_case, run, table
+from server.estimation.arm_observation import ArmObservation
+from server.estimation.dtw import dtw
+from server.estimation.kinematics import arm_points
+from server.estimation.optimisers import PSO, SSGA, LeastSquaresIK, PSOConfig, SSGAConfig
+from server.estimation.templates import THESIS_POSES, load_template
 
 CONDITIONS = [("σ=0", 0.0, 0.0), ("σ=2", 2.0, 0.0), ("σ=5", 5.0, 0.0), ("σ=2, 10% dropped", 2.0, 0.1)]
 

@@ -24,15 +24,15 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from bench.common import table  # noqa: E402
-from server.estimation.pipeline import PoseEvent  # noqa: E402
-from server.games.engine import COUNTDOWN_S, TICK_HZ  # noqa: E402
-from server.games.live_room import LiveGameRoom  # noqa: E402
-from server.games.rhythm import LANES, RhythmRoom, RhythmSettings  # noqa: E402
-from server.games.simulation import calibration_events, classified_events, script_trajectory  # noqa: E402
-from server.games.whack_a_mole import MoleSettings, WhackAMoleRoom  # noqa: E402
-from server.protocol.messages import FrameRef  # noqa: E402
-from server.realtime.room import PlayerInfo, PoseInput  # noqa: E402
+from bench.common import table
+from server.estimation.pipeline import PoseEvent
+from server.games.engine import COUNTDOWN_S, TICK_HZ
+from server.games.live_room import LiveGameRoom
+from server.games.rhythm import LANES, RhythmRoom, RhythmSettings
+from server.games.simulation import calibration_events, classified_events, script_trajectory
+from server.games.whack_a_mole import MoleSettings, WhackAMoleRoom
+from server.protocol.messages import FrameRef
+from server.realtime.room import PlayerInfo, PoseInput
 
 FPS = 30.0
 

@@ -28,13 +28,13 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from bench.common import table  # noqa: E402
-from server.estimation.arm_observation import ArmObservation  # noqa: E402
-from server.estimation.kinematics import arm_points  # noqa: E402
-from server.estimation.optimisers import SSGA, SSGAConfig  # noqa: E402
-from server.estimation.pipeline import REALTIME_SSGA, PersonPipeline, PipelineConfig  # noqa: E402
-from server.estimation.synthetic import Body, Camera, render, tpose_lead_in  # noqa: E402
-from server.estimation.templates import list_templates, load_template  # noqa: E402
+from bench.common import table
+from server.estimation.arm_observation import ArmObservation
+from server.estimation.kinematics import arm_points
+from server.estimation.optimisers import SSGA, SSGAConfig
+from server.estimation.pipeline import REALTIME_SSGA, PersonPipeline, PipelineConfig
+from server.estimation.synthetic import Body, Camera, render, tpose_lead_in
+from server.estimation.templates import list_templates, load_template
 
 FPS = 30.0
 CAM = Camera()

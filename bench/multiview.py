@@ -23,33 +23,33 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from bench.common import Case, errors, run, table  # noqa: E402
-from server.estimation import synthetic as S  # noqa: E402
-from server.estimation.body_measures import BodyMeasures  # noqa: E402
-from server.estimation.dtw import dtw  # noqa: E402
-from server.estimation.keypoints import ARM_JOINTS  # noqa: E402
-from server.estimation.multiview import (  # noqa: E402
+from bench.common import Case, errors, run, table
+from server.estimation import synthetic as S
+from server.estimation.body_measures import BodyMeasures
+from server.estimation.dtw import dtw
+from server.estimation.keypoints import ARM_JOINTS
+from server.estimation.multiview import (
     MultiviewConfig,
     MultiviewIssue,
     MultiviewRecord,
     estimate_multiview,
 )
-from server.estimation.multiview.correction import correct  # noqa: E402
-from server.estimation.multiview.correspondences import (  # noqa: E402
+from server.estimation.multiview.correction import correct
+from server.estimation.multiview.correspondences import (
     CameraTrack,
     camera_tracks,
     estimate_offset,
 )
-from server.estimation.multiview.essac import essac  # noqa: E402
-from server.estimation.multiview.estimate import _fundamental  # noqa: E402
-from server.estimation.multiview.focal import bougnoux, is_plausible  # noqa: E402
-from server.estimation.multiview.fundamental import eight_point, sampson_distance  # noqa: E402
-from server.estimation.multiview.rig import Camera  # noqa: E402
-from server.estimation.multiview.triangulation import bone_lengths, triangulate  # noqa: E402
-from server.estimation.multiview.two_view import ARM_BONES, TwoViewGeometry, limb_scale  # noqa: E402
-from server.estimation.optimisers import SSGA, SSGAConfig  # noqa: E402
-from server.estimation.templates import load_template  # noqa: E402
-from server.protocol.stream import FORMAT_NAME, FORMAT_VERSION, Stream  # noqa: E402
+from server.estimation.multiview.essac import essac
+from server.estimation.multiview.estimate import _fundamental
+from server.estimation.multiview.focal import bougnoux, is_plausible
+from server.estimation.multiview.fundamental import eight_point, sampson_distance
+from server.estimation.multiview.rig import Camera
+from server.estimation.multiview.triangulation import bone_lengths, triangulate
+from server.estimation.multiview.two_view import ARM_BONES, TwoViewGeometry, limb_scale
+from server.estimation.optimisers import SSGA, SSGAConfig
+from server.estimation.templates import load_template
+from server.protocol.stream import FORMAT_NAME, FORMAT_VERSION, Stream
 
 POSES = ("pose1", "pose2", "pose3")
 THESIS_44 = {"without": (21.12, 41.70, 188.08), "with": (15.11, 19.29, 23.78)}

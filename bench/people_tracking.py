@@ -26,11 +26,11 @@ from scipy.optimize import linear_sum_assignment
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from server.estimation.depth.foreground import Foreground  # noqa: E402
-from server.estimation.depth.frames import point_cloud  # noqa: E402
-from server.estimation.people.detection import DetectionConfig, PeopleDetector, Region  # noqa: E402
-from server.estimation.people.scenes import SEPARATIONS_MM, WalkScene  # noqa: E402
-from server.estimation.people.tracking import PeopleTracker  # noqa: E402
+from server.estimation.depth.foreground import Foreground
+from server.estimation.depth.frames import point_cloud
+from server.estimation.people.detection import DetectionConfig, PeopleDetector, Region
+from server.estimation.people.scenes import SEPARATIONS_MM, WalkScene
+from server.estimation.people.tracking import PeopleTracker
 
 RADII = (50, 100, 200, 400)
 THESIS = {  # accuracy rate at radius 50/100/200/400 (Tables 5.5-5.8)
@@ -42,7 +42,7 @@ class DbscanHungarian:
     """Baseline: DBSCAN on the floor positions of the voxels, Hungarian matching between frames."""
 
     def __init__(self, region: Region, radius: float, gate: float = 400.0, confirm: int = 3, forget: int = 5):
-        from sklearn.cluster import DBSCAN  # noqa: PLC0415 - bench-only dependency
+        from sklearn.cluster import DBSCAN  # bench-only dependency
 
         self.region, self.dbscan, self.gate = region, DBSCAN(eps=radius, min_samples=10), gate
         self.confirm, self.forget = confirm, forget

@@ -27,15 +27,15 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from bench.common import table  # noqa: E402
-from server.estimation.kinematics import T_POSE  # noqa: E402
-from server.estimation.optimisers import SSGAConfig  # noqa: E402
-from server.estimation.pipeline import REALTIME_SSGA, PersonPipeline, PipelineConfig  # noqa: E402
-from server.estimation.poses import REST_ANGLES, classify  # noqa: E402
-from server.estimation.synthetic import Camera, render, tpose_lead_in  # noqa: E402
-from server.estimation.templates import CALISTHENICS_POSES, load_template  # noqa: E402
-from server.games.pose_hold import PoseHold  # noqa: E402
-from server.protocol.stream import keypoint_array, read_stream  # noqa: E402
+from bench.common import table
+from server.estimation.kinematics import T_POSE
+from server.estimation.optimisers import SSGAConfig
+from server.estimation.pipeline import REALTIME_SSGA, PersonPipeline, PipelineConfig
+from server.estimation.poses import REST_ANGLES, classify
+from server.estimation.synthetic import Camera, render, tpose_lead_in
+from server.estimation.templates import CALISTHENICS_POSES, load_template
+from server.games.pose_hold import PoseHold
+from server.protocol.stream import keypoint_array, read_stream
 
 FPS = 30.0
 THESIS = (0.74, 0.94)

@@ -39,8 +39,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from common import table  # noqa: E402  (bench/common.py)
-from detector_real import (  # noqa: E402
+from common import table  # bench/common.py
+from detector_real import (
     CAMERAS,
     COCO_MIRROR,
     MULTI,
@@ -51,10 +51,10 @@ from detector_real import (  # noqa: E402
     undistort,
 )
 
-from server.estimation.detector import Detector  # noqa: E402
-from server.estimation.multiview.triangulation import triangulate_views  # noqa: E402
-from server.estimation.stream_estimation import StreamEstimator  # noqa: E402
-from server.protocol.stream import FORMAT_NAME, FORMAT_VERSION, CameraInfo, FrameLine, StreamHeader  # noqa: E402
+from server.estimation.detector import Detector
+from server.estimation.multiview.triangulation import triangulate_views
+from server.estimation.stream_estimation import StreamEstimator
+from server.protocol.stream import FORMAT_NAME, FORMAT_VERSION, CameraInfo, FrameLine, StreamHeader
 
 FPS = 60.0
 MIN_CONF = 0.5

@@ -30,7 +30,7 @@ import httpx
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from server_load import PASSWORD, bootstrap, free_port, phone_frames, start_server  # noqa: E402
+from server_load import PASSWORD, bootstrap, free_port, phone_frames, start_server
 
 TARGET_RATIO = 2.0
 BIG_CLIENTS = 20

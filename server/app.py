@@ -117,7 +117,7 @@ def create_app(settings: Settings | None = None,
         try:
             with request.app.state.sessions() as db:
                 db.execute(text("SELECT 1"))
-        except Exception as exc:  # noqa: BLE001 - any failure means "not answering"
+        except Exception as exc:  # any failure means "not answering"
             log.warning("health check: the database does not answer (%s)", type(exc).__name__)
             return JSONResponse(status_code=503, headers={"Retry-After": "5"},
                                 content={"status": "degraded", "database": "unavailable"})

@@ -27,7 +27,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     user.set_defaults(func=create_user)
 
 
-def _db():  # noqa: ANN202 - a sessionmaker
+def _db():  # a sessionmaker
     from server.db.engine import make_engine, migrate, session_factory
 
     url = Settings.from_env().database_url

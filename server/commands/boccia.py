@@ -271,7 +271,7 @@ def _hardware_court(args: argparse.Namespace, settings: BocciaSettings):
     except ImportError as exc:
         camera.close()
         raise HardwareError(f"the Sphero driver needs spherov2 and bleak: pip install 'taiso[robots]' ({exc})") from exc
-    except Exception as exc:  # noqa: BLE001 - BLE stacks raise their own types; report, do not trace
+    except Exception as exc:  # BLE stacks raise their own types; report, do not trace
         camera.close()
         raise HardwareError(f"cannot connect to the Sphero balls: {exc}") from exc
     return RobotCourt(camera.read, driver)

@@ -63,7 +63,7 @@ def fetch_ca(server_ws: str, into: Path) -> Path:
     url = "https://" + server_ws[len("wss://"):] + "/centre-ca.pem"
     unverified = ssl.create_default_context()
     unverified.check_hostname, unverified.verify_mode = False, ssl.CERT_NONE
-    with urllib.request.urlopen(url, context=unverified, timeout=10) as answer:  # noqa: S310 - https only
+    with urllib.request.urlopen(url, context=unverified, timeout=10) as answer:  # https only
         pem = answer.read(64 * 1024)
     if b"BEGIN CERTIFICATE" not in pem:
         raise ValueError("the server did not send a certificate")

@@ -46,7 +46,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     op.set_defaults(func=run_openpose)
 
 
-def _calibration_for(args: argparse.Namespace, ids: list[str]):  # noqa: ANN202 - list[CalibratedCamera] | None
+def _calibration_for(args: argparse.Namespace, ids: list[str]):  # list[CalibratedCamera] | None
     from server.estimation.importers.calibration_toml import CalibrationFileError, match_by_name, read_calibration
 
     try:

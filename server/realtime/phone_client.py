@@ -128,7 +128,7 @@ async def replay(path: Path | str, url: str, code: str, *, speed: float = 1.0,
                                      f"after {report.sent} frames") from None
 
 
-async def _play(stream, url: str, code: str, report: ReplayReport, speed: float,  # noqa: ANN001
+async def _play(stream, url: str, code: str, report: ReplayReport, speed: float,
                 lockstep: bool, player: int | None, leave: bool) -> ReplayReport:
     phones: dict[str, _Phone] = {}
     try:

@@ -32,7 +32,7 @@ def with_chromium(body: Callable[[object], T], env: dict | None = None) -> T:
                     out["value"] = body(browser)
                 finally:
                     browser.close()
-        except BaseException as exc:  # noqa: BLE001 - handed to the test's thread
+        except BaseException as exc:  # handed to the test's thread
             out["error"] = exc
 
     thread = threading.Thread(target=run, name="dashboard-chromium")
@@ -43,20 +43,20 @@ def with_chromium(body: Callable[[object], T], env: dict | None = None) -> T:
     return out["value"]  # type: ignore[return-value]
 
 
-def tablet(browser, locale: str = "en-GB"):  # noqa: ANN001, ANN201 - Playwright types
+def tablet(browser, locale: str = "en-GB"):  # Playwright types
     context = browser.new_context(viewport=TABLET, locale=locale, has_touch=True, accept_downloads=True)
     page = context.new_page()
     page.set_default_timeout(30_000)
     return page
 
 
-def shot(page, name: str) -> None:  # noqa: ANN001
+def shot(page, name: str) -> None:
     """docs/screenshots/dashboard-NAME.png, the whole page."""
     SCREENSHOTS.mkdir(parents=True, exist_ok=True)
     page.screenshot(path=str(SCREENSHOTS / f"dashboard-{name}.png"), full_page=True)
 
 
-def sign_in(page, base: str, username: str, password: str = PASSWORD) -> None:  # noqa: ANN001
+def sign_in(page, base: str, username: str, password: str = PASSWORD) -> None:
     page.goto(f"{base}/dashboard/")
     page.fill("#username", username)
     page.fill("#password", password)

@@ -31,7 +31,7 @@ STEP_S = 0.1
 Step = tuple
 
 
-def rhythm_follower(room, slot, now):  # noqa: ANN001, ANN201 - a Bots policy
+def rhythm_follower(room, slot, now):  # a Bots policy
     track = room.tracks.get(slot)
     if track is None or room.phase is not Phase.PLAY:
         return REST
@@ -42,7 +42,7 @@ def rhythm_follower(room, slot, now):  # noqa: ANN001, ANN201 - a Bots policy
     return REST
 
 
-def mole_partner(room, slot, now):  # noqa: ANN001, ANN201 - a Bots policy
+def mole_partner(room, slot, now):  # a Bots policy
     mole = room.moles[-1] if room.moles and room.moles[-1].result is None else None
     if room.phase is not Phase.PLAY or mole is None or room.pair is None or now - mole.popped_at < 2.0:
         return REST

@@ -59,7 +59,7 @@ def test_a_new_staff_member_runs_a_two_player_session_from_the_guide(tmp_path: P
                           "--exit-on=results", "--timeout=300", "--lang=en", screenshots=False)
         phones_env = {**env, "SSL_CERT_FILE": str(ca)}  # phones that installed the CA (step 6)
 
-        def staff(browser) -> dict:  # noqa: ANN001 - steps 5-11 on the tablet
+        def staff(browser) -> dict:  # steps 5-11 on the tablet
             page = tablet(browser)
             page.goto(f"{base}/")  # the address the server printed
             page.fill("#username", "ada")

@@ -44,17 +44,17 @@ def test_phone_page_and_dashboard_open_without_a_warning_once_the_ca_is_trusted(
     session = dep.ada.session([dep.ada.participant("Hana")["id"]])
     code = session["players"][0]["join_code"]
 
-    def untrusted(browser) -> str:  # noqa: ANN001
+    def untrusted(browser) -> str:
         page = browser.new_page()
         try:
             page.goto(f"{server.http}/capture?code={code}")
-        except Exception as exc:  # noqa: BLE001 - Playwright's error names the net:: code
+        except Exception as exc:  # Playwright's error names the net:: code
             return str(exc)
         return "opened"
 
     assert "ERR_CERT_AUTHORITY_INVALID" in with_chromium(untrusted)
 
-    def trusted(browser) -> dict:  # noqa: ANN001
+    def trusted(browser) -> dict:
         phone = browser.new_context(viewport=PHONE, is_mobile=True, has_touch=True).new_page()
         response = phone.goto(f"{server.http}/capture?code={code}")
         seen = {"status": response.status, "secure": phone.evaluate("window.isSecureContext"),

@@ -69,11 +69,11 @@ def _true_theta3_span(arm: str, scale: float) -> float:
     return hi - lo
 
 
-def test_caregiver_reads_the_seeded_trend_and_exports_the_csv(seeded, tmp_path: Path) -> None:  # noqa: ANN001
+def test_caregiver_reads_the_seeded_trend_and_exports_the_csv(seeded, tmp_path: Path) -> None:
     with_chromium(lambda browser: _caregiver(browser, *seeded, tmp_path))
 
 
-def _caregiver(chromium, dep: Deployment, seed: Seeded, newcomer: dict, tmp_path: Path) -> None:  # noqa: ANN001
+def _caregiver(chromium, dep: Deployment, seed: Seeded, newcomer: dict, tmp_path: Path) -> None:
     base = dep.server.http
     page = tablet(chromium)
     page.goto(f"{base}/dashboard/participants")
@@ -166,12 +166,12 @@ def _caregiver(chromium, dep: Deployment, seed: Seeded, newcomer: dict, tmp_path
     page.context.close()
 
 
-def test_staff_create_a_session_and_see_a_replayed_phone_connect(seeded, tmp_path: Path) -> None:  # noqa: ANN001
+def test_staff_create_a_session_and_see_a_replayed_phone_connect(seeded, tmp_path: Path) -> None:
     dep, _, newcomer = seeded
     with_chromium(lambda browser: _staff(browser, dep, newcomer, tmp_path))
 
 
-def _staff(chromium, dep: Deployment, newcomer: dict, tmp_path: Path) -> None:  # noqa: ANN001
+def _staff(chromium, dep: Deployment, newcomer: dict, tmp_path: Path) -> None:
     base = dep.server.http
     page = tablet(chromium)
     sign_in(page, base, "ada")

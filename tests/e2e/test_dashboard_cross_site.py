@@ -29,7 +29,7 @@ def _other_site(link: str) -> tuple[http.server.ThreadingHTTPServer, str]:
     page = f'<!doctype html><title>Newsletter</title><a id="go" href="{link}">Our dashboard</a>'.encode()
 
     class Handler(http.server.BaseHTTPRequestHandler):
-        def do_GET(self) -> None:  # noqa: N802 - http.server's name
+        def do_GET(self) -> None:  # http.server's name
             self.send_response(200)
             self.send_header("Content-Type", "text/html; charset=utf-8")
             self.end_headers()
@@ -46,7 +46,7 @@ def _other_site(link: str) -> tuple[http.server.ThreadingHTTPServer, str]:
 def test_a_link_from_another_site_keeps_the_caregiver_signed_in(dep: Deployment) -> None:
     other, other_url = _other_site(f"{dep.server.http}/dashboard/participants")
     try:
-        def body(browser) -> tuple[str, str, list[str]]:  # noqa: ANN001
+        def body(browser) -> tuple[str, str, list[str]]:
             page = tablet(browser)
             sign_in(page, dep.server.http, "carl")
             page.wait_for_url("**/dashboard/participants")

@@ -144,7 +144,7 @@ def fault_feed() -> list[dict]:
                           "game": "boccia", "players": [p.model_dump(mode="json") for p in players],
                           "game_state": json.loads(json.dumps(state)), "events": []})
 
-    def towards(ball: tuple[float, float], jack: tuple[float, float] = (1.8, 1.2)):  # noqa: ANN202 - Throwers' aim
+    def towards(ball: tuple[float, float], jack: tuple[float, float] = (1.8, 1.2)):  # Throwers' aim
         def aim(room: BocciaRoom, slot: int) -> tuple[float, float, str]:
             robot = "jack" if room.turn.jack else room._ball_for(room.turn.side)[0]
             return (*room.throw_towards(robot, jack if robot == "jack" else ball), "right")

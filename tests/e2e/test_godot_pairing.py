@@ -12,7 +12,7 @@ from integration.serverkit import Deployment
 from e2e.godotkit import Display
 
 
-def wait_record(display: Display, check, timeout_s: float = 60) -> dict:  # noqa: ANN001
+def wait_record(display: Display, check, timeout_s: float = 60) -> dict:
     deadline = time.monotonic() + timeout_s
     while not check(display.record):
         assert display.proc.poll() is None and time.monotonic() < deadline, (display.record, display.errors())

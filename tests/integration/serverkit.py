@@ -228,7 +228,7 @@ def close_code(ws: ClientConnection, timeout: float = 10.0) -> int | None:
 
 # ---- synthetic phones ------------------------------------------------------------------------
 def synthetic_stream(template: str = "pose1", camera_ids: tuple[str, ...] = ("front",),
-                     noise_px: float = 1.0, seed: int = 0):  # noqa: ANN201 - (header, frames)
+                     noise_px: float = 1.0, seed: int = 0):  # header, frames
     """A T-pose lead-in, the template once (one repetition) and 0.7 s still in its end posture,
     rendered by server.estimation.synthetic."""
     import numpy as np
@@ -244,7 +244,7 @@ def synthetic_stream(template: str = "pose1", camera_ids: tuple[str, ...] = ("fr
     return synthetic.to_stream([rendered], cams)
 
 
-def keypoints_message(line, **extra: object) -> dict:  # noqa: ANN001 - a FrameLine
+def keypoints_message(line, **extra: object) -> dict:  # a FrameLine
     return {"type": "keypoints", "v": 1, "id": f"{line.camera}-{line.frame}",
             **line.model_dump(include={"camera", "t", "frame", "people"}), **extra}
 
@@ -290,7 +290,7 @@ class DisplayRecorder:
     def events(self) -> list[dict]:
         return [e for s in self.snapshots for e in s["events"]]
 
-    def wait_for(self, predicate, timeout: float = 30.0) -> dict:  # noqa: ANN001
+    def wait_for(self, predicate, timeout: float = 30.0) -> dict:
         """The first event for which predicate(event) holds, waiting for it to arrive."""
         deadline = time.monotonic() + timeout
         with self._cond:
@@ -304,7 +304,7 @@ class DisplayRecorder:
                     raise AssertionError(f"event not seen; last messages {self.messages[-3:]}")
                 self._cond.wait(left)
 
-    def wait_snapshot(self, predicate, timeout: float = 30.0) -> dict:  # noqa: ANN001
+    def wait_snapshot(self, predicate, timeout: float = 30.0) -> dict:
         deadline = time.monotonic() + timeout
         with self._cond:
             while True:

@@ -61,7 +61,7 @@ def _code(game: dict, slot: int = 0) -> str:
     return game["players"][slot]["join_code"]
 
 
-def _assert_goes_on(ws, frame) -> None:  # noqa: ANN001
+def _assert_goes_on(ws, frame) -> None:
     """A good keypoints message after the bad one is still acknowledged and estimated."""
     send(ws, keypoints_message(frame))
     ack = recv_until(ws, "ack")
@@ -69,7 +69,7 @@ def _assert_goes_on(ws, frame) -> None:  # noqa: ANN001
     assert recv_until(ws, "feedback")["frame"] == frame.frame
 
 
-def _error(ws, code: str) -> dict:  # noqa: ANN001
+def _error(ws, code: str) -> dict:
     msg = recv_until(ws, "error")
     assert msg["code"] == code, msg
     assert msg["message"] and msg["message"][-1] in ".!?"
@@ -236,7 +236,7 @@ def test_display_token_for_another_session(deployment: Deployment, game: dict) -
 
 def test_an_estimator_that_cannot_be_built_refuses_the_phone_not_the_server(
         deployment: Deployment, game: dict) -> None:
-    def broken(template, seed, camera):  # noqa: ANN001, ANN202
+    def broken(template, seed, camera):
         raise RuntimeError("no estimator here")
 
     server = deployment.fresh_server(pipeline_factory=broken)

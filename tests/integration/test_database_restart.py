@@ -38,7 +38,7 @@ def _stored(engine: Engine, session_id: int) -> int:
                          .where(ExerciseResult.session_id == session_id))
 
 
-def _play(ws, frames: list) -> None:  # noqa: ANN001
+def _play(ws, frames: list) -> None:
     for line in frames:
         send(ws, keypoints_message(line))
         while recv(ws)["type"] != "ack":

@@ -50,7 +50,7 @@ def test_serve_creates_and_migrates_the_default_sqlite_file(tmp_path: Path) -> N
         assert "Traceback" not in output, output
 
 
-def test_serve_refuses_an_unreachable_database(monkeypatch, capsys) -> None:  # noqa: ANN001
+def test_serve_refuses_an_unreachable_database(monkeypatch, capsys) -> None:
     monkeypatch.setenv("DATABASE_URL", f"postgresql://taiso@127.0.0.1:{free_port()}/none")
     args = argparse.Namespace(host="127.0.0.1", port=free_port(), record=None,
                               log_level="warning", wait_for_db=1.0)

@@ -50,7 +50,7 @@ def _results(dep: Deployment, session_id: int, at_least: int = 0) -> list[Exerci
         engine.dispose()
 
 
-def _play(ws, frames: list) -> list[dict]:  # noqa: ANN001
+def _play(ws, frames: list) -> list[dict]:
     """Send each frame after the previous one's ack (lockstep); return the feedback."""
     feedback = []
     for line in frames:
@@ -106,11 +106,11 @@ def test_phone_to_display_with_results_written_as_they_happen(deployment: Deploy
 
 
 def test_newest_only_when_the_server_falls_behind(deployment: Deployment, stream: tuple) -> None:
-    def slow_pipeline(template, seed, camera):  # noqa: ANN001, ANN202
+    def slow_pipeline(template, seed, camera):
         real = realtime_pipeline(template, seed, camera)
 
         class Slow:
-            def push(self, keypoints, t):  # noqa: ANN001, ANN202
+            def push(self, keypoints, t):
                 time.sleep(0.02)  # an estimator slower than the phone's frame rate
                 return real.push(keypoints, t)
 
@@ -216,7 +216,7 @@ def test_ping_and_leave(deployment: Deployment, stream: tuple) -> None:
 
 
 def test_clean_shutdown_keeps_the_results_summary_and_recording(deployment: Deployment, stream: tuple,
-                                                   tmp_path) -> None:  # noqa: ANN001
+                                                   tmp_path) -> None:
     server = deployment.fresh_server(record_dir=tmp_path)
     consenting = deployment.ada.participant("Recorded", consent=True)
     private = deployment.ada.participant("Not recorded", consent=False)
@@ -239,8 +239,8 @@ def test_clean_shutdown_keeps_the_results_summary_and_recording(deployment: Depl
     assert recorded.frames[5].people == stream[1][5].people
 
 
-def test_replay_command_plays_a_stream_as_a_phone(deployment: Deployment, tmp_path,  # noqa: ANN001
-                                                  capsys) -> None:  # noqa: ANN001
+def test_replay_command_plays_a_stream_as_a_phone(deployment: Deployment, tmp_path,
+                                                  capsys) -> None:
     import argparse
 
     from server.commands import replay as replay_command

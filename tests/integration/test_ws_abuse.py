@@ -61,7 +61,7 @@ def counted_look_ups(monkeypatch: pytest.MonkeyPatch) -> Iterator[list[str]]:
     seen: list[str] = []
     real = sessions_db.find_join_code
 
-    def counting(db, code):  # noqa: ANN001, ANN202
+    def counting(db, code):
         seen.append(code)
         return real(db, code)
 
@@ -308,7 +308,7 @@ def _results(dep: Deployment, session_id: int, at_least: int) -> list[ExerciseRe
         engine.dispose()
 
 
-def _play(ws, frames: list) -> list[dict]:  # noqa: ANN001
+def _play(ws, frames: list) -> list[dict]:
     """Lockstep (each frame after the previous one's ack); every message received, until the
     stream ends or the server closes."""
     got: list[dict] = []
@@ -337,7 +337,7 @@ def test_a_phone_clock_jump_is_not_a_duration(deployment: Deployment, frames: li
 class _BrokenRoom(ExerciseRoom):
     """An exercise room that fails in `state` once its first repetition is scored."""
 
-    def state(self, now: float):  # noqa: ANN201
+    def state(self, now: float):
         if any(p.exercises_done for p in self._players.values()):
             raise RuntimeError("injected room fault")
         return super().state(now)

@@ -46,7 +46,7 @@ RAW_HOSTILE = ["", "{", "null", "[]", '"text"', "[" * 3000 + "]" * 3000,
 JPEG = b"\xff\xd8\xff\xe0" + bytes(64)
 
 
-def _paths(obj, prefix=()):  # noqa: ANN001, ANN202
+def _paths(obj, prefix=()):
     """Every place in a JSON value (dict keys and list indices), for mutations to aim at."""
     yield prefix
     if isinstance(obj, dict):

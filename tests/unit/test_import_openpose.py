@@ -43,7 +43,7 @@ fisheye = false
 [metadata]
 adjusted = false
 error = 0.0
-"""  # noqa: E501
+"""
 
 
 def write_frames(folder, layout, frames):

@@ -61,7 +61,7 @@ def test_game_moves_carry_their_range_of_motion_to_the_stored_outcome() -> None:
     scored = score_movement(samples, "arms_up", 2.5, (0.0, 2.0))
     assert scored is not None and scored.range_of_motion["left"]["theta3"][1] > 100.0
 
-    def follower(room, slot, now):  # noqa: ANN001, ANN202 - hold the next gate's pose as it arrives, else rest
+    def follower(room, slot, now):  # hold the next gate's pose as it arrives, else rest
         track = room.tracks.get(slot) if room.phase is Phase.PLAY else None
         for gate in track.gates[:track.spawned] if track else []:
             to_arrival = (gate.arrive_beat - track.beat) * 60.0 / track.tempo

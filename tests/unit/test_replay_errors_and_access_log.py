@@ -18,7 +18,7 @@ from server.settings import Settings
 STREAM = "tests/data/streams/pose2_forward.jsonl"
 
 
-def test_an_http_url_is_a_clear_error(capsys) -> None:  # noqa: ANN001
+def test_an_http_url_is_a_clear_error(capsys) -> None:
     assert main(["replay", STREAM, "--url", "http://127.0.0.1:8000", "--code", "123456"]) == 1
     err = capsys.readouterr().err
     assert "must start with ws:// or wss://" in err and "Traceback" not in err
@@ -32,7 +32,7 @@ class _DyingServer:
         ready = threading.Event()
         self.port = 0
 
-        async def phone(ws) -> None:  # noqa: ANN001
+        async def phone(ws) -> None:
             await ws.recv()
             await ws.send(json.dumps({"type": "welcome", "v": 1}))
             await ws.recv()
@@ -50,7 +50,7 @@ class _DyingServer:
         ready.wait(10)
 
 
-def test_a_server_that_dies_is_a_clear_error(capsys) -> None:  # noqa: ANN001
+def test_a_server_that_dies_is_a_clear_error(capsys) -> None:
     dying = _DyingServer()
     url = f"ws://127.0.0.1:{dying.port}/ws/capture"
     assert main(["replay", STREAM, "--url", url, "--code", "123456", "--lockstep"]) == 1

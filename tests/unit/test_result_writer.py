@@ -12,11 +12,11 @@ def _unreachable() -> OperationalError:
     return OperationalError("INSERT", {}, ConnectionRefusedError("connection refused"))
 
 
-def test_writes_are_kept_in_order_while_the_database_is_down(monkeypatch) -> None:  # noqa: ANN001
+def test_writes_are_kept_in_order_while_the_database_is_down(monkeypatch) -> None:
     monkeypatch.setattr(result_writer, "RETRY_FIRST_S", 0.01)
     stored, down = [], {"failures": 3}
 
-    def write(name: str):  # noqa: ANN202
+    def write(name: str):
         async def run() -> None:
             if down["failures"]:
                 down["failures"] -= 1
@@ -52,7 +52,7 @@ def test_a_refused_write_is_dropped_and_the_next_goes_on() -> None:
     assert asyncio.run(main()) == 0 and stored == ["fine"]
 
 
-def test_flush_returns_what_is_still_waiting_for_the_database(monkeypatch) -> None:  # noqa: ANN001
+def test_flush_returns_what_is_still_waiting_for_the_database(monkeypatch) -> None:
     monkeypatch.setattr(result_writer, "RETRY_FIRST_S", 0.01)
 
     async def unreachable() -> None:

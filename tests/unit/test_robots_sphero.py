@@ -12,10 +12,10 @@ import pytest
 
 pytest.importorskip("spherov2")
 
-from spherov2.helper import packet_chk  # noqa: E402
+from spherov2.helper import packet_chk
 
-from server.games.robots.driver import LinkState  # noqa: E402
-from server.games.robots.sphero import SpheroDriver, heading_degrees, speed_byte  # noqa: E402
+from server.games.robots.driver import LinkState
+from server.games.robots.sphero import SpheroDriver, heading_degrees, speed_byte
 
 COMMAND_UUID = "22bb746f-2ba1-7554-2d6f-726568705327"
 POWER_STATE = bytes([1, 2, 0x01, 0xA4, 0, 12, 0, 40])  # v1, charging, 4.20 V, 12 charges, 40 s

@@ -42,7 +42,7 @@ def test_phone_clock_keeps_plausible_steps_and_removes_jumps() -> None:
     assert JUMP_S == 10.0
 
 
-def _ws(origin: str | None, host: str = "192.168.1.5:8000", scheme: str = "wss"):  # noqa: ANN202
+def _ws(origin: str | None, host: str = "192.168.1.5:8000", scheme: str = "wss"):
     headers = {"host": host} | ({"origin": origin} if origin is not None else {})
     return SimpleNamespace(headers=headers, url=SimpleNamespace(scheme=scheme))
 
@@ -106,20 +106,20 @@ class _Room:
     def __init__(self) -> None:
         self.out = RoomOutput(events=[("player_joined", 0, {})])
 
-    def on_pose(self, pose, now) -> None:  # noqa: ANN001
+    def on_pose(self, pose, now) -> None:
         raise RuntimeError("boom")
 
-    def state(self, now):  # noqa: ANN001, ANN201
+    def state(self, now):
         return ["p"], {"t": now}
 
     def drain(self) -> RoomOutput:
         out, self.out = self.out, RoomOutput()
         return out
 
-    def close(self, now) -> None:  # noqa: ANN001
+    def close(self, now) -> None:
         raise RuntimeError("again")
 
-    def pause(self, now) -> str:  # noqa: ANN001
+    def pause(self, now) -> str:
         return "paused"
 
 

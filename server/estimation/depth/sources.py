@@ -68,7 +68,7 @@ class RealSenseDepth:
 
     def __init__(self, width: int = 640, height: int = 480, fps: int = 30, serial: str | None = None):
         try:
-            import pyrealsense2 as rs  # noqa: PLC0415 - the SDK is optional and heavy
+            import pyrealsense2 as rs  # the SDK is optional and heavy
         except ImportError as exc:
             raise DepthCameraError("the RealSense driver is not installed: pip install 'taiso[depth]'") from exc
         if len(rs.context().query_devices()) == 0:

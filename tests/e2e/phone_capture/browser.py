@@ -25,7 +25,7 @@ def camera_flags(video: Path) -> list[str]:
             f"--use-file-for-fake-video-capture={video}"]
 
 
-def launch(playwright, extra: list[str] | None = None, env: dict | None = None):  # noqa: ANN001, ANN201
+def launch(playwright, extra: list[str] | None = None, env: dict | None = None):
     """`env` e.g. a HOME whose NSS database (~/.pki/nssdb) trusts a certificate authority."""
     if not Path(CHROMIUM).is_file():
         pytest.fail(f"Chromium is not installed at {CHROMIUM}: run scripts/setup")
@@ -33,7 +33,7 @@ def launch(playwright, extra: list[str] | None = None, env: dict | None = None):
                                       args=QUIET_FLAGS + (extra or []), env=env)
 
 
-def phone_page(browser, locale: str = "en-GB"):  # noqa: ANN001, ANN201
+def phone_page(browser, locale: str = "en-GB"):
     """A new phone-sized page in its own context (fresh storage), English unless told."""
     context = browser.new_context(viewport=PHONE, device_scale_factor=1, locale=locale,
                                   is_mobile=True, has_touch=True)
@@ -46,7 +46,7 @@ def demo_camera_flags() -> list[str]:
     return camera_flags(demo_y4m())
 
 
-def screenshot(page, name: str) -> None:  # noqa: ANN001
+def screenshot(page, name: str) -> None:
     """docs/screenshots/phone-NAME.png at phone size."""
     SCREENSHOTS.mkdir(parents=True, exist_ok=True)
     page.screenshot(path=str(SCREENSHOTS / f"phone-{name}.png"))

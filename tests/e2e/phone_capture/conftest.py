@@ -25,7 +25,7 @@ def playwright_driver() -> Iterator[object]:
 
 
 @pytest.fixture(scope="module")
-def phone_browser(playwright_driver) -> Iterator[object]:  # noqa: ANN001
+def phone_browser(playwright_driver) -> Iterator[object]:
     browser = launch(playwright_driver, demo_camera_flags())
     try:
         yield browser
@@ -45,7 +45,7 @@ def live(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Deployment]:
 
 
 @pytest.fixture
-def new_session(live: Deployment):  # noqa: ANN201 - a session maker
+def new_session(live: Deployment):  # a session maker
     """new_session(name) -> a one-player exercise session created by the admin (with its codes)."""
     def make(name: str) -> dict:
         person = live.ada.participant(name)

@@ -28,7 +28,7 @@ def phone_seen(display: DisplayRecorder, camera: str = "main") -> dict:
 class SentMessages:
     """What the page sends on its WebSockets: camera pictures (binary) and text messages."""
 
-    def __init__(self, page):  # noqa: ANN001
+    def __init__(self, page):
         self.binary = 0
         self.text: list[dict] = []
         page.on("websocket", lambda ws: ws.on("framesent", self._sent))
@@ -43,7 +43,7 @@ class SentMessages:
         return {m["type"] for m in self.text}
 
 
-def test_frames_join_placement_and_tracking(live, phone_browser, new_session):  # noqa: ANN001
+def test_frames_join_placement_and_tracking(live, phone_browser, new_session):
     session = new_session("Hana")
     display = DisplayRecorder(live.server, session)
     page = phone_page(phone_browser)
@@ -83,7 +83,7 @@ def test_frames_join_placement_and_tracking(live, phone_browser, new_session):  
         display.close()
 
 
-def test_on_device_keypoints_reach_the_display(live, phone_browser, new_session):  # noqa: ANN001
+def test_on_device_keypoints_reach_the_display(live, phone_browser, new_session):
     session = new_session("Kenji")
     display = DisplayRecorder(live.server, session)
     page = phone_page(phone_browser)
@@ -110,7 +110,7 @@ def test_on_device_keypoints_reach_the_display(live, phone_browser, new_session)
         display.close()
 
 
-def test_dropped_connection_resumes_within_the_grace_period(live, phone_browser, new_session):  # noqa: ANN001
+def test_dropped_connection_resumes_within_the_grace_period(live, phone_browser, new_session):
     session = new_session("Aiko")
     display = DisplayRecorder(live.server, session)
     relay = TcpRelay(live.server.port)
@@ -136,7 +136,7 @@ def test_dropped_connection_resumes_within_the_grace_period(live, phone_browser,
         display.close()
 
 
-def test_session_end_stops_the_camera(live, phone_browser, new_session):  # noqa: ANN001
+def test_session_end_stops_the_camera(live, phone_browser, new_session):
     session = new_session("Ren")
     page = phone_page(phone_browser)
     sent = SentMessages(page)
@@ -159,7 +159,7 @@ def test_session_end_stops_the_camera(live, phone_browser, new_session):  # noqa
         page.context.close()
 
 
-def test_second_phone_becomes_the_second_camera(live, phone_browser, new_session):  # noqa: ANN001
+def test_second_phone_becomes_the_second_camera(live, phone_browser, new_session):
     session = new_session("Yuki")
     code = session["players"][0]["join_code"]
     first, second = phone_page(phone_browser), phone_page(phone_browser)

@@ -17,12 +17,12 @@ from server.web.capture import make_router
 pytestmark = pytest.mark.e2e
 
 
-def unused_code(live) -> str:  # noqa: ANN001
+def unused_code(live) -> str:
     taken = {p["join_code"] for s in live.ada.get("/api/sessions?limit=100").json() for p in s["players"]}
     return next(c for c in (f"{n:06d}" for n in range(100_000, 1_000_000, 7919)) if c not in taken)
 
 
-def test_wrong_code_asks_again_with_the_camera_off(live, phone_browser):  # noqa: ANN001
+def test_wrong_code_asks_again_with_the_camera_off(live, phone_browser):
     page = phone_page(phone_browser)
     try:
         page.goto(f"{live.server.http}/capture?code={unused_code(live)}")
@@ -35,7 +35,7 @@ def test_wrong_code_asks_again_with_the_camera_off(live, phone_browser):  # noqa
         page.context.close()
 
 
-def test_unreachable_server_offers_to_try_again(live, phone_browser, new_session):  # noqa: ANN001
+def test_unreachable_server_offers_to_try_again(live, phone_browser, new_session):
     session = new_session("Sora")
     relay = TcpRelay(live.server.port)
     page = phone_page(phone_browser)
@@ -50,7 +50,7 @@ def test_unreachable_server_offers_to_try_again(live, phone_browser, new_session
         page.context.close()
 
 
-def test_camera_refused_explains_how_to_allow_it(playwright_driver, live, new_session):  # noqa: ANN001
+def test_camera_refused_explains_how_to_allow_it(playwright_driver, live, new_session):
     session = new_session("Mei")
     browser = launch(playwright_driver, ["--use-fake-device-for-media-stream", "--deny-permission-prompts"])
     try:
@@ -66,7 +66,7 @@ def test_camera_refused_explains_how_to_allow_it(playwright_driver, live, new_se
 
 
 @pytest.mark.skipif(bool(glob.glob("/dev/video*")), reason="this machine has a real camera")
-def test_no_camera_says_so_and_offers_another_code(playwright_driver, live, new_session):  # noqa: ANN001
+def test_no_camera_says_so_and_offers_another_code(playwright_driver, live, new_session):
     session = new_session("Taro")
     browser = launch(playwright_driver, ["--use-fake-ui-for-media-stream"])  # no fake camera: none at all
     try:
@@ -81,7 +81,7 @@ def test_no_camera_says_so_and_offers_another_code(playwright_driver, live, new_
         browser.close()
 
 
-def test_japanese_from_the_browser_and_the_language_button(live, phone_browser):  # noqa: ANN001
+def test_japanese_from_the_browser_and_the_language_button(live, phone_browser):
     page = phone_page(phone_browser, locale="ja-JP")
     try:
         page.goto(f"{live.server.http}/capture")
@@ -96,7 +96,7 @@ def test_japanese_from_the_browser_and_the_language_button(live, phone_browser):
         page.context.close()
 
 
-def test_unbuilt_page_says_how_to_build_it(tmp_path):  # noqa: ANN001
+def test_unbuilt_page_says_how_to_build_it(tmp_path):
     app = FastAPI()
     app.include_router(make_router(tmp_path))
     client = TestClient(app)
