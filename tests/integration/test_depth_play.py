@@ -64,7 +64,7 @@ def test_a_depth_player_exercises_in_a_session_and_the_results_are_stored(deploy
     assert progress, progress
 
 
-def test_depth_play_refuses_clearly(deployment: Deployment, capsys) -> None:  # noqa: ANN001
+def test_depth_play_refuses_clearly(deployment: Deployment, capsys) -> None:
     args = ["depth", "play", "--server", deployment.server.http, "--simulated", "raise_forward", "--frames", "2"]
     assert main([*args, "--code", "000000"]) == 1
     assert "join_code_unknown" in capsys.readouterr().err

@@ -34,7 +34,7 @@ def attract(dep: Deployment) -> bool:
     return httpx.post(f"{dep.server.http}/api/displays/pair", json={"key": KEY}, timeout=10).json()["attract"]
 
 
-def today_row(api) -> dict | None:  # noqa: ANN001 - serverkit.Api
+def today_row(api) -> dict | None:
     rows = api.get("/api/visitors").json()
     return rows[0] if rows and rows[0]["day"] == centre_today("").isoformat() else None
 

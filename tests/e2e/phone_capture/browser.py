@@ -25,7 +25,7 @@ def camera_flags(video: Path) -> list[str]:
             f"--use-file-for-fake-video-capture={video}"]
 
 
-def launch(playwright, extra: list[str] | None = None, env: dict | None = None):  # noqa: ANN001, ANN201
+def launch(playwright, extra: list[str] | None = None, env: dict | None = None):
     """`env` e.g. a HOME whose NSS database (~/.pki/nssdb) trusts a certificate authority."""
     if not Path(CHROMIUM).is_file():
         pytest.fail(f"Chromium is not installed at {CHROMIUM}: run scripts/setup")
@@ -33,7 +33,7 @@ def launch(playwright, extra: list[str] | None = None, env: dict | None = None):
                                       args=QUIET_FLAGS + (extra or []), env=env)
 
 
-def phone_page(browser, locale: str = "en-GB", scale: float = 1):  # noqa: ANN001, ANN201
+def phone_page(browser, locale: str = "en-GB", scale: float = 1):
     """A new phone-sized page in its own context (fresh storage), English unless told; `scale`:
     device pixels per CSS pixel (3 on the 390x844 phones of issue 18)."""
     context = browser.new_context(viewport=PHONE, device_scale_factor=scale, locale=locale,
@@ -47,7 +47,7 @@ def demo_camera_flags(upright: bool = False) -> list[str]:
     return camera_flags(demo_y4m(upright))
 
 
-def screenshot(page, name: str) -> None:  # noqa: ANN001
+def screenshot(page, name: str) -> None:
     """docs/screenshots/phone-NAME.png at phone size (in CSS pixels, whatever the device scale)."""
     SCREENSHOTS.mkdir(parents=True, exist_ok=True)
     page.screenshot(path=str(SCREENSHOTS / f"phone-{name}.png"), scale="css")

@@ -60,11 +60,11 @@ class HeldPhase:
     `tracking` feedback reaches the page as `calibrating` and its calibration `done` is kept back: the
     page stays in the phase the test looks at (the server tracks from the first frames)."""
 
-    def __init__(self, page):  # noqa: ANN001
+    def __init__(self, page):
         self.hold = True
         page.route_web_socket("**/ws/capture", self._route)
 
-    def _route(self, ws) -> None:  # noqa: ANN001
+    def _route(self, ws) -> None:
         server = ws.connect_to_server()
 
         def forward(message: str | bytes) -> None:
@@ -79,7 +79,7 @@ class HeldPhase:
         server.on_message(forward)
 
 
-def fits(page, where: str, ids: list[str], text: str | None = None, notice: str | None = None) -> dict:  # noqa: ANN001
+def fits(page, where: str, ids: list[str], text: str | None = None, notice: str | None = None) -> dict:
     """Measures the page as it is (with `text` as the instruction and a banner saying `notice`, if
     given) and checks that every element of `ids` is shown whole in the first screen, unscrolled."""
     seen = page.evaluate(MEASURE, [ids, text, notice])
@@ -103,7 +103,7 @@ def big(seen: dict, button: str, text: str | None, title: str | None) -> None:
 
 
 @pytest.fixture(scope="module")
-def upright_browser(playwright_driver) -> object:  # noqa: ANN001
+def upright_browser(playwright_driver) -> object:
     browser = launch(playwright_driver, demo_camera_flags(upright=True))
     try:
         yield browser
@@ -112,7 +112,7 @@ def upright_browser(playwright_driver) -> object:  # noqa: ANN001
 
 
 @pytest.mark.parametrize("locale", ["en-GB", "ja-JP"])
-def test_first_screen_holds_the_instruction_and_the_button(live: Deployment, upright_browser, new_session,  # noqa: ANN001
+def test_first_screen_holds_the_instruction_and_the_button(live: Deployment, upright_browser, new_session,
                                                            locale: str):
     lang = locale[:2]
     longest = longest_texts(lang)

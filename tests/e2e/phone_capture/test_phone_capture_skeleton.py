@@ -27,7 +27,7 @@ PREVIEW = """(withPixels) => {
 SKELETON_BGR = [(0, 213, 255), (255, 229, 0)]  # skeleton.js: #ffd500 lines, #00e5ff joints
 
 
-def sent_pictures(page) -> dict[int, bytes]:  # noqa: ANN001
+def sent_pictures(page) -> dict[int, bytes]:
     """The JPEG of every camera picture the page sends, by frame number."""
     jpegs: dict[int, bytes] = {}
 
@@ -56,7 +56,7 @@ def closest_sent(png_url: str, jpegs: dict[int, bytes], around: int) -> int:
     return min(scores, key=scores.get)
 
 
-def test_server_skeleton_is_drawn_on_its_own_picture(live: Deployment, phone_browser, new_session):  # noqa: ANN001
+def test_server_skeleton_is_drawn_on_its_own_picture(live: Deployment, phone_browser, new_session):
     session = new_session("Lag")
     relay = TcpRelay(live.server.port)
     page = phone_page(phone_browser)

@@ -23,11 +23,11 @@ BOXES = """(ids) => Object.fromEntries(ids.map((id) => {
 }))"""
 
 
-def slow_banner(page) -> bool:  # noqa: ANN001
+def slow_banner(page) -> bool:
     return page.is_visible("#notice") and SLOW_TEXT in page.inner_text("#notice")
 
 
-def pictures_sent(page) -> list[float]:  # noqa: ANN001
+def pictures_sent(page) -> list[float]:
     """Times (time.monotonic) of the binary pictures the page sends."""
     sent: list[float] = []
 
@@ -43,7 +43,7 @@ def overlap(a: dict, b: dict) -> bool:
     return a["top"] < b["bottom"] and b["top"] < a["bottom"] and a["left"] < b["right"] and b["left"] < a["right"]
 
 
-def test_slow_banner_only_after_sustained_slowness_and_in_the_flow(live: Deployment, phone_browser,  # noqa: ANN001
+def test_slow_banner_only_after_sustained_slowness_and_in_the_flow(live: Deployment, phone_browser,
                                                                    new_session):
     session = new_session("Slow")
     relay = TcpRelay(live.server.port)
