@@ -103,9 +103,9 @@ def _source_options(p: argparse.ArgumentParser) -> None:
     src.add_argument("--seed", type=int, default=0, help="seed of a --simulated scene")
 
 
-def open_source(args: argparse.Namespace):  # noqa: ANN201 - a DepthSource
+def open_source(args: argparse.Namespace):  # -> a DepthSource
     """The source the options name; DepthCameraError / DepthRecordingError say what is wrong."""
-    from server.estimation.depth import sources  # noqa: PLC0415 - numpy, OpenCV, numba: loaded on use
+    from server.estimation.depth import sources  # numpy, OpenCV, numba: loaded on use
 
     if args.recording is not None:
         return sources.RecordedDepth(args.recording)
@@ -118,16 +118,16 @@ def open_source(args: argparse.Namespace):  # noqa: ANN201 - a DepthSource
     return sources.RealSenseDepth(width, height, args.fps, args.serial)
 
 
-def simulated_source(scene: str, seed: int = 0, frames: int | None = None, fps: float = 30.0):  # noqa: ANN201
+def simulated_source(scene: str, seed: int = 0, frames: int | None = None, fps: float = 30.0):
     """A generated scene as a depth source: the visit, or a person doing one of the exercises after
     EMPTY_FRAMES of the empty room (the background a camera sees before they step in) and a T-pose
     (the depth skeleton's calibration). `fps` is the exercise scene's camera rate."""
-    import numpy as np  # noqa: PLC0415
+    import numpy as np
 
-    from server.estimation.depth.render import render_depth  # noqa: PLC0415
-    from server.estimation.depth.sources import SimulatedDepth  # noqa: PLC0415
-    from server.estimation.depth.synthetic import DepthScene  # noqa: PLC0415
-    from server.estimation.people.visit import VisitScene  # noqa: PLC0415
+    from server.estimation.depth.render import render_depth
+    from server.estimation.depth.sources import SimulatedDepth
+    from server.estimation.depth.synthetic import DepthScene
+    from server.estimation.people.visit import VisitScene
 
     if scene == VISIT:
         visit = VisitScene(seed=seed)
@@ -148,9 +148,9 @@ def simulated_source(scene: str, seed: int = 0, frames: int | None = None, fps: 
     return SimulatedDepth(exercise.intrinsics, draw, fps, total)
 
 
-def frames_of(source, limit: int | None, live: bool):  # noqa: ANN001, ANN201
+def frames_of(source, limit: int | None, live: bool):
     """The source's frames up to `limit`; a camera that stops answering ends with DepthCameraError."""
-    from server.estimation.depth.sources import DepthCameraError  # noqa: PLC0415
+    from server.estimation.depth.sources import DepthCameraError
 
     count = missed = 0
     while limit is None or count < limit:
@@ -172,8 +172,8 @@ def is_live(args: argparse.Namespace) -> bool:
 
 
 def run_record(args: argparse.Namespace) -> int:
-    from server.estimation.depth.recording import DepthRecorder, DepthRecordingError  # noqa: PLC0415
-    from server.estimation.depth.sources import DepthCameraError  # noqa: PLC0415
+    from server.estimation.depth.recording import DepthRecorder, DepthRecordingError
+    from server.estimation.depth.sources import DepthCameraError
 
     if args.out.exists():
         print(f"taiso depth record: {args.out} exists already; give a new folder", file=sys.stderr)
@@ -207,7 +207,7 @@ def run_record(args: argparse.Namespace) -> int:
     return status
 
 
-def paced(frames, fps: float, on: bool):  # noqa: ANN001, ANN201
+def paced(frames, fps: float, on: bool):
     """The frames, at `fps` when `on` (a recording or scene played as a camera would give it)."""
     start = time.monotonic()
     for n, frame in enumerate(frames):
@@ -217,10 +217,10 @@ def paced(frames, fps: float, on: bool):  # noqa: ANN001, ANN201
 
 
 def run_watch(args: argparse.Namespace) -> int:
-    from server.estimation.depth.recording import DepthRecordingError  # noqa: PLC0415
-    from server.estimation.depth.sources import DepthCameraError  # noqa: PLC0415
-    from server.estimation.people.detection import Region  # noqa: PLC0415
-    from server.realtime.depth_watcher import Reporter, VisitWatch, WatchRefused  # noqa: PLC0415
+    from server.estimation.depth.recording import DepthRecordingError
+    from server.estimation.depth.sources import DepthCameraError
+    from server.estimation.people.detection import Region
+    from server.realtime.depth_watcher import Reporter, VisitWatch, WatchRefused
 
     if not args.server.startswith(("http://", "https://")):
         print(f"taiso depth watch: --server must start with http:// or https://, not {args.server!r}", file=sys.stderr)
@@ -263,14 +263,14 @@ def run_watch(args: argparse.Namespace) -> int:
 
 
 def run_play(args: argparse.Namespace) -> int:
-    import asyncio  # noqa: PLC0415
-    import os  # noqa: PLC0415
+    import asyncio
+    import os
 
-    from server.commands.display import socket_url  # noqa: PLC0415
-    from server.estimation.depth.recording import DepthRecordingError  # noqa: PLC0415
-    from server.estimation.depth.sources import DepthCameraError  # noqa: PLC0415
-    from server.realtime.depth_player import play  # noqa: PLC0415
-    from server.realtime.phone_client import ReplayError  # noqa: PLC0415
+    from server.commands.display import socket_url
+    from server.estimation.depth.recording import DepthRecordingError
+    from server.estimation.depth.sources import DepthCameraError
+    from server.realtime.depth_player import play
+    from server.realtime.phone_client import ReplayError
 
     try:
         source = open_source(args)
