@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import secrets
 from datetime import date
+from typing import cast
 
-from sqlalchemy import select, update
+from sqlalchemy import CursorResult, select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
@@ -31,9 +32,9 @@ def count(db: Session, watcher: DepthWatcher, day: date, visitors: int, interest
     watcher.last_report_at = utcnow()
     if visitors or interested:
         for _ in range(2):  # two watchers making the day's row at once: the second adds to it
-            changed = db.execute(update(VisitorDay).where(
+            changed = cast(CursorResult, db.execute(update(VisitorDay).where(
                 VisitorDay.centre_id == watcher.centre_id, VisitorDay.day == day).values(
-                visitors=VisitorDay.visitors + visitors, interested=VisitorDay.interested + interested))
+                visitors=VisitorDay.visitors + visitors, interested=VisitorDay.interested + interested)))
             if changed.rowcount:
                 break
             try:

@@ -36,7 +36,8 @@ def keypoints_of(joints: np.ndarray, k: DepthIntrinsics) -> PersonKeypoints:
     """The COCO-17 image keypoints (pixels) and world landmarks (metres, origin at the hip midpoint)
     of a depth skeleton's (16, 3) camera-coordinate joints."""
     hip = joints[J["center_hip"]]
-    image, world = [], []
+    image: list[list[float | None]] = []
+    world: list[list[float | None]] = []
     for name in COCO_FROM_BODY:
         if name is None:
             image.append([None, None, 0.0])

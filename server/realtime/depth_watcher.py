@@ -88,7 +88,8 @@ class Reporter:
         if not (self._pending or force or now - self._last >= HEARTBEAT_S):
             return False
         self._last = now
-        body = {"in_view": in_view, "interested": interested, "events": self._pending[:500]}
+        events = self._pending[:500]
+        body = {"in_view": in_view, "interested": interested, "events": events}
         try:
             answer = self._client.post(self.url, json=body, headers={"Authorization": f"Bearer {self._token}"})
         except httpx.HTTPError as exc:
@@ -102,7 +103,7 @@ class Reporter:
         counted = answer.json()
         self.counted["visitors"] += counted["visitors"]
         self.counted["interested"] += counted["interested"]
-        del self._pending[:len(body["events"])]
+        del self._pending[:len(events)]
         self.unreachable = None
         return True
 
