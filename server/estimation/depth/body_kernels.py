@@ -57,18 +57,33 @@ TABLE = build_table()
 
 
 @numba.njit(cache=True, fastmath=True)
+def _mul4(a, b, out):  # pragma: no cover - compiled
+    """out = a @ b for 4x4 rigid transforms, written out: numba's `@` calls BLAS, whose per-call
+    cost on a 4x4 was most of the skeleton fit's time."""
+    for i in range(3):
+        a0, a1, a2, a3 = a[i, 0], a[i, 1], a[i, 2], a[i, 3]
+        for j in range(4):
+            out[i, j] = a0 * b[0, j] + a1 * b[1, j] + a2 * b[2, j] + a3 * b[3, j]
+    out[3, 0], out[3, 1], out[3, 2], out[3, 3] = 0.0, 0.0, 0.0, 1.0
+
+
+@numba.njit(cache=True, fastmath=True)
 def body_joints_kernel(q, root, lengths, sw, hw, rows, base0, base_sw, base_hw, parent, joint_frames,
                        out):  # pragma: no cover - compiled
     """Joints (16, 3) of one body into `out`: q (20,), root (3,), lengths (6,)."""
     n_parts = base0.shape[0]
-    frames = np.zeros((n_parts, 5, 4, 4))
-    m = np.zeros((4, 4))
+    frames = np.empty((n_parts, 5, 4, 4))
+    m = np.empty((4, 4))
+    base = np.empty((4, 4))
     row = 0
     for p in range(n_parts):
-        base = base0[p] + sw * base_sw[p] + hw * base_hw[p]
+        for i in range(4):
+            for j in range(4):
+                base[i, j] = base0[p, i, j] + sw * base_sw[p, i, j] + hw * base_hw[p, i, j]
         if parent[p, 0] >= 0:
-            base = frames[parent[p, 0], parent[p, 1]] @ base
-        frames[p, 0] = base
+            _mul4(frames[parent[p, 0], parent[p, 1]], base, frames[p, 0])
+        else:
+            frames[p, 0] = base
         k = 0
         while row < rows.shape[0] and int(rows[row, 0]) == p:
             var = int(rows[row, 1])
@@ -81,12 +96,11 @@ def body_joints_kernel(q, root, lengths, sw, hw, rows, base0, base_sw, base_hw, 
             m[1, 0], m[1, 1], m[1, 2], m[1, 3] = st, ct * ca, -ct * sa, a * st
             m[2, 0], m[2, 1], m[2, 2], m[2, 3] = 0.0, sa, ca, d
             m[3, 0], m[3, 1], m[3, 2], m[3, 3] = 0.0, 0.0, 0.0, 1.0
-            frames[p, k + 1] = frames[p, k] @ m
+            _mul4(frames[p, k], m, frames[p, k + 1])
             k += 1
             row += 1
     for j in range(joint_frames.shape[0]):
-        f = frames[joint_frames[j, 0], joint_frames[j, 1]]
         for c in range(3):
-            out[j, c] = f[c, 3] + root[c]
+            out[j, c] = frames[joint_frames[j, 0], joint_frames[j, 1], c, 3] + root[c]
     for c in range(3):  # center_torso: halfway down the torso
         out[7, c] = 0.5 * (out[0, c] + out[8, c])
