@@ -20,6 +20,14 @@ from server.estimation.depth.skeleton import SkeletonConfig, SkeletonFitter
 MIN_POINTS = 400  # fewer foreground points than this is no person (a 320x240 person has thousands)
 TPOSE_SPAN = 0.8  # arm span / height of a cloud that holds a T-pose
 TPOSE_FRAMES = 6  # frames of a held T-pose before the lengths are fitted (the network settles)
+CALIBRATION_POINTS = 300  # raw foreground points the T-pose length fit sees
+
+
+def calibration_points(points: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """A sample of the T-pose frame's own points for the length fit. GNG nodes are the centroids
+    of their regions, so they stop short of the hands: fitted to the nodes, the arms came out 12 %
+    short (bench/depth_skeleton.py, 2026-12-20); the raw surface reaches the ends."""
+    return points[rng.choice(len(points), min(CALIBRATION_POINTS, len(points)), replace=False)]
 
 
 @dataclass(frozen=True)
@@ -49,6 +57,7 @@ class DepthPersonPipeline:
         self.fitter = SkeletonFitter(shape, skeleton or SkeletonConfig(), seed=seed + 1)
         self.calibrated = shape is not None
         self._held = 0
+        self._rng = np.random.default_rng(seed + 2)
 
     def push(self, frame: DepthFrame) -> DepthEstimate:
         problem = frame_problem(frame)
@@ -67,7 +76,8 @@ class DepthPersonPipeline:
             self._held = self._held + 1 if holds_tpose(points) else 0
             if self._held < TPOSE_FRAMES:
                 return DepthEstimate("calibrating", nodes=len(nodes))
-            self.fitter.calibrate(nodes, weights)
+            sample = calibration_points(points, self._rng)
+            self.fitter.calibrate(sample, np.ones(len(sample)))
             self.calibrated = True
         q, root = self.fitter.fit(nodes, weights)
         return DepthEstimate("tracking", arm_angles(q), joints(self.fitter.shape, q, root), len(nodes))

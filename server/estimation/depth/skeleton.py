@@ -44,8 +44,8 @@ T_POSE[2], T_POSE[6] = HALF_PI, -HALF_PI
 
 @dataclass(frozen=True)
 class SkeletonConfig:
-    particles: int = 24  # per block
-    iterations: int = 25
+    particles: int = 10  # per block; each frame starts from the last one's best, so a few suffice
+    iterations: int = 8
     inertia: float = 0.6
     c1: float = 1.4
     c2: float = 1.4
