@@ -47,6 +47,7 @@ VARIANTS = {
     "no coverage term": SkeletonConfig(coverage=0.0),
     "bigger swarm (24 particles x 25 iterations)": SkeletonConfig(particles=24, iterations=25),
     "points, no GNG (baseline)": SkeletonConfig(),
+    "points, no GNG, bigger swarm": SkeletonConfig(particles=24, iterations=25),
 }
 
 

@@ -8,7 +8,9 @@ the thesis (50-400 mm) and each method side by side on the same frames:
   over- and under-estimated;
 - identity accuracy: share of (frame, person) pairs whose nearest track (within 350 mm) carries the
   id that person had most often;
-- frames/s of detection + tracking (foreground points in, targets out; the renderer excluded).
+- CPU ms a frame (median / p95 / worst) of the whole per-frame path on one thread (NUMBA/OMP/OPENBLAS
+  threads = 1, set here): foreground mask, point cloud, detection, tracking (the renderer excluded),
+  and frames/s per core = 1000 / the median.
 Methods: ours (thesis §5.3: GA + Algorithm 5 + bidirectional nearest neighbour) and the baseline
 DBSCAN (scikit-learn, eps = the radius) + Hungarian matching (scipy) with the same gate.
 """
@@ -21,8 +23,11 @@ import sys
 import time
 from collections import Counter
 
-import numpy as np
-from scipy.optimize import linear_sum_assignment
+for _var in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")  # one core: the figure is frames/s per core
+
+import numpy as np  # noqa: E402
+from scipy.optimize import linear_sum_assignment  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -78,7 +83,7 @@ class DbscanHungarian:
         return [t for t in self.tracks if t["seen"] >= self.confirm]
 
 
-def evaluate(scene: WalkScene, frames, method: str, radius: float) -> dict:
+def evaluate(scene: WalkScene, frames, method: str, radius: float, background: np.ndarray) -> dict:
     region = Region()
     if method == "ours":
         detector = PeopleDetector(region, DetectionConfig(radius_mm=radius), seed=scene.seed)
@@ -87,11 +92,13 @@ def evaluate(scene: WalkScene, frames, method: str, radius: float) -> dict:
     else:
         base = DbscanHungarian(region, radius)
         step = lambda pts: [(t["id"], t["pos"]) for t in base.update(base.detect(pts))]  # noqa: E731
-    counts, assigned, seconds = Counter(), [], 0.0
-    for n, (pts, truth) in enumerate(frames):
-        t0 = time.perf_counter()
-        targets = step(pts)
-        seconds += time.perf_counter() - t0
+    fg = Foreground()
+    fg.set_background(background)
+    counts, assigned, cpu = Counter(), [], []
+    for n, (depth, truth) in enumerate(frames):
+        t0 = time.thread_time()
+        targets = step(point_cloud(depth, scene.intrinsics, fg.mask(depth)))
+        cpu.append(time.thread_time() - t0)
         if n < 5:  # tracks need a few frames to be confirmed
             continue
         k = len(targets)
@@ -106,7 +113,7 @@ def evaluate(scene: WalkScene, frames, method: str, radius: float) -> dict:
     right = sum(1 for p, i in assigned if i is not None and usual[p] and usual[p][0][0] == i)
     return {"accuracy": 100 * counts["right"] / total, "over": 100 * counts["over"] / total,
             "under": 100 * counts["under"] / total, "identity": 100 * right / max(len(assigned), 1),
-            "fps": len(frames) / seconds}
+            "ms": 1000 * np.array(cpu[1:])}  # the first frame compiles
 
 
 def main() -> None:
@@ -115,19 +122,20 @@ def main() -> None:
     args = ap.parse_args()
     for case in SEPARATIONS_MM:
         scene = WalkScene(case=case, frames=40 if args.quick else 120)
-        fg = Foreground()
-        fg.set_background(scene.background())
-        frames = [(point_cloud(d, scene.intrinsics, fg.mask(d)), truth) for d, truth in scene.render()]
+        background, frames = scene.background(), list(scene.render())
         who = "one person" if case == "single" else f"two people {SEPARATIONS_MM[case]:.0f} mm apart"
         print(f"\n## {case} ({who})")
-        print("| method | radius (mm) | count accuracy % (thesis) | over % | under % | identity % | frames/s |")
-        print("| --- | --- | --- | --- | --- | --- | --- |")
-        for method in ("ours", "DBSCAN + Hungarian"):
-            for i, radius in enumerate(RADII):
-                r = evaluate(scene, frames, method, radius)
-                thesis = f" ({THESIS[case][i]})" if method == "ours" else ""
-                print(f"| {method} | {radius} | {r['accuracy']:.0f}{thesis} | {r['over']:.0f} | {r['under']:.0f} | "
-                      f"{r['identity']:.0f} | {r['fps']:.0f} |")
+        print("| method | radius (mm) | count accuracy % (thesis) | over % | under % | identity % "
+              "| CPU ms median / p95 / worst | frames/s per core | speed × baseline |")
+        print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+        results = {(m, r): evaluate(scene, frames, m, r, background)
+                   for m in ("ours", "DBSCAN + Hungarian") for r in RADII}
+        for (method, radius), r in results.items():
+            thesis = f" ({THESIS[case][RADII.index(radius)]})" if method == "ours" else ""
+            ms, base = r["ms"], results["DBSCAN + Hungarian", radius]["ms"]
+            print(f"| {method} | {radius} | {r['accuracy']:.0f}{thesis} | {r['over']:.0f} | {r['under']:.0f} | "
+                  f"{r['identity']:.0f} | {np.median(ms):.1f} / {np.percentile(ms, 95):.1f} / {ms.max():.1f} | "
+                  f"{1000 / np.median(ms):.0f} | {np.median(base) / np.median(ms):.2f} |")
 
 
 if __name__ == "__main__":

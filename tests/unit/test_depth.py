@@ -13,7 +13,7 @@ from server.estimation.depth.frames import DepthFrame, DepthIntrinsics, frame_pr
 from server.estimation.depth.gng import GNGU
 from server.estimation.depth.pipeline import DepthPersonPipeline
 from server.estimation.depth.recording import DepthRecorder, DepthRecordingError, read_frames, read_header
-from server.estimation.depth.render import SensorFaults, render_depth
+from server.estimation.depth.render import Room, SensorFaults, render_depth
 from server.estimation.depth.skeleton import T_POSE
 from server.estimation.depth.sources import DepthCameraError, RealSenseDepth, RecordedDepth, SimulatedDepth
 from server.estimation.depth.synthetic import DepthScene
@@ -147,3 +147,33 @@ def test_background_is_learnt_from_the_first_frames():
     assert statuses[:-1] == ["learning_background"] * pipe.foreground.learn_frames
     assert statuses[-1] == "no_person"
     assert point_cloud(empty, K).shape[1] == 3
+
+
+def test_bad_frames_while_tracking_keep_the_track_and_a_resized_camera_says_so():
+    scene = DepthScene(motion="raise_forward", frames=24, seed=1)
+    pipe = DepthPersonPipeline(seed=1)
+    pipe.foreground.set_background(scene.background())
+    frames = list(scene.render())
+    for f, _ in frames[:-1]:
+        pipe.push(f)
+    assert pipe.calibrated
+    before = (pipe.fitter.q.copy(), pipe.fitter.root.copy())
+    small = DepthIntrinsics.default(160, 120)
+    bad = {"no_depth": frame(np.zeros((240, 320), np.uint16)),  # the camera sends zeros
+           "saturated": frame(np.full((240, 320), 65535, np.uint16)),
+           "wrong_size": frame(np.full((120, 160), 2000, np.uint16)),
+           # the camera came back at another resolution: its frames are whole, but not the background's size
+           "resized": DepthFrame(np.full((120, 160), 2000, np.uint16), small, 0.0)}
+    statuses = {name: pipe.push(f).status for name, f in bad.items()}
+    assert statuses == {"no_depth": "no_depth", "saturated": "saturated", "wrong_size": "wrong_size",
+                        "resized": "wrong_size"}
+    np.testing.assert_array_equal(pipe.fitter.q, before[0])
+    np.testing.assert_array_equal(pipe.fitter.root, before[1])
+    assert pipe.push(frames[-1][0]).status == "tracking"
+
+
+def test_pixels_without_a_return_stay_zero_under_sensor_noise():
+    # the people bench's baseline found a "person" at the camera: noise had turned no-return into 1-4 mm
+    far_wall = Room(wall_z=6.0)  # beyond the sensor's range: those pixels have no return
+    depth, _ = render_depth(K, [], far_wall, SensorFaults(dropout=0.0, edge_dropout=0.0), np.random.default_rng(3))
+    assert (depth == 0).any() and ((depth == 0) | (depth > 300)).all()

@@ -63,3 +63,24 @@ def test_two_people_walking_apart_are_found_and_keep_their_ids():
     final = np.array(sorted(t.position.tolist() for t in tracker.targets))
     expected = np.array(sorted((truth + [Region().t_x / 2, 0]).tolist()))
     assert np.abs(final[:, 0] - expected[:, 0]).max() < 250  # mm across
+
+
+def _detections(case: str, radius: float, frames: int = 6) -> list[int]:
+    scene = WalkScene(case=case, frames=frames)
+    fg = Foreground()
+    fg.set_background(scene.background())
+    detector = PeopleDetector(config=DetectionConfig(radius_mm=radius))
+    return [len(detector.detect(point_cloud(d, scene.intrinsics, fg.mask(d)))) for d, _ in scene.render()]
+
+
+def test_a_small_clustering_radius_does_not_cut_one_person_into_several():
+    # the thesis's Table 5.5 counts one person right in 86 % of frames even at a 50 mm radius
+    assert _detections("single", 50) == [1] * 6
+    assert _detections("far", 50).count(2) >= 5
+
+
+def test_detection_of_empty_or_out_of_region_points_finds_nobody():
+    detector = PeopleDetector()
+    assert detector.detect(np.zeros((0, 3))).shape == (0, 2)
+    assert detector.detect(np.full((500, 3), 50.0)).shape == (0, 2)  # all beyond the region
+    assert detector.detect(np.array([[0.0, 0.0, 3.0]] * 5)).shape == (0, 2)  # a speck is no person

@@ -63,6 +63,9 @@ class DepthPersonPipeline:
         problem = frame_problem(frame)
         if problem is not None:
             return DepthEstimate(problem)
+        background = self.foreground.background
+        if background is not None and background.shape != frame.depth_mm.shape:
+            return DepthEstimate("wrong_size")  # the camera came back at another resolution
         mask = self.foreground.mask(frame.depth_mm)
         if mask is None:
             return DepthEstimate("learning_background")

@@ -105,7 +105,7 @@ def render_depth(intrinsics: DepthIntrinsics, bodies: list[tuple[BodyShape, np.n
         rng = rng or np.random.default_rng(0)
         if faults.noise:
             sigma = 0.0012 + 0.0019 * (depth - 0.4) ** 2
-            depth = depth + rng.normal(size=depth.shape) * sigma
+            depth = np.where(depth > 0, depth + rng.normal(size=depth.shape) * sigma, 0.0)  # no return stays 0
         lost = rng.random(depth.shape) < faults.dropout
         if faults.edge_dropout > 0:
             edge = np.zeros_like(lost)

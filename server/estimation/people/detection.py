@@ -6,15 +6,22 @@ the camera), cut into M×M×M cubes. The foreground's voxels are counted on the 
 f1) and the x-z plane (top view, f2); a genetic unit at cube (j, k, l) has fitness
 λ1·f1(j, k) + λ2·f2(j, l) (eq. 5.13). After the GA, units of fitness ≥ θ are candidates, and
 Algorithm 5 clusters them: each joins the nearest cluster if it is within the radius, else starts
-one. We cluster on the floor plane (x, z): a standing person spans 1.7 m of height, so a radius in
-3D would split everyone at small radii and count one person per cluster of heights, which is not
-what the thesis's tables show.
+one. Two choices of ours, measured in bench/people_tracking.py:
+- We cluster on the floor plane (x, z): a standing person spans 1.7 m of height, so a radius in 3D
+  would split everyone at small radii and count one person per cluster of heights, which is not
+  what the thesis's tables show.
+- Before clustering, each candidate climbs the top view's counts (f2 summed over a person-sized
+  box) to its local peak. The thesis's tables count one person right even at a 50 mm radius, so its
+  units must have gathered onto one point per person; ours stayed spread over the body (a person is
+  about 0.45 m across), and a radius under that cut one person into several.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
+import numba
 import numpy as np
 
 
@@ -54,6 +61,7 @@ class DetectionConfig:
     mutation: int = 2  # cells a mutation moves a unit at most
     radius_mm: float = 200.0  # Algorithm 5's clustering radius
     min_members: int = 3  # clusters of fewer candidates are noise
+    peak_box_mm: float = 300.0  # the box the candidates' climb sums the top view over (under a body's width)
 
 
 def projections(region: Region, voxels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -67,21 +75,58 @@ def projections(region: Region, voxels: np.ndarray) -> tuple[np.ndarray, np.ndar
     return f1, f2
 
 
+@numba.njit(cache=True)
+def _cluster_labels(points, radius):  # pragma: no cover - compiled
+    n, dim = points.shape
+    sums = np.zeros((n, dim))
+    counts = np.zeros(n, dtype=np.int64)
+    labels = np.empty(n, dtype=np.int64)
+    k = 0
+    for i in range(n):
+        best, best_d = -1, np.inf
+        for c in range(k):
+            d = 0.0
+            for j in range(dim):
+                d += (sums[c, j] / counts[c] - points[i, j]) ** 2
+            if d < best_d:
+                best, best_d = c, d
+        if best < 0 or np.sqrt(best_d) >= radius:
+            best = k
+            k += 1
+        labels[i] = best
+        counts[best] += 1
+        for j in range(dim):
+            sums[best, j] += points[i, j]
+    return labels, k
+
+
 def cluster(points: np.ndarray, radius: float, min_members: int = 1) -> list[np.ndarray]:
-    """Algorithm 5's nearest-neighbour clustering of (N, D) points; clusters as index arrays."""
-    centres: list[np.ndarray] = []
-    members: list[list[int]] = []
-    for i, p in enumerate(points):
-        if centres:
-            d = np.linalg.norm(np.asarray(centres) - p, axis=1)
-            m = int(np.argmin(d))
-            if d[m] < radius:
-                members[m].append(i)
-                centres[m] = points[members[m]].mean(axis=0)
-                continue
-        centres.append(p.astype(float))
-        members.append([i])
-    return [np.array(m) for m in members if len(m) >= min_members]
+    """Algorithm 5's nearest-neighbour clustering of (N, D) points; clusters as index arrays.
+    Each point joins the cluster whose centre (the mean of its members so far) is nearest, if
+    that is within the radius, else it starts one."""
+    if len(points) == 0:
+        return []
+    labels, k = _cluster_labels(np.ascontiguousarray(points, dtype=float), float(radius))
+    members = [np.flatnonzero(labels == c) for c in range(k)]
+    return [m for m in members if len(m) >= min_members]
+
+
+def climb(density: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    """Each (x, z) cell moved uphill on `density` to its local peak (8-neighbour steps; a cell
+    stays unless a neighbour is strictly higher, so a plateau does not drift)."""
+    m0, m1 = density.shape
+    pos = cells.copy()
+    steps = np.array([(a, b) for a in (-1, 0, 1) for b in (-1, 0, 1)])
+    for _ in range(m0 + m1):
+        nxt = np.clip(pos[:, None, :] + steps[None], 0, [m0 - 1, m1 - 1])  # (N, 9, 2)
+        values = density[nxt[..., 0], nxt[..., 1]]
+        best = values.argmax(axis=1)
+        up = values[np.arange(len(pos)), best] > density[pos[:, 0], pos[:, 1]]
+        moved = np.where(up[:, None], nxt[np.arange(len(pos)), best], pos)
+        if (moved == pos).all():
+            break
+        pos = moved
+    return pos
 
 
 class PeopleDetector:
@@ -108,17 +153,22 @@ class PeopleDetector:
 
         fit = fitness(units)
         for _ in range(c.iterations):
-            # reproduction by fitness, crossover of two parents' coordinates, mutation
             p = fit + 1e-9
-            parents = rng.choice(len(units), size=(len(units), 2), p=p / p.sum())
+            # each unit mates with a partner drawn by fitness; its child replaces it only if as fit,
+            # so the units stay on every person instead of all moving to the fittest one
+            partners = rng.choice(len(units), size=len(units), p=p / p.sum())
             take = rng.random((len(units), 3)) < 0.5
-            children = np.where(take, units[parents[:, 0]], units[parents[:, 1]])
+            children = np.where(take, units, units[partners])
             children = np.clip(children + rng.integers(-c.mutation, c.mutation + 1, children.shape), 0, m - 1)
             child_fit = fitness(children)
             better = child_fit >= fit  # a unit is replaced by its child only if the child is as fit
             units[better], fit[better] = children[better], child_fit[better]
         best = fit.max()
         keep = (fit >= c.threshold * best) & (fit >= c.min_fitness)
-        floor = r.centre_mm(units[keep])[:, [0, 2]]
+        box = (max(1, round(c.peak_box_mm / r.t_x * m)), max(1, round(c.peak_box_mm / r.t_z * m)))
+        density = cv2.boxFilter(f2, -1, (box[1], box[0]), normalize=False, borderType=cv2.BORDER_CONSTANT)
+        peaks = climb(density, units[keep][:, [0, 2]])
+        cells = np.concatenate([peaks[:, :1], np.zeros((len(peaks), 1), int), peaks[:, 1:]], axis=1)
+        floor = r.centre_mm(cells)[:, [0, 2]]
         return np.array([floor[idx].mean(axis=0) for idx in cluster(floor, c.radius_mm, c.min_members)]
                         ).reshape(-1, 2)
