@@ -10,10 +10,11 @@ one. Two choices of ours, measured in bench/people_tracking.py:
 - We cluster on the floor plane (x, z): a standing person spans 1.7 m of height, so a radius in 3D
   would split everyone at small radii and count one person per cluster of heights, which is not
   what the thesis's tables show.
-- Before clustering, each candidate climbs the top view's counts (f2 summed over a person-sized
-  box) to its local peak. The thesis's tables count one person right even at a 50 mm radius, so its
-  units must have gathered onto one point per person; ours stayed spread over the body (a person is
-  about 0.45 m across), and a radius under that cut one person into several.
+- Before clustering, each candidate climbs the top view's counts (f2 smoothed by a Gaussian of
+  150 mm, a third of a body's width) to its local peak. The thesis's tables count one person
+  right even at a 50 mm radius, so its units must have gathered onto one point per person; ours
+  stayed spread over the body (a person is about 0.45 m across), and a radius under that cut one
+  person into several.
 """
 
 from __future__ import annotations
@@ -61,7 +62,8 @@ class DetectionConfig:
     mutation: int = 2  # cells a mutation moves a unit at most
     radius_mm: float = 200.0  # Algorithm 5's clustering radius
     min_members: int = 3  # clusters of fewer candidates are noise
-    peak_box_mm: float = 300.0  # the box the candidates' climb sums the top view over (under a body's width)
+    peak_sigma_mm: float = 150.0  # the smoothing of the top view the candidates climb (a box of 300 or 400 mm
+    # left two peaks on a half-hidden person; 200 mm merged two people 0.5 m apart)
 
 
 def projections(region: Region, voxels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -165,8 +167,9 @@ class PeopleDetector:
             units[better], fit[better] = children[better], child_fit[better]
         best = fit.max()
         keep = (fit >= c.threshold * best) & (fit >= c.min_fitness)
-        box = (max(1, round(c.peak_box_mm / r.t_x * m)), max(1, round(c.peak_box_mm / r.t_z * m)))
-        density = cv2.boxFilter(f2, -1, (box[1], box[0]), normalize=False, borderType=cv2.BORDER_CONSTANT)
+        # f2 is (x, z): OpenCV's sigmaX runs along z (columns), sigmaY along x (rows)
+        density = cv2.GaussianBlur(f2, (0, 0), sigmaX=c.peak_sigma_mm / r.t_z * m, sigmaY=c.peak_sigma_mm / r.t_x * m,
+                                   borderType=cv2.BORDER_CONSTANT)
         peaks = climb(density, units[keep][:, [0, 2]])
         cells = np.concatenate([peaks[:, :1], np.zeros((len(peaks), 1), int), peaks[:, 1:]], axis=1)
         floor = r.centre_mm(cells)[:, [0, 2]]
