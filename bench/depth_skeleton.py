@@ -87,6 +87,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="one size, two motions, 60 frames")
     ap.add_argument("--seeds", type=int, default=1)
+    ap.add_argument("--main", action="store_true", help="only ours and the baseline (the ablations take long)")
     args = ap.parse_args()
     shapes = {"medium": SHAPES["medium"]} if args.quick else SHAPES
     motions = list(MOTIONS)[:2] if args.quick else list(MOTIONS)
@@ -96,7 +97,8 @@ def main() -> None:
           "| frames/s per core | error ÷ baseline | speed × baseline |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     rows = {}
-    for name, config in VARIANTS.items():
+    variants = {k: v for k, v in VARIANTS.items() if not args.main or k in ("ours", "points, no GNG (baseline)")}
+    for name, config in variants.items():
         all_err, all_cpu, worst = [], [], (0.0, "")
         for sname, shape in shapes.items():
             for motion in motions:
