@@ -31,11 +31,11 @@ from scipy.optimize import linear_sum_assignment  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from server.estimation.depth.foreground import Foreground
-from server.estimation.depth.frames import point_cloud
-from server.estimation.people.detection import DetectionConfig, PeopleDetector, Region
-from server.estimation.people.scenes import SEPARATIONS_MM, WalkScene
-from server.estimation.people.tracking import PeopleTracker
+from server.estimation.depth.foreground import Foreground  # noqa: E402
+from server.estimation.depth.frames import point_cloud  # noqa: E402
+from server.estimation.people.detection import DetectionConfig, PeopleDetector, Region  # noqa: E402
+from server.estimation.people.scenes import SEPARATIONS_MM, WalkScene  # noqa: E402
+from server.estimation.people.tracking import PeopleTracker  # noqa: E402
 
 RADII = (50, 100, 200, 400)
 THESIS = {  # accuracy rate at radius 50/100/200/400 (Tables 5.5-5.8)
