@@ -6,7 +6,6 @@ nobody sees another centre's rows (they get 404, as if the row did not exist).
 
 from __future__ import annotations
 
-import hashlib
 import secrets
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -22,7 +21,7 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from server.db.engine import aware
-from server.db.models import Assignment, AuthToken, Participant, Staff, utcnow
+from server.db.models import Assignment, AuthToken, Participant, Staff, token_digest, utcnow
 
 ROLES = ("admin", "caregiver")
 _hasher = PasswordHasher()
@@ -39,10 +38,6 @@ def verify_password(password_hash: str, password: str) -> bool:
         return _hasher.verify(password_hash, password)
     except (VerificationError, InvalidHashError):
         return False
-
-
-def token_digest(token: str) -> str:
-    return hashlib.sha256(token.encode()).hexdigest()
 
 
 def issue_token(db: Session, staff: Staff, ttl_s: float) -> str:

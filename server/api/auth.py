@@ -14,8 +14,8 @@ from sqlalchemy import delete
 
 from server.api.schemas import CentreOut, StaffOut, TokenOut
 from server.api.sign_in_limit import SignInLimit
-from server.auth import DB, CurrentActor, authenticate, issue_token, oauth2_scheme, token_digest
-from server.db.models import AuthToken, Centre
+from server.auth import DB, CurrentActor, authenticate, issue_token, oauth2_scheme
+from server.db.models import AuthToken, Centre, token_digest
 
 router = APIRouter(prefix="/api", tags=["auth"])
 

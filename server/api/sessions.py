@@ -24,9 +24,9 @@ from server.auth import DB, Actor, CurrentActor, not_found, readable_participant
 from server.db import results as results_db
 from server.db import sessions as sessions_db
 from server.db.models import GameSession, SessionPlayer, SessionSummary
+from server.estimation.templates import list_templates
 from server.games.engine import GameConfigError
 from server.games.registry import ROOMS, make_room
-from server.realtime.estimation_link import exercise_templates
 
 router = APIRouter(prefix="/api/sessions", tags=["sessions"], responses=refusals(401, 404, 409))
 MAX_PAGE = 100  # sessions per page of GET /api/sessions
@@ -75,7 +75,7 @@ def create(body: SessionIn, request: Request, actor: CurrentActor,
     if body.game == "exercise":
         if body.template is None:
             raise _bad_request("template_required", "Choose the exercise template to follow.")
-        if body.template not in exercise_templates():
+        if body.template not in list_templates():
             raise _bad_request("unknown_template", "There is no exercise template of that name.")
     if body.game in ROOMS:
         try:

@@ -6,14 +6,14 @@ from fastapi import APIRouter
 
 from server.api.schemas import refusals
 from server.auth import CurrentActor
-from server.realtime.estimation_link import exercise_templates
+from server.estimation.templates import list_templates
 
 router = APIRouter(prefix="/api/templates", tags=["templates"], responses=refusals(401))
 
 
 @router.get("", response_model=list[str])
 def templates(actor: CurrentActor) -> list[str]:
-    return sorted(exercise_templates())
+    return sorted(list_templates())
 
 
 MOTION_FPS = 15.0  # enough for the big screen's coach figure; a few kB per template

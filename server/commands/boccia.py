@@ -277,12 +277,13 @@ def _synth_stream(args: argparse.Namespace) -> int:
     import numpy as np
 
     from server.estimation.synthetic import Camera, render, throwing_trajectory, to_stream
+    from server.games.boccia_rules import ThrowParams
     from server.protocol.stream import write_stream
 
     rng = np.random.default_rng(args.seed)
     swings = [(float(rng.uniform(0.2, 0.8)), float(rng.uniform(-0.3, 0.3)), "right" if rng.random() < 0.7 else "left")
               for _ in range(max(1, args.throws))]
-    angles = throwing_trajectory(swings, gap_s=1.5)
+    angles = throwing_trajectory([(ThrowParams().peak_for(s), a, arm) for s, a, arm in swings], gap_s=1.5)
     cameras = [Camera()]
     person = render(angles, cameras, noise_px=1.5, seed=args.seed)
     meta = {"generator": "taiso boccia --synth-stream", "seed": args.seed, "tpose_seconds": 2.0,

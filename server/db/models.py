@@ -5,6 +5,7 @@ Every row that holds personal data hangs off a centre, so that access checks are
 
 from __future__ import annotations
 
+import hashlib
 from datetime import UTC, datetime
 
 from sqlalchemy import (
@@ -23,6 +24,11 @@ from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 
 def utcnow() -> datetime:
     return datetime.now(UTC)
+
+
+def token_digest(token: str) -> str:
+    """What a table stores instead of a bearer or display token: its SHA-256, hex."""
+    return hashlib.sha256(token.encode()).hexdigest()
 
 
 class Base(DeclarativeBase):

@@ -10,9 +10,8 @@ from datetime import datetime, timedelta
 from sqlalchemy import select
 from sqlalchemy.orm import Session, selectinload
 
-from server.auth import token_digest
 from server.db.engine import aware
-from server.db.models import GameSession, Participant, SessionPlayer, utcnow
+from server.db.models import GameSession, Participant, SessionPlayer, token_digest, utcnow
 
 JOIN_CODE_DIGITS = 6
 

@@ -22,7 +22,6 @@ from server.estimation.body_measures import BodyMeasures
 from server.estimation.keypoints import JOINT, NUM_JOINTS
 from server.estimation.kinematics import T_POSE, both_arms
 from server.estimation.poses import REST_ANGLES
-from server.games.boccia_rules import ThrowParams
 from server.protocol.stream import (
     FORMAT_NAME,
     FORMAT_VERSION,
@@ -173,15 +172,15 @@ def tpose_lead_in(first: np.ndarray, hold_s: float = 2.0, move_s: float = 1.0, f
     return np.concatenate([hold, T_POSE * (1 - u) + np.asarray(first) * u])
 
 
-def throw_swing(strength: float, aim_rad: float = 0.0, arm: str = "right", fps: float = 30.0,
+def throw_swing(peak_rad_s: float, aim_rad: float = 0.0, arm: str = "right", fps: float = 30.0,
                 back_rad: float = 0.6, forward_rad: float = 0.9, before_s: float = 0.5,
                 after_s: float = 0.8) -> np.ndarray:
     """An underarm boccia throw (T, 2, 4) from rest and back to rest: the arm swings back (theta2
-    down, 0.8 s), then forward past the body with the peak angular velocity that
-    `throw_from_arm_angles` reads as `strength` (0..1), and over the first half of the forward
-    swing changes theta3 by `aim_rad` (+ = the player's left on either arm, as the rules read it)."""
-    p = ThrowParams()
-    peak = p.min_peak_rad_s + float(np.clip(strength, 0.0, 1.0)) * (p.max_peak_rad_s - p.min_peak_rad_s)
+    down, 0.8 s), then forward past the body with the peak angular velocity `peak_rad_s` (the
+    boccia rules' `ThrowParams.peak_for(strength)` gives the one they read as a strength), and over
+    the first half of the forward swing changes theta3 by `aim_rad` (+ = the player's left on either
+    arm, as the rules read it)."""
+    peak = float(peak_rad_s)
     travel, h = back_rad + forward_rad, 1.0 / fps
     # a cosine ease of `travel` over D s sampled every h peaks, in central differences centred on its
     # middle, at travel * sin(pi h / D) / (2 h): choose D for that to be `peak`, the middle on a frame
@@ -212,10 +211,10 @@ def scaled_motion(angles: np.ndarray, scale: float) -> np.ndarray:
 
 
 def throwing_trajectory(swings: list[tuple[float, float, str]], gap_s: float = 1.0, fps: float = 30.0) -> np.ndarray:
-    """A player who calibrates (T-pose lead-in), then makes each (strength, aim, arm) swing with
+    """A player who calibrates (T-pose lead-in), then makes each (peak_rad_s, aim, arm) swing with
     `gap_s` at rest between them: the input of a recorded boccia stream."""
     rest = np.repeat(REST_ANGLES[None], int(round(gap_s * fps)), axis=0)
     parts = [tpose_lead_in(REST_ANGLES, fps=fps), rest]
-    for strength, aim, arm in swings:
-        parts += [throw_swing(strength, aim, arm, fps), rest]
+    for peak, aim, arm in swings:
+        parts += [throw_swing(peak, aim, arm, fps), rest]
     return np.concatenate(parts)

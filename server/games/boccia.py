@@ -25,7 +25,6 @@ from typing import Any
 
 import numpy as np
 
-from server.db.results import BocciaEndOutcome, BocciaThrowOutcome
 from server.games.boccia_rules import (
     BocciaEnd,
     BocciaMatch,
@@ -47,6 +46,7 @@ from server.games.robots.court import BallState, CourtEvent, CourtSnapshot, Robo
 from server.games.robots.driver import LinkState
 from server.games.robots.sim_driver import SimulatedCourt, SimulatedDriver
 from server.games.robots.world import CourtWorld
+from server.protocol.records import BocciaEndOutcome, BocciaThrowOutcome
 
 FACING = 0.0  # the players sit at the court's left edge and throw towards +x (court frame)
 HOME_X_M = 0.3  # the throwing line: where the balls wait for their throw

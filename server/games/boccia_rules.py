@@ -212,6 +212,10 @@ class ThrowParams:
     min_speed: float = 0.3
     max_speed: float = 1.2
 
+    def peak_for(self, strength: float) -> float:
+        """The swing's peak angular velocity (rad/s) that `throw_from_arm_angles` reads as `strength`."""
+        return self.min_peak_rad_s + min(max(strength, 0.0), 1.0) * (self.max_peak_rad_s - self.min_peak_rad_s)
+
 
 @dataclass(frozen=True)
 class Throw:

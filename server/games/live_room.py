@@ -14,13 +14,12 @@ Everything the hub does not offer yet is bridged here and nowhere else:
 from __future__ import annotations
 
 from collections import deque
-from datetime import datetime, timedelta
+from datetime import UTC, datetime, timedelta
 from typing import Any, get_args
 
-from server.db.models import utcnow
-from server.db.results import ExerciseOutcome, SyncOutcome
 from server.games.engine import GameOutcome, GameRoom
 from server.protocol.messages import EventKind, PlayerState
+from server.protocol.records import ExerciseOutcome, SyncOutcome
 from server.realtime.room import PlayerInfo, PoseInput, RoomOutput
 
 HUB_EVENT_KINDS = frozenset(get_args(EventKind))
@@ -34,7 +33,7 @@ class LiveGameRoom:
         self.room = room
         self.game = room.game
         self.session_id = session_id
-        self.epoch = epoch or utcnow()
+        self.epoch = epoch or datetime.now(UTC)
         self._origin: float | None = None  # hub clock of the first call, to date outcomes
         self._game_seq = 0
         self._recent: deque[dict[str, Any]] = deque(maxlen=EVENT_WINDOW)

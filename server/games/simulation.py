@@ -21,6 +21,7 @@ from server.estimation.pipeline import PersonPipeline, PipelineConfig, PoseEvent
 from server.estimation.poses import MAX_DISTANCE, POSE_NAMES, REST, REST_ANGLES, SHARPNESS, classify, pose_distances
 from server.estimation.synthetic import throw_swing
 from server.estimation.templates import load_template
+from server.games.boccia_rules import ThrowParams
 from server.games.engine import GameRoom
 from server.protocol.messages import FrameRef
 from server.realtime.room import PlayerInfo, PoseInput
@@ -228,7 +229,7 @@ class Throwers:
                 queue = self.queue[slot]
                 if not queue and turn is not None and turn.seat.slot == slot:
                     strength, aim, arm = self.aims[slot](room, slot)
-                    queue.extend(throw_swing(strength, aim, arm, self.fps))
+                    queue.extend(throw_swing(ThrowParams().peak_for(strength), aim, arm, self.fps))
                     self.swings[slot] += 1
                 angles = (queue.pop(0) if queue else REST_ANGLES) + self.rng.normal(0.0, self.noise, (2, 4))
                 pose, conf = classify_many(angles[None])[0]

@@ -33,6 +33,7 @@ from server.estimation.pipeline import PoseEvent
 from server.estimation.poses import REST_ANGLES
 from server.estimation.synthetic import Camera, render, throw_swing, to_stream, tpose_lead_in
 from server.games.boccia import BocciaRoom, BocciaSettings, LiveBocciaRoom
+from server.games.boccia_rules import ThrowParams
 from server.games.robots.camera import CameraFault
 from server.games.simulation import Simulation, Throwers
 from server.protocol.messages import FrameRef
@@ -50,7 +51,7 @@ def thrower_stream(path: Path, strength: float, aim_deg: float, seconds: float, 
     boccia starts with whoever is ready), a T-pose (calibration), then an underarm throw every
     `every_s` seconds."""
     angles = [np.repeat(REST_ANGLES[None], 180, axis=0), tpose_lead_in(REST_ANGLES)]
-    swing = throw_swing(strength, np.radians(aim_deg))
+    swing = throw_swing(ThrowParams().peak_for(strength), np.radians(aim_deg))
     rest = np.repeat(REST_ANGLES[None], max(0, int(every_s * 30) - len(swing)), axis=0)
     while sum(len(a) for a in angles) < seconds * 30:
         angles += [rest, swing]
