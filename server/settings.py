@@ -2,19 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
+from typing import Annotated, Any, get_type_hints
 
-
-def _float(name: str, default: float) -> float:
-    raw = os.environ.get(name)
-    return float(raw) if raw else default
-
-
-def _int(name: str, default: int) -> int:
-    raw = os.environ.get(name)
-    return int(raw) if raw else default
+from pydantic import BeforeValidator, Field, ValidationError, create_model
+from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
 
 def default_estimation_processes() -> int:
@@ -27,7 +23,8 @@ def default_estimation_processes() -> int:
 @dataclass(frozen=True)
 class Settings:
     """All knobs of `taiso serve`. Environment names are the field names upper-cased, prefixed
-    `TAISO_` (except `DATABASE_URL`)."""
+    `TAISO_` (except `DATABASE_URL`, and `centre_ca`, which only `--tls-centre-ca` sets);
+    `from_env` reads them with pydantic-settings. The table in docs/server.md lists them."""
 
     database_url: str = "sqlite:///taiso.db"
     # Join codes are typed by older adults: six digits, valid for a morning's class.
@@ -75,30 +72,67 @@ class Settings:
 
     @classmethod
     def from_env(cls, **overrides: object) -> Settings:
-        record = os.environ.get("TAISO_RECORD_DIR")
-        values: dict = {
-            "database_url": os.environ.get("DATABASE_URL") or cls.database_url,
-            "join_code_ttl_s": _float("TAISO_JOIN_CODE_TTL_S", cls.join_code_ttl_s),
-            "grace_s": _float("TAISO_GRACE_S", cls.grace_s),
-            "join_failures_per_minute": _int("TAISO_JOIN_FAILURES_PER_MINUTE",
-                                             cls.join_failures_per_minute),
-            "snapshot_hz": _float("TAISO_SNAPSHOT_HZ", cls.snapshot_hz),
-            "max_frame_bytes": _int("TAISO_MAX_FRAME_BYTES", cls.max_frame_bytes),
-            "token_ttl_s": _float("TAISO_TOKEN_TTL_S", cls.token_ttl_s),
-            "record_dir": Path(record) if record else None,
-            "seed": _int("TAISO_SEED", cls.seed),
-            "event_buffer": _int("TAISO_EVENT_BUFFER", cls.event_buffer),
-            "estimation_processes": _int("TAISO_ESTIMATION_PROCESSES",
-                                         default_estimation_processes()),
-            "allowed_origins": tuple(o.strip().rstrip("/").lower() for o in os.environ.get(
-                "TAISO_ALLOWED_ORIGINS", "").split(",") if o.strip()),
-            "ws_pending_per_address": _int("TAISO_WS_PENDING_PER_ADDRESS", cls.ws_pending_per_address),
-            "ws_per_address": _int("TAISO_WS_PER_ADDRESS", cls.ws_per_address),
-            "join_timeout_s": _float("TAISO_JOIN_TIMEOUT_S", cls.join_timeout_s),
-            "ws_messages_per_s": _float("TAISO_WS_MESSAGES_PER_S", cls.ws_messages_per_s),
-            "trusted_proxies": os.environ.get("TAISO_TRUSTED_PROXIES", cls.trusted_proxies).strip(),
-            "api_docs": os.environ.get("TAISO_API_DOCS", "").strip().lower() in ("1", "true", "yes", "on"),
-        }
-        values["time_zone"] = os.environ.get("TAISO_TIME_ZONE", "")
-        values.update(overrides)
-        return cls(**values)
+        """The settings from the environment (an empty variable counts as unset), then
+        `overrides`. A value that does not parse raises `SettingsError` naming the variable."""
+        try:
+            values = _environment()().model_dump()
+        except ValidationError as exc:
+            raise SettingsError(_explain(exc)) from None
+        return cls(**{**values, **overrides})
+
+
+class SettingsError(ValueError):
+    """An environment variable whose value does not fit its setting."""
+
+
+# Set by `taiso serve --tls-centre-ca` together with the TLS certificate it belongs to, never alone.
+NOT_FROM_ENV = frozenset({"centre_ca"})
+
+
+def variable(name: str) -> str:
+    """The environment variable of a `Settings` field."""
+    return "DATABASE_URL" if name == "database_url" else f"TAISO_{name.upper()}"
+
+
+def _origins(raw: object) -> object:
+    """Comma-separated; origins compare lower-case, without a final slash."""
+    if not isinstance(raw, str):
+        return raw
+    return tuple(o.strip().rstrip("/").lower() for o in raw.split(",") if o.strip())
+
+
+def _stripped(raw: object) -> object:
+    return raw.strip() if isinstance(raw, str) else raw
+
+
+# Fields not read by their declared type's default parsing (a tuple would be read as JSON).
+_PARSED = {"allowed_origins": Annotated[tuple[str, ...], NoDecode, BeforeValidator(_origins)],
+           "trusted_proxies": Annotated[str, BeforeValidator(_stripped)]}
+
+
+@cache
+def _environment() -> type[BaseSettings]:
+    """A pydantic-settings model of the `Settings` fields (they stay the one list of them), each
+    read from its `variable`; `estimation_processes` defaults to one worker per core."""
+    hints = get_type_hints(Settings)
+    fields: dict[str, Any] = {}
+    for f in dataclasses.fields(Settings):
+        if f.name in NOT_FROM_ENV:
+            continue
+        default = ({"default_factory": default_estimation_processes} if f.name == "estimation_processes"
+                   else {"default": f.default})
+        fields[f.name] = (_PARSED.get(f.name, hints[f.name]), Field(validation_alias=variable(f.name), **default))
+    return create_model("TaisoEnvironment", __base__=_Environment, **fields)
+
+
+class _Environment(BaseSettings):
+    model_config = SettingsConfigDict(env_ignore_empty=True, extra="ignore", case_sensitive=True)
+
+
+def _explain(exc: ValidationError) -> str:
+    """"TAISO_SNAPSHOT_HZ='fast': Input should be a valid number, …", one line per variable."""
+    lines = []
+    for error in exc.errors():
+        name = str(error["loc"][0]) if error["loc"] else "?"
+        lines.append(f"{name}={os.environ.get(name, '')!r}: {error['msg']}")
+    return "; ".join(lines)

@@ -6,7 +6,7 @@ import argparse
 import os
 import sys
 
-from server.settings import Settings
+from server.settings import Settings, SettingsError
 
 # SQLAlchemy, pydantic and the API's schemas load when an action runs, not for --help.
 
@@ -30,7 +30,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def _db():  # noqa: ANN202 - a sessionmaker
     from server.db.engine import make_engine, migrate, session_factory
 
-    url = Settings.from_env().database_url
+    try:
+        url = Settings.from_env().database_url
+    except SettingsError as exc:
+        raise SystemExit(f"error: {exc}") from None
     migrate(url)
     return session_factory(make_engine(url))
 

@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from server.settings import Settings
+from server.settings import Settings, SettingsError
 
 if TYPE_CHECKING:  # uvicorn and FastAPI load when the server starts, not for --help
     import uvicorn
@@ -129,10 +129,14 @@ def addresses_text(host: str, port: int, https: bool) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    logging.basicConfig(level=args.log_level.upper())
+    try:
+        settings = Settings.from_env()
+    except SettingsError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     from server.app import create_app
 
-    logging.basicConfig(level=args.log_level.upper())
-    settings = Settings.from_env()
     problem = wait_and_migrate(settings.database_url, args.wait_for_db)
     if problem is not None:
         print(f"error: cannot reach the database ({problem}); check DATABASE_URL",
