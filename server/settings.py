@@ -7,10 +7,11 @@ import os
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
-from typing import Annotated, Any, get_type_hints
+from typing import TYPE_CHECKING, Annotated, Any, get_type_hints
 
-from pydantic import BeforeValidator, Field, ValidationError, create_model
-from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
+if TYPE_CHECKING:  # pydantic loads when the settings are read, not for `taiso --help`
+    from pydantic import ValidationError
+    from pydantic_settings import BaseSettings
 
 
 def default_estimation_processes() -> int:
@@ -74,6 +75,8 @@ class Settings:
     def from_env(cls, **overrides: object) -> Settings:
         """The settings from the environment (an empty variable counts as unset), then
         `overrides`. A value that does not parse raises `SettingsError` naming the variable."""
+        from pydantic import ValidationError
+
         try:
             values = _environment()().model_dump()
         except ValidationError as exc:
@@ -105,15 +108,19 @@ def _stripped(raw: object) -> object:
     return raw.strip() if isinstance(raw, str) else raw
 
 
-# Fields not read by their declared type's default parsing (a tuple would be read as JSON).
-_PARSED = {"allowed_origins": Annotated[tuple[str, ...], NoDecode, BeforeValidator(_origins)],
-           "trusted_proxies": Annotated[str, BeforeValidator(_stripped)]}
-
-
 @cache
 def _environment() -> type[BaseSettings]:
     """A pydantic-settings model of the `Settings` fields (they stay the one list of them), each
     read from its `variable`; `estimation_processes` defaults to one worker per core."""
+    from pydantic import BeforeValidator, Field, create_model
+    from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
+
+    class Environment(BaseSettings):
+        model_config = SettingsConfigDict(env_ignore_empty=True, extra="ignore", case_sensitive=True)
+
+    # Fields not read by their declared type's default parsing (a tuple would be read as JSON).
+    parsed = {"allowed_origins": Annotated[tuple[str, ...], NoDecode, BeforeValidator(_origins)],
+              "trusted_proxies": Annotated[str, BeforeValidator(_stripped)]}
     hints = get_type_hints(Settings)
     fields: dict[str, Any] = {}
     for f in dataclasses.fields(Settings):
@@ -121,12 +128,8 @@ def _environment() -> type[BaseSettings]:
             continue
         default = ({"default_factory": default_estimation_processes} if f.name == "estimation_processes"
                    else {"default": f.default})
-        fields[f.name] = (_PARSED.get(f.name, hints[f.name]), Field(validation_alias=variable(f.name), **default))
-    return create_model("TaisoEnvironment", __base__=_Environment, **fields)
-
-
-class _Environment(BaseSettings):
-    model_config = SettingsConfigDict(env_ignore_empty=True, extra="ignore", case_sensitive=True)
+        fields[f.name] = (parsed.get(f.name, hints[f.name]), Field(validation_alias=variable(f.name), **default))
+    return create_model("TaisoEnvironment", __base__=Environment, **fields)
 
 
 def _explain(exc: ValidationError) -> str:
