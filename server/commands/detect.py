@@ -21,17 +21,18 @@ import os
 import sys
 import time
 from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, TextIO
 
 from server.models import LANDMARK_FILES
 
 if TYPE_CHECKING:  # OpenCV, numpy and onnxruntime load when a detection runs, not for --help
     import numpy as np
 
-    from server.estimation.detector import DetectedPerson
+    from server.estimation.detector import DetectedPerson, Detector
     from server.estimation.importers.calibration_toml import CalibratedCamera
-    from server.protocol.stream import PersonKeypoints
+    from server.protocol.stream import PersonKeypoints, StreamHeader
 
 MODELS = tuple(LANDMARK_FILES)
 IMAGE_SUFFIXES = {".jpg", ".jpeg", ".png"}
@@ -95,7 +96,7 @@ class Source:
 
         self.path = path
         if path.is_dir():
-            self.images = sorted(p for p in path.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
+            self.images: list[Path] | None = sorted(p for p in path.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
             if not self.images:
                 raise SystemExit(f"taiso detect: no .jpg or .png images in {path}")
             self.fps, self.count = fps, len(self.images)
@@ -121,7 +122,7 @@ class Source:
         """The default camera id: the file name without its suffix, or the folder's name."""
         return (self.path.name if self.images is not None else self.path.stem)[:64] or "cam"
 
-    def frames(self) -> Iterator[np.ndarray | bytes]:
+    def frames(self) -> Iterator[np.ndarray | bytes | None]:  # None: a PNG OpenCV cannot read
         import cv2
 
         if self.images is not None:
@@ -156,7 +157,7 @@ def draw(image: np.ndarray, people: list[DetectedPerson], min_conf: float) -> np
     out = image.copy()
     thick = max(2, round(max(image.shape[:2]) / 400))
     for person in people:
-        colour = COLOURS[person.id % len(COLOURS)]
+        colour = COLOURS[(person.id or 0) % len(COLOURS)]  # drawn people have ids
         kp = person.keypoints
         ok = kp[:, 2] >= min_conf
         for a, b in SKELETON:
@@ -260,42 +261,74 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _detect(args: argparse.Namespace) -> int:
-    import cv2
-    import numpy as np
-
-    from server.estimation.detector import Detector, FrameError
-    from server.models import ModelsMissing
-    from server.protocol.stream import (
-        FORMAT_NAME,
-        FORMAT_VERSION,
-        CameraInfo,
-        FrameLine,
-        Intrinsics,
-        StreamHeader,
-        frame_to_json,
-    )
-
+    """The command's stages: open the sources, detectors and previews; the stream's header;
+    every frame of every camera in turn; the summary."""
     sources = [Source(path, args.fps) for path in args.sources]
     ids = camera_ids(args, sources)
     calibrated = calibrations(args.calibration, ids, sources) if args.calibration else {}
     if len({round(s.fps, 3) for s in sources}) > 1:
         print("warning: the sources' frame rates differ (" + ", ".join(f"{s.fps:g}" for s in sources)
               + f"); each camera's times use its own, the header says {sources[0].fps:g}", file=sys.stderr)
+    (detectors, writers), problem = _opened(args, ids, sources)
+    if problem is not None:
+        print(f"taiso detect: {problem}", file=sys.stderr)
+        return 1
+    header = _header(args, ids, sources, calibrated)
+    try:
+        out = open(args.output, "w", encoding="utf-8")  # noqa: SIM115 - closed in the finally below
+    except OSError as exc:
+        print(f"taiso detect: cannot write {args.output}: {exc.strerror or exc}", file=sys.stderr)
+        return 1
+    try:
+        tally, interrupted = _written(args, Cameras(sources, ids, calibrated, detectors, writers), header, out)
+    finally:
+        out.close()
+        for writer in writers:
+            writer.release()
+    if sys.stderr.isatty():
+        sys.stderr.write("\n")
+    plural = "s" if len(sources) > 1 else ""
+    what = (f"{tally.lines} frame{'s' if tally.lines != 1 else ''} from {len(sources)} camera{plural}, "
+            f"{tally.people} person detections, {tally.bad} unusable frames -> {args.output}")  # fmt: skip
+    if interrupted:
+        print(f"taiso detect: interrupted; kept {what}", file=sys.stderr)
+        return 130
+    print(what)
+    return 0
+
+
+def _opened(args: argparse.Namespace, ids: list[str],
+            sources: list[Source]) -> tuple[tuple[list[Detector], list[Any]], str | None]:  # fmt: skip
+    """INPUTS: the options, the camera ids and sources. OUTPUTS: one detector per source and, with
+    --preview, one video writer per source; the problem (models missing, a bad option, a preview
+    that cannot be written) instead, with nothing opened past it."""
+    import cv2
+
+    from server.estimation.detector import Detector
+    from server.models import ModelsMissing
+
     try:
         detectors = [Detector(model=args.model, threads=args.threads, max_people=args.max_people) for _ in sources]
     except (ModelsMissing, ValueError) as exc:
-        print(f"taiso detect: {exc}", file=sys.stderr)
-        return 1
-    writers = []
+        return ([], []), str(exc)
+    writers: list[Any] = []
     if args.preview:
         for cid, source in zip(ids, sources, strict=True):
             path = preview_path(args.preview, cid, len(sources) > 1)
-            writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), source.fps,
+            writer = cv2.VideoWriter(str(path), cv2.VideoWriter.fourcc(*"mp4v"), source.fps,
                                      (source.width, source.height))  # fmt: skip
             if not writer.isOpened():
-                print(f"taiso detect: cannot write {path}", file=sys.stderr)
-                return 1
+                return (detectors, writers), f"cannot write {path}"
             writers.append(writer)
+    return (detectors, writers), None
+
+
+def _header(args: argparse.Namespace, ids: list[str], sources: list[Source],
+            calibrated: dict[str, CalibratedCamera]) -> StreamHeader:  # fmt: skip
+    """INPUTS: the options, the cameras and their calibrations. OUTPUTS: the stream's header (each
+    camera's size and, when calibrated, its intrinsics; the calibration's pose in `meta`)."""
+    from server.protocol.stream import FORMAT_NAME, FORMAT_VERSION, CameraInfo, Intrinsics, StreamHeader
+
     cameras = []
     for cid, source in zip(ids, sources, strict=True):
         cal = calibrated.get(cid)
@@ -307,22 +340,40 @@ def _detect(args: argparse.Namespace) -> int:
         meta["calibration"] = {cid: {"name": cal.name, "rotation": cal.camera.R.tolist(),
                                      "translation": cal.camera.t.tolist(), "undistorted": True}
                                for cid, cal in calibrated.items()}  # fmt: skip
-    header = StreamHeader(format=FORMAT_NAME, version=FORMAT_VERSION, fps=sources[0].fps, cameras=cameras, meta=meta)
-    try:
-        out = open(args.output, "w", encoding="utf-8")  # noqa: SIM115 - closed in the finally below
-    except OSError as exc:
-        print(f"taiso detect: cannot write {args.output}: {exc.strerror or exc}", file=sys.stderr)
-        return 1
-    lines = people = bad = 0
-    total = sum(s.count for s in sources)
+    return StreamHeader(format=FORMAT_NAME, version=FORMAT_VERSION, fps=sources[0].fps, cameras=cameras, meta=meta)
+
+
+@dataclass
+class Cameras:
+    """The opened cameras, by index: source, id, calibration (if any), detector, preview (if any)."""
+
+    sources: list[Source]
+    ids: list[str]
+    calibrated: dict[str, CalibratedCamera]
+    detectors: list[Detector]
+    writers: list[Any]
+
+
+@dataclass
+class Tally:
+    lines: int = 0
+    people: int = 0
+    bad: int = 0  # frames the detector could not use
+
+
+def _written(args: argparse.Namespace, cams: Cameras, header: StreamHeader, out: TextIO) -> tuple[Tally, bool]:
+    """INPUTS: the options, the opened cameras, the header and the output file. OUTPUTS: what was
+    written (the header, then frame i of every camera in turn until each source ends, with a
+    progress bar on a terminal) and whether Ctrl-C stopped it (the lines written are kept)."""
+    tally = Tally()
+    total = sum(s.count for s in cams.sources)
     started = shown = time.perf_counter()
-    interrupted = False
     tty = sys.stderr.isatty()  # a progress bar on a terminal, not in logs
     try:
         out.write(header.model_dump_json(exclude_none=True) + "\n")
         out.flush()
-        iters = [iter(s.frames()) for s in sources]
-        active = list(range(len(sources)))
+        iters = [iter(s.frames()) for s in cams.sources]
+        active = list(range(len(cams.sources)))
         i = 0
         while active:
             for c in list(active):
@@ -330,43 +381,43 @@ def _detect(args: argparse.Namespace) -> int:
                 if frame is None:
                     active.remove(c)
                     continue
-                try:
-                    found = detectors[c].detect(frame)
-                except FrameError as exc:
-                    bad += 1
-                    name = sources[c].images[i].name if sources[c].images else f"{ids[c]} frame {i}"
-                    sys.stderr.write(f"\n{name}: {exc} [{exc.code}]\n")
-                    found = []
-                seen = [p.to_protocol() for p in found]
-                if ids[c] in calibrated:
-                    seen = [_undistorted(p, calibrated[ids[c]]) for p in seen]
-                line = FrameLine(camera=ids[c], t=round(i / sources[c].fps, 6), frame=i,
-                                 people=[rounded(p) for p in seen])  # fmt: skip
-                out.write(frame_to_json(line) + "\n")
-                out.flush()
-                lines += 1
-                people += len(seen)
-                if writers:
-                    image = frame if isinstance(frame, np.ndarray) else cv2.imdecode(np.frombuffer(frame, np.uint8), 1)
-                    if image is not None and image.shape[:2] == (sources[c].height, sources[c].width):
-                        writers[c].write(draw(image, found, args.min_confidence))
-                if tty and (time.perf_counter() - shown > 0.25 or lines == total):
-                    progress(lines, total, started)
+                _write_frame(args, cams, c, i, frame, out, tally)
+                if tty and (time.perf_counter() - shown > 0.25 or tally.lines == total):
+                    progress(tally.lines, total, started)
                     shown = time.perf_counter()
             i += 1
     except KeyboardInterrupt:
-        interrupted = True
-    finally:
-        out.close()
-        for writer in writers:
-            writer.release()
-    if tty:
-        sys.stderr.write("\n")
-    plural = "s" if len(sources) > 1 else ""
-    what = (f"{lines} frame{'s' if lines != 1 else ''} from {len(sources)} camera{plural}, {people} person "
-            f"detections, {bad} unusable frames -> {args.output}")  # fmt: skip
-    if interrupted:
-        print(f"taiso detect: interrupted; kept {what}", file=sys.stderr)
-        return 130
-    print(what)
-    return 0
+        return tally, True
+    return tally, False
+
+
+def _write_frame(args: argparse.Namespace, cams: Cameras, c: int, i: int, frame: Any, out: TextIO,
+                 tally: Tally) -> None:  # fmt: skip
+    """Frame i of camera c: its people (none, and a message, for a frame the detector cannot use),
+    undistorted when calibrated, as one stream line; drawn into the preview if there is one."""
+    import cv2
+    import numpy as np
+
+    from server.estimation.detector import FrameError
+    from server.protocol.stream import FrameLine, frame_to_json
+
+    source, cid = cams.sources[c], cams.ids[c]
+    try:
+        found = cams.detectors[c].detect(frame)
+    except FrameError as exc:
+        tally.bad += 1
+        name = source.images[i].name if source.images else f"{cid} frame {i}"
+        sys.stderr.write(f"\n{name}: {exc} [{exc.code}]\n")
+        found = []
+    seen = [p.to_protocol() for p in found]
+    if cid in cams.calibrated:
+        seen = [_undistorted(p, cams.calibrated[cid]) for p in seen]
+    line = FrameLine(camera=cid, t=round(i / source.fps, 6), frame=i, people=[rounded(p) for p in seen])
+    out.write(frame_to_json(line) + "\n")
+    out.flush()
+    tally.lines += 1
+    tally.people += len(seen)
+    if cams.writers:
+        image = frame if isinstance(frame, np.ndarray) else cv2.imdecode(np.frombuffer(frame, np.uint8), 1)
+        if image is not None and image.shape[:2] == (source.height, source.width):
+            cams.writers[c].write(draw(image, found, args.min_confidence))

@@ -14,8 +14,9 @@ from server.protocol.records import (
     SyncOutcome,
 )
 
-_ROWS = {ExerciseOutcome: ExerciseResult, SyncOutcome: SyncResult, BocciaThrowOutcome: BocciaThrow,
-         BocciaEndOutcome: BocciaEnd}
+_ROWS: dict[type, type[ExerciseResult | SyncResult | BocciaThrow | BocciaEnd]] = {
+    ExerciseOutcome: ExerciseResult, SyncOutcome: SyncResult, BocciaThrowOutcome: BocciaThrow,
+    BocciaEndOutcome: BocciaEnd}
 
 
 def record_result(db: Session, outcome: Outcome) -> int:

@@ -11,13 +11,13 @@ import math
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import Final, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from pydantic.json_schema import models_json_schema
 
-FORMAT_NAME = "taiso-keypoints"
+FORMAT_NAME: Final = "taiso-keypoints"
 FORMAT_VERSION = 1
 MAX_LINE_BYTES = 1_000_000
 MAX_PEOPLE = 32

@@ -19,7 +19,7 @@ joint's track (outliers along their epipolar lines) replaced by the track's loca
 that saw the person -> arm angles by the SSGA against all those views. A camera that
 drops out for some frames (dropped, frozen) weighs nothing there and counts again when it
 returns; a camera that never calibrates is reported and left out. Each camera's status is
-reported once (`camera_status`). Issues are yielded as found (like `iter_stream`), each with a
+reported once (`camera_status`). Issues are yielded as each stage ends (like `iter_stream`), each with a
 stable code and what Taiso fell back to. The whole stream is processed at once (offline
 `taiso estimate`); the correction is causal, the track check looks 3 frames ahead.
 """
@@ -30,6 +30,7 @@ import itertools
 import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -369,7 +370,8 @@ def _plausible(result: EssacResult, refit, a: CameraTrack, b: CameraTrack, sizes
     3D). Each rejection is reported with what Taiso fell back to."""
     known = focals or (None, None)
     names = (a.camera, b.camera)
-    bad = [i for i, f in enumerate((result.f1, result.f2)) if known[i] is None and not is_plausible(f, *sizes[i])]
+    bad = [i for i, f in enumerate((result.f1, result.f2))
+           if known[i] is None and (f is None or not is_plausible(f, *sizes[i]))]
     if not bad:
         return result
     rejected = "; ".join(
@@ -377,6 +379,7 @@ def _plausible(result: EssacResult, refit, a: CameraTrack, b: CameraTrack, sizes
         f"{plausible_focals(*sizes[i])[0]:.0f}-{plausible_focals(*sizes[i])[1]:.0f} px "
         f"({PLAUSIBLE_FOCAL[0]:g}-{PLAUSIBLE_FOCAL[1]:g}x its image diagonal)" for i in bad)  # fmt: skip
     ratio = np.hypot(*sizes[1]) / np.hypot(*sizes[0])
+    kw: dict[str, Any]
     if known == (None, None):
         how, kw = "one field of view for both cameras", {"tied": True}
     elif known[0] is not None:
@@ -425,6 +428,7 @@ def _unswap_others(pairs: list[_Pair], times: np.ndarray, p_ref: np.ndarray, raw
 
     for i, j in itertools.combinations(sorted(raw), 2):
         a, b = pairs[i], pairs[j]
+        assert a.F is not None and b.F is not None  # raw holds the calibrated pairs only
         swapped = checks.exchanged_frames(a.F, b.F, p_ref, matched(raw[i], a.F), matched(raw[j], b.F),
                                           matched(raw[i], b.F), matched(raw[j], a.F), max(a.tau, b.tau))
         for start, stop in checks.runs(swapped):
@@ -436,11 +440,35 @@ def _unswap_others(pairs: list[_Pair], times: np.ndarray, p_ref: np.ndarray, raw
             raw[i][swapped, :n], raw[j][swapped, :n] = raw[j][swapped, :n], raw[i][swapped, :n].copy()
 
 
-def _track(cfg, ref: CameraTrack, pairs: list[_Pair], subject: int):
-    """Records of every frame and reference person from the reference and the calibrated pairs."""
-    t_count, people = ref.keypoints.shape[:2]
+def _track(cfg: MultiviewConfig, ref: CameraTrack, pairs: list[_Pair],
+           subject: int) -> Iterator[MultiviewIssue | MultiviewRecord]:  # fmt: skip
+    """Records of every frame and reference person from the reference and the calibrated pairs.
+
+    The stages below, in order, each return (value, issues); a stage's issues are yielded when it
+    ends, the records last."""
+    (p_ref, raw), issues = _unswapped(ref, pairs)
+    yield from issues
+    used, issues = _paired(cfg, ref, pairs, p_ref, raw, subject)
+    yield from issues
+    views, issues = _corrected(cfg, ref, used, p_ref, subject)
+    yield from issues
+    points, angles = _triangulated(cfg, views)
+    yield from _records(ref, views, points, angles)
+
+
+def _unswapped(ref: CameraTrack, pairs: list[_Pair]) -> tuple[tuple[np.ndarray, dict[int, np.ndarray]],
+                                                                list[MultiviewIssue]]:  # fmt: skip
+    """Stage 1, the views on the reference's clock with camera id swaps undone.
+
+    INPUTS: the reference track; the pairs (those with an F are used).
+    OUTPUTS: the reference's keypoints (T, P, 17, 2) and, per used pair's index, its camera's
+    keypoints resampled onto the reference's timestamps and padded to at least P people, with
+    frames that fit the reference (or another camera) with ids exchanged swapped back;
+    `cameras_swapped` issues."""
+    people = ref.keypoints.shape[1]
     p_ref = ref.keypoints.copy()
-    raw = {}
+    raw: dict[int, np.ndarray] = {}
+    issues: list[MultiviewIssue] = []
     for i, pair in enumerate(pairs):
         if pair.F is None:
             continue
@@ -449,19 +477,30 @@ def _track(cfg, ref: CameraTrack, pairs: list[_Pair], subject: int):
         direct = gather(raw[i], associate(pair.F, p_ref, raw[i], gate=np.inf))
         exchanged = gather(raw[i], associate(pair.F.T, p_ref, raw[i], gate=np.inf))
         swapped = checks.swapped_frames(pair.F, p_ref, direct, pair.tau, exchanged)
-        for start, stop in checks.runs(swapped):
-            yield MultiviewIssue(
-                "cameras_swapped",
-                f"frames {start}-{stop - 1} fit cameras {ref.camera} and {b.camera} with their ids "
-                "exchanged: swapped back",
-                float(ref.times[start]),
-                camera=b.camera,
-            )
+        issues += [MultiviewIssue("cameras_swapped", f"frames {start}-{stop - 1} fit cameras {ref.camera} and "
+                                  f"{b.camera} with their ids exchanged: swapped back",
+                                  float(ref.times[start]), camera=b.camera)
+                   for start, stop in checks.runs(swapped)]  # fmt: skip
         if swapped.any():
             p_ref[swapped], raw[i][swapped, :people] = raw[i][swapped, :people], p_ref[swapped].copy()
-    yield from _unswap_others(pairs, ref.times, p_ref, raw)
-    used: list[tuple[_Pair, np.ndarray, TwoViewGeometry | None]] = []  # pair, its points, metric rig
-    scaled = False
+    issues += _unswap_others(pairs, ref.times, p_ref, raw)
+    return (p_ref, raw), issues
+
+
+_Used = list[tuple[_Pair, np.ndarray, TwoViewGeometry | None]]  # pair, its points, its metric rig
+
+
+def _paired(cfg: MultiviewConfig, ref: CameraTrack, pairs: list[_Pair], p_ref: np.ndarray,
+            raw: dict[int, np.ndarray], subject: int) -> tuple[_Used, list[MultiviewIssue]]:  # fmt: skip
+    """Stage 2, each calibrated camera's people matched to the reference's and its geometry checked.
+
+    INPUTS: the pairs, the reference's keypoints and stage 1's views.
+    OUTPUTS: (pair, its keypoints matched to the reference's person slots, its metric rig or None
+    for correction only) per camera kept; a pair whose reconstruction's limb lengths vary too much
+    is left out (its F set to None); a self-calibrated rig is scaled by the subject's limbs.
+    Issues: `geometry_unreliable`, `scale` (once), `no_scale`, then one `camera_status` per camera."""
+    used: _Used = []
+    issues: list[MultiviewIssue] = []
     for i, pair in enumerate(pairs):
         if pair.F is None:
             continue
@@ -471,53 +510,78 @@ def _track(cfg, ref: CameraTrack, pairs: list[_Pair], subject: int):
         if rig is not None:
             spread = _bone_spread(rig, fixed.p1, fixed.p2)
             if not spread <= MAX_BONE_SPREAD:
-                yield MultiviewIssue(
+                issues.append(MultiviewIssue(
                     "geometry_unreliable",
                     f"limb lengths of the reconstruction from cameras {ref.camera} and {pair.track.camera} "
                     f"vary by {spread:.0%} (more than {MAX_BONE_SPREAD:.0%}): the calibration is wrong; "
                     f"camera {pair.track.camera} is left out",
                     camera=pair.track.camera,
-                )
+                ))
                 pair.F, pair.how = None, "its calibration failed the limb-length check"
                 continue
         if rig is not None and not rig.metric:
-            try:
-                # Every two-view frame of the subject votes (medians): the scale of the whole session.
-                both = _seen(fixed.p1) & _seen(p_cam)
-                seen = np.where(both[..., None, None], rig.triangulate(fixed.p1, fixed.p2), np.nan)
-                rig = rig.scaled(limb_scale(seen[:, subject], _limbs(cfg)))
-                if not scaled:
-                    scaled = True
-                    yield MultiviewIssue("scale", f"metric scale of the self-calibrated cameras from "
-                                         f"{_scale_source(cfg)}")  # fmt: skip
-            except ValueError as exc:
-                yield MultiviewIssue("no_scale", f"{exc}; camera {pair.track.camera} corrects, no 3D",
-                                     camera=pair.track.camera)  # fmt: skip
-                rig = None
+            rig, issue = _scaled_rig(cfg, pair, rig, fixed.p1, fixed.p2, p_cam, subject)
+            if issue.code != "scale" or not any(x.code == "scale" for x in issues):
+                issues.append(issue)
         used.append((pair, p_cam, rig))
-    yield from _camera_status(ref, pairs, used)
+    issues += _camera_status(ref, pairs, used)
+    return used, issues
+
+
+def _scaled_rig(cfg: MultiviewConfig, pair: _Pair, rig: TwoViewGeometry, p1: np.ndarray, p2: np.ndarray,
+                p_cam: np.ndarray, subject: int) -> tuple[TwoViewGeometry | None, MultiviewIssue]:  # fmt: skip
+    """A self-calibrated rig in metres from the subject's limbs, with the `scale` issue; None and
+    `no_scale` when no limb gives the scale (the camera then corrects only)."""
+    try:
+        # Every two-view frame of the subject votes (medians): the scale of the whole session.
+        both = _seen(p1) & _seen(p_cam)
+        seen = np.where(both[..., None, None], rig.triangulate(p1, p2), np.nan)
+        return rig.scaled(limb_scale(seen[:, subject], _limbs(cfg))), MultiviewIssue(
+            "scale", f"metric scale of the self-calibrated cameras from {_scale_source(cfg)}")
+    except ValueError as exc:
+        return None, MultiviewIssue("no_scale", f"{exc}; camera {pair.track.camera} corrects, no 3D",
+                                    camera=pair.track.camera)  # fmt: skip
+
+
+@dataclass
+class _Views:
+    """Stage 3's corrected views: the reference first, then every camera kept."""
+
+    names: tuple[str, ...]
+    q: np.ndarray  # (V, T, P, 17, 2) corrected, smoothed points
+    replaced: np.ndarray  # (V, T, P, 17) points the correction or the track check replaced
+    seen: np.ndarray  # (V, T, P) the camera really saw the person
+    in_3d: list[int]  # views with a metric rig (the reference, 0, first)
+    rigs: list[TwoViewGeometry]  # the rig of each of in_3d[1:]
+
+
+def _corrected(cfg: MultiviewConfig, ref: CameraTrack, used: _Used, p_ref: np.ndarray,
+               subject: int) -> tuple[_Views, list[MultiviewIssue]]:  # fmt: skip
+    """Stage 3, every view corrected against all the others, the cameras refined together.
+
+    INPUTS: the reference's keypoints and stage 2's cameras.
+    OUTPUTS: the corrected views (eqs. 4.7-4.10; corrected again with the jointly refined
+    geometry when the self-calibrated cameras could be refined), points that jump off their
+    joint's track replaced by its local fit; a `cameras_refined` issue when refined."""
     views = [p_ref] + [p for _, p, _ in used]
     rigs = [rig for _, _, rig in used]
     names = (ref.camera, *(pair.track.camera for pair, _, _ in used))
-    fundamentals, taus = {}, {}
-    for v, (pair, _, rig) in enumerate(used, start=1):
-        fundamentals[(0, v)], taus[(0, v)] = pair.F, pair.tau
-        for w in range(1, v):
-            if rig is not None and rigs[w - 1] is not None:
-                fundamentals[(w, v)] = ViewSet.from_pairs([rigs[w - 1], rig]).fundamental(1, 2)
-                taus[(w, v)] = 0.5 * (pair.tau + used[w - 1][0].tau)
+    fundamentals, taus = _pairwise_geometry(used)
     fixed = correct_views(np.stack(views), fundamentals, taus)
     q, replaced = fixed.points, fixed.replaced  # (V, T, P, 17, 2), (V, T, P, 17)
     # A camera counts for a person where it really saw them: predictions fill joints, not dropouts.
     seen = np.stack([_seen(q[0])] + [_seen(p) for p in views[1:]])  # (V, T, P)
     in_3d = [0] + [v for v, rig in enumerate(rigs, start=1) if rig is not None]
     free = [i for i, v in enumerate(in_3d) if v and not used[v - 1][0].how.startswith("calibration file")]
-    refined = _refined(cfg, [rigs[v - 1] for v in in_3d[1:]], q[in_3d], replaced[in_3d], seen[in_3d], free, subject)
+    metric = [rig for rig in rigs if rig is not None]
+    refined = _refined(cfg, metric, q[in_3d], replaced[in_3d], seen[in_3d], free, subject)
+    issues = []
     if refined is not None:
         cams, message = refined
-        yield MultiviewIssue("cameras_refined", message)
+        issues.append(MultiviewIssue("cameras_refined", message))
+        metric = [TwoViewGeometry(cams.K[0], cams.K[i], cams.R[i], cams.t[i], metric=True)
+                  for i in range(1, len(in_3d))]
         for i, v in enumerate(in_3d[1:], start=1):
-            rigs[v - 1] = TwoViewGeometry(cams.K[0], cams.K[i], cams.R[i], cams.t[i], metric=True)
             fundamentals[(0, v)] = cams.fundamental(0, i)
             for j, w in enumerate(in_3d[1:i], start=1):
                 fundamentals[(w, v)] = cams.fundamental(j, i)
@@ -525,26 +589,58 @@ def _track(cfg, ref: CameraTrack, pairs: list[_Pair], subject: int):
         q, replaced = fixed.points, fixed.replaced
         seen[0] = _seen(q[0])
     q, replaced = _smoothed(q, replaced)
-    points, angles = None, None
-    if len(in_3d) > 1:
-        cams = ViewSet.from_pairs([rigs[v - 1] for v in in_3d[1:]])
-        masked = np.where(seen[in_3d][..., None, None], q[in_3d], np.nan)
-        points = cams.triangulate(masked)  # (T, P, 17, 3)
-        if cfg.ssga is not None:
-            angles = _arm_angles(cfg, cams, masked, points)
-    three_d = seen[in_3d].sum(0) >= 2  # (T, P)
+    return _Views(names, q, replaced, seen, in_3d, metric), issues
+
+
+def _pairwise_geometry(used: _Used) -> tuple[dict[tuple[int, int], np.ndarray], dict[tuple[int, int], float]]:
+    """The fundamental matrix and τ of every pair of views (view 0: the reference) that has one:
+    each camera against the reference, and two metric cameras against each other."""
+    fundamentals: dict[tuple[int, int], np.ndarray] = {}
+    taus: dict[tuple[int, int], float] = {}
+    for v, (pair, _, rig) in enumerate(used, start=1):
+        assert pair.F is not None
+        fundamentals[(0, v)], taus[(0, v)] = pair.F, pair.tau
+        for w in range(1, v):
+            other = used[w - 1][2]
+            if rig is not None and other is not None:
+                fundamentals[(w, v)] = ViewSet.from_pairs([other, rig]).fundamental(1, 2)
+                taus[(w, v)] = 0.5 * (pair.tau + used[w - 1][0].tau)
+    return fundamentals, taus
+
+
+def _triangulated(cfg: MultiviewConfig, views: _Views) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """Stage 4, 3D points and arm angles.
+
+    INPUTS: stage 3's views. OUTPUTS: (T, P, 17, 3) points triangulated over every metric view that
+    saw the person, and (T, P, 2, 4) SSGA arm angles (None without an optimiser); both None with
+    one metric view. No issues."""
+    if len(views.in_3d) <= 1:
+        return None, None
+    cams = ViewSet.from_pairs(views.rigs)
+    masked = np.where(views.seen[views.in_3d][..., None, None], views.q[views.in_3d], np.nan)
+    points = cams.triangulate(masked)  # (T, P, 17, 3)
+    return points, None if cfg.ssga is None else _arm_angles(cfg, cams, masked, points)
+
+
+def _records(ref: CameraTrack, views: _Views, points: np.ndarray | None,
+             angles: np.ndarray | None) -> Iterator[MultiviewRecord]:  # fmt: skip
+    """Stage 5, one record per frame and reference person the reference saw (in its clock, frame
+    numbers and slots), with the views that saw the person; 3D where two or more did. No issues."""
+    t_count, people = ref.keypoints.shape[:2]
+    q, seen = views.q, views.seen
+    three_d = seen[views.in_3d].sum(0) >= 2  # (T, P)
     for k in range(t_count):
         for p in range(people):
             if not np.isfinite(q[0, k, p]).any():
                 continue
-            v_used = [0] + [v for v in range(1, len(views)) if seen[v, k, p]]
+            v_used = [0] + [v for v in range(1, len(views.names)) if seen[v, k, p]]
             yield MultiviewRecord(
                 t=float(ref.times[k]),
                 frame=int(ref.frames[k]),
                 person=p,
-                views=tuple(names[v] for v in v_used),
+                views=tuple(views.names[v] for v in v_used),
                 keypoints=q[v_used, k, p],
-                replaced=replaced[v_used, k, p],
+                replaced=views.replaced[v_used, k, p],
                 points3d=points[k, p] if (points is not None and three_d[k, p]) else None,
                 angles=None if angles is None else angles[k, p],
             )
