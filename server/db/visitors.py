@@ -10,8 +10,7 @@ from sqlalchemy import CursorResult, select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
-from server.auth import token_digest
-from server.db.models import DepthWatcher, VisitorDay, utcnow
+from server.db.models import DepthWatcher, VisitorDay, token_digest, utcnow
 
 
 def add_watcher(db: Session, centre_id: int, name: str) -> tuple[DepthWatcher, str]:
