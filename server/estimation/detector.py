@@ -210,7 +210,7 @@ class Detector:
             person.id, person.seen = track.id, track.seen
             if track.id is not None:
                 out.append(person)
-        return sorted(out, key=lambda p: p.id)
+        return sorted(out, key=lambda p: p.id if p.id is not None else -1)  # every one kept has an id
 
     def _find_new(self, image: np.ndarray, tracked: list[DetectedPerson]) -> list[tuple[_Track, DetectedPerson]]:
         self.detector_runs += 1
