@@ -26,13 +26,12 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from bench.common import table  # noqa: E402
 from server.estimation.pipeline import PoseEvent  # noqa: E402
-from server.games.engine import COUNTDOWN_S, TICK_HZ  # noqa: E402
-from server.games.live_room import LiveGameRoom  # noqa: E402
+from server.games.engine import COUNTDOWN_S, TICK_HZ, GameRoom  # noqa: E402
 from server.games.rhythm import LANES, RhythmRoom, RhythmSettings  # noqa: E402
+from server.games.room import PlayerInfo, PoseInput  # noqa: E402
 from server.games.simulation import calibration_events, classified_events, script_trajectory  # noqa: E402
 from server.games.whack_a_mole import MoleSettings, WhackAMoleRoom  # noqa: E402
 from server.protocol.messages import FrameRef  # noqa: E402
-from server.realtime.room import PlayerInfo, PoseInput  # noqa: E402
 
 FPS = 30.0
 
@@ -44,7 +43,7 @@ def player_events(seconds: float, seed: int) -> list[PoseEvent]:
     return cal + classified_events(script_trajectory(steps, seconds, seed=seed), t0=len(cal) / FPS)
 
 
-def measure(room: LiveGameRoom, players: int, streams: list[list[PoseEvent]]) -> tuple[np.ndarray, np.ndarray]:
+def measure(room: GameRoom, players: int, streams: list[list[PoseEvent]]) -> tuple[np.ndarray, np.ndarray]:
     """Per 1/30 s step of the play phase: (wall seconds, this process's CPU seconds)."""
     for slot in range(players):
         room.on_join(PlayerInfo(slot, slot + 1, f"P{slot}"), 0.0)
@@ -55,8 +54,9 @@ def measure(room: LiveGameRoom, players: int, streams: list[list[PoseEvent]]) ->
         for slot in range(players):
             ev = streams[slot][i]
             room.on_pose(PoseInput(slot, FrameRef(camera="cam0", frame=i, t=ev.t), ev), now)
-        room.state(now)
+        room.tick(now)
         room.drain()
+        room.state(now)
         if now > 1.0 + COUNTDOWN_S + 1.0:  # count the play phase only
             wall.append(time.perf_counter() - t0)
             cpu.append(time.process_time() - c0)
@@ -72,7 +72,7 @@ def main() -> None:
     print("generating movements…", flush=True)
     streams = [player_events(args.seconds, seed) for seed in range(16)]
     warm = RhythmRoom(RhythmSettings(gates=3, beats_between=2, fall_beats=2, rounds=1))
-    measure(LiveGameRoom(warm, session_id=0), 1, [s[: int(12 * FPS)] for s in streams])  # numba, caches
+    measure(warm, 1, [s[: int(12 * FPS)] for s in streams])  # numba, caches
     rows = []
     cases = [("rhythm", n) for n in (1, 2, 4, 8, 12, 16)] + [("whack_a_mole", 2)]
     for game, n in cases:
@@ -82,7 +82,7 @@ def main() -> None:
                 inner = RhythmRoom(RhythmSettings(gates=200, beats_between=2, fall_beats=4, rounds=1))
             else:
                 inner = WhackAMoleRoom(MoleSettings(moles=100, up_beats=5, min_up_beats=5, rounds=1))
-            runs.append(measure(LiveGameRoom(inner, session_id=1), n, streams))
+            runs.append(measure(inner, n, streams))
         cpu = np.concatenate([c for _, c in runs])
         wall = np.concatenate([w for w, _ in runs])
         worst = 1e3 * min(c.max() for _, c in runs)  # best-of-repeats: another process's burst is not ours

@@ -216,8 +216,8 @@ def _stream_players(paths: list[Path]) -> list[tuple[str, list]]:
 def _replay_looped(sim, streams: list[list], limit: float, over: Callable[[], bool],
                    wait: Callable[[float], None] | None = None) -> float:
     """Feed every player's events in time order, each stream looping (shifted by its length + 1 s)."""
+    from server.games.room import PoseInput
     from server.protocol.messages import FrameRef
-    from server.realtime.room import PoseInput
 
     periods = [ev[-1].t - ev[0].t + 1.0 for ev in streams]
     cursor, loop, frame = [0] * len(streams), [0] * len(streams), [0] * len(streams)

@@ -9,24 +9,23 @@ player's arm-angle history goes through `throw_from_arm_angles`, the throw becom
 are the end's new layout. A jack that left the court is driven back to the cross. The room pauses
 (and says why) while the camera is frozen or dark, or while no ball of the throwing side can be
 driven; a ball that stays silent for `robot_wait_s` is forfeited so the game goes on. Throws and
-ends become `BocciaThrowOutcome` / `BocciaEndOutcome` rows through `LiveBocciaRoom`.
+ends become `BocciaThrowOutcome` / `BocciaEndOutcome` records (`_game_records`).
 Snapshot and events: docs/boccia.md ("Room snapshot").
 """
 
 from __future__ import annotations
 
 import math
-import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from datetime import timedelta
 from typing import Any
 
 import numpy as np
 
-from server.db.results import BocciaEndOutcome, BocciaThrowOutcome
+from server.db.results import BocciaEndOutcome, BocciaThrowOutcome, Outcome
 from server.games.boccia_rules import (
+    FACING,
     BocciaEnd,
     BocciaMatch,
     EndScore,
@@ -36,10 +35,12 @@ from server.games.boccia_rules import (
     Throw,
     ThrowParams,
     roll_for_throw,
+    side_of,
     throw_from_arm_angles,
 )
+from server.games.boccia_view import game_state
+from server.games.court_worker import CourtWorker, aim_balls
 from server.games.engine import GameConfigError, GameRoom, Phase, Seat
-from server.games.live_room import LiveGameRoom
 from server.games.pose_hold import HoldConfig
 from server.games.robots.aiming import AimResult
 from server.games.robots.camera import Frame
@@ -48,7 +49,6 @@ from server.games.robots.driver import LinkState
 from server.games.robots.sim_driver import SimulatedCourt, SimulatedDriver
 from server.games.robots.world import CourtWorld
 
-FACING = 0.0  # the players sit at the court's left edge and throw towards +x (court frame)
 HOME_X_M = 0.3  # the throwing line: where the balls wait for their throw
 OUT_MARGIN_M = 0.05  # a throw that leaves the court stops this far beyond its edge (in view)
 REST_MPS = 0.03  # a ball slower than this is at rest …
@@ -117,10 +117,6 @@ def _paced(step: Callable[[], Frame], fps: float) -> Callable[[], Frame]:
     return next_frame
 
 
-def _side_of(robot: str) -> Side | None:
-    return None if robot == "jack" else Side(robot.rstrip("0123456789"))
-
-
 @dataclass(frozen=True)
 class BocciaThrowResult:
     """One thrown ball where it stopped (room seconds); distance None: dead (off the court)."""
@@ -158,69 +154,6 @@ class _EndState:
     thrower: dict[str, Seat] = field(default_factory=dict)
     dead: set[str] = field(default_factory=set)
     jack_thrown: bool = False
-
-
-class CourtWorker:
-    """Ticks a `RobotCourt` on its own thread, at the pace its camera delivers frames, so that tracking
-    (and a real driver's blocking Bluetooth commands) never hold up the server's event loop. The
-    room queues commands (`call`) and aiming requests (`aim`) and takes the newest snapshot and
-    every court event since its last look (`take`)."""
-
-    def __init__(self, court: RobotCourt):
-        self.court = court
-        self._lock = threading.Lock()
-        self._commands: list[Callable[[], None]] = []
-        self._aim: list[tuple[list[str] | None]] = []
-        self._aimed: list[list[AimResult] | None] = []
-        self._snap: CourtSnapshot | None = None
-        self._events: list[CourtEvent] = []
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, daemon=True, name="boccia-court")
-
-    def start(self) -> None:
-        self._thread.start()
-
-    def call(self, command: Callable[[], None]) -> None:
-        with self._lock:
-            self._commands.append(command)
-
-    def aim(self, robots: list[str] | None) -> None:
-        with self._lock:
-            self._aim.append((robots,))
-
-    def take(self) -> tuple[CourtSnapshot | None, list[CourtEvent], list[list[AimResult] | None]]:
-        with self._lock:
-            events, aimed, self._events, self._aimed = self._events, self._aimed, [], []
-            return self._snap, events, aimed
-
-    def stop(self) -> None:
-        self._stop.set()
-        if self._thread.is_alive() and self._thread is not threading.current_thread():
-            self._thread.join(timeout=5.0)
-
-    def _run(self) -> None:
-        while not self._stop.is_set():
-            with self._lock:
-                commands, aims, self._commands, self._aim = self._commands, self._aim, [], []
-            for command in commands:
-                command()
-            for (robots,) in aims:
-                result = _aim(self.court, robots)
-                with self._lock:
-                    self._aimed.append(result)
-            snap = self.court.tick()  # the frame source sets the pace (a camera device; the paced simulation)
-            with self._lock:
-                self._snap = snap
-                self._events.extend(snap.events)
-        self.court.halt()
-
-
-def _aim(court: RobotCourt, robots: list[str] | None) -> list[AimResult] | None:
-    """Aim `robots` (all when None); None when the camera failed while aiming."""
-    try:
-        return court.calibrate(robots)
-    except RuntimeError:
-        return None
 
 
 class BocciaRoom(GameRoom):
@@ -299,7 +232,7 @@ class BocciaRoom(GameRoom):
 
     def calibrate_court(self, robots: list[str] | None = None) -> None:
         """Aim the balls now (blocking; balls at rest and apart); the court is ready after."""
-        self._aimed(_aim(self.court, robots or list(self.names)))
+        self._aimed(aim_balls(self.court, robots or list(self.names)))
 
     def _aimed(self, results: list[AimResult] | None) -> None:
         if results is None:
@@ -322,14 +255,8 @@ class BocciaRoom(GameRoom):
             command()
 
     def _court_tick(self, now: float) -> None:
-        if self.court_thread:
-            if self._worker is None:  # started by the first tick: a room made only to check options has none
-                self._worker = CourtWorker(self.court)
-                self._calibrate_next = list(self.names)
-                self._worker.start()
-            snap, events, aimed = self._worker.take()
-            for results in aimed:
-                self._aimed(results)
+        """The court's newest snapshot and events: from its thread, or ticked here (tests, tools)."""
+        got = self._from_worker() if self.court_thread else None
         if self._calibrate_next is not None and now >= self._retry_at:
             robots, self._calibrate_next = self._calibrate_next, None
             self.court_status = "calibrating"
@@ -343,9 +270,21 @@ class BocciaRoom(GameRoom):
                 self._calibrate_next = list(self.names)
                 return
             snap = self.court.tick()
-            events = snap.events
-        if snap is None:
-            return
+            got = snap, snap.events
+        if got is not None and got[0] is not None:
+            self._court_seen(*got)
+
+    def _from_worker(self) -> tuple[CourtSnapshot | None, list[CourtEvent]]:
+        if self._worker is None:  # started by the first tick: a room made only to check options has none
+            self._worker = CourtWorker(self.court)
+            self._calibrate_next = list(self.names)
+            self._worker.start()
+        snap, events, aimed = self._worker.take()
+        for results in aimed:
+            self._aimed(results)
+        return snap, events
+
+    def _court_seen(self, snap: CourtSnapshot, events: list[CourtEvent]) -> None:
         self.snap = snap
         self.balls = {b.robot: b for b in snap.balls if b.robot is not None}
         for name, ball in self.balls.items():
@@ -367,8 +306,8 @@ class BocciaRoom(GameRoom):
         self._court_tick(now)
         super()._tick(now)
 
-    def close(self, now: float) -> None:
-        super().close(now)
+    def dispose(self, now: float) -> None:
+        super().dispose(now)
         if self._worker is not None:
             self._worker.stop()  # the balls stop, the camera is no longer read
 
@@ -427,7 +366,7 @@ class BocciaRoom(GameRoom):
         if side is None:
             reason = self._playable("jack")
             return ("jack", None, None) if reason is None else (None, reason, "jack")
-        left = [r for r in self.names if _side_of(r) is side and r not in self.end.order]
+        left = [r for r in self.names if side_of(r) is side and r not in self.end.order]
         for robot in left:
             if self._playable(robot) is None:
                 return robot, None, None
@@ -615,14 +554,14 @@ class BocciaRoom(GameRoom):
                 if self.turn is None or robot != self.turn.robot:  # knocked out by another ball, or a foot
                     self.emit("boccia_ball_out", None, robot=robot, seen=self._seen(robot),
                               message="game.boccia.ball_out")
-            side = _side_of(robot)
+            side = side_of(robot)
             assert side is not None
             pos = ball.position if ball is not None and ball.position is not None else self.last_seen.get(
                 robot, self.homes[robot])
             placed.append(PlacedBall(side, pos, robot not in self.end.dead))
         return Layout(jack_pos or self.cross, tuple(placed), jack_on)
 
-    def _distance(self, robot: str, live: bool = False) -> float | None:
+    def distance(self, robot: str, live: bool = False) -> float | None:
         """Distance of a thrown ball to the jack: as measured after the last throw, or (`live`) now."""
         assert self.end is not None
         layout = self.end.rules.layout
@@ -638,7 +577,7 @@ class BocciaRoom(GameRoom):
         assert self.end is not None and self.turn is not None and self.turn.robot is not None
         robot = self.turn.robot
         self.end.rules.record(self._layout())
-        distance = None if self.turn.jack else self._distance(robot)
+        distance = None if self.turn.jack else self.distance(robot)
         dead = robot in self.end.dead or (self.turn.jack and not self.end.rules.layout.jack_on_court)
         if self.last_throw is not None:
             self.last_throw.update(distance_m=distance, dead=dead)
@@ -690,11 +629,11 @@ class BocciaRoom(GameRoom):
         side = None if score.side is None else str(score.side)
         self._scored.append(BocciaEndResult(self.end.number, winner, side, points, now))
         self.emit("boccia_end", None, end=self.end.number, side=side,
-                  points={str(s): p for s, p in score.points.items()}, totals=self._totals(),
+                  points={str(s): p for s, p in score.points.items()}, totals=self.totals(),
                   message="game.boccia.end_tie" if score.side is None else f"game.boccia.end_{score.side}")
         if self.match.finished:
             winner_side = self.match.winner()
-            self.emit("boccia_match", None, winner=str(winner_side) if winner_side else "draw", totals=self._totals(),
+            self.emit("boccia_match", None, winner=str(winner_side) if winner_side else "draw", totals=self.totals(),
                       message=f"game.boccia.match_{winner_side or 'draw'}")
         self._set_stage("end_over")
 
@@ -703,11 +642,11 @@ class BocciaRoom(GameRoom):
         assert self.end is not None
         if score.side is None:
             return None
-        best = [(self._distance(r), r) for r in self.end.order if _side_of(r) is score.side]
+        best = [(self.distance(r), r) for r in self.end.order if side_of(r) is score.side]
         best = [(d, r) for d, r in best if d is not None]
         return self.end.thrower[min(best)[1]].info.participant_id if best else None
 
-    def _totals(self) -> dict[str, int]:
+    def totals(self) -> dict[str, int]:
         return {str(s): p for s, p in self.match.totals().items()}
 
     def _round_over(self) -> bool:
@@ -722,7 +661,7 @@ class BocciaRoom(GameRoom):
                 if seat.slot in out:  # a player alone plays both sides
                     continue
                 out[seat.slot] = {"cleared": winner is side or (winner is None and self.match.finished),
-                                  "points": self.match.totals()[side], "side": str(side), "totals": self._totals(),
+                                  "points": self.match.totals()[side], "side": str(side), "totals": self.totals(),
                                   "winner": str(winner) if winner else ("draw" if self.match.finished else None),
                                   "ends": len(self.match.results)}
         return out
@@ -731,74 +670,18 @@ class BocciaRoom(GameRoom):
         out, self._scored = self._scored, []
         return out
 
-    # ---- the snapshot --------------------------------------------------------------------------
-    def _ball_state(self, robot: str) -> dict[str, Any]:
-        ball = self.balls.get(robot)
-        end = self.end
-        pos = ball.position if ball is not None and ball.position is not None else self.last_seen.get(robot)
-        thrown = end is not None and (robot in end.order or (robot == "jack" and end.jack_thrown))
-        state = {"robot": robot, "position": None if pos is None else [round(pos[0], 3), round(pos[1], 3)],
-                 "tracked": bool(ball is not None and ball.position is not None and ball.seen),
-                 "on_court": bool(ball is not None and ball.on_court),
-                 "link": str(ball.link) if ball is not None and ball.link is not None else None, "thrown": thrown}
-        side = _side_of(robot)
-        if side is not None:
-            dead = end is not None and robot in end.dead
-            state.update(side=str(side), colour=str(side), dead=dead,
-                         distance_m=self._distance(robot, live=True) if thrown and not dead else None)
-        return state
+    def _game_records(self) -> list[Outcome]:
+        out: list[Outcome] = []
+        for r in self.drain_results():
+            if isinstance(r, BocciaThrowResult):
+                out.append(BocciaThrowOutcome(
+                    session_id=self.session_id, participant_id=r.participant_id, end_no=r.end_no,
+                    throw_no=r.throw_no, ball=r.ball, distance_m=r.distance_m, created_at=self.at(r.at)))
+            else:
+                out.append(BocciaEndOutcome(
+                    session_id=self.session_id, end_no=r.end_no, winner_participant_id=r.winner_participant_id,
+                    winner_side=r.winner_side, points=r.points, created_at=self.at(r.at)))
+        return out
 
     def _game_state(self) -> dict[str, Any]:
-        g = self.court.geometry
-        end = self.end
-        closest = None
-        if end is not None and end.order:
-            d = [(self._distance(r, live=True), _side_of(r)) for r in end.order]
-            live = sorted((x, str(s)) for x, s in d if x is not None)
-            if live:
-                tie = len(live) > 1 and live[1][1] != live[0][1] and live[1][0] - live[0][0] <= end.rules.tie_m
-                closest = {"side": "tie" if tie else live[0][1], "distance_m": live[0][0]}
-        turn = None
-        if self.turn is not None and self.stage in ("throw", "rolling"):
-            turn = {"side": str(self.turn.side), "slot": self.turn.seat.slot, "participant": self.turn.seat.info.name,
-                    "jack": self.turn.jack, "robot": self.turn.robot}
-        winner = self.match.winner() if self.match.finished else None
-        return {
-            "court": {"view_m": list(g.view_m), "bounds_m": list(g.court_bounds), "ball_radius_m": g.ball_radius_m,
-                      "cross_m": list(self.cross), "facing_rad": FACING},
-            "camera": self.snap.camera if self.snap is not None else "ok",
-            "court_status": self.court_status, "stage": self.stage,
-            "end": end.number if end is not None else 0, "ends": self.settings.ends,
-            "balls_per_side": self.settings.balls_per_side, "turn": turn,
-            "jack": self._ball_state("jack"), "balls": [self._ball_state(r) for r in self.names[1:]],
-            "sides": {str(side): {"slots": [s.slot for s in seats], "participants": [s.info.name for s in seats],
-                                  "balls_left": self.settings.balls_per_side - (end.rules.thrown[side] if end else 0)}
-                      for side, seats in self.sides.items()},
-            "closest": closest, "last_throw": self.last_throw,
-            "ends_scored": [{"end": i + 1, "side": None if r.side is None else str(r.side),
-                             "points": {str(s): p for s, p in r.points.items()}}
-                            for i, r in enumerate(self.match.results)],
-            "totals": self._totals(),
-            "winner": (str(winner) if winner else "draw") if self.match.finished else None,
-            "paused_reason": self.paused_reason, "paused_robot": self.paused_robot,
-        }
-
-
-class LiveBocciaRoom(LiveGameRoom):
-    """The hub adapter, plus the room's throws and ends as database outcomes."""
-
-    room: BocciaRoom
-
-    def _collect(self) -> None:
-        super()._collect()
-        origin = self._origin or 0.0
-        for r in self.room.drain_results():
-            at = self.epoch + timedelta(seconds=r.at - origin)
-            if isinstance(r, BocciaThrowResult):
-                self._out.outcomes.append(BocciaThrowOutcome(
-                    session_id=self.session_id, participant_id=r.participant_id, end_no=r.end_no,
-                    throw_no=r.throw_no, ball=r.ball, distance_m=r.distance_m, created_at=at))
-            else:
-                self._out.outcomes.append(BocciaEndOutcome(
-                    session_id=self.session_id, end_no=r.end_no, winner_participant_id=r.winner_participant_id,
-                    winner_side=r.winner_side, points=r.points, created_at=at))
+        return game_state(self)

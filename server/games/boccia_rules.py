@@ -38,6 +38,14 @@ class Side(StrEnum):
         return Side.BLUE if self is Side.RED else Side.RED
 
 
+FACING = 0.0  # the players sit at the court's left edge and throw towards +x (court frame)
+
+
+def side_of(ball: str) -> Side | None:
+    """The side a ball belongs to ("red2": red); the jack: None."""
+    return None if ball == "jack" else Side(ball.rstrip("0123456789"))
+
+
 Point = tuple[float, float]
 
 

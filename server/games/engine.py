@@ -1,12 +1,14 @@
 """The room engine every game runs on: a fixed tick, the lifecycle, paused players, outputs.
 
 lobby → calibration (T-pose) → countdown → play → results, then countdown for the next round,
-until the last round's results (finished). The engine never touches sockets or SQL: the server
-calls `on_*` with its clock `now` (seconds), `advance(now)` runs the fixed ticks up to it, and
-`drain` hands over the events and the exercise outcomes. A game subclasses `GameRoom` and fills in
-the play hooks, so it runs the same live, from a recorded stream, and in a test with a simulated
-clock. Bad input never raises: it is counted, reported as an `input_rejected` event (rate
-limited) and ignored, so the other players' game goes on. Rules and codes: docs/games.md.
+until the last round's results (finished). The engine never touches sockets or SQL. `GameRoom` is
+a `server.games.room.Room`: the hub calls `tick(now)` at its fixed rate (`advance(now)` runs the
+fixed ticks up to it), an input first runs the ticks due before its `now` (so it is applied at its
+own time), and `drain` hands over every event (for the session's numbered stream) and the outcomes
+as database records. A game subclasses `GameRoom` and fills in the play hooks, so it runs the same
+live, from a recorded stream, and in a test with a simulated clock. Bad input never raises: it is
+counted, reported as an `input_rejected` event (rate limited) and ignored, so the other players'
+game goes on. Rules and codes: docs/games.md.
 """
 
 from __future__ import annotations
@@ -15,16 +17,19 @@ import math
 from collections import Counter, deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from datetime import datetime, timedelta
 from enum import StrEnum
 from typing import Any
 
 import numpy as np
 
+from server.db.models import utcnow
+from server.db.results import ExerciseOutcome, Outcome, SyncOutcome
 from server.estimation.poses import POSE_NAMES
 from server.games.exercise_scoring import ExerciseScore, Sample, score_movement
 from server.games.pose_hold import HoldConfig, PoseHold
-from server.protocol.messages import FrameRef, PlayerState, Skeleton, skeleton
-from server.realtime.room import PlayerInfo, PoseInput
+from server.games.room import Event, PlayerInfo, PoseInput, Room, RoomOutput
+from server.protocol.messages import CORE_EVENT_KINDS, FrameRef, PlayerState, Skeleton, skeleton
 
 TICK_HZ = 30.0
 COUNTDOWN_S = 3.0  # "3, 2, 1" before every round
@@ -38,6 +43,7 @@ FUTURE_RESYNC = 3  # this many "from the future" frames in a row: the phone's cl
 MAX_CATCH_UP_S = 2.0  # a longer gap in `now` is skipped, not replayed (acts as a pause)
 REPORT_EVERY_S = 5.0  # at most one input_rejected event per player and code in this time
 SAMPLES_S = 20.0  # movement history kept per player for exercise scoring
+EVENT_WINDOW = 64  # game events repeated in game_state["events"] for displays that read them there
 STATUSES = frozenset({"calibrating", "tracking", "no_person", "bad_input"})
 
 
@@ -60,15 +66,8 @@ class GameConfigError(ValueError):
 
 
 @dataclass(frozen=True)
-class GameEvent:
-    kind: str
-    slot: int | None
-    data: dict[str, Any]
-
-
-@dataclass(frozen=True)
 class GameOutcome:
-    """One scored exercise of one player (times are room seconds; the adapter makes datetimes)."""
+    """One scored exercise of one player (times are room seconds; `drain` makes datetimes)."""
 
     slot: int
     participant_id: int
@@ -159,7 +158,7 @@ def _finite_angles(values: Any) -> np.ndarray | None:
     return arr if arr.shape == (2, 4) and np.isfinite(arr).all() else None
 
 
-class GameRoom:
+class GameRoom(Room):
     """Lifecycle, players and outputs; games override the `_start_round` … `_game_state` hooks."""
 
     game = "game"
@@ -172,6 +171,9 @@ class GameRoom:
         if not (math.isfinite(tick_hz) and 1.0 <= tick_hz <= 240.0):
             raise GameConfigError("game.error.tick_rate", f"tick rate {tick_hz} Hz; allowed 1..240")
         self.rng = np.random.default_rng(seed)
+        self.tick_hz = tick_hz
+        self.session_id = 0  # the live session's, for the stored outcomes (set by the registry)
+        self.epoch: datetime = utcnow()  # wall clock of the room clock's start, to date the outcomes
         self.hold_config = hold or HoldConfig()
         self.period = 1.0 / tick_hz
         self.seats: dict[int, Seat] = {}
@@ -189,8 +191,10 @@ class GameRoom:
         self._paused = False
         self._resume_until: float | None = None
         self._help_at: float | None = None
-        self._events: list[GameEvent] = []
+        self._events: list[Event] = []
         self._outcomes: list[GameOutcome] = []
+        self._game_seq = 0
+        self._recent: deque[dict[str, Any]] = deque(maxlen=EVENT_WINDOW)
         self._pending: list[_PendingExercise] = []
         self._reported: dict[tuple[int | None, str], float] = {}
         self.unknown_inputs = 0
@@ -212,6 +216,9 @@ class GameRoom:
         while self.clock + self.period <= now + 1e-9:
             self.ticks += 1
             self._tick(self.clock)
+
+    def tick(self, now: float) -> None:
+        self.advance(now)
 
     # ---- inputs from the server ----------------------------------------------------------------
     def on_join(self, player: PlayerInfo, now: float) -> None:
@@ -309,7 +316,7 @@ class GameRoom:
         self.advance(now)
         self._staff_paused = False
 
-    def close(self, now: float) -> None:
+    def dispose(self, now: float) -> None:
         """The session ends: what is in progress is scored, everyone leaves."""
         self.advance(now)
         if self.phase is Phase.PLAY:
@@ -321,13 +328,63 @@ class GameRoom:
         self._set_phase(Phase.FINISHED, self.clock)
 
     # ---- outputs -------------------------------------------------------------------------------
-    def drain(self) -> tuple[list[GameEvent], list[GameOutcome]]:
+    def take(self) -> tuple[list[Event], list[GameOutcome]]:
+        """The events and scored exercises since the last take, as the game has them."""
         events, outcomes = self._events, self._outcomes
         self._events, self._outcomes = [], []
         return events, outcomes
 
+    def drain(self) -> RoomOutput:
+        """For the hub: every event (for the numbered stream), the outcomes as database records."""
+        events, outcomes = self.take()
+        out = RoomOutput(events=events)
+        for ev in events:
+            if ev.kind == "sync_result":
+                out.outcomes.append(self._sync(ev.data))
+            if ev.kind not in CORE_EVENT_KINDS:
+                self._game_seq += 1
+                self._recent.append({"game_seq": self._game_seq, "kind": ev.kind, "player": ev.slot,
+                                     "data": ev.data})
+        out.outcomes.extend(self._record(o) for o in outcomes)
+        out.outcomes.extend(self._game_records())
+        return out
+
+    def at(self, room_time: float) -> datetime:
+        """The wall-clock time of a room time (seconds of the room clock)."""
+        return self.epoch + timedelta(seconds=room_time - (self._t0 or 0.0))
+
+    def _record(self, o: GameOutcome) -> ExerciseOutcome:
+        return ExerciseOutcome(
+            session_id=self.session_id, participant_id=o.participant_id, template=o.template,
+            dtw_score=o.dtw_score, pose_accuracy=o.pose_accuracy, duration_s=o.duration_s,
+            frames=o.frames, started_at=self.at(o.started_at), ended_at=self.at(o.ended_at),
+            round=o.round, reaction_time_s=o.reaction_time_s, quality=o.quality,
+            range_of_motion=o.range_of_motion)
+
+    def _sync(self, data: dict[str, Any]) -> SyncOutcome:
+        a, b = (self.seats[slot].info.participant_id for slot in data["players"])
+        lock_a, lock_b = data["beat_locking"]
+        return SyncOutcome(session_id=self.session_id, participant_a=a, participant_b=b, round=data["round"],
+                           correlation=data["correlation"], lag_s=data["lag_s"], angle_dtw=data["angle_dtw"],
+                           beat_locking_a=lock_a, beat_locking_b=lock_b)
+
+    def _game_records(self) -> list[Outcome]:
+        """A game's own outcomes (boccia's throws and ends) as database records."""
+        return []
+
+    def state(self, now: float) -> tuple[list[PlayerState], dict[str, Any]]:
+        """For the displays (read only: the hub's `tick` runs the clock); the game events of the
+        numbered stream are repeated, with their own `game_seq`, in `game_state["events"]`."""
+        players, state = self._view()
+        state["events"] = list(self._recent)
+        return players, state
+
     def snapshot(self, now: float) -> tuple[list[PlayerState], dict[str, Any]]:
+        """The clock run up to `now`, then the room's state (games' tests and tools)."""
         self.advance(now)
+        return self._view()
+
+    def _view(self) -> tuple[list[PlayerState], dict[str, Any]]:
         players = [
             PlayerState(slot=s.slot, participant=s.info.name, connected=s.connected,
                         status=s.status, calibration_progress=s.calibration_progress,
@@ -350,7 +407,7 @@ class GameRoom:
         return players, state
 
     def emit(self, kind: str, slot: int | None = None, **data: Any) -> None:
-        self._events.append(GameEvent(kind, slot, data))
+        self._events.append(Event(kind, slot, data))  # type: ignore[arg-type]
 
     def schedule_exercise(self, seat: Seat, template: str, start: float, end: float, until_s: float,
                           pose_window: tuple[float, float], reaction_time_s: float | None,

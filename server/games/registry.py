@@ -1,7 +1,8 @@
-"""Game names → room classes, and hub-ready factories (`ROOM_FACTORIES`, same shape as hub.GAMES).
+"""Game names → room classes, and the hub's room factories (`ROOM_FACTORIES`: one per game,
+the plain "exercise" room included).
 
-The hub's `RoomFactory` takes its `LiveSession`; `id`, `seed` and the session's stored `options`
-(tempo, rounds, …; validated by `make_room` when the session is created) are read here.
+A factory takes the hub's live session; its `id`, `seed`, `template` and stored `options` (tempo,
+rounds, …; validated by `make_room` when the session is created) are read here.
 """
 
 from __future__ import annotations
@@ -10,10 +11,12 @@ from collections.abc import Callable, Mapping
 from dataclasses import fields
 from typing import Any, Protocol
 
-from server.games.boccia import BocciaRoom, BocciaSettings, LiveBocciaRoom
+from server.estimation.templates import load_template
+from server.games.boccia import BocciaRoom, BocciaSettings
 from server.games.engine import GameConfigError, GameRoom
-from server.games.live_room import LiveGameRoom
+from server.games.exercise import ExerciseRoom
 from server.games.rhythm import RhythmRoom, RhythmSettings
+from server.games.room import Room
 from server.games.whack_a_mole import MoleSettings, WhackAMoleRoom
 
 ROOMS: dict[str, tuple[type[GameRoom], type]] = {
@@ -21,16 +24,16 @@ ROOMS: dict[str, tuple[type[GameRoom], type]] = {
     "whack_a_mole": (WhackAMoleRoom, MoleSettings),
     "boccia": (BocciaRoom, BocciaSettings),
 }
-ADAPTERS: dict[str, type[LiveGameRoom]] = {"boccia": LiveBocciaRoom}  # rooms with outcomes of their own
 
 
 class _Session(Protocol):
     id: int
     seed: int
     options: dict | None
+    template: str | None
 
 
-def make_room(game: str, session_id: int, seed: int = 0, options: Mapping[str, Any] | None = None) -> LiveGameRoom:
+def make_room(game: str, session_id: int, seed: int = 0, options: Mapping[str, Any] | None = None) -> GameRoom:
     """A live room for `game`; unknown game or option, or a value out of range: GameConfigError."""
     if game not in ROOMS:
         raise GameConfigError("game.error.unknown_game", f"{game!r}; known: {', '.join(ROOMS)}")
@@ -40,16 +43,25 @@ def make_room(game: str, session_id: int, seed: int = 0, options: Mapping[str, A
     if set(options) - known:
         raise GameConfigError("game.error.unknown_option", f"{sorted(set(options) - known)}; known: {sorted(known)}")
     settings = settings_cls(**options)
-    return ADAPTERS.get(game, LiveGameRoom)(room_cls(settings, seed=seed), session_id)
+    room = room_cls(settings, seed=seed)
+    room.session_id = session_id
+    return room
 
 
-def _factory(game: str) -> Callable[[_Session], LiveGameRoom]:
-    def make(live: _Session) -> LiveGameRoom:
+def _factory(game: str) -> Callable[[_Session], Room]:
+    def make(live: _Session) -> Room:
         room = make_room(game, live.id, live.seed, getattr(live, "options", None))
-        room.room.expected_players = len(getattr(live, "players", {}))
+        room.expected_players = len(getattr(live, "players", {}))
         return room
 
     return make
 
 
-ROOM_FACTORIES: dict[str, Callable[[_Session], LiveGameRoom]] = {name: _factory(name) for name in ROOMS}
+def _exercise_room(live: _Session) -> Room:
+    if live.template is None:
+        raise ValueError("an exercise session needs a template")
+    return ExerciseRoom(live.id, load_template(live.template))
+
+
+ROOM_FACTORIES: dict[str, Callable[[_Session], Room]] = {
+    "exercise": _exercise_room, **{name: _factory(name) for name in ROOMS}}

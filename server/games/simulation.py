@@ -22,8 +22,8 @@ from server.estimation.poses import MAX_DISTANCE, POSE_NAMES, REST, REST_ANGLES,
 from server.estimation.synthetic import throw_swing
 from server.estimation.templates import load_template
 from server.games.engine import GameRoom
+from server.games.room import PlayerInfo, PoseInput
 from server.protocol.messages import FrameRef
-from server.realtime.room import PlayerInfo, PoseInput
 
 FPS = 30.0
 CHUNK = 6
@@ -96,7 +96,7 @@ def pipeline_events(keypoints: np.ndarray, times: list[float], config: PipelineC
 class Simulation:
     room: GameRoom
     latency_s: float = 0.05
-    collect: bool = True  # False: leave the room's outputs to another reader (e.g. the hub adapter)
+    collect: bool = True  # False: leave the room's outputs to another reader (e.g. a test's `drain`)
     events: list = field(default_factory=list)
     outcomes: list = field(default_factory=list)
 
@@ -118,7 +118,7 @@ class Simulation:
     def drain(self) -> None:
         if not self.collect:
             return
-        events, outcomes = self.room.drain()
+        events, outcomes = self.room.take()
         self.events.extend(events)
         self.outcomes.extend(outcomes)
 

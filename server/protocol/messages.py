@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 import math
 import struct
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, get_args
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
@@ -236,7 +236,7 @@ class PlayerState(_Message):
     cameras: list[CameraLink] = Field(default_factory=list)
 
 
-EventKind = Literal[
+CoreEventKind = Literal[  # every room's (and the session's own `session_ended`)
     "player_joined",
     "player_left",
     "player_reconnected",
@@ -246,10 +246,23 @@ EventKind = Literal[
     "exercise_result",
     "session_ended",
 ]
+GameEventKind = Literal[  # the game engine's and each game's (docs/games.md, docs/boccia.md)
+    "phase_changed", "countdown", "round_started", "round_result", "game_over", "help_needed",
+    "sitting_out", "player_paused", "player_resumed", "room_paused", "room_resumed",
+    "input_rejected", "sync_result", "difficulty_changed",
+    "gate_spawned", "gate_cue", "gate_passed", "gate_missed",
+    "mole_up", "mole_hit", "mole_hid",
+    "boccia_court", "boccia_court_failed", "boccia_turn", "boccia_throw", "boccia_ball_stopped",
+    "boccia_ball_out", "boccia_ball_forfeited", "boccia_jack_replaced", "boccia_end_started",
+    "boccia_end", "boccia_match", "boccia_paused", "boccia_resumed",
+]
+EventKind = CoreEventKind | GameEventKind
+CORE_EVENT_KINDS = frozenset(get_args(CoreEventKind))
 
 
 class RoomEvent(_Message):
-    """Something that happened, numbered in order across the session (`seq` from 1, no gaps)."""
+    """Something that happened, numbered in order across the session (`seq` from 1, no gaps):
+    every kind, of the session and of its game; a display resuming with `last_seq` gets all since."""
 
     seq: int = Field(ge=1)
     kind: EventKind

@@ -34,7 +34,8 @@ from server.protocol.messages import (
 from server.protocol.stream import keypoint_array, keypoint_problem
 from server.realtime.admission import MessageRate, client_address, refuse_at_the_door, size_problem
 from server.realtime.connection import Connection
-from server.realtime.hub import CameraFeed, CaptureInput, LiveSession, SessionHub, choose_person
+from server.realtime.feeds import CameraFeed, CaptureInput, choose_person
+from server.realtime.hub import LiveSession, SessionHub
 from server.realtime.transport import PREJOIN_BYTES, hang_up, set_message_limit
 
 log = logging.getLogger(__name__)

@@ -2,8 +2,9 @@
 
 Capture input goes newest-only per camera (a message that is superseded before the estimation
 thread gets to it is dropped and reported in the next ack), through one pipeline per player and
-camera, to the session's room; the room's state and numbered events go to every display at the
-snapshot rate. Finished exercises are written to the database as soon as the room reports them,
+camera, to the session's room; the hub ticks the room at its fixed rate (`tick_hz`), and the
+room's state and numbered events (every kind, the game's too) go to every display at the snapshot
+rate. Finished exercises are written to the database as soon as the room reports them,
 by the session's writer (`result_writer`), which estimation never waits for.
 """
 
@@ -13,11 +14,8 @@ import asyncio
 import contextlib
 import logging
 import secrets
-import time
-from collections import deque
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -27,8 +25,8 @@ from server.db import results as results_db
 from server.db import sessions as sessions_db
 from server.db.participants import load_calibration, save_calibration
 from server.db.sessions import SlotGrant
-from server.estimation.templates import load_template
 from server.games.registry import ROOM_FACTORIES
+from server.games.room import PlayerInfo, PoseInput, Room
 from server.protocol.errors import CloseCode, ErrorCode, message_for
 from server.protocol.messages import (
     Ack,
@@ -36,83 +34,37 @@ from server.protocol.messages import (
     CameraLink,
     ErrorMessage,
     Feedback,
-    FrameRef,
     JoinMessage,
     ProtocolError,
-    RoomEvent,
     Snapshot,
     skeleton,
 )
-from server.protocol.stream import CameraInfo, FrameLine
+from server.protocol.stream import FrameLine
 from server.realtime.admission import AddressCaps
 from server.realtime.connection import Connection
+from server.realtime.estimation_lanes import Batch, EstimationLanes
 from server.realtime.estimation_link import (
     FrameDetectors,
     PictureError,
-    Pipeline,
     PipelineFactory,
     calibration_record,
-    detect_people,
     measures_from_record,
     warm_up,
 )
 from server.realtime.estimation_pool import EstimationPool, RemotePipeline
-from server.realtime.exercise_room import ExerciseRoom
+from server.realtime.event_stream import EventStream
+from server.realtime.feeds import CameraFeed, CaptureInput
 from server.realtime.heap import freeze_startup_heap
-from server.realtime.phone_clock import PhoneClock
+from server.realtime.join_guard import JoinGuard
 from server.realtime.recorder import StreamRecorder
 from server.realtime.result_writer import ResultWriter
-from server.realtime.room import PlayerInfo, PoseInput, Room
 from server.realtime.room_guard import GuardedRoom
 from server.settings import Settings
 
 log = logging.getLogger(__name__)
-NO_PERSON = np.full((17, 3), np.nan)
 CALIBRATION_STEP = 0.1  # send a calibration prompt every 10 % of progress
 GAME_OVER_END_S = 3.0  # a finished game's session ends this long after (its results reach the displays)
 FLUSH_S = 10.0  # how long closing a session waits for its writes before it lets them retry on
-
-
-def choose_person(people: list[np.ndarray]) -> np.ndarray:
-    """The player is the person with most usable joints (finite and confident); none -> NaNs."""
-    if not people:
-        return NO_PERSON
-    if len(people) == 1:
-        return people[0]
-    usable = [int((np.isfinite(p).all(axis=1) & (np.nan_to_num(p[:, 2]) >= 0.3)).sum())
-              for p in people]
-    return people[int(np.argmax(usable))]
-
-
-@dataclass
-class CaptureInput:
-    ref: str | None
-    frame: FrameRef
-    keypoints: np.ndarray | None = None  # (17, 3), or None when `jpeg` is to be detected first
-    jpeg: bytes | None = None
-
-
-@dataclass
-class CameraFeed:
-    """One phone's place: a player slot and camera, its pipeline, its newest pending input."""
-
-    slot: int
-    camera: CameraInfo
-    pipeline: Pipeline
-    resume_token: str
-    conn: Connection | None
-    primary: bool
-    recorder: StreamRecorder | None = None
-    pending: CaptureInput | None = None
-    dropped: list[int] = field(default_factory=list)
-    dropped_total: int = 0
-    disconnect_epoch: int = 0
-    last_prompt: float = -1.0
-    detector: Any = None  # this stream's picture detector, made on its first picture
-    calibration_saved: bool = False
-    stored_source: str | None = None  # the source of the calibration stored at join, if any
-    mode: str | None = None  # "keypoints" | "pictures": what the phone last sent
-    clock: PhoneClock = field(default_factory=PhoneClock)  # its timestamps without clock jumps
 
 
 def _feedback(item: CaptureInput, ev: Any, result: tuple[int, float] | None = None) -> Feedback:
@@ -129,6 +81,11 @@ def _feedback(item: CaptureInput, ev: Any, result: tuple[int, float] | None = No
 
 
 class LiveSession:
+    """One live session: its phones' feeds, its room, its displays. The jobs are done by the parts
+    it holds — estimation lanes (`estimation_lanes`), the numbered event stream (`event_stream`),
+    the result writer (`result_writer`), the room (`server.games`); here they are joined up: joins
+    and leaves, the room's clock and the snapshots, the room's outputs to the writer."""
+
     def __init__(self, hub: SessionHub, session_id: int, game: str, template: str | None,
                  seed: int, players: dict[int, PlayerInfo], options: dict | None = None) -> None:
         self.hub = hub
@@ -142,22 +99,20 @@ class LiveSession:
         self.room: Room = GuardedRoom(hub.make_room(self), session_id, self._game_failed)
         self.feeds: dict[tuple[int, str], CameraFeed] = {}
         self.displays: dict[Connection, int] = {}  # display -> last event seq sent to it
-        self.events: deque[RoomEvent] = deque(maxlen=hub.settings.event_buffer)
-        self.event_seq = 0
+        self.events = EventStream(hub.settings.event_buffer)
         self.results: dict[int, tuple[int, float]] = {}  # slot -> (repetitions, last match): the phone shows it
         self.snapshot_seq = 0
         self.joined: set[int] = set()
         loop = asyncio.get_running_loop()
         self._t0 = loop.time()
-        self._wake = asyncio.Event()
         self._closed = False
         self._game_state: dict = {}
         self._game_over = False
         self._idle_epoch = 0
-        self._lane_tasks: set[asyncio.Task] = set()
         self._closer: asyncio.Task | None = None  # the close a failed game started
-        self._tasks = [asyncio.create_task(self._estimate_loop()),
-                       asyncio.create_task(self._snapshot_loop())]
+        self.lanes = EstimationLanes(session_id, self.feeds, hub.executor, hub.detectors, self._delivered)
+        self._tasks = [asyncio.create_task(self.lanes.run()),
+                       asyncio.create_task(self._clock_loop())]
         for task in self._tasks:
             task.add_done_callback(self._loop_ended)
 
@@ -242,7 +197,7 @@ class LiveSession:
             except OSError:  # e.g. a full disk: stop recording, never stop the session
                 log.exception("recording stopped for %s", feed.recorder.path)
                 feed.recorder = None
-        self._wake.set()
+        self.lanes.wake()
 
     async def recalibrate(self, feed: CameraFeed) -> None:
         """Measure the player afresh. Tracking goes on meanwhile (lengths from the stream); the
@@ -295,83 +250,6 @@ class LiveSession:
         self._after_room()
         self._check_idle()
 
-    # ---- estimation ------------------------------------------------------------------------
-    def _estimate_batch(self, batch: list[tuple[CameraFeed, CaptureInput]]) -> list[Any]:
-        """Runs on an estimation thread: detect (pictures), then push through the pipelines —
-        in one round trip to the lane's worker process when they live in one. Errors are returned, not raised:
-        a bad frame must never stop the session."""
-        keypoints: list[np.ndarray | Exception] = []
-        for feed, item in batch:
-            if item.keypoints is not None:
-                keypoints.append(item.keypoints)
-                continue
-            try:
-                if feed.detector is None:
-                    feed.detector = self.hub.detectors.for_stream()
-                keypoints.append(choose_person(detect_people(feed.detector, item.jpeg or b"")))
-            except PictureError as exc:
-                keypoints.append(exc)
-            except Exception as exc:
-                log.exception("detection failed for session %s slot %s", self.id, feed.slot)
-                keypoints.append(exc)
-        todo = [i for i, kp in enumerate(keypoints) if not isinstance(kp, Exception)]
-        out: list[Any] = list(keypoints)
-        if todo and isinstance(batch[todo[0]][0].pipeline, RemotePipeline):
-            try:
-                events = EstimationPool.push_group([(batch[i][0].pipeline, keypoints[i],
-                                                     batch[i][1].frame.t) for i in todo])
-            except Exception as exc:
-                events = [exc] * len(todo)
-            for i, ev in zip(todo, events, strict=True):
-                out[i] = ev
-            return out
-        for i in todo:
-            feed, item = batch[i]
-            try:
-                out[i] = feed.pipeline.push(keypoints[i], item.frame.t)
-            except Exception as exc:
-                log.exception("estimation failed for session %s slot %s", self.id, feed.slot)
-                out[i] = exc
-        return out
-
-    def _lane(self, feed: CameraFeed) -> int:
-        """The estimator a feed's frames run on: its worker process, or the one estimation thread."""
-        pipeline = feed.pipeline
-        return id(pipeline.worker) if isinstance(pipeline, RemotePipeline) else 0
-
-    async def _estimate_loop(self) -> None:
-        """Hand each idle lane (a worker process, or the estimation thread) the newest pending
-        input of its feeds. Lanes run independently: a frame never waits for another lane's batch."""
-        busy: set[int] = set()
-        while not self._closed:
-            await self._wake.wait()
-            self._wake.clear()
-            lanes: dict[int, list[tuple[CameraFeed, CaptureInput]]] = {}
-            for feed in list(self.feeds.values()):
-                if feed.pending is not None and (lane := self._lane(feed)) not in busy:
-                    lanes.setdefault(lane, []).append((feed, feed.pending))
-                    feed.pending = None
-            for lane, batch in lanes.items():
-                busy.add(lane)
-                task = asyncio.create_task(self._estimate_lane(lane, batch, busy))
-                self._lane_tasks.add(task)
-                task.add_done_callback(self._lane_tasks.discard)
-
-    async def _estimate_lane(self, lane: int, batch: list[tuple[CameraFeed, CaptureInput]],
-                             busy: set[int]) -> None:
-        try:
-            events = await asyncio.get_running_loop().run_in_executor(
-                self.hub.executor, self._estimate_batch, batch)
-            now = self.now()
-            for (feed, item), ev in zip(batch, events, strict=True):
-                self._deliver(feed, item, ev, now)
-            self._after_room()
-        except Exception:  # a failed batch loses its frames, never the session
-            log.exception("estimation batch failed in session %s", self.id)
-        finally:
-            busy.discard(lane)
-            self._wake.set()  # input that arrived meanwhile
-
     async def _stored_measures(self, slot: int, pipeline: Any) -> str | None:
         """Give a joining player's pipeline their stored body measures (the limb lengths start
         from the person's own proportions); returns the stored record's source. A database that
@@ -401,6 +279,12 @@ class LiveSession:
         await asyncio.to_thread(self.hub.with_db, save_calibration,
                                 self.players[feed.slot].participant_id,
                                 calibration_record(calibration, feed.camera, source))
+
+    def _delivered(self, batch: Batch, events: list[Any]) -> None:
+        now = self.now()
+        for (feed, item), ev in zip(batch, events, strict=True):
+            self._deliver(feed, item, ev, now)
+        self._after_room()
 
     def _deliver(self, feed: CameraFeed, item: CaptureInput, ev: Any, now: float) -> None:
         conn = feed.conn
@@ -446,8 +330,7 @@ class LiveSession:
             if kind == "exercise_result" and slot is not None and isinstance(data.get("quality"), float):
                 done = self.results.get(slot, (0, 0.0))[0] + 1
                 self.results[slot] = (done, round(100.0 * data["quality"], 1))
-            self.event_seq += 1
-            self.events.append(RoomEvent(seq=self.event_seq, kind=kind, player=slot, data=data))
+            self.events.add(kind, slot, data)
         for outcome in out.outcomes:
             self.writer.put(f"a {type(outcome).__name__}",
                             lambda o=outcome: asyncio.to_thread(self.hub.with_db, results_db.record_result, o))
@@ -455,10 +338,10 @@ class LiveSession:
     # ---- displays --------------------------------------------------------------------------
     def subscribe(self, conn: Connection, last_seq: int | None) -> int:
         """Add a display; returns how many buffered events it will be sent again."""
-        cursor = self.event_seq if last_seq is None else min(last_seq, self.event_seq)
+        cursor = self.events.cursor(last_seq)
         self.displays[conn] = cursor
         self._idle_epoch += 1
-        return sum(1 for e in self.events if e.seq > cursor)
+        return len(self.events.since(cursor))
 
     def unsubscribe(self, conn: Connection) -> None:
         self.displays.pop(conn, None)
@@ -477,32 +360,39 @@ class LiveSession:
                 # state, and every event since its cursor): snapshots never pile up.
                 continue
             if cursor not in rendered:
-                events = [e for e in self.events if e.seq > cursor]
+                events = self.events.since(cursor)
                 rendered[cursor] = Snapshot(session=self.id, seq=self.snapshot_seq, t=now,
                                             game=self.game, players=players,
                                             game_state=game_state, events=events).model_dump_json()
             conn.send(rendered[cursor])
-            self.displays[conn] = self.event_seq
+            self.displays[conn] = self.events.seq
 
     def _camera_links(self, slot: int) -> list[CameraLink]:
         return [CameraLink(id=f.camera.id, primary=f.primary, connected=f.conn is not None,
                            mode=f.mode)  # type: ignore[arg-type]
                 for f in self._slot_feeds(slot)]
 
-    async def _snapshot_loop(self) -> None:
+    async def _clock_loop(self) -> None:
+        """The session's clock: the room's tick at its fixed rate (its time goes on without input,
+        watched or not), and a snapshot to the displays at the snapshot rate."""
         loop = asyncio.get_running_loop()
-        period = 1.0 / self.hub.settings.snapshot_hz
-        tick = loop.time()
+        tick_period = 1.0 / float(getattr(self.room, "tick_hz", 30.0))
+        snap_period = 1.0 / self.hub.settings.snapshot_hz
+        next_tick = next_snap = loop.time()
         while not self._closed:
-            tick += period
-            await asyncio.sleep(max(0.0, tick - loop.time()))
-            if loop.time() - tick > period:  # fell behind (e.g. suspended): do not burst
-                tick = loop.time()
+            await asyncio.sleep(max(0.0, min(next_tick, next_snap) - loop.time()))
+            t = loop.time()
+            if t >= next_tick:
+                next_tick = max(next_tick + tick_period, t)  # fell behind (e.g. suspended): no burst
+                self.room.tick(self.now())
+                self._after_room()
+            if t < next_snap:
+                continue
+            next_snap = max(next_snap + snap_period, t)
             if self.displays:
                 self._broadcast()
             else:
-                self._game_state = self.room.state(self.now())[1]  # a game's clock runs unwatched too
-            self._after_room()
+                self._game_state = self.room.state(self.now())[1]
             if self._game_state.get("phase") == "finished" and not self._game_over:
                 self._game_over = True  # the session is over with its game: late phones are refused
                 loop.call_later(GAME_OVER_END_S, lambda: asyncio.ensure_future(self.hub.end(self.id)))
@@ -528,10 +418,9 @@ class LiveSession:
         if self._closed:
             return
         self._closed = True
-        for task in self._lane_tasks:  # estimates still in flight are not delivered any more
-            task.cancel()
+        self.lanes.close()
         self.hub.live.pop(self.id, None)
-        self.room.close(self.now())
+        self.room.dispose(self.now())
         self._after_room()
         if ended:
             self.room_event("session_ended", **(
@@ -554,65 +443,17 @@ class LiveSession:
                     await loop.run_in_executor(self.hub.executor, feed.pipeline.close)
         for task in self._tasks:
             task.cancel()
-        self._wake.set()
         await asyncio.to_thread(self.hub.with_db, results_db.write_summary, self.id,
                                 len(self.joined), self.now())
         if ended:
             await asyncio.to_thread(self.hub.with_db, sessions_db.mark_ended, self.id)
 
     def room_event(self, kind: str, slot: int | None = None, **data: Any) -> None:
-        self.event_seq += 1
-        self.events.append(RoomEvent(seq=self.event_seq, kind=kind, player=slot,  # type: ignore[arg-type]
-                                     data=data))
-
-
-class JoinGuard:
-    """Counts refused join codes per client address over the last minute."""
-
-    def __init__(self, per_minute: int) -> None:
-        self.per_minute = per_minute
-        self._failures: dict[str, deque[float]] = {}
-        self._checking: dict[str, int] = {}  # codes of an address being looked up right now
-
-    def _recent(self, address: str) -> deque[float]:
-        times = self._failures.pop(address, deque())
-        now = time.monotonic()
-        while times and now - times[0] > 60.0:
-            times.popleft()
-        if times:  # addresses without recent failures are forgotten
-            self._failures[address] = times
-        return times
-
-    def reserve(self, address: str) -> bool:
-        """Take a try before the code is looked up (checked and counted in one step, so parallel
-        guesses cannot all pass the check): False when the address has none left. Every True
-        is followed by `release` once the look-up is done (and `failed` if the code was wrong)."""
-        if len(self._recent(address)) + self._checking.get(address, 0) >= self.per_minute:
-            return False
-        self._checking[address] = self._checking.get(address, 0) + 1
-        return True
-
-    def release(self, address: str) -> None:
-        left = self._checking.pop(address, 0) - 1
-        if left > 0:
-            self._checking[address] = left
-
-    def failed(self, address: str) -> None:
-        times = self._recent(address)
-        times.append(time.monotonic())
-        self._failures[address] = times
+        self.events.add(kind, slot, data)
 
 
 RoomFactory = Callable[[LiveSession], Room]
-
-
-def _exercise_room(live: LiveSession) -> Room:
-    if live.template is None:
-        raise ValueError("an exercise session needs a template")
-    return ExerciseRoom(live.id, load_template(live.template))
-
-
-GAMES: dict[str, RoomFactory] = {"exercise": _exercise_room, **ROOM_FACTORIES}
+GAMES: dict[str, RoomFactory] = ROOM_FACTORIES
 
 
 class SessionHub:

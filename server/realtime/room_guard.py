@@ -4,7 +4,7 @@ Without it, one exception in a room's `state` killed the session's snapshot loop
 game clock stopped, displays froze, nothing was logged), and one in `on_pose` was swallowed on
 every frame. Now the fault is logged with the session, `on_fault` is called once (the hub ends the
 game with `game_failed`: results so far stored, phones and displays told), and the room is not
-driven any more: displays keep its last state. `close` and `drain` are still tried (guarded), so
+driven any more: displays keep its last state. `dispose` and `drain` are still tried (guarded), so
 that what the room finished before the fault is stored.
 """
 
@@ -14,7 +14,7 @@ import logging
 from collections.abc import Callable
 from typing import Any
 
-from server.realtime.room import PlayerInfo, PoseInput, Room, RoomOutput
+from server.games.room import PlayerInfo, PoseInput, Room, RoomOutput
 
 log = logging.getLogger(__name__)
 
@@ -59,6 +59,9 @@ class GuardedRoom:
     def on_pose(self, pose: PoseInput, now: float) -> None:
         self._call("on_pose", None, pose, now)
 
+    def tick(self, now: float) -> None:
+        self._call("tick", None, now)
+
     def state(self, now: float) -> tuple[list, dict[str, Any]]:
         self._last_state = self._call("state", self._last_state, now)
         return self._last_state
@@ -66,8 +69,8 @@ class GuardedRoom:
     def drain(self) -> RoomOutput:
         return self._call("drain", RoomOutput(), after_fault=True)
 
-    def close(self, now: float) -> None:
-        self._call("close", None, now, after_fault=True)
+    def dispose(self, now: float) -> None:
+        self._call("dispose", None, now, after_fault=True)
 
     def __getattr__(self, name: str) -> Any:
         """A game's own actions (pause, resume, …), guarded the same way."""

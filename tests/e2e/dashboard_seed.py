@@ -5,7 +5,7 @@ trend) and wider (an upward range-of-motion trend) — and `taiso replay`'s phon
 through the live server's /ws/capture, where the server estimates, scores and stores it.
 
 The server stamps a result with its own clock when the repetition ends and has no way to backdate,
-so while a week's sessions are replayed the exercise room's clock (`exercise_room.utcnow`, the
+so while a week's sessions are replayed the exercise room's clock (`games.exercise.utcnow`, the
 only clock results are stamped with) reads that many weeks ago. Everything else — sessions, join
 codes, estimation, scoring, the database writes — is the live server's own.
 """
@@ -23,8 +23,8 @@ from integration.serverkit import Deployment
 
 from server.estimation.synthetic import Camera, render, scaled_motion, to_stream, tpose_lead_in
 from server.estimation.templates import load_template
+from server.games import exercise as exercise_room
 from server.protocol.stream import write_stream
-from server.realtime import exercise_room
 from server.realtime.phone_client import replay
 
 TEMPLATE = "arms_up"  # raises both arms sideways: θ3 of each arm moves (docs/templates.md)

@@ -19,10 +19,10 @@ from server.estimation.pipeline import PoseEvent
 from server.estimation.poses import REST
 from server.games.engine import Phase
 from server.games.registry import make_room
+from server.games.room import PoseInput
 from server.games.simulation import Bots, Simulation
 from server.games.whack_a_mole import COLUMN_POSES, ROW_POSES
 from server.protocol.messages import FrameRef
-from server.realtime.room import PoseInput
 
 NAMES = {0: "Hana", 1: "Kenji"}
 STEP_S = 0.1
@@ -53,17 +53,18 @@ def game_feed(game: str, seconds: float) -> list[dict]:
     """Snapshots every STEP_S of a real `game` room with two simulated players, lobby to results."""
     options = {"rounds": 1, "gates": 4} if game == "rhythm" else {"rounds": 1, "moles": 3}
     live = make_room(game, 1, seed=1, options=options)
-    sim = Simulation(live.room, collect=False)
+    sim = Simulation(live, collect=False)
     policy = rhythm_follower if game == "rhythm" else mole_partner
     snapshots, seq, now = [], 0, 0.0
 
     def snap(now: float) -> None:
         nonlocal seq
-        players, state = live.state(now)
+        live.tick(now)  # as the hub does: tick, number the events, then the state
         events = []
         for kind, slot, data in live.drain().events:
             seq += 1
             events.append({"seq": seq, "kind": kind, "player": slot, "data": data})
+        players, state = live.state(now)
         snapshots.append({"type": "snapshot", "v": 1, "session": 1, "seq": len(snapshots) + 1, "t": now,
                           "game": game, "players": [p.model_dump(mode="json") for p in players],
                           "game_state": json.loads(json.dumps(state)), "events": events})
@@ -80,13 +81,13 @@ def game_feed(game: str, seconds: float) -> list[dict]:
     for k in range(1, 21):  # a slow T-pose calibration, 2 s
         for slot in NAMES:
             ref = FrameRef(camera="cam0", frame=k, t=now)
-            live.room.on_pose(PoseInput(slot, ref, PoseEvent(now, "calibrating", k / 21)), now)
+            live.on_pose(PoseInput(slot, ref, PoseEvent(now, "calibrating", k / 21)), now)
         snap(now)
         now += STEP_S
     while now < seconds:
         now = bots.run(now, now + STEP_S)
         snap(now)
-        if live.room.phase is Phase.FINISHED:
+        if live.phase is Phase.FINISHED:
             break
     return snapshots
 

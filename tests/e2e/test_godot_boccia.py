@@ -32,12 +32,12 @@ from e2e.godotkit import ROOT, Display, require_godot
 from server.estimation.pipeline import PoseEvent
 from server.estimation.poses import REST_ANGLES
 from server.estimation.synthetic import Camera, render, throw_swing, to_stream, tpose_lead_in
-from server.games.boccia import BocciaRoom, BocciaSettings, LiveBocciaRoom
+from server.games.boccia import BocciaRoom, BocciaSettings
 from server.games.robots.camera import CameraFault
+from server.games.room import PoseInput
 from server.games.simulation import Simulation, Throwers
 from server.protocol.messages import FrameRef
 from server.protocol.stream import write_stream
-from server.realtime.room import PoseInput
 
 SCRIPT = ROOT / "clients" / "godot" / "scripts" / "boccia.gd"
 CATALOGUE = ROOT / "clients" / "godot" / "i18n" / "texts.csv"
@@ -133,13 +133,14 @@ def fault_feed() -> list[dict]:
     while Kenji is to throw, and his ball is kicked off the court while it rolls."""
     room = BocciaRoom(BocciaSettings(ends=1, balls_per_side=1, end_result_s=3.0), seed=3,
                       court_thread=False)
-    live = LiveBocciaRoom(room, 1)
     sim = Simulation(room, collect=False)
     snapshots: list[dict] = []
     now = 0.0
 
     def snap() -> None:
-        players, state = live.state(now)
+        room.tick(now)
+        room.drain()
+        players, state = room.state(now)
         snapshots.append({"type": "snapshot", "v": 1, "session": 1, "seq": len(snapshots) + 1, "t": now,
                           "game": "boccia", "players": [p.model_dump(mode="json") for p in players],
                           "game_state": json.loads(json.dumps(state)), "events": []})

@@ -52,3 +52,40 @@ def test_rhythm_game_runs_live_and_staff_can_pause_it(deployment: Deployment, tm
     with session_factory(make_engine(deployment.database_url))() as db:
         rows = list(db.scalars(select(ExerciseResult).where(ExerciseResult.session_id == game["id"])))
     assert rows and all(r.round is not None and r.quality is not None for r in rows)
+
+
+def test_a_display_resuming_with_last_seq_gets_every_event_since_of_every_kind(
+        deployment: Deployment, tmp_path) -> None:
+    """One numbered stream per session: the game's events (phase changes, the countdown, the round
+    starting) are numbered with the players', and a display that comes back with `last_seq` is
+    sent every one of them since, in order, without a gap."""
+    stream = tmp_path / "arms.jsonl"
+    subprocess.run([sys.executable, "-m", "server.cli", "synth", "arms_side", "-o", str(stream), "--noise", "1",
+                    "--repeat", "2"], check=True, capture_output=True)  # fmt: skip
+    ada = deployment.ada
+    person = ada.participant("Resuming display")
+    game = ada.post("/api/sessions", json={"game": "rhythm", "participants": [person["id"]], "seed": 1,
+                                           "options": {"gates": 2, "rounds": 1}}).json()  # fmt: skip
+    first = DisplayRecorder(deployment.server, game)
+    phone = threading.Thread(target=lambda: asyncio.run(replay(
+        stream, deployment.server.ws + "/ws/capture", game["players"][0]["join_code"], speed=1.0)))
+    phone.start()
+    joined = first.wait_for(lambda e: e["kind"] == "player_joined")
+    first.close()  # the display's network drops; the game goes on without it
+    watcher = DisplayRecorder(deployment.server, game)  # another display, watching all along
+    watcher.wait_for(lambda e: e["kind"] == "round_started", timeout=60)
+    second = DisplayRecorder(deployment.server, game, last_seq=joined["seq"])
+    started = second.wait_for(lambda e: e["kind"] == "round_started", timeout=10)
+    replayed = [e for e in second.events() if e["seq"] <= started["seq"]]
+    assert second.subscribed["replayed"] >= len(replayed) - 1
+    assert [e["seq"] for e in replayed] == list(range(joined["seq"] + 1, started["seq"] + 1))  # no gap
+    kinds = {e["kind"] for e in replayed}
+    assert {"phase_changed", "countdown", "round_started", "calibrated"} <= kinds, kinds
+    phases = [e["data"]["phase"] for e in replayed if e["kind"] == "phase_changed"]
+    assert phases[:3] == ["calibration", "countdown", "play"], phases
+    seen = {e["seq"]: e for e in watcher.events()}
+    assert all(seen[e["seq"]] == e for e in replayed if e["seq"] in seen)  # the same stream for all
+    phone.join(timeout=120)
+    assert ada.post(f"/api/sessions/{game['id']}/end").status_code == 200
+    for display in (watcher, second):
+        display.close()

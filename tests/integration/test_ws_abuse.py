@@ -36,8 +36,8 @@ from server.db import sessions as sessions_db
 from server.db.engine import make_engine, session_factory
 from server.db.models import ExerciseResult, GameSession
 from server.estimation.templates import load_template
+from server.games.exercise import ExerciseRoom
 from server.protocol.errors import CloseCode
-from server.realtime.exercise_room import ExerciseRoom
 from server.realtime.phone_clock import JUMP_S
 
 

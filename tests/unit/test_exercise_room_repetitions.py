@@ -9,9 +9,9 @@ from server.estimation.poses import classify
 from server.estimation.repetitions import core_model
 from server.estimation.synthetic import scaled_motion, tpose_lead_in
 from server.estimation.templates import load_template
+from server.games.exercise import ExerciseRoom
+from server.games.room import PlayerInfo, PoseInput
 from server.protocol.messages import FrameRef
-from server.realtime.exercise_room import ExerciseRoom
-from server.realtime.room import PlayerInfo, PoseInput
 
 FPS = 30.0
 
@@ -38,7 +38,7 @@ def test_standing_still_after_the_t_pose_counts_nothing() -> None:
     out = room.drain()
     assert players[0].exercises_done == 0
     assert out.outcomes == [] and not [e for e in out.events if e[0] == "exercise_result"]
-    room.close(40.0)
+    room.dispose(40.0)
     assert room.drain().outcomes == []  # leaving does not turn the stillness into a repetition
 
 

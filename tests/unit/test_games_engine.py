@@ -1,4 +1,4 @@
-"""The room engine: lifecycle, paused players, staff pause, bad input, the hub adapter, the registry."""
+"""The room engine: lifecycle, paused players, staff pause, bad input, the hub's view, the registry."""
 
 import json
 import math
@@ -11,14 +11,13 @@ import pytest
 from server.db.results import ExerciseOutcome
 from server.estimation.pipeline import PoseEvent
 from server.estimation.poses import REST
-from server.games.engine import CALIBRATION_WAIT_S, FUTURE_RESYNC, GameConfigError, Phase
-from server.games.live_room import HUB_EVENT_KINDS, LiveGameRoom
+from server.games.engine import CALIBRATION_WAIT_S, FUTURE_RESYNC, GameConfigError, GameRoom, Phase
 from server.games.registry import ROOM_FACTORIES, make_room
 from server.games.rhythm import RhythmRoom, RhythmSettings
+from server.games.room import PlayerInfo, PoseInput
 from server.games.simulation import Bots, Simulation, held_angles
 from server.i18n import catalogue
-from server.protocol.messages import FrameRef, RoomEvent, Snapshot, dump
-from server.realtime.room import PlayerInfo, PoseInput
+from server.protocol.messages import CORE_EVENT_KINDS, FrameRef, RoomEvent, Snapshot, dump
 
 CHART = ("arms_up", "left_up", "right_up", "arms_side")
 
@@ -183,8 +182,8 @@ def test_a_room_with_no_players_just_waits():
         room.advance(float(now))
     players, state = room.snapshot(600.0)
     assert players == [] and state["phase"] == "lobby"
-    room.close(601.0)
-    events, outcomes = room.drain()
+    room.dispose(601.0)
+    events, outcomes = room.take()
     assert outcomes == [] and [e.kind for e in events] == ["phase_changed"]
 
 
@@ -207,10 +206,10 @@ def test_a_long_gap_in_the_clock_is_skipped_not_replayed():
     assert room.ticks - ticks <= 61
 
 
-def test_the_hub_adapter_splits_events_and_stores_outcomes():
+def test_a_room_numbers_every_event_and_stores_outcomes():
     live = make_room("rhythm", session_id=5, seed=1, options={"gates": 2, "chart": CHART[:2], "rounds": 1})
     live.epoch = datetime(2026, 1, 1, tzinfo=UTC)
-    sim = Simulation(live.room, collect=False)  # drive the inner room, read it through the adapter
+    sim = Simulation(live, collect=False)  # drive the room, read it as the hub does
     live.on_join(PlayerInfo(0, 100, "Hana"), 0.0)
     bots = Bots(sim, {0: follower})
     bots.run(bots.calibrate(0.0), 40.0)
@@ -219,8 +218,9 @@ def test_the_hub_adapter_splits_events_and_stores_outcomes():
     assert players[0].participant == "Hana" and state["phase"] == "finished"
     for kind, slot, data in out.events:  # every numbered room event is valid for the protocol
         RoomEvent(seq=1, kind=kind, player=slot, data=data)
-    kinds = {kind for kind, _, _ in out.events}
-    assert {"player_joined", "calibrated", "exercise_result"} <= kinds <= HUB_EVENT_KINDS
+    kinds = {kind for kind, _, _ in out.events}  # every kind goes to the numbered stream, the game's too
+    assert {"player_joined", "calibrated", "exercise_result", "round_result", "gate_passed"} <= kinds
+    assert kinds - CORE_EVENT_KINDS
     snapshot = Snapshot(session=5, seq=1, t=40.0, game=live.game, players=players, game_state=state)
     assert json.loads(dump(snapshot))["game_state"]["phase"] == "finished"  # strict JSON, as the hub sends it
     game_kinds = [e["kind"] for e in state["events"]]
@@ -233,7 +233,7 @@ def test_the_hub_adapter_splits_events_and_stores_outcomes():
 
 def test_registry_and_factories():
     live = ROOM_FACTORIES["whack_a_mole"](SimpleNamespace(id=3, seed=2, template=None))
-    assert isinstance(live, LiveGameRoom) and live.game == "whack_a_mole"
+    assert isinstance(live, GameRoom) and live.game == "whack_a_mole"
     assert ROOM_FACTORIES["rhythm"](SimpleNamespace(id=4, seed=0)).game == "rhythm"
     for game, options, code in [("chess", None, "game.error.unknown_game"),
                                 ("rhythm", {"speed": 3}, "game.error.unknown_option"),
@@ -245,7 +245,7 @@ def test_registry_and_factories():
         assert err.value.code == code
 
 
-def test_the_hub_adapter_turns_a_sync_result_into_a_stored_outcome():
+def test_a_sync_result_becomes_a_stored_outcome():
     from server.db.results import SyncOutcome
     from server.estimation.poses import REST
     from server.games.whack_a_mole import COLUMN_POSES, ROW_POSES
@@ -257,7 +257,7 @@ def test_the_hub_adapter_turns_a_sync_result_into_a_stored_outcome():
         return COLUMN_POSES[mole.col] if slot == room.pair[0].slot else ROW_POSES[mole.row]
 
     live = make_room("whack_a_mole", session_id=9, seed=0, options={"moles": 2, "rounds": 1})
-    sim = Simulation(live.room, collect=False)
+    sim = Simulation(live, collect=False)
     live.on_join(PlayerInfo(0, 100, "Hana"), 0.0)
     live.on_join(PlayerInfo(1, 101, "Kenji"), 0.0)
     bots = Bots(sim, {0: partner, 1: partner})
@@ -298,4 +298,4 @@ def test_a_player_who_never_joins_is_waited_for_only_so_long():
 
 def test_live_rooms_know_the_sessions_players():
     live = SimpleNamespace(id=1, seed=0, options=None, players={0: None, 1: None, 2: None})
-    assert ROOM_FACTORIES["rhythm"](live).room.expected_players == 3
+    assert ROOM_FACTORIES["rhythm"](live).expected_players == 3

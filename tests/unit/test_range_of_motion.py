@@ -12,8 +12,8 @@ from server.estimation.range_of_motion import MIN_FRAMES, range_of_motion
 from server.games.engine import Phase
 from server.games.exercise_scoring import Sample, score_movement
 from server.games.registry import make_room
+from server.games.room import PlayerInfo
 from server.games.simulation import Bots, Simulation
-from server.realtime.room import PlayerInfo
 
 
 def sweep(frames: int, theta3_deg: tuple[float, float]) -> np.ndarray:
@@ -71,12 +71,12 @@ def test_game_moves_carry_their_range_of_motion_to_the_stored_outcome() -> None:
 
     live = make_room("rhythm", session_id=5, seed=1,
                      options={"gates": 2, "chart": ("arms_up", "arms_side"), "rounds": 1})
-    sim = Simulation(live.room, collect=False)
+    sim = Simulation(live, collect=False)
     live.on_join(PlayerInfo(0, 100, "Hana"), 0.0)
     bots = Bots(sim, {0: follower})
     bots.run(bots.calibrate(0.0), 40.0)
     outcomes = live.drain().outcomes
-    assert live.room.phase is Phase.FINISHED and len(outcomes) == 2
+    assert live.phase is Phase.FINISHED and len(outcomes) == 2
     for outcome in outcomes:  # each gate's move: from rest into the pose, so θ3 travelled
         lo, hi = outcome.range_of_motion["left"]["theta3"]
         assert hi - lo > 30.0

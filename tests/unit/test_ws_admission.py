@@ -9,10 +9,10 @@ from types import SimpleNamespace
 
 import pytest
 
+from server.games.room import RoomOutput
 from server.realtime.admission import AddressCaps, MessageRate, origin_refusal
-from server.realtime.hub import JoinGuard
+from server.realtime.join_guard import JoinGuard
 from server.realtime.phone_clock import JUMP_S, PhoneClock
-from server.realtime.room import RoomOutput
 from server.realtime.room_guard import GuardedRoom
 from server.settings import Settings
 
@@ -116,7 +116,7 @@ class _Room:
         out, self.out = self.out, RoomOutput()
         return out
 
-    def close(self, now) -> None:  # noqa: ANN001
+    def dispose(self, now) -> None:  # noqa: ANN001
         raise RuntimeError("again")
 
     def pause(self, now) -> str:  # noqa: ANN001
@@ -132,7 +132,7 @@ def test_guarded_room_reports_its_first_fault_once_and_stops_driving_the_room() 
     assert faults == [1] and room.failed
     assert room.state(3.0) == (["p"], {"t": 1.0})  # the last state, the room is not asked again
     assert room.drain().events == [("player_joined", 0, {})]  # what it finished is still taken
-    room.close(4.0)  # fails again: logged, not raised, not reported twice
+    room.dispose(4.0)  # fails again: logged, not raised, not reported twice
     assert faults == [1]
     with pytest.raises(AttributeError):
         room.resume  # noqa: B018 - a game without that action has no such attribute

@@ -24,8 +24,8 @@ from server.db.results import ExerciseOutcome
 from server.estimation.poses import classify
 from server.estimation.repetitions import Repetition, RepetitionCounter, core_model
 from server.estimation.templates import Template
+from server.games.room import Event, PlayerInfo, PoseInput, Room, RoomOutput
 from server.protocol.messages import FrameRef, PlayerState, Skeleton, skeleton
-from server.realtime.room import PlayerInfo, PoseInput, RoomOutput
 
 
 def _angles(values: np.ndarray | None) -> list[list[float | None]] | None:
@@ -52,7 +52,7 @@ class _Player:
     moving: bool = False  # a repetition is in progress
 
 
-class ExerciseRoom:
+class ExerciseRoom(Room):
     game = "exercise"
 
     def __init__(self, session_id: int, template: Template):
@@ -63,7 +63,7 @@ class ExerciseRoom:
         self._out = RoomOutput()
 
     def _emit(self, kind: str, slot: int | None, **data: Any) -> None:
-        self._out.events.append((kind, slot, data))  # type: ignore[arg-type]
+        self._out.events.append(Event(kind, slot, data))  # type: ignore[arg-type]
 
     def on_join(self, player: PlayerInfo, now: float) -> None:
         self._players[player.slot] = _Player(player, counter=RepetitionCounter(self.template))
@@ -146,6 +146,6 @@ class ExerciseRoom:
         out, self._out = self._out, RoomOutput()
         return out
 
-    def close(self, now: float) -> None:
+    def dispose(self, now: float) -> None:
         for slot in list(self._players):
             self.on_leave(slot, now)
