@@ -17,13 +17,12 @@ import math
 from collections import Counter, deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from datetime import datetime, timedelta
+from datetime import UTC, datetime, timedelta
 from enum import StrEnum
 from typing import Any
 
 import numpy as np
 
-from server.db.models import utcnow
 from server.db.results import ExerciseOutcome, Outcome, SyncOutcome
 from server.estimation.poses import POSE_NAMES
 from server.games.exercise_scoring import ExerciseScore, Sample, score_movement
@@ -173,7 +172,7 @@ class GameRoom(Room):
         self.rng = np.random.default_rng(seed)
         self.tick_hz = tick_hz
         self.session_id = 0  # the live session's, for the stored outcomes (set by the registry)
-        self.epoch: datetime = utcnow()  # wall clock of the room clock's start, to date the outcomes
+        self.epoch = datetime.now(UTC)  # wall clock of the room clock's start, to date the outcomes
         self.hold_config = hold or HoldConfig()
         self.period = 1.0 / tick_hz
         self.seats: dict[int, Seat] = {}
