@@ -82,7 +82,7 @@ class EstimationLanes:
                 out[i] = exc
         return out
 
-    def _lane(self, feed: CameraFeed) -> int:
+    def lane(self, feed: CameraFeed) -> int:
         """The estimator a feed's frames run on: its worker process, or the one estimation thread."""
         pipeline = feed.pipeline
         return id(pipeline.worker) if isinstance(pipeline, RemotePipeline) else 0
@@ -96,7 +96,7 @@ class EstimationLanes:
             self._wake.clear()
             lanes: dict[int, Batch] = {}
             for feed in list(self.feeds.values()):
-                if feed.pending is not None and (lane := self._lane(feed)) not in busy:
+                if feed.pending is not None and (lane := self.lane(feed)) not in busy:
                     lanes.setdefault(lane, []).append((feed, feed.pending))
                     feed.pending = None
             for lane, batch in lanes.items():

@@ -300,7 +300,7 @@ def test_two_worker_lanes_serve_four_players_at_once(deployment: Deployment, str
             feedback = list(pool.map(lambda ws: _play(ws, stream[1][:60]), phones))
         hub = pooled.app.state.hub
         (live,) = [s for s in hub.live.values() if s.id == game["id"]]
-        assert len({live._lane(feed) for feed in live.feeds.values()}) == 2
+        assert len({live.lanes.lane(feed) for feed in live.feeds.values()}) == 2
         for ws in phones:
             ws.close()
         for player in feedback:  # lockstep: the last frame's feedback follows its ack
