@@ -255,7 +255,7 @@ def test_settings_and_court_are_checked():
         BocciaRoom(BocciaSettings(balls_per_side=2), court=court)
     assert err.value.code == "game.error.boccia_robots"
     live = make_room("boccia", 7, options={"ends": 2, "balls_per_side": 1})
-    assert live.room.settings.ends == 2 and sorted(live.room.court.robots) == sorted(ball_names(1))
+    assert live.settings.ends == 2 and sorted(live.court.robots) == sorted(ball_names(1))
 
 
 def test_a_dark_camera_while_aiming_is_reported_and_aiming_is_tried_again():
