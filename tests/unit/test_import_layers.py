@@ -15,15 +15,6 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 SERVER = ROOT / "server"
 
-# TEMPORARY: games -> realtime edges that helper h19-room removes in its own branch (one room model
-# in games/). Nothing else belongs here; the lead empties this set when the branches are merged.
-ALLOWED_UPWARD = {
-    ("server.games.engine", "server.realtime.room"),
-    ("server.games.live_room", "server.realtime.room"),
-    ("server.games.simulation", "server.realtime.room"),
-}
-
-
 def layers() -> list[list[str]]:
     """The rows of the layers block, top first, each a list of module names (`server.db`, …)."""
     text = (ROOT / "docs" / "architecture.md").read_text(encoding="utf-8")
@@ -97,7 +88,7 @@ def upward_edges() -> list[str]:
     for path in sorted(SERVER.rglob("*.py")):
         source = module_name(path)
         for target, line in sorted(imports(path)):
-            if layer_of(target, rows) < layer_of(source, rows) and (source, target) not in ALLOWED_UPWARD:
+            if layer_of(target, rows) < layer_of(source, rows):
                 edges.append(f"{path.relative_to(ROOT)}:{line}: {source} imports {target}")
     return edges
 
@@ -112,12 +103,6 @@ def test_layer_list_covers_every_package() -> None:
 
 def test_no_import_points_up_the_layers() -> None:
     assert upward_edges() == []
-
-
-def test_the_temporary_allowances_are_still_needed() -> None:
-    """An allowance whose import is gone must leave the list (it would hide the edge coming back)."""
-    present = {(module_name(p), t) for p in SERVER.rglob("*.py") for t, _ in imports(p)}
-    assert present >= ALLOWED_UPWARD, ALLOWED_UPWARD - present
 
 
 def test_the_checker_sees_an_upward_import() -> None:

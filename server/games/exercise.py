@@ -14,18 +14,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from datetime import timedelta
+from datetime import UTC, datetime, timedelta
 from typing import Any
 
 import numpy as np
 
-from server.db.models import utcnow
-from server.db.results import ExerciseOutcome
 from server.estimation.poses import classify
 from server.estimation.repetitions import Repetition, RepetitionCounter, core_model
 from server.estimation.templates import Template
+from server.games.room import Event, PlayerInfo, PoseInput, Room, RoomOutput
 from server.protocol.messages import FrameRef, PlayerState, Skeleton, skeleton
-from server.realtime.room import PlayerInfo, PoseInput, RoomOutput
+from server.protocol.records import ExerciseOutcome
 
 
 def _angles(values: np.ndarray | None) -> list[list[float | None]] | None:
@@ -52,7 +51,7 @@ class _Player:
     moving: bool = False  # a repetition is in progress
 
 
-class ExerciseRoom:
+class ExerciseRoom(Room):
     game = "exercise"
 
     def __init__(self, session_id: int, template: Template):
@@ -63,7 +62,7 @@ class ExerciseRoom:
         self._out = RoomOutput()
 
     def _emit(self, kind: str, slot: int | None, **data: Any) -> None:
-        self._out.events.append((kind, slot, data))  # type: ignore[arg-type]
+        self._out.events.append(Event(kind, slot, data))  # type: ignore[arg-type]
 
     def on_join(self, player: PlayerInfo, now: float) -> None:
         self._players[player.slot] = _Player(player, counter=RepetitionCounter(self.template))
@@ -119,7 +118,7 @@ class ExerciseRoom:
         poses = [classify(a)[0] for a in rep.angles]
         accuracy = sum(p == self._expected[j] for p, j in zip(poses, rep.match.aligned, strict=True)) / frames
         match = round(rep.match.score, 1)
-        ended = utcnow()
+        ended = datetime.now(UTC)
         player.score = match
         player.exercises_done += 1
         self._out.outcomes.append(ExerciseOutcome(
@@ -146,6 +145,6 @@ class ExerciseRoom:
         out, self._out = self._out, RoomOutput()
         return out
 
-    def close(self, now: float) -> None:
+    def dispose(self, now: float) -> None:
         for slot in list(self._players):
             self.on_leave(slot, now)
