@@ -19,6 +19,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -272,7 +273,7 @@ class BocciaRoom(GameRoom):
             snap = self.court.tick()
             got = snap, snap.events
         if got is not None and got[0] is not None:
-            self._court_seen(*got)
+            self._court_seen(got[0], got[1])
 
     def _from_worker(self) -> tuple[CourtSnapshot | None, list[CourtEvent]]:
         if self._worker is None:  # started by the first tick: a room made only to check options has none
@@ -376,7 +377,7 @@ class BocciaRoom(GameRoom):
         if self._halted:  # back from an engine pause: the balls go on to their goals
             self._halted = False
             for robot, (target, speed) in list(self._goals.items()):
-                self._do(lambda r=robot, g=target, v=speed: self.court.send_to(r, g, max_speed=v))
+                self._do(partial(self.court.send_to, robot, target, max_speed=speed))
             return
         reason = self._court_pause()
         if reason is None and self.stage == "throw":
@@ -459,6 +460,7 @@ class BocciaRoom(GameRoom):
         robot, reason, missing = self._ball_for(None if self.turn.jack else self.turn.side)
         self.turn.robot = robot  # the ball that will roll (another of the side's if one cannot); None: none can
         if robot is None:
+            assert missing is not None  # _ball_for names the ball that cannot roll
             self._wait_t += dt
             if missing != "jack" and self._wait_t >= self.settings.robot_wait_s:
                 self._forfeit(missing, now)
@@ -538,7 +540,7 @@ class BocciaRoom(GameRoom):
 
     def _stop_goals(self) -> None:
         for robot in list(self._goals):
-            self._do(lambda r=robot: self.court.halt(r))
+            self._do(partial(self.court.halt, robot))
         self._goals.clear()
 
     def _layout(self) -> Layout:

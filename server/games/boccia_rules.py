@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from enum import StrEnum
+from typing import Literal
 
 import numpy as np
 
@@ -112,6 +113,7 @@ class BocciaEnd:
         if closest == "tie":
             assert self.last_side is not None
             return Turn(self.last_side, False)
+        assert isinstance(closest, Side)
         return Turn(closest.other, False)
 
     def record(self, layout: Layout) -> None:
@@ -142,7 +144,7 @@ class BocciaEnd:
                 out[b.side].append(math.dist(b.position, jack))
         return {s: sorted(d) for s, d in out.items()}
 
-    def _closest(self) -> Side | str | None:
+    def _closest(self) -> Side | Literal["tie"] | None:
         d = self._distances()
         red = d[Side.RED][0] if d[Side.RED] else math.inf
         blue = d[Side.BLUE][0] if d[Side.BLUE] else math.inf

@@ -16,7 +16,7 @@ def ball_state(room: BocciaRoom, robot: str) -> dict[str, Any]:
     end = room.end
     pos = ball.position if ball is not None and ball.position is not None else room.last_seen.get(robot)
     thrown = end is not None and (robot in end.order or (robot == "jack" and end.jack_thrown))
-    state = {"robot": robot, "position": None if pos is None else [round(pos[0], 3), round(pos[1], 3)],
+    state: dict[str, Any] = {"robot": robot, "position": None if pos is None else [round(pos[0], 3), round(pos[1], 3)],
              "tracked": bool(ball is not None and ball.position is not None and ball.seen),
              "on_court": bool(ball is not None and ball.on_court),
              "link": str(ball.link) if ball is not None and ball.link is not None else None, "thrown": thrown}

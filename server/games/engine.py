@@ -27,7 +27,7 @@ from server.estimation.poses import POSE_NAMES
 from server.games.exercise_scoring import ExerciseScore, Sample, score_movement
 from server.games.pose_hold import HoldConfig, PoseHold
 from server.games.room import Event, PlayerInfo, PoseInput, Room, RoomOutput
-from server.protocol.messages import CORE_EVENT_KINDS, FrameRef, PlayerState, Skeleton, skeleton
+from server.protocol.messages import CORE_EVENT_KINDS, FrameRef, PlayerState, PlayerStatus, Skeleton, skeleton
 from server.protocol.records import ExerciseOutcome, Outcome, SyncOutcome
 
 TICK_HZ = 30.0
@@ -91,7 +91,7 @@ class Seat:
     hold: PoseHold
     connected: bool = True
     left: bool = False
-    status: str = "waiting"
+    status: PlayerStatus = "waiting"
     calibration_progress: float = 0.0
     calibrated: bool = False
     pose: str | None = None

@@ -23,7 +23,7 @@ from server.estimation.poses import classify
 from server.estimation.repetitions import Repetition, RepetitionCounter, core_model
 from server.estimation.templates import Template
 from server.games.room import Event, PlayerInfo, PoseInput, Room, RoomOutput
-from server.protocol.messages import FrameRef, PlayerState, Skeleton, skeleton
+from server.protocol.messages import FrameRef, PlayerState, PlayerStatus, Skeleton, skeleton
 from server.protocol.records import ExerciseOutcome
 
 
@@ -37,7 +37,7 @@ def _angles(values: np.ndarray | None) -> list[list[float | None]] | None:
 class _Player:
     info: PlayerInfo
     connected: bool = True
-    status: str = "waiting"
+    status: PlayerStatus = "waiting"
     calibrated: bool = False
     calibration_progress: float = 0.0
     pose: str | None = None

@@ -19,7 +19,7 @@ from server.games.rhythm import RhythmRoom, RhythmSettings
 from server.games.room import Room
 from server.games.whack_a_mole import MoleSettings, WhackAMoleRoom
 
-ROOMS: dict[str, tuple[type[GameRoom], type]] = {
+ROOMS: dict[str, tuple[Callable[..., GameRoom], type]] = {  # room class (settings, seed=...), settings class
     "rhythm": (RhythmRoom, RhythmSettings),
     "whack_a_mole": (WhackAMoleRoom, MoleSettings),
     "boccia": (BocciaRoom, BocciaSettings),

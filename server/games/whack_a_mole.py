@@ -192,7 +192,7 @@ class WhackAMoleRoom(GameRoom):
                   **self.last_sync.as_dict())
         out = {}
         for i, seat in enumerate(self.pair):
-            own = [m.got_it[i] - m.popped_at for m in self.moles if m.got_it[i] is not None]
+            own = [got - m.popped_at for m in self.moles if (got := m.got_it[i]) is not None]
             out[seat.slot] = {
                 "cleared": len(hits) >= self.settings.pass_share * self.settings.moles,
                 "hits": len(hits), "moles": self.settings.moles, "points": round(self.points, 1),

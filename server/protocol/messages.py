@@ -220,11 +220,14 @@ class CameraLink(_Message):
         default=None, description="what the phone sends: its own keypoints, or pictures detected here")
 
 
+PlayerStatus = Literal["waiting", "calibrating", "tracking", "no_person", "bad_input", "left"]
+
+
 class PlayerState(_Message):
     slot: int
     participant: str
     connected: bool
-    status: Literal["waiting", "calibrating", "tracking", "no_person", "bad_input", "left"]
+    status: PlayerStatus
     calibration_progress: float = 0.0
     pose: str | None = None
     pose_confidence: float = 0.0

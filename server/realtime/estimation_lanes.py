@@ -9,7 +9,7 @@ import asyncio
 import logging
 from collections.abc import Callable
 from concurrent.futures import Executor
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -62,21 +62,21 @@ class EstimationLanes:
             except Exception as exc:
                 log.exception("detection failed for session %s slot %s", self.session_id, feed.slot)
                 keypoints.append(exc)
-        todo = [i for i, kp in enumerate(keypoints) if not isinstance(kp, Exception)]
+        ready = [(i, kp) for i, kp in enumerate(keypoints) if not isinstance(kp, Exception)]
         out: list[Any] = list(keypoints)
-        if todo and isinstance(batch[todo[0]][0].pipeline, RemotePipeline):
+        if ready and isinstance(batch[ready[0][0]][0].pipeline, RemotePipeline):
             try:
-                events = EstimationPool.push_group([(batch[i][0].pipeline, keypoints[i],
-                                                     batch[i][1].frame.t) for i in todo])
+                events = EstimationPool.push_group([(cast(RemotePipeline, batch[i][0].pipeline), kp,
+                                                     batch[i][1].frame.t) for i, kp in ready])
             except Exception as exc:
-                events = [exc] * len(todo)
-            for i, ev in zip(todo, events, strict=True):
+                events = [exc] * len(ready)
+            for (i, _), ev in zip(ready, events, strict=True):
                 out[i] = ev
             return out
-        for i in todo:
+        for i, kp in ready:
             feed, item = batch[i]
             try:
-                out[i] = feed.pipeline.push(keypoints[i], item.frame.t)
+                out[i] = feed.pipeline.push(kp, item.frame.t)
             except Exception as exc:
                 log.exception("estimation failed for session %s slot %s", self.session_id, feed.slot)
                 out[i] = exc

@@ -22,7 +22,8 @@ log = logging.getLogger(__name__)
 
 
 class Pipeline(Protocol):
-    calibration: Any  # server.estimation.calibration.BodyCalibration once the T-pose is done
+    @property
+    def calibration(self) -> Any: ...  # server.estimation.calibration.BodyCalibration once the T-pose is done
 
     @property
     def measured(self) -> Any: ...  # (BodyCalibration, "tpose" | "stream") worth storing, or None

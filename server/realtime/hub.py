@@ -16,6 +16,7 @@ import logging
 import secrets
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -96,7 +97,7 @@ class LiveSession:
         self.players = players
         self.options = options
         self.writer = ResultWriter(f"session {session_id}")
-        self.room: Room = GuardedRoom(hub.make_room(self), session_id, self._game_failed)
+        self.room = GuardedRoom(hub.make_room(self), session_id, self._game_failed)
         self.feeds: dict[tuple[int, str], CameraFeed] = {}
         self.displays: dict[Connection, int] = {}  # display -> last event seq sent to it
         self.events = EventStream(hub.settings.event_buffer)
@@ -123,7 +124,7 @@ class LiveSession:
         """A session loop must only end with the session: a crash ends the game cleanly."""
         if task.cancelled() or task.exception() is None:
             return
-        log.error("session %s: %s crashed", self.id, task.get_coro().__name__,
+        log.error("session %s: %s crashed", self.id, getattr(task.get_coro(), "__name__", "a loop"),
                   exc_info=task.exception())
         self._game_failed()
 
@@ -333,7 +334,7 @@ class LiveSession:
             self.events.add(kind, slot, data)
         for outcome in out.outcomes:
             self.writer.put(f"a {type(outcome).__name__}",
-                            lambda o=outcome: asyncio.to_thread(self.hub.with_db, results_db.record_result, o))
+                            partial(asyncio.to_thread, self.hub.with_db, results_db.record_result, outcome))
 
     # ---- displays --------------------------------------------------------------------------
     def subscribe(self, conn: Connection, last_seq: int | None) -> int:
@@ -423,12 +424,14 @@ class LiveSession:
         self.room.dispose(self.now())
         self._after_room()
         if ended:
-            self.room_event("session_ended", **(
-                {} if error == ErrorCode.SESSION_ENDED else {"reason": error.value}))
+            if error == ErrorCode.SESSION_ENDED:
+                self.room_event("session_ended")
+            else:
+                self.room_event("session_ended", reason=error.value)
         for feed in self.feeds.values():
             if feed.primary and not feed.calibration_saved:
                 self.writer.put(f"the body measures of slot {feed.slot}",
-                                lambda f=feed: self._save_calibration(f, at_end=True))
+                                partial(self._save_calibration, feed, at_end=True))
         await self.writer.flush(FLUSH_S)
         self._broadcast(final=True)
         final = ErrorMessage(code=error, message=message_for(error), fatal=True)
@@ -452,8 +455,8 @@ class LiveSession:
         self.events.add(kind, slot, data)
 
 
-RoomFactory = Callable[[LiveSession], Room]
-GAMES: dict[str, RoomFactory] = ROOM_FACTORIES
+GAMES = ROOM_FACTORIES
+RoomFactory = Callable[[Any], Room]  # a LiveSession in, the session's room out
 
 
 class SessionHub:
