@@ -126,7 +126,20 @@ def main() -> None:
         for name, m in (("frame", frame_m), ("held", held_m)):
             diag = show(f"synthetic, sigma = {noise:g} px, 10 % dropped joints, {name}", m)
             summary.append([f"synthetic {noise:g} px", name, min(diag), float(np.mean(diag)), min(diag) / TARGET])
-    frame_m, held_m = {}, {}
+    frame_m, held_m = recorded_matrices(ssga)
+    for name, m in (("frame", frame_m), ("held", held_m)):
+        diag = show(f"recorded streams (tests/data/streams), {name}", m)
+        if diag:
+            summary.append(["recorded", name, min(diag), float(np.mean(diag)), min(diag) / TARGET])
+    print(f"\nsummary: diagonal per pose (thesis {THESIS[0]}–{THESIS[1]}, target >= {TARGET})")
+    print(table(summary, ["streams", "classifier", "min diagonal", "mean diagonal", "min/target"]))
+
+
+def recorded_matrices(ssga: SSGAConfig) -> tuple[dict, dict]:
+    """Per-frame and held confusion counts on the recorded streams, scored where the truth has
+    been one pose for 0.3 s (frame) or 0.8 s (held)."""
+    frame_m: dict = {}
+    held_m: dict = {}
     for path in sorted(glob.glob("tests/data/streams/*.jsonl")):
         stream = read_stream(path)
         meta, info = stream.header.meta, stream.header.cameras[0]
@@ -151,12 +164,7 @@ def main() -> None:
                     add(frame_m, label, got[i])
                 if all(steady) and len(steady) == int(0.8 * FPS):
                     add(held_m, label, held[i])
-    for name, m in (("frame", frame_m), ("held", held_m)):
-        diag = show(f"recorded streams (tests/data/streams), {name}", m)
-        if diag:
-            summary.append(["recorded", name, min(diag), float(np.mean(diag)), min(diag) / TARGET])
-    print(f"\nsummary: diagonal per pose (thesis {THESIS[0]}–{THESIS[1]}, target >= {TARGET})")
-    print(table(summary, ["streams", "classifier", "min diagonal", "mean diagonal", "min/target"]))
+    return frame_m, held_m
 
 
 if __name__ == "__main__":

@@ -33,7 +33,7 @@ class GNGConfig:
 
 
 @numba.njit(cache=True)
-def _gng_kernel(points, pos, err, util, alive, age, n_signals, eta1, eta2, max_age, insert_every, alpha,
+def _gng_kernel(points, pos, err, util, alive, age, n_signals, eta1, eta2, max_age, insert_every, alpha,  # noqa: C901
                 beta, utility_k, seed):  # pragma: no cover - compiled
     np.random.seed(seed)
     cap = pos.shape[0]
