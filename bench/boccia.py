@@ -53,13 +53,16 @@ def score_run(frames: list[TruthFrame], update, warmup: int) -> tuple[TrackingSc
     return score, len(frames) / elapsed
 
 
-def tracking_table(balls: list[int], particles: list[int], n_frames: int, seeds: list[int],
-                   warmup: int) -> None:
-    print(f"Tracking ({n_frames} frames x {len(seeds)} sequences per row, 30 fps, legs walking "
-          "over balls, collisions; detection = within 5 px of a ball less than half hidden;")
+def tracking_table(balls: list[int], particles: list[int], n_frames: int, seeds: list[int], warmup: int) -> None:
+    print(
+        f"Tracking ({n_frames} frames x {len(seeds)} sequences per row, 30 fps, legs walking "
+        "over balls, collisions; detection = within 5 px of a ball less than half hidden;"
+    )
     print(f"scores from frame {warmup} on (initial acquisition excluded), speed over all frames)")
-    head = (f"{'balls':>5} {'tracker':>12} {'det %':>7} {'err px':>7} {'sw/1000':>8} "
-            f"{'fps/core':>9} {'det vs base':>11} {'fps vs base':>11}")
+    head = (
+        f"{'balls':>5} {'tracker':>12} {'det %':>7} {'err px':>7} {'sw/1000':>8} "
+        f"{'fps/core':>9} {'det vs base':>11} {'fps vs base':>11}"
+    )
     print(head)
     print("-" * len(head))
     for n in balls:
@@ -74,8 +77,7 @@ def tracking_table(balls: list[int], particles: list[int], n_frames: int, seeds:
             _accumulate(base_total, s)
             base_fps.append(fps)
             for p in particles:
-                tracker = BallTracker(params=TrackerParams(nnea=NNEAParams(particles=p)),
-                                      seed=seed)
+                tracker = BallTracker(params=TrackerParams(nnea=NNEAParams(particles=p)), seed=seed)
                 s, fps = score_run(frames, lambda f, t=tracker: t.update(f).tracks, warmup)
                 _accumulate(ours[p][0], s)
                 ours[p][1].append(fps)
@@ -85,10 +87,12 @@ def tracking_table(balls: list[int], particles: list[int], n_frames: int, seeds:
             rows.append((f"NNEA-{p}", s, fps))
         rows.append(("OpenCV", base_total, b_fps))
         for name, s, fps in rows:
-            print(f"{n:>5} {name:>12} {100 * s.detection_rate:>7.2f} {s.mean_error_px:>7.2f} "
-                  f"{s.switches_per_1000:>8.2f} {fps:>9.0f} "
-                  f"{s.detection_rate / max(base_total.detection_rate, 1e-9):>11.3f} "
-                  f"{fps / b_fps:>11.2f}")
+            print(
+                f"{n:>5} {name:>12} {100 * s.detection_rate:>7.2f} {s.mean_error_px:>7.2f} "
+                f"{s.switches_per_1000:>8.2f} {fps:>9.0f} "
+                f"{s.detection_rate / max(base_total.detection_rate, 1e-9):>11.3f} "
+                f"{fps / b_fps:>11.2f}"
+            )
     print()
 
 
@@ -101,8 +105,10 @@ def _accumulate(total: TrackingScore, s: TrackingScore) -> None:
 
 
 def closed_loop(trials: int) -> None:
-    print(f"Closed loop ({trials} trials: aim, then drive one of 3 balls to a random point "
-          ">= 0.4 m away; success = stops within 5 cm)")
+    print(
+        f"Closed loop ({trials} trials: aim, then drive one of 3 balls to a random point "
+        ">= 0.4 m away; success = stops within 5 cm)"
+    )
     errors, times, offsets, reasons = [], [], [], []
     for trial in range(trials):
         world = CourtWorld(3, seed=500 + trial)
@@ -116,19 +122,19 @@ def closed_loop(trials: int) -> None:
             reasons.append(f"aim:{result.reason}")
             errors.append(math.inf)
             continue
-        offsets.append(abs(math.degrees(math.remainder(
-            result.heading_offset - world.heading_offset[0], 2 * math.pi))))
+        offsets.append(abs(math.degrees(math.remainder(result.heading_offset - world.heading_offset[0], 2 * math.pi))))
         rng = np.random.default_rng(trial)
         x0, y0, x1, y1 = world.geometry.court_bounds
         while True:
             target = rng.uniform((x0 + 0.3, y0 + 0.3), (x1 - 0.3, y1 - 0.3))
-            if (np.linalg.norm(target - world.pos[0]) > 0.4
-                    and np.linalg.norm(world.pos[1:] - target, axis=1).min() > 0.15):
+            if (
+                np.linalg.norm(target - world.pos[0]) > 0.4
+                and np.linalg.norm(world.pos[1:] - target, axis=1).min() > 0.15
+            ):
                 break
         t0 = world.time
         nav = BallNavigator(result.heading_offset)
-        r = drive_to(court.step, tracker, court.driver, "ball0", result.track_id, nav,
-                     world.geometry.to_px(target))
+        r = drive_to(court.step, tracker, court.driver, "ball0", result.track_id, nav, world.geometry.to_px(target))
         reasons.append(r.reason)
         errors.append(float(np.linalg.norm(world.pos[0] - target)))
         times.append(world.time - t0)
@@ -137,12 +143,13 @@ def closed_loop(trials: int) -> None:
     finite = e[np.isfinite(e)]
     print(f"  success {ok.sum()}/{trials} = {100 * ok.mean():.1f} %  (target >= 95 %)")
     if len(finite):
-        print(f"  final error median {100 * np.median(finite):.1f} cm, "
-              f"95th percentile {100 * np.percentile(finite, 95):.1f} cm, "
-              f"max {100 * finite.max():.1f} cm")
+        print(
+            f"  final error median {100 * np.median(finite):.1f} cm, "
+            f"95th percentile {100 * np.percentile(finite, 95):.1f} cm, "
+            f"max {100 * finite.max():.1f} cm"
+        )
     if times:
-        print(f"  time to stop: median {np.median(times):.1f} s; aiming error median "
-              f"{np.median(offsets):.1f} deg")
+        print(f"  time to stop: median {np.median(times):.1f} s; aiming error median {np.median(offsets):.1f} deg")
     failures = [r for r in reasons if r != "arrived"]
     print(f"  outcomes other than 'arrived': {failures or 'none'}")
 

@@ -51,8 +51,11 @@ def main() -> None:
         "python -c pass (interpreter alone)": ([py, "-c", "pass"], env, ROOT),
         "taiso --help": ([py, "-m", "server.cli", "--help"], env, ROOT),
         "taiso estimate --help": ([py, "-m", "server.cli", "estimate", "--help"], env, ROOT),
-        "eager imports + taiso --help": ([py, "-c", "import " + ", ".join(EAGER) + "; import server.cli as c; "
-                                          "c.main(['--help'])"], env, ROOT),  # fmt: skip
+        "eager imports + taiso --help": (
+            [py, "-c", "import " + ", ".join(EAGER) + "; import server.cli as c; c.main(['--help'])"],
+            env,
+            ROOT,
+        ),  # fmt: skip
     }
     if args.tree:  # run from the tree itself: `python -m` puts the working folder first on the path
         tree = os.path.abspath(args.tree)

@@ -93,8 +93,10 @@ def main() -> None:
     motions = list(MOTIONS)[:2] if args.quick else list(MOTIONS)
     frames = 60 if args.quick else 110
     print("## Arm joint error (elbows and wrists), cm, every tracked frame after the T-pose; CPU ms a frame")
-    print("| variant | median | p95 | worst | worst joint, scene, frame | CPU ms median / p95 / worst "
-          "| frames/s per core | error ÷ baseline | speed × baseline |")
+    print(
+        "| variant | median | p95 | worst | worst joint, scene, frame | CPU ms median / p95 / worst "
+        "| frames/s per core | error ÷ baseline | speed × baseline |"
+    )
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     rows = {}
     variants = {k: v for k, v in VARIANTS.items() if not args.main or k in ("ours", "points, no GNG (baseline)")}
@@ -113,11 +115,15 @@ def main() -> None:
         rows[name] = (np.concatenate(all_err), np.concatenate(all_cpu) * 1000, worst)
     base_err, base_cpu, _ = rows["points, no GNG (baseline)"]
     for name, (e, ms, worst) in rows.items():
-        print(f"| {name} | {np.median(e):.1f} | {np.percentile(e, 95):.1f} | {worst[0]:.1f} | {worst[1]} | "
-              f"{np.median(ms):.1f} / {np.percentile(ms, 95):.1f} / {ms.max():.1f} | {1000 / np.median(ms):.0f} | "
-              f"{np.median(e) / np.median(base_err):.2f} | {np.median(base_cpu) / np.median(ms):.2f} |")
-    print("\nTarget (issue 20): median ≤ 5 cm for the arms; ≥ 30 frames/s per core at 320x240 "
-          "(frames/s per core = 1000 / the median CPU ms of foreground, point cloud, GNG-U and the fit).")
+        print(
+            f"| {name} | {np.median(e):.1f} | {np.percentile(e, 95):.1f} | {worst[0]:.1f} | {worst[1]} | "
+            f"{np.median(ms):.1f} / {np.percentile(ms, 95):.1f} / {ms.max():.1f} | {1000 / np.median(ms):.0f} | "
+            f"{np.median(e) / np.median(base_err):.2f} | {np.median(base_cpu) / np.median(ms):.2f} |"
+        )
+    print(
+        "\nTarget (issue 20): median ≤ 5 cm for the arms; ≥ 30 frames/s per core at 320x240 "
+        "(frames/s per core = 1000 / the median CPU ms of foreground, point cloud, GNG-U and the fit)."
+    )
 
 
 if __name__ == "__main__":

@@ -39,11 +39,19 @@ def main() -> None:
         t_py = timed(lambda a=a, b=b: dtw_ndim.distance(a, b), max(1, reps // 20)) if n <= 300 else float("nan")
         diff = f"{abs(ours - theirs):.1e}"
         rows.append([f"{n} x {int(n * 1.2)}", diff, 1e3 * t_ours, 1e3 * t_c, 1e3 * t_py, t_c / t_ours])
-    header = ["frames", "|ours - dtaidistance|", "ours ms", "dtaidistance C ms", "dtaidistance py ms",
-              "speed ratio (C time / ours)"]
+    header = [
+        "frames",
+        "|ours - dtaidistance|",
+        "ours ms",
+        "dtaidistance C ms",
+        "dtaidistance py ms",
+        "speed ratio (C time / ours)",
+    ]
     print(table(rows, header))
-    print("ours = server.estimation.dtw.dtw(cost='squared'); the thesis cost (sum of Euclidean distances) has no "
-          "dtaidistance equivalent, so equality is checked on dtaidistance's convention.")
+    print(
+        "ours = server.estimation.dtw.dtw(cost='squared'); the thesis cost (sum of Euclidean distances) has no "
+        "dtaidistance equivalent, so equality is checked on dtaidistance's convention."
+    )
 
 
 if __name__ == "__main__":

@@ -54,8 +54,9 @@ def accuracy(seeds: int) -> None:
                          e["ms_per_frame"] / base["ms_per_frame"]])  # fmt: skip
     print(table(rows, ["condition", "optimiser", "elbow med %", "elbow p95 %", "wrist med %", "wrist p95 %",
                        "θ2-4 MAE °", "DTW vs truth", "ms/frame", "wrist err / SSGA", "time / SSGA"]))  # fmt: skip
-    print("Targets: median wrist error <= 3 % of arm length at σ=0, <= 8 % at σ=5; "
-          "SSGA beats PSO at equal evaluations.")
+    print(
+        "Targets: median wrist error <= 3 % of arm length at σ=0, <= 8 % at σ=5; SSGA beats PSO at equal evaluations."
+    )
 
 
 def sampling(seeds: int) -> None:
@@ -93,8 +94,10 @@ def dtw_matrix(seeds: int) -> None:
     print(table(rows, ["", *THESIS_POSES]))
     off = mat[~np.eye(3, dtype=bool)]
     ratio = off.min() / np.diag(mat).max()
-    print(f"separation ratio (smallest off-diagonal / largest diagonal) = {ratio:.2f} (target >= 5; "
-          "thesis Table 3.6: 95.06 / 21.20 = 4.48)")
+    print(
+        f"separation ratio (smallest off-diagonal / largest diagonal) = {ratio:.2f} (target >= 5; "
+        "thesis Table 3.6: 95.06 / 21.20 = 4.48)"
+    )
 
 
 def speed(people: int, repeats: int) -> float:

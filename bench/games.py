@@ -86,12 +86,39 @@ def main() -> None:
         cpu = np.concatenate([c for _, c in runs])
         wall = np.concatenate([w for w, _ in runs])
         worst = 1e3 * min(c.max() for _, c in runs)  # best-of-repeats: another process's burst is not ours
-        rows.append([game, n, 1e6 * cpu.mean() / n, 1e3 * cpu.mean(), 1e3 * np.percentile(cpu, 99), worst,
-                     1e3 * cpu.max(), period_ms / worst, 1e3 * np.percentile(wall, 99), 1e3 * wall.max()])
+        rows.append(
+            [
+                game,
+                n,
+                1e6 * cpu.mean() / n,
+                1e3 * cpu.mean(),
+                1e3 * np.percentile(cpu, 99),
+                worst,
+                1e3 * cpu.max(),
+                period_ms / worst,
+                1e3 * np.percentile(wall, 99),
+                1e3 * wall.max(),
+            ]
+        )
     print(f"\nroom step cost (one core, {args.seconds:g} s of play per case, tick period {period_ms:.1f} ms)")
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores (wall figures include waiting for them)\n")
-    print(table(rows, ["game", "players", "CPU µs/player/step", "CPU mean ms", "CPU p99 ms", "CPU worst ms",
-                       "CPU worst, any run", "period/CPU worst", "wall p99 ms", "wall worst ms"]))
+    print(
+        table(
+            rows,
+            [
+                "game",
+                "players",
+                "CPU µs/player/step",
+                "CPU mean ms",
+                "CPU p99 ms",
+                "CPU worst ms",
+                "CPU worst, any run",
+                "period/CPU worst",
+                "wall p99 ms",
+                "wall worst ms",
+            ],
+        )
+    )
     eight = next(r for r in rows if r[:2] == ["rhythm", 8])
     verdict = "keeps" if eight[5] < period_ms else "does NOT keep"
     print(f"\n8 players: worst step {eight[5]:.2f} ms CPU vs {period_ms:.1f} ms period -> the room {verdict} its tick")

@@ -59,8 +59,13 @@ def metrics(est: np.ndarray, truth: np.ndarray) -> dict:
         return _angle(p[..., 1, :] - p[..., 0, :], down)
 
     worst = np.unravel_index(np.argmax(err[..., 1]), err[..., 1].shape)
-    return {"elbow": err[..., 0].ravel(), "wrist": err[..., 1].ravel(), "worst_frame": int(worst[0]),
-            "flex": np.abs(flex(est) - flex(truth)).ravel(), "elev": np.abs(elev(est) - elev(truth)).ravel()}
+    return {
+        "elbow": err[..., 0].ravel(),
+        "wrist": err[..., 1].ravel(),
+        "worst_frame": int(worst[0]),
+        "flex": np.abs(flex(est) - flex(truth)).ravel(),
+        "elev": np.abs(elev(est) - elev(truth)).ravel(),
+    }
 
 
 def flat_lift(keypoints: np.ndarray) -> np.ndarray:
@@ -93,8 +98,15 @@ def run(angles: np.ndarray, seed: int, ssga: SSGAConfig, lead: int = 0, start: b
 
 def summary(m: dict) -> list:
     w = m["wrist"]
-    return [np.median(m["elbow"]), np.percentile(m["elbow"], 95), np.median(w), np.percentile(w, 95), w.max(),
-            m["flex"].mean(), m["elev"].mean()]
+    return [
+        np.median(m["elbow"]),
+        np.percentile(m["elbow"], 95),
+        np.median(w),
+        np.percentile(w, 95),
+        w.max(),
+        m["flex"].mean(),
+        m["elev"].mean(),
+    ]
 
 
 def pooled(ms: list[dict]) -> dict:
@@ -116,8 +128,21 @@ def accuracy(seeds: int) -> None:
             tposed.append(run(np.concatenate([lead, motion]), seed, REALTIME_SSGA, lead=len(lead))[0])
         o, t, fl = pooled(ours), pooled(tposed), pooled(flat)
         so, st, sf = summary(o), summary(t), summary(fl)
-        rows.append([name, 100 * np.mean(start), *so[:5], so[5], so[6], st[2], st[3], sf[2], sf[3],
-                     so[2] / sf[2], so[3] / sf[3]])
+        rows.append(
+            [
+                name,
+                100 * np.mean(start),
+                *so[:5],
+                so[5],
+                so[6],
+                st[2],
+                st[3],
+                sf[2],
+                sf[3],
+                so[2] / sf[2],
+                so[3] / sf[3],
+            ]
+        )
     print(table(rows, ["template", "tracked %", "elbow med", "elbow p95", "wrist med", "wrist p95", "wrist worst",
                        "flex MAE°", "elev MAE°", "T-pose wrist med", "T-pose wrist p95", "flat wrist med",
                        "flat wrist p95", "wrist med / flat", "wrist p95 / flat"]))  # fmt: skip
@@ -171,8 +196,10 @@ def speed(people: int = 8, repeats: int = 20) -> None:
                                       np.tile([106.0, 88.0], (lanes, 1)), side, anchor)  # fmt: skip
     rows = []
     previous = SSGAConfig(shoulder_limits=0.0, reseed=0.0)
-    for label, cfg in (("default (limits, re-seeding)", SSGAConfig()),
-                       ("limits and re-seeding off (the previous default)", previous)):
+    for label, cfg in (
+        ("default (limits, re-seeding)", SSGAConfig()),
+        ("limits and re-seeding off (the previous default)", previous),
+    ):
         opt = SSGA(cfg, seed=0)
         opt.solve(obs)
         t0 = time.perf_counter()

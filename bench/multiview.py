@@ -473,8 +473,10 @@ def bench_selfcal(seeds: int) -> None:
           f"every frame; frames without 3D: {missing})")  # fmt: skip
     print(table(rows, ["scale from", "median", "p95", "worst", "median ratio", "p95 ratio"]))
     fe = np.array(focal_errors)
-    print(f"focal lengths (truth {FOCAL:.0f} px): {len(fe)} estimates, median error {np.median(fe):.1f} %, "
-          f"p95 {np.percentile(fe, 95):.1f} %, worst {fe.max():.1f} %; outside the plausible range: {implausible}")
+    print(
+        f"focal lengths (truth {FOCAL:.0f} px): {len(fe)} estimates, median error {np.median(fe):.1f} %, "
+        f"p95 {np.percentile(fe, 95):.1f} %, worst {fe.max():.1f} %; outside the plausible range: {implausible}"
+    )
     print("worst runs (median wrist error with the measured limbs, cm; pose, height, seed, f1 / f2 px, issues):")
     for err, pose, height, seed, f, codes in sorted(per_run, reverse=True)[:6]:
         print(f"  {err * 100:6.1f}  {pose} {height:.2f} m seed {seed}: f {f or '-'}; {', '.join(codes)}")
@@ -543,16 +545,21 @@ def bench_real() -> None:
             status[i.camera] = i.status
     for row in rows:
         row.append(status.get(row[0], ""))
-    print("\n## Real four-camera clip (Pose2Sim two-person demo, 100 frames at 60 fps): self-calibrated focal "
-          "lengths against Calib.toml")
+    print(
+        "\n## Real four-camera clip (Pose2Sim two-person demo, 100 frames at 60 fps): self-calibrated focal "
+        "lengths against Calib.toml"
+    )
     print(table(rows, ["camera", "Calib.toml px", "self-calibrated px", "error %", "status"]))
     files = cameras_by_id([c.id for c in stream.header.cameras], calib)
     filed = list(estimate_multiview(stream, MultiviewConfig(ssga=None), files))
     subject = next((int(m.group(1)) for i in items if getattr(i, "code", "") == "subject"
                     for m in [re.search(r"person (\d+)", i.message)] if m), 0)  # fmt: skip
-    print(f"subject (person {subject}) upper arm L/R, forearm L/R (m): self-calibrated "
-          + " / ".join(f"{v:.3f}" for v in _subject_limbs(items, subject)) + "; with Calib.toml "
-          + " / ".join(f"{v:.3f}" for v in _subject_limbs(filed, subject)))
+    print(
+        f"subject (person {subject}) upper arm L/R, forearm L/R (m): self-calibrated "
+        + " / ".join(f"{v:.3f}" for v in _subject_limbs(items, subject))
+        + "; with Calib.toml "
+        + " / ".join(f"{v:.3f}" for v in _subject_limbs(filed, subject))
+    )
 
 
 # --- 6. Clock alignment ---------------------------------------------------------------------------

@@ -39,7 +39,10 @@ from server.estimation.people.tracking import PeopleTracker  # noqa: E402
 
 RADII = (50, 100, 200, 400)
 THESIS = {  # accuracy rate at radius 50/100/200/400 (Tables 5.5-5.8)
-    "single": (86, 98, 99, 100), "far": (83, 98, 99, 100), "middle": (86, 100, 98, 89), "near": (89, 95, 61, 0),
+    "single": (86, 98, 99, 100),
+    "far": (83, 98, 99, 100),
+    "middle": (86, 100, 98, 89),
+    "near": (89, 95, 61, 0),
 }
 
 
@@ -111,9 +114,13 @@ def evaluate(scene: WalkScene, frames, method: str, radius: float, background: n
     people = {a for a, _ in assigned}
     usual = {p: Counter(i for q, i in assigned if q == p and i is not None).most_common(1) for p in people}
     right = sum(1 for p, i in assigned if i is not None and usual[p] and usual[p][0][0] == i)
-    return {"accuracy": 100 * counts["right"] / total, "over": 100 * counts["over"] / total,
-            "under": 100 * counts["under"] / total, "identity": 100 * right / max(len(assigned), 1),
-            "ms": 1000 * np.array(cpu[1:])}  # the first frame compiles
+    return {
+        "accuracy": 100 * counts["right"] / total,
+        "over": 100 * counts["over"] / total,
+        "under": 100 * counts["under"] / total,
+        "identity": 100 * right / max(len(assigned), 1),
+        "ms": 1000 * np.array(cpu[1:]),
+    }  # the first frame compiles
 
 
 def main() -> None:
@@ -125,17 +132,22 @@ def main() -> None:
         background, frames = scene.background(), list(scene.render())
         who = "one person" if case == "single" else f"two people {SEPARATIONS_MM[case]:.0f} mm apart"
         print(f"\n## {case} ({who})")
-        print("| method | radius (mm) | count accuracy % (thesis) | over % | under % | identity % "
-              "| CPU ms median / p95 / worst | frames/s per core | speed × baseline |")
+        print(
+            "| method | radius (mm) | count accuracy % (thesis) | over % | under % | identity % "
+            "| CPU ms median / p95 / worst | frames/s per core | speed × baseline |"
+        )
         print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
-        results = {(m, r): evaluate(scene, frames, m, r, background)
-                   for m in ("ours", "DBSCAN + Hungarian") for r in RADII}
+        results = {
+            (m, r): evaluate(scene, frames, m, r, background) for m in ("ours", "DBSCAN + Hungarian") for r in RADII
+        }
         for (method, radius), r in results.items():
             thesis = f" ({THESIS[case][RADII.index(radius)]})" if method == "ours" else ""
             ms, base = r["ms"], results["DBSCAN + Hungarian", radius]["ms"]
-            print(f"| {method} | {radius} | {r['accuracy']:.0f}{thesis} | {r['over']:.0f} | {r['under']:.0f} | "
-                  f"{r['identity']:.0f} | {np.median(ms):.1f} / {np.percentile(ms, 95):.1f} / {ms.max():.1f} | "
-                  f"{1000 / np.median(ms):.0f} | {np.median(base) / np.median(ms):.2f} |")
+            print(
+                f"| {method} | {radius} | {r['accuracy']:.0f}{thesis} | {r['over']:.0f} | {r['under']:.0f} | "
+                f"{r['identity']:.0f} | {np.median(ms):.1f} / {np.percentile(ms, 95):.1f} / {ms.max():.1f} | "
+                f"{1000 / np.median(ms):.0f} | {np.median(base) / np.median(ms):.2f} |"
+            )
 
 
 if __name__ == "__main__":

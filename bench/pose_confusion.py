@@ -95,8 +95,10 @@ def show(title: str, matrix: dict) -> list[float]:
         if truth in CALISTHENICS_POSES:
             diagonal.append(counts[truth] / n)
         rows.append([truth, n, *share, counts.get(truth, 0) / n / TARGET])
-    print(f"\n{title}" + (f" ({matrix['not calibrated']} frames not calibrated, left out)"
-                           if matrix.get("not calibrated") else ""))
+    print(
+        f"\n{title}"
+        + (f" ({matrix['not calibrated']} frames not calibrated, left out)" if matrix.get("not calibrated") else "")
+    )
     print(table(rows, ["truth \\ predicted", "frames", *COLUMNS, "diag/target"]))
     return diagonal
 
@@ -159,8 +161,8 @@ def recorded_matrices(ssga: SSGAConfig) -> tuple[dict, dict]:
             for i, (label, conf, _) in enumerate(truth):
                 if i < lead or conf < 0.9 or label not in COLUMNS:
                     continue
-                steady = [t[0] == label and t[1] >= 0.9 for t in truth[max(0, i - int(0.8 * FPS)):i]]
-                if all(steady[-int(0.3 * FPS):]):
+                steady = [t[0] == label and t[1] >= 0.9 for t in truth[max(0, i - int(0.8 * FPS)) : i]]
+                if all(steady[-int(0.3 * FPS) :]):
                     add(frame_m, label, got[i])
                 if all(steady) and len(steady) == int(0.8 * FPS):
                     add(held_m, label, held[i])

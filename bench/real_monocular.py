@@ -60,8 +60,10 @@ from server.protocol.stream import FORMAT_NAME, FORMAT_VERSION, CameraInfo, Fram
 FPS = 60.0
 MIN_CONF = 0.5
 # The estimator as `taiso estimate` runs it, and without the pose model's depth prior (ablation).
-VARIANTS = {"taiso estimate": EstimationOptions(),
-            "  without pose-model depth": EstimationOptions(ssga=SSGAConfig(prior_world=0.0))}
+VARIANTS = {
+    "taiso estimate": EstimationOptions(),
+    "  without pose-model depth": EstimationOptions(ssga=SSGAConfig(prior_world=0.0)),
+}
 REPROJ_PX = 15.0
 ARM = {"left": (5, 7, 9), "right": (6, 8, 10)}
 NAMES = {5: "left_shoulder", 7: "left_elbow", 9: "left_wrist",

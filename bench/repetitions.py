@@ -61,9 +61,9 @@ def estimate(name: str, pipe: PersonPipeline, frames: list[tuple[float, np.ndarr
                 progress.append(float(counter.model.progress(features(ev.angles))))
             if (rep := counter.push(t, ev.angles)) is not None:
                 reps.append(rep)
-    p = np.array([np.median(progress[max(0, i - SMOOTH_FRAMES + 1): i + 1]) for i in range(len(progress))])
+    p = np.array([np.median(progress[max(0, i - SMOOTH_FRAMES + 1) : i + 1]) for i in range(len(progress))])
     home = np.flatnonzero(p <= counter.model.home)
-    peak = float(p[home[0]:].max()) if len(home) else float("nan")
+    peak = float(p[home[0] :].max()) if len(home) else float("nan")
     return len(reps), windows(tracked, load_template(name).duration), reps, peak
 
 
@@ -75,27 +75,37 @@ def synthetic_runs(names: list[str]) -> None:
         tpl = load_template(name)
         start, rest = tpl.angles[:1], np.repeat(tpl.angles[:1], int(0.5 * FPS), axis=0)
         streams = {"still": (np.repeat(start, int(20 * FPS), axis=0), 0)}
-        for label, motion in (("replay", tpl.angles), ("fast", at_speed(tpl.angles, 0.5)),
-                              ("slow", at_speed(tpl.angles, 2.0)),
-                              ("half", synthetic.scaled_motion(tpl.angles, 0.5))):
+        for label, motion in (
+            ("replay", tpl.angles),
+            ("fast", at_speed(tpl.angles, 0.5)),
+            ("slow", at_speed(tpl.angles, 2.0)),
+            ("half", synthetic.scaled_motion(tpl.angles, 0.5)),
+        ):
             streams[label] = (np.concatenate([np.concatenate([motion, rest])] * 3), 3)
         for label, (motion, truth) in streams.items():
             angles = np.concatenate([synthetic.tpose_lead_in(start[0]), motion, rest])
             rendered = synthetic.render(angles, [cam], noise_px=2.0, drop_rate=0.05, seed=1)
-            pipe = PersonPipeline(PipelineConfig(ssga=REALTIME_SSGA, intrinsics=(cam.fx, cam.fy, cam.cx, cam.cy)),
-                                  seed=1, template=name)
-            counted, windowed, reps, peak = estimate(name, pipe, [(i / FPS, rendered.keypoints[0, i])
-                                                                  for i in range(len(angles))])
+            pipe = PersonPipeline(
+                PipelineConfig(ssga=REALTIME_SSGA, intrinsics=(cam.fx, cam.fy, cam.cx, cam.cy)), seed=1, template=name
+            )
+            counted, windowed, reps, peak = estimate(
+                name, pipe, [(i / FPS, rendered.keypoints[0, i]) for i in range(len(angles))]
+            )
             ours.append(abs(counted - truth))
             old.append(abs(windowed - truth))
-            print(f"{name:<13}{label:<8}{truth:>6}{counted:>8}{windowed:>5}{peak:>6.2f}{template_model(name).reach:>6.2f}"
-                  f"  {[round(r.match.score) for r in reps]}")
+            print(
+                f"{name:<13}{label:<8}{truth:>6}{counted:>8}{windowed:>5}{peak:>6.2f}{template_model(name).reach:>6.2f}"
+                f"  {[round(r.match.score) for r in reps]}"
+            )
     for label, errors in (("counter", ours), ("old windows", old)):
         e = np.array(errors, dtype=float)
-        print(f"{label}: |count - truth| median {np.median(e):.1f}, p95 {np.percentile(e, 95):.1f}, "
-              f"worst {e.max():.0f}")
-    print(f"mean error ratio old / counter: {np.mean(old) / max(np.mean(ours), 1e-9):.1f}"
-          f" ({np.mean(old):.2f} / {np.mean(ours):.2f})")
+        print(
+            f"{label}: |count - truth| median {np.median(e):.1f}, p95 {np.percentile(e, 95):.1f}, worst {e.max():.0f}"
+        )
+    print(
+        f"mean error ratio old / counter: {np.mean(old) / max(np.mean(ours), 1e-9):.1f}"
+        f" ({np.mean(old):.2f} / {np.mean(ours):.2f})"
+    )
 
 
 def real_run(path: str, names: list[str]) -> None:
@@ -114,7 +124,9 @@ def real_run(path: str, names: list[str]) -> None:
         cal = BodyCalibration(
             np.array([length(kps, f"{s}_shoulder", f"{s}_elbow") for s in ("left", "right")]),
             np.array([length(kps, f"{s}_elbow", f"{s}_wrist") for s in ("left", "right")]),
-            length(kps, "left_shoulder", "right_shoulder"), len(frames))
+            length(kps, "left_shoulder", "right_shoulder"),
+            len(frames),
+        )
         print(f"person {pid}: {len(frames)} frames, t {frames[0][0]:.1f}-{frames[-1][0]:.1f} s")
         for name in names:
             pipe = PersonPipeline(PipelineConfig(ssga=REALTIME_SSGA), seed=0, template=name)

@@ -61,15 +61,27 @@ def bootstrap(url: str) -> None:
     os.environ["DATABASE_URL"] = url
     os.environ["TAISO_BENCH_PASSWORD"] = PASSWORD
     admin.create_centre(argparse.Namespace(name="Bench Centre"))
-    admin.create_user(argparse.Namespace(centre="Bench Centre", username="bench", display_name=None,
-                                         role="admin", password_env="TAISO_BENCH_PASSWORD"))
+    admin.create_user(
+        argparse.Namespace(
+            centre="Bench Centre",
+            username="bench",
+            display_name=None,
+            role="admin",
+            password_env="TAISO_BENCH_PASSWORD",
+        )
+    )
 
 
 def start_server(url: str, port: int, processes: int, snapshot_hz: float) -> subprocess.Popen:
-    env = {**os.environ, "DATABASE_URL": url, "TAISO_ESTIMATION_PROCESSES": str(processes),
-           "TAISO_SNAPSHOT_HZ": str(snapshot_hz)}
-    proc = subprocess.Popen([str(Path(sys.executable).parent / "taiso"), "serve", "--port",
-                             str(port), "--log-level", "warning"], env=env)
+    env = {
+        **os.environ,
+        "DATABASE_URL": url,
+        "TAISO_ESTIMATION_PROCESSES": str(processes),
+        "TAISO_SNAPSHOT_HZ": str(snapshot_hz),
+    }
+    proc = subprocess.Popen(
+        [str(Path(sys.executable).parent / "taiso"), "serve", "--port", str(port), "--log-level", "warning"], env=env
+    )
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
         try:
@@ -87,15 +99,14 @@ def phone_frames(seconds: float, seed: int) -> list[list]:
     reps = int(np.ceil(seconds * RATE_HZ / len(tpl))) + 1
     angles = np.concatenate([synthetic.tpose_lead_in(tpl[0]), np.tile(tpl, (reps, 1, 1))])
     kps = synthetic.render(angles[: int(seconds * RATE_HZ)], noise_px=1.0, seed=seed).keypoints[0]
-    return [[[None if not np.isfinite(v) else round(float(v), 2) for v in kp] for kp in frame]
-            for frame in kps]
+    return [[[None if not np.isfinite(v) else round(float(v), 2) for v in kp] for kp in frame] for frame in kps]
 
 
-async def phone(url: str, code: str, frames: list, sent: dict, stats: dict,
-                start: float) -> None:
+async def phone(url: str, code: str, frames: list, sent: dict, stats: dict, start: float) -> None:
     async with websockets.connect(url) as ws:
-        await ws.send(json.dumps({"type": "join", "v": 1, "code": code,
-                                  "camera": {"id": "cam0", "width": 1204, "height": 1204}}))
+        await ws.send(
+            json.dumps({"type": "join", "v": 1, "code": code, "camera": {"id": "cam0", "width": 1204, "height": 1204}})
+        )
         welcome = json.loads(await ws.recv())
         assert welcome["type"] == "welcome", welcome
 
@@ -114,8 +125,16 @@ async def phone(url: str, code: str, frames: list, sent: dict, stats: dict,
             delay = start + i / RATE_HZ - time.perf_counter()
             if delay > 0:
                 await asyncio.sleep(delay)
-            payload = json.dumps({"type": "keypoints", "v": 1, "camera": "cam0", "frame": i,
-                                  "t": i / RATE_HZ, "people": [{"keypoints": kp}]})
+            payload = json.dumps(
+                {
+                    "type": "keypoints",
+                    "v": 1,
+                    "camera": "cam0",
+                    "frame": i,
+                    "t": i / RATE_HZ,
+                    "people": [{"keypoints": kp}],
+                }
+            )
             sent[i] = time.perf_counter()
             await ws.send(payload)
             stats["sent"] += 1
@@ -125,11 +144,11 @@ async def phone(url: str, code: str, frames: list, sent: dict, stats: dict,
         reader.cancel()
 
 
-async def display(url: str, session: dict, sent: list[dict], latencies: list, stop: asyncio.Event
-                  ) -> None:
+async def display(url: str, session: dict, sent: list[dict], latencies: list, stop: asyncio.Event) -> None:
     async with websockets.connect(url, max_size=2**24) as ws:
-        await ws.send(json.dumps({"type": "subscribe", "v": 1, "session": session["id"],
-                                  "token": session["display_token"]}))
+        await ws.send(
+            json.dumps({"type": "subscribe", "v": 1, "session": session["id"], "token": session["display_token"]})
+        )
         seen = [-1] * len(sent)
         while not stop.is_set():
             try:
@@ -202,13 +221,14 @@ def _cpu(procs: list[psutil.Process]) -> float:
     return total
 
 
-async def run_level(base: str, token: str, n: int, seconds: float,
-                    procs: list[psutil.Process], aligned: bool = False) -> dict:
+async def run_level(
+    base: str, token: str, n: int, seconds: float, procs: list[psutil.Process], aligned: bool = False
+) -> dict:
     api = httpx.AsyncClient(base_url=base, headers={"Authorization": f"Bearer {token}"})
-    people = [(await api.post("/api/participants", json={"display_name": f"P{n}-{i}"})).json()
-              for i in range(n)]
-    session = (await api.post("/api/sessions", json={
-        "template": "pose1", "participants": [p["id"] for p in people]})).json()
+    people = [(await api.post("/api/participants", json={"display_name": f"P{n}-{i}"})).json() for i in range(n)]
+    session = (
+        await api.post("/api/sessions", json={"template": "pose1", "participants": [p["id"] for p in people]})
+    ).json()
     ws_base = base.replace("http", "ws")
     frames = [phone_frames(seconds, seed=i) for i in range(n)]
     sent: list[dict] = [{} for _ in range(n)]
@@ -225,8 +245,14 @@ async def run_level(base: str, token: str, n: int, seconds: float,
     # Real phones' cameras tick independently: each phone starts at its own phase of the frame
     # period (spread evenly). --aligned sends every phone's frame at the same instant (worst case).
     phase = [0.0 if aligned else i / (n * RATE_HZ) for i in range(n)]
-    await asyncio.gather(*(phone(ws_base + "/ws/capture", session["players"][i]["join_code"],
-                                 frames[i], sent[i], stats, start + phase[i]) for i in range(n)))
+    await asyncio.gather(
+        *(
+            phone(
+                ws_base + "/ws/capture", session["players"][i]["join_code"], frames[i], sent[i], stats, start + phase[i]
+            )
+            for i in range(n)
+        )
+    )
     cpu1, mine1, wall1 = _cpu(procs), sum(me.cpu_times()[:2]), time.perf_counter()
     steal = (_steal() - steal0) / (wall1 - wall0) / (os.cpu_count() or 1)
     stop.set()
@@ -242,18 +268,26 @@ async def run_level(base: str, token: str, n: int, seconds: float,
     tracking = lat[np.argsort(at)][np.sort(at) >= start + 2.0]
     thirds = np.array_split(tracking, 3) if len(tracking) >= 3 else [tracking] * 3
     cpu = (cpu1 - cpu0) / (wall1 - wall0)
-    return {"phones": n, "sent": stats["sent"], "acked": stats["acked"],
-            "dropped": stats["dropped"], "reflected": len(lat),
-            "p50": float(np.percentile(lat, 50)) if len(lat) else float("nan"),
-            "p99": float(np.percentile(lat, 99)) if len(lat) else float("nan"),
-            "p99_clean": float(np.percentile(clean, 99)) if len(clean) else float("nan"),
-            "clean_share": len(clean) / max(len(lat), 1), "pauses": len(pauses),
-            "paused_ms": 1000 * sum(b - a for a, b in pauses),
-            "longest_pause_ms": 1000 * max((b - a for a, b in pauses), default=0.0),
-            "probe_realtime": realtime,
-            "first_third_p50": float(np.median(thirds[0])) if len(lat) else float("nan"),
-            "last_third_p50": float(np.median(thirds[-1])) if len(lat) else float("nan"),
-            "cpu": cpu * 100, "client_cpu": 100 * (mine1 - mine0) / (wall1 - wall0), "steal": steal * 100}
+    return {
+        "phones": n,
+        "sent": stats["sent"],
+        "acked": stats["acked"],
+        "dropped": stats["dropped"],
+        "reflected": len(lat),
+        "p50": float(np.percentile(lat, 50)) if len(lat) else float("nan"),
+        "p99": float(np.percentile(lat, 99)) if len(lat) else float("nan"),
+        "p99_clean": float(np.percentile(clean, 99)) if len(clean) else float("nan"),
+        "clean_share": len(clean) / max(len(lat), 1),
+        "pauses": len(pauses),
+        "paused_ms": 1000 * sum(b - a for a, b in pauses),
+        "longest_pause_ms": 1000 * max((b - a for a, b in pauses), default=0.0),
+        "probe_realtime": realtime,
+        "first_third_p50": float(np.median(thirds[0])) if len(lat) else float("nan"),
+        "last_third_p50": float(np.median(thirds[-1])) if len(lat) else float("nan"),
+        "cpu": cpu * 100,
+        "client_cpu": 100 * (mine1 - mine0) / (wall1 - wall0),
+        "steal": steal * 100,
+    }
 
 
 def estimator_capacity() -> float:
@@ -280,14 +314,27 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--phones", type=int, nargs="+", default=[8, 16, 32])
     parser.add_argument("--seconds", type=float, default=10.0)
-    parser.add_argument("--processes", type=int, nargs="+", default=[0, 2],
-                        help="TAISO_ESTIMATION_PROCESSES values to compare (0 = one thread)")
-    parser.add_argument("--snapshot-hz", type=float, nargs="+", default=[30.0, 60.0],
-                        help="TAISO_SNAPSHOT_HZ values to compare")
-    parser.add_argument("--aligned", action="store_true",
-                        help="all phones send at the same instant (worst case) instead of at spread phases")
-    parser.add_argument("--repeat", type=int, default=1,
-                        help="run every configuration this many times, round robin (shared machines are noisy)")
+    parser.add_argument(
+        "--processes",
+        type=int,
+        nargs="+",
+        default=[0, 2],
+        help="TAISO_ESTIMATION_PROCESSES values to compare (0 = one thread)",
+    )
+    parser.add_argument(
+        "--snapshot-hz", type=float, nargs="+", default=[30.0, 60.0], help="TAISO_SNAPSHOT_HZ values to compare"
+    )
+    parser.add_argument(
+        "--aligned",
+        action="store_true",
+        help="all phones send at the same instant (worst case) instead of at spread phases",
+    )
+    parser.add_argument(
+        "--repeat",
+        type=int,
+        default=1,
+        help="run every configuration this many times, round robin (shared machines are noisy)",
+    )
     args = parser.parse_args()
     rows = []
     capacity = estimator_capacity()
@@ -300,8 +347,9 @@ def main() -> None:
             server = start_server(url, port, processes, hz)
             base = f"http://127.0.0.1:{port}"
             try:
-                token = httpx.post(base + "/api/auth/token", data={
-                    "username": "bench", "password": PASSWORD}).json()["access_token"]
+                token = httpx.post(base + "/api/auth/token", data={"username": "bench", "password": PASSWORD}).json()[
+                    "access_token"
+                ]
                 procs = [psutil.Process(server.pid)]
                 for n in args.phones:
                     row = asyncio.run(run_level(base, token, n, args.seconds, procs, args.aligned))
@@ -309,18 +357,24 @@ def main() -> None:
             finally:
                 server.terminate()
                 server.wait(timeout=30)
-    print(f"\nserver load: {args.seconds:.0f} s per level, {RATE_HZ:.0f} messages/s per phone "
-          f"({'all at the same instant' if args.aligned else 'phases spread over the frame period'}), "
-          f"one display, loopback, {os.cpu_count()} cores (clients share them)")
-    print(f"{'procs':>5} {'snap Hz':>7} {'phones':>6} {'sent':>6} {'acked':>6} {'dropped':>7} {'drop %':>6} "
-          f"{'p50 ms':>7} {'p99 ms':>7} {'p99/target':>10} {'lag 1st/3rd ms':>15} {'server CPU %':>12} "
-          f"{'client CPU %':>12} {'steal %':>7} {'pauses n/ms/max':>16} {'p99 unpaused':>12} {'unpaused %':>10}")
+    print(
+        f"\nserver load: {args.seconds:.0f} s per level, {RATE_HZ:.0f} messages/s per phone "
+        f"({'all at the same instant' if args.aligned else 'phases spread over the frame period'}), "
+        f"one display, loopback, {os.cpu_count()} cores (clients share them)"
+    )
+    print(
+        f"{'procs':>5} {'snap Hz':>7} {'phones':>6} {'sent':>6} {'acked':>6} {'dropped':>7} {'drop %':>6} "
+        f"{'p50 ms':>7} {'p99 ms':>7} {'p99/target':>10} {'lag 1st/3rd ms':>15} {'server CPU %':>12} "
+        f"{'client CPU %':>12} {'steal %':>7} {'pauses n/ms/max':>16} {'p99 unpaused':>12} {'unpaused %':>10}"
+    )
     for r in rows:
-        print(f"{r['processes']:>5} {r['hz']:>7.0f} {r['phones']:>6} {r['sent']:>6} {r['acked']:>6} "
-              f"{r['dropped']:>7} {100 * r['dropped'] / max(r['sent'], 1):>6.1f} {r['p50']:>7.1f} {r['p99']:>7.1f} "
-              f"{r['p99'] / TARGET_P99_MS:>10.2f} "
-              f"{r['first_third_p50']:>6.1f}/{r['last_third_p50']:<8.1f} {r['cpu']:>12.0f} {r['client_cpu']:>12.0f} "
-              f"{r['steal']:>7.1f} {pause_text(r):>16} {r['p99_clean']:>12.1f} {100 * r['clean_share']:>10.1f}")
+        print(
+            f"{r['processes']:>5} {r['hz']:>7.0f} {r['phones']:>6} {r['sent']:>6} {r['acked']:>6} "
+            f"{r['dropped']:>7} {100 * r['dropped'] / max(r['sent'], 1):>6.1f} {r['p50']:>7.1f} {r['p99']:>7.1f} "
+            f"{r['p99'] / TARGET_P99_MS:>10.2f} "
+            f"{r['first_third_p50']:>6.1f}/{r['last_third_p50']:<8.1f} {r['cpu']:>12.0f} {r['client_cpu']:>12.0f} "
+            f"{r['steal']:>7.1f} {pause_text(r):>16} {r['p99_clean']:>12.1f} {100 * r['clean_share']:>10.1f}"
+        )
     if args.repeat > 1:
         print(f"median over {args.repeat} runs:")
         for processes, hz in configs:
@@ -329,22 +383,32 @@ def main() -> None:
                 p99 = float(np.median([r["p99"] for r in same]))
                 p50 = float(np.median([r["p50"] for r in same]))
                 clean = float(np.median([r["p99_clean"] for r in same]))
-                print(f"  procs {processes}, {hz:.0f} Hz, {n} phones: p50 {p50:.1f} ms, "
-                      f"p99 {p99:.1f} ms ({p99 / TARGET_P99_MS:.2f} of the target), "
-                      f"p99 of unpaused frames {clean:.1f} ms ({clean / TARGET_P99_MS:.2f}), "
-                      f"dropped {np.median([100 * r['dropped'] / max(r['sent'], 1) for r in same]):.1f} %")
-    print(f"target: p99 <= {TARGET_P99_MS:.0f} ms at 16 phones (ratio <= 1.00); 'lag' compares "
-          "the median latency of the first and last third of the run after calibration "
-          "(growth = a queue).")
-    print(f"estimator capacity measured here first: {capacity:.0f} tracked frames/s per core "
-          f"(16 phones need {16 * RATE_HZ:.0f}/s, 32 need {32 * RATE_HZ:.0f}/s)")
-    print("procs 0 at 30 Hz = one estimation thread, the previous default (baseline); server CPU "
-          f"includes its worker processes; steal = CPU time the hypervisor took from this VM. Load "
-          f"average during the run: {os.getloadavg()[0]:.2f}")
+                print(
+                    f"  procs {processes}, {hz:.0f} Hz, {n} phones: p50 {p50:.1f} ms, "
+                    f"p99 {p99:.1f} ms ({p99 / TARGET_P99_MS:.2f} of the target), "
+                    f"p99 of unpaused frames {clean:.1f} ms ({clean / TARGET_P99_MS:.2f}), "
+                    f"dropped {np.median([100 * r['dropped'] / max(r['sent'], 1) for r in same]):.1f} %"
+                )
+    print(
+        f"target: p99 <= {TARGET_P99_MS:.0f} ms at 16 phones (ratio <= 1.00); 'lag' compares "
+        "the median latency of the first and last third of the run after calibration "
+        "(growth = a queue)."
+    )
+    print(
+        f"estimator capacity measured here first: {capacity:.0f} tracked frames/s per core "
+        f"(16 phones need {16 * RATE_HZ:.0f}/s, 32 need {32 * RATE_HZ:.0f}/s)"
+    )
+    print(
+        "procs 0 at 30 Hz = one estimation thread, the previous default (baseline); server CPU "
+        f"includes its worker processes; steal = CPU time the hypervisor took from this VM. Load "
+        f"average during the run: {os.getloadavg()[0]:.2f}"
+    )
     realtime = all(r["probe_realtime"] for r in rows)
-    print(f"pauses: gaps over {1000 * PAUSE_S:.0f} ms in a 1 ms sleep loop "
-          f"({'real-time priority' if realtime else 'normal priority: our own load can delay it too'}); "
-          "'p99 unpaused' leaves out the frames in flight during one.")
+    print(
+        f"pauses: gaps over {1000 * PAUSE_S:.0f} ms in a 1 ms sleep loop "
+        f"({'real-time priority' if realtime else 'normal priority: our own load can delay it too'}); "
+        "'p99 unpaused' leaves out the frames in flight during one."
+    )
 
 
 if __name__ == "__main__":

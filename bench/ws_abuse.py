@@ -41,9 +41,11 @@ CAMERA = {"id": "front", "width": 1280, "height": 720}
 # ---- attackers (child process) ---------------------------------------------------------------
 def _upgrade(port: int) -> socket.socket:
     sock = socket.create_connection(("127.0.0.1", port), timeout=10)
-    sock.sendall(f"GET /ws/capture HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\n"
-                 "Connection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
-                 "Sec-WebSocket-Version: 13\r\n\r\n".encode())
+    sock.sendall(
+        f"GET /ws/capture HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\n"
+        "Connection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
+        "Sec-WebSocket-Version: 13\r\n\r\n".encode()
+    )
     reply = b""
     while b"\r\n\r\n" not in reply:
         chunk = sock.recv(4096)
@@ -74,8 +76,7 @@ def _big_sender(port: int, stop: threading.Event, counts: dict) -> None:
 def _masked_text(text: str) -> bytes:
     """A client text frame masked with a zero key (the payload goes as is)."""
     data = text.encode()
-    size = (bytes([0x80 | len(data)]) if len(data) < 126
-            else bytes([0x80 | 126]) + struct.pack(">H", len(data)))
+    size = bytes([0x80 | len(data)]) if len(data) < 126 else bytes([0x80 | 126]) + struct.pack(">H", len(data))
     return bytes([0x81]) + size + b"\x00" * 4 + data
 
 
@@ -94,7 +95,7 @@ def _pinger(port: int, code: str, stop: threading.Event, counts: dict) -> None:
                 reply = sock.recv(65536)
                 if b'"welcome"' in reply:
                     counts["joins"] += 1
-                    token = json.loads(reply[reply.index(b"{"):])["resume_token"]
+                    token = json.loads(reply[reply.index(b"{") :])["resume_token"]
                 while not stop.is_set():
                     sock.sendall(burst)
                     counts["pings"] += 5000
@@ -107,8 +108,9 @@ def attack(kind: str, port: int, code: str, seconds: float, out: mp.Queue) -> No
     stop = threading.Event()
     counts = {"sockets": 0, "sent_whole": 0, "refused": 0, "joins": 0, "pings": 0, "closed": 0}
     if kind == "big":
-        threads = [threading.Thread(target=_big_sender, args=(port, stop, counts), daemon=True)
-                   for _ in range(BIG_CLIENTS)]
+        threads = [
+            threading.Thread(target=_big_sender, args=(port, stop, counts), daemon=True) for _ in range(BIG_CLIENTS)
+        ]
     else:
         threads = [threading.Thread(target=_pinger, args=(port, code, stop, counts), daemon=True)]
     for t in threads:
@@ -143,8 +145,19 @@ async def legit_phone(url: str, code: str, seconds: float, frames: list) -> dict
             line = frames[i % len(frames)]
             ref = f"k{i}"
             sent[ref] = now
-            await ws.send(json.dumps({"type": "keypoints", "v": 1, "id": ref, "camera": "front",
-                                      "t": i / 30.0, "frame": i, "people": line}))
+            await ws.send(
+                json.dumps(
+                    {
+                        "type": "keypoints",
+                        "v": 1,
+                        "id": ref,
+                        "camera": "front",
+                        "t": i / 30.0,
+                        "frame": i,
+                        "people": line,
+                    }
+                )
+            )
             if i % 3 == 0:
                 sent[f"p{i}"] = time.perf_counter()
                 await ws.send(json.dumps({"type": "ping", "v": 1, "id": f"p{i}"}))
@@ -173,8 +186,13 @@ def phase(kind: str, port: int, codes: list[str], seconds: float, frames: list) 
 
 def stats(values: list[float]) -> dict:
     a = np.asarray(values) * 1000
-    return {"n": len(a), "p50": float(np.median(a)), "p95": float(np.percentile(a, 95)),
-            "p99": float(np.percentile(a, 99)), "max": float(a.max())}
+    return {
+        "n": len(a),
+        "p50": float(np.median(a)),
+        "p95": float(np.percentile(a, 95)),
+        "p99": float(np.percentile(a, 99)),
+        "max": float(a.max()),
+    }
 
 
 def main() -> None:
@@ -190,31 +208,39 @@ def main() -> None:
         server = start_server(url, port, int(os.environ.get("TAISO_ESTIMATION_PROCESSES", "2")), 60.0)
         try:
             base = f"http://127.0.0.1:{port}"
-            token = httpx.post(f"{base}/api/auth/token", data={"username": "bench", "password": PASSWORD}
-                               ).json()["access_token"]
+            token = httpx.post(f"{base}/api/auth/token", data={"username": "bench", "password": PASSWORD}).json()[
+                "access_token"
+            ]
             api = httpx.Client(base_url=base, headers={"Authorization": f"Bearer {token}"}, timeout=30)
-            ids = [api.post("/api/participants", json={"display_name": n, "consent": True}).json()["id"]
-                   for n in ("Legit", "Attacker")]
-            game = api.post("/api/sessions", json={"game": "exercise", "template": "pose1",
-                                                   "participants": ids}).json()
+            ids = [
+                api.post("/api/participants", json={"display_name": n, "consent": True}).json()["id"]
+                for n in ("Legit", "Attacker")
+            ]
+            game = api.post("/api/sessions", json={"game": "exercise", "template": "pose1", "participants": ids}).json()
             codes = [p["join_code"] for p in game["players"]]
-            results = [phase(kind, port, codes, args.seconds, frames)
-                       for _ in range(args.repeat) for kind in ("idle", "big", "flood")]
+            results = [
+                phase(kind, port, codes, args.seconds, frames)
+                for _ in range(args.repeat)
+                for kind in ("idle", "big", "flood")
+            ]
         finally:
             server.terminate()
             server.wait(timeout=30)
-    idle = {k: stats([v for r in results if r["kind"] == "idle" for v in r["rtt"][k]])
-            for k in ("ping", "ack")}
-    print(f"{'phase':6} {'what':5} {'n':>5} {'p50 ms':>8} {'p95 ms':>8} {'p99 ms':>8} {'max ms':>8}"
-          f" {'p99/idle':>9}  attack")
+    idle = {k: stats([v for r in results if r["kind"] == "idle" for v in r["rtt"][k]]) for k in ("ping", "ack")}
+    print(
+        f"{'phase':6} {'what':5} {'n':>5} {'p50 ms':>8} {'p95 ms':>8} {'p99 ms':>8} {'max ms':>8}"
+        f" {'p99/idle':>9}  attack"
+    )
     for kind in ("idle", "big", "flood"):
         counts = [r["counts"] for r in results if r["kind"] == kind]
         for what in ("ping", "ack"):
             s = stats([v for r in results if r["kind"] == kind for v in r["rtt"][what]])
             ratio = s["p99"] / idle[what]["p99"]
             flag = "" if kind == "idle" else (" ok" if ratio <= TARGET_RATIO else " ABOVE 2x")
-            print(f"{kind:6} {what:5} {s['n']:5d} {s['p50']:8.1f} {s['p95']:8.1f} {s['p99']:8.1f} "
-                  f"{s['max']:8.1f} {ratio:8.2f}{flag}  {counts if what == 'ping' else ''}")
+            print(
+                f"{kind:6} {what:5} {s['n']:5d} {s['p50']:8.1f} {s['p95']:8.1f} {s['p99']:8.1f} "
+                f"{s['max']:8.1f} {ratio:8.2f}{flag}  {counts if what == 'ping' else ''}"
+            )
 
 
 if __name__ == "__main__":

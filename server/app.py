@@ -39,8 +39,7 @@ class Health(BaseModel):
     database: Literal["ok", "unavailable"]
 
 
-def create_app(settings: Settings | None = None,
-               pipeline_factory: PipelineFactory = realtime_pipeline) -> FastAPI:
+def create_app(settings: Settings | None = None, pipeline_factory: PipelineFactory = realtime_pipeline) -> FastAPI:
     """Build the app; the database is migrated to the newest revision when it starts."""
     settings = settings or Settings.from_env()
 
@@ -59,12 +58,16 @@ def create_app(settings: Settings | None = None,
             engine.dispose()
 
     docs = settings.api_docs  # TAISO_API_DOCS: off by default (docs/server.md)
-    app = FastAPI(title="Taiso community server", version="1", lifespan=lifespan,
-                  description="Group exercise games for older adults. WebSocket protocol: "
-                              "docs/protocol.md.",
-                  openapi_url="/openapi.json" if docs else None, docs_url="/docs" if docs else None,
-                  redoc_url="/redoc" if docs else None,
-                  responses=refusals(400, 422, 500, 503))
+    app = FastAPI(
+        title="Taiso community server",
+        version="1",
+        lifespan=lifespan,
+        description="Group exercise games for older adults. WebSocket protocol: docs/protocol.md.",
+        openapi_url="/openapi.json" if docs else None,
+        docs_url="/docs" if docs else None,
+        redoc_url="/redoc" if docs else None,
+        responses=refusals(400, 422, 500, 503),
+    )
     app.add_middleware(SecurityHeaders)
 
     app.state.pairings = DisplayPairings()  # kiosk displays (server/realtime/pairing.py)
@@ -74,27 +77,49 @@ def create_app(settings: Settings | None = None,
     async def _invalid(_request: Request, exc: RequestValidationError) -> JSONResponse:
         # which field and why, never what was sent (it may be a password)
         errors = [{"loc": list(e["loc"]), "type": e["type"], "msg": e["msg"]} for e in exc.errors()]
-        return JSONResponse(status_code=422, content={"detail": {
-            "code": "invalid_request", "message": "Some fields are missing or not valid.",
-            "errors": jsonable_encoder(errors)}})
+        return JSONResponse(
+            status_code=422,
+            content={
+                "detail": {
+                    "code": "invalid_request",
+                    "message": "Some fields are missing or not valid.",
+                    "errors": jsonable_encoder(errors),
+                }
+            },
+        )
 
     @app.exception_handler(StarletteHTTPException)
     async def _refused(_request: Request, exc: StarletteHTTPException) -> JSONResponse:
         """Starlette's own refusals (unknown path, wrong method, unreadable body) in the documented shape."""
-        detail = exc.detail if isinstance(exc.detail, dict) else {
-            "code": HTTP_CODES.get(exc.status_code, "invalid_request"), "message": str(exc.detail)}
+        detail = (
+            exc.detail
+            if isinstance(exc.detail, dict)
+            else {"code": HTTP_CODES.get(exc.status_code, "invalid_request"), "message": str(exc.detail)}
+        )
         return JSONResponse(status_code=exc.status_code, content={"detail": detail}, headers=exc.headers)
 
     @app.exception_handler(Exception)
     async def _unexpected(_request: Request, _exc: Exception) -> JSONResponse:
         # ServerErrorMiddleware logs the traceback and re-raises after sending this
-        return JSONResponse(status_code=500, content={"detail": {
-            "code": "internal_error", "message": "Something went wrong on the server; it was logged."}})
+        return JSONResponse(
+            status_code=500,
+            content={
+                "detail": {"code": "internal_error", "message": "Something went wrong on the server; it was logged."}
+            },
+        )
 
     async def _unreachable(_request: Request, exc: Exception) -> JSONResponse:
         log.warning("request refused: the database is unavailable (%s)", type(exc).__name__)
-        return JSONResponse(status_code=503, headers={"Retry-After": "5"}, content={"detail": {
-            "code": ErrorCode.DATABASE_UNAVAILABLE.value, "message": message_for(ErrorCode.DATABASE_UNAVAILABLE)}})
+        return JSONResponse(
+            status_code=503,
+            headers={"Retry-After": "5"},
+            content={
+                "detail": {
+                    "code": ErrorCode.DATABASE_UNAVAILABLE.value,
+                    "message": message_for(ErrorCode.DATABASE_UNAVAILABLE),
+                }
+            },
+        )
 
     for unreachable in UNREACHABLE:
         app.add_exception_handler(unreachable, _unreachable)
@@ -112,8 +137,12 @@ def create_app(settings: Settings | None = None,
         log.error("database error", exc_info=exc)
         return await _unexpected(request, exc)
 
-    @app.get("/healthz", tags=["health"], response_model=Health,
-             responses={503: {"model": Health, "description": "the database does not answer"}})
+    @app.get(
+        "/healthz",
+        tags=["health"],
+        response_model=Health,
+        responses={503: {"model": Health, "description": "the database does not answer"}},
+    )
     def healthz(request: Request) -> JSONResponse:
         """Whether the server and its database answer (for monitors and container health checks)."""
         try:
@@ -121,8 +150,9 @@ def create_app(settings: Settings | None = None,
                 db.execute(text("SELECT 1"))
         except Exception as exc:  # any failure means "not answering"
             log.warning("health check: the database does not answer (%s)", type(exc).__name__)
-            return JSONResponse(status_code=503, headers={"Retry-After": "5"},
-                                content={"status": "degraded", "database": "unavailable"})
+            return JSONResponse(
+                status_code=503, headers={"Retry-After": "5"}, content={"status": "degraded", "database": "unavailable"}
+            )
         return JSONResponse({"status": "ok", "database": "ok"})
 
     app.include_router(api.router)

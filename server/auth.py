@@ -42,8 +42,7 @@ def verify_password(password_hash: str, password: str) -> bool:
 
 def issue_token(db: Session, staff: Staff, ttl_s: float) -> str:
     token = secrets.token_urlsafe(32)
-    db.add(AuthToken(staff_id=staff.id, token_hash=token_digest(token),
-                     expires_at=utcnow() + timedelta(seconds=ttl_s)))
+    db.add(AuthToken(staff_id=staff.id, token_hash=token_digest(token), expires_at=utcnow() + timedelta(seconds=ttl_s)))
     db.commit()
     return token
 
@@ -94,10 +93,11 @@ class Actor:
 def current_actor(token: Annotated[str | None, Depends(oauth2_scheme)], db: DB) -> Actor:
     row = db.scalar(select(AuthToken).where(AuthToken.token_hash == token_digest(token))) if token else None
     if row is None or aware(row.expires_at) < utcnow():
-        raise HTTPException(status.HTTP_401_UNAUTHORIZED,
-                            detail={"code": "token_invalid",
-                                    "message": "Please log in again."},
-                            headers={"WWW-Authenticate": "Bearer"})
+        raise HTTPException(
+            status.HTTP_401_UNAUTHORIZED,
+            detail={"code": "token_invalid", "message": "Please log in again."},
+            headers={"WWW-Authenticate": "Bearer"},
+        )
     staff = db.get(Staff, row.staff_id)
     assert staff is not None  # cascade deletes tokens with their staff
     return Actor(staff)
@@ -110,15 +110,15 @@ def require_admin(actor: CurrentActor) -> Actor:
 
 
 def forbidden() -> HTTPException:
-    return HTTPException(status.HTTP_403_FORBIDDEN,
-                         detail={"code": "forbidden",
-                                 "message": "Your account may not do this."})
+    return HTTPException(
+        status.HTTP_403_FORBIDDEN, detail={"code": "forbidden", "message": "Your account may not do this."}
+    )
 
 
 def not_found(what: str) -> HTTPException:
-    return HTTPException(status.HTTP_404_NOT_FOUND,
-                         detail={"code": f"{what}_not_found",
-                                 "message": f"No such {what} in your centre."})
+    return HTTPException(
+        status.HTTP_404_NOT_FOUND, detail={"code": f"{what}_not_found", "message": f"No such {what} in your centre."}
+    )
 
 
 def readable_participant(db: Session, actor: Actor, participant_id: int) -> Participant:
@@ -135,7 +135,8 @@ def visible_participant_ids(db: Session, actor: Actor) -> list[int]:
     query = select(Participant.id).where(Participant.centre_id == actor.centre_id)
     if not actor.is_admin:
         query = query.join(Assignment, Assignment.participant_id == Participant.id).where(
-            Assignment.staff_id == actor.staff.id)
+            Assignment.staff_id == actor.staff.id
+        )
     return list(db.scalars(query))
 
 

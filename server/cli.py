@@ -8,8 +8,20 @@ import sys
 
 # Module names under server.commands; each defines `register(subparsers)` which adds its parser
 # and sets `func` (called with the parsed args, returns an exit status).
-COMMANDS = ("estimate", "score", "synth", "serve", "admin", "replay", "detect", "models", "import_cmd", "boccia",
-            "display", "depth")
+COMMANDS = (
+    "estimate",
+    "score",
+    "synth",
+    "serve",
+    "admin",
+    "replay",
+    "detect",
+    "models",
+    "import_cmd",
+    "boccia",
+    "display",
+    "depth",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

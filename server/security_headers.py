@@ -16,22 +16,29 @@ COMMON = {
 }
 # The dashboard's and API's pages: scripts only from here; inline style attributes (chart bars)
 # are allowed, inline scripts are not.
-PAGE_POLICY = ("default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; img-src 'self' data:; "
-               "connect-src 'self'; object-src 'none'; base-uri 'none'; form-action 'self'; frame-ancestors 'none'")
+PAGE_POLICY = (
+    "default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; img-src 'self' data:; "
+    "connect-src 'self'; object-src 'none'; base-uri 'none'; form-action 'self'; frame-ancestors 'none'"
+)
 # The phone page runs the pose model as WebAssembly (and MediaPipe's loader compiles it), in workers,
 # on camera frames it draws to blobs.
-CAPTURE_POLICY = ("default-src 'self'; script-src 'self' 'wasm-unsafe-eval' 'unsafe-eval'; "
-                  "worker-src 'self' blob:; style-src 'self' 'unsafe-inline'; img-src 'self' data: blob:; "
-                  "media-src 'self' blob: mediastream:; connect-src 'self' data: blob:; object-src 'none'; "
-                  "base-uri 'none'; form-action 'self'; frame-ancestors 'none'")
+CAPTURE_POLICY = (
+    "default-src 'self'; script-src 'self' 'wasm-unsafe-eval' 'unsafe-eval'; "
+    "worker-src 'self' blob:; style-src 'self' 'unsafe-inline'; img-src 'self' data: blob:; "
+    "media-src 'self' blob: mediastream:; connect-src 'self' data: blob:; object-src 'none'; "
+    "base-uri 'none'; form-action 'self'; frame-ancestors 'none'"
+)
 NO_SENSORS = "accelerometer=(), geolocation=(), gyroscope=(), magnetometer=(), microphone=(), payment=(), usb=()"
 HSTS = "max-age=31536000"
 
 
 def headers_for(path: str, tls: bool) -> dict[str, str]:
     capture = path == "/capture" or path.startswith("/capture/")
-    out = {**COMMON, "content-security-policy": CAPTURE_POLICY if capture else PAGE_POLICY,
-           "permissions-policy": f"camera=({'self' if capture else ''}), {NO_SENSORS}"}
+    out = {
+        **COMMON,
+        "content-security-policy": CAPTURE_POLICY if capture else PAGE_POLICY,
+        "permissions-policy": f"camera=({'self' if capture else ''}), {NO_SENSORS}",
+    }
     if tls:
         out["strict-transport-security"] = HSTS
     return out

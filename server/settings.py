@@ -119,21 +119,26 @@ def _environment() -> type[BaseSettings]:
         model_config = SettingsConfigDict(env_ignore_empty=True, extra="ignore", case_sensitive=True)
 
     # Fields not read by their declared type's default parsing (a tuple would be read as JSON).
-    parsed = {"allowed_origins": Annotated[tuple[str, ...], NoDecode, BeforeValidator(_origins)],
-              "trusted_proxies": Annotated[str, BeforeValidator(_stripped)]}
+    parsed = {
+        "allowed_origins": Annotated[tuple[str, ...], NoDecode, BeforeValidator(_origins)],
+        "trusted_proxies": Annotated[str, BeforeValidator(_stripped)],
+    }
     hints = get_type_hints(Settings)
     fields: dict[str, Any] = {}
     for f in dataclasses.fields(Settings):
         if f.name in NOT_FROM_ENV:
             continue
-        default = ({"default_factory": default_estimation_processes} if f.name == "estimation_processes"
-                   else {"default": f.default})
+        default = (
+            {"default_factory": default_estimation_processes}
+            if f.name == "estimation_processes"
+            else {"default": f.default}
+        )
         fields[f.name] = (parsed.get(f.name, hints[f.name]), Field(validation_alias=variable(f.name), **default))
     return create_model("TaisoEnvironment", __base__=Environment, **fields)
 
 
 def _explain(exc: ValidationError) -> str:
-    """"TAISO_SNAPSHOT_HZ='fast': Input should be a valid number, …", one line per variable."""
+    """ "TAISO_SNAPSHOT_HZ='fast': Input should be a valid number, …", one line per variable."""
     lines = []
     for error in exc.errors():
         name = str(error["loc"][0]) if error["loc"] else "?"

@@ -79,13 +79,18 @@ def centre_ca(folder: Path, name: str = "", days: int = 3650) -> tuple[x509.Cert
     if cert_path.is_file() and key_path.is_file():
         stored = serialization.load_pem_private_key(key_path.read_bytes(), None)
         if not isinstance(stored, ec.EllipticCurvePrivateKey):
-            raise ValueError(f"{key_path} is not an elliptic-curve key (Taiso's CA key is one); "
-                             "move it away and a new CA is made")
+            raise ValueError(
+                f"{key_path} is not an elliptic-curve key (Taiso's CA key is one); move it away and a new CA is made"
+            )
         return x509.load_pem_x509_certificate(cert_path.read_bytes()), stored
     folder.mkdir(parents=True, exist_ok=True)
     key = ec.generate_private_key(ec.SECP256R1())
-    subject = x509.Name([x509.NameAttribute(NameOID.ORGANIZATION_NAME, "Taiso"),
-                         x509.NameAttribute(NameOID.COMMON_NAME, f"Taiso centre {name or socket.gethostname()}")])
+    subject = x509.Name(
+        [
+            x509.NameAttribute(NameOID.ORGANIZATION_NAME, "Taiso"),
+            x509.NameAttribute(NameOID.COMMON_NAME, f"Taiso centre {name or socket.gethostname()}"),
+        ]
+    )
     now = datetime.datetime.now(datetime.UTC)
     cert = (x509.CertificateBuilder().subject_name(subject).issuer_name(subject)
             .public_key(key.public_key()).serial_number(x509.random_serial_number())
@@ -126,8 +131,11 @@ def centre_certificate(folder: Path, hosts: list[str] | None = None, days: int =
     if cert_path.is_file() and key_path.is_file():
         old = x509.load_pem_x509_certificate(cert_path.read_bytes())
         sans = old.extensions.get_extension_for_class(x509.SubjectAlternativeName).value
-        if (set(sans) == set(wanted) and old.issuer == ca_cert.subject
-                and old.not_valid_after_utc - now > datetime.timedelta(days=30)):
+        if (
+            set(sans) == set(wanted)
+            and old.issuer == ca_cert.subject
+            and old.not_valid_after_utc - now > datetime.timedelta(days=30)
+        ):
             return cert_path, key_path
     key = ec.generate_private_key(ec.SECP256R1())
     subject = x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, f"Taiso server {socket.gethostname()}")])

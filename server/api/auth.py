@@ -27,25 +27,31 @@ def sign_in_limit(request: Request) -> SignInLimit:
     return request.app.state.sign_in_limit
 
 
-@router.post("/auth/token", response_model=TokenOut,
-             responses={401: {"description": "wrong user name or password"},
-                        429: {"description": "too many refused sign-ins; see Retry-After"}})
-def login(request: Request, form: Annotated[OAuth2PasswordRequestForm, Depends()],
-          db: DB) -> TokenOut:
+@router.post(
+    "/auth/token",
+    response_model=TokenOut,
+    responses={
+        401: {"description": "wrong user name or password"},
+        429: {"description": "too many refused sign-ins; see Retry-After"},
+    },
+)
+def login(request: Request, form: Annotated[OAuth2PasswordRequestForm, Depends()], db: DB) -> TokenOut:
     limit = sign_in_limit(request)
     address = request.client.host if request.client else "unknown"
     wait = limit.reserve(address, form.username)  # counted as refused until the password is right
     if wait is not None:
-        raise HTTPException(status.HTTP_429_TOO_MANY_REQUESTS,
-                            detail={"code": "too_many_sign_ins",
-                                    "message": f"Too many refused sign-ins; try again in {wait} s."},
-                            headers={"Retry-After": str(wait)})
+        raise HTTPException(
+            status.HTTP_429_TOO_MANY_REQUESTS,
+            detail={"code": "too_many_sign_ins", "message": f"Too many refused sign-ins; try again in {wait} s."},
+            headers={"Retry-After": str(wait)},
+        )
     staff = authenticate(db, form.username, form.password)
     if staff is None:
-        raise HTTPException(status.HTTP_401_UNAUTHORIZED,
-                            detail={"code": "login_failed",
-                                    "message": "The user name or password is not right."},
-                            headers={"WWW-Authenticate": "Bearer"})
+        raise HTTPException(
+            status.HTTP_401_UNAUTHORIZED,
+            detail={"code": "login_failed", "message": "The user name or password is not right."},
+            headers={"WWW-Authenticate": "Bearer"},
+        )
     ttl = request.app.state.settings.token_ttl_s
     token = issue_token(db, staff, ttl)
     limit.succeeded(address, form.username)

@@ -23,8 +23,11 @@ class PairIn(BaseModel):
 class PairOut(BaseModel):
     code: str
     session: int | None = None
-    attract: bool = Field(False, description="someone lingers in front of this screen (a depth watcher "
-                                             "says so): an idle screen invites them to join")
+    attract: bool = Field(
+        False,
+        description="someone lingers in front of this screen (a depth watcher "
+        "says so): an idle screen invites them to join",
+    )
 
 
 class AttachIn(BaseModel):
@@ -41,8 +44,11 @@ def pair(body: PairIn, request: Request) -> dict:
     """A display asks (no sign-in: it has only its own key): its pairing code, and the session
     staff attached it to, if any."""
     entry = request.app.state.pairings.poll(body.key)
-    return {"code": entry.code, "session": entry.session_id,
-            "attract": request.app.state.visitors.attract(entry.centre_id)}
+    return {
+        "code": entry.code,
+        "session": entry.session_id,
+        "attract": request.app.state.visitors.attract(entry.centre_id),
+    }
 
 
 @router.get("/displays", response_model=list[DisplayOut])
@@ -59,8 +65,13 @@ def attach(session_id: PathId, body: AttachIn, request: Request, actor: CurrentA
         raise HTTPException(409, {"code": "session_ended", "message": "This session has ended."})
     entry = request.app.state.pairings.attach(body.code, actor.centre_id, session_id)
     if entry is None:
-        raise HTTPException(404, {"code": "pairing_code_unknown",
-                                  "message": "No big screen shows this code. Check the number on the screen."})
+        raise HTTPException(
+            404,
+            {
+                "code": "pairing_code_unknown",
+                "message": "No big screen shows this code. Check the number on the screen.",
+            },
+        )
     return {"code": entry.code, "session": entry.session_id}
 
 

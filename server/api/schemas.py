@@ -185,8 +185,10 @@ class RangeOfMotion(BaseModel):
     right: ArmRange
 
 
-MATCH_DESCRIPTION = ("movement match 0-100 (100: the template's movement, 0: standing still; "
-                     "docs/templates.md); None for results stored before it existed")
+MATCH_DESCRIPTION = (
+    "movement match 0-100 (100: the template's movement, 0: standing still; "
+    "docs/templates.md); None for results stored before it existed"
+)
 
 
 def movement_match(quality: float | None) -> float | None:

@@ -33,29 +33,42 @@ MAX_PAGE = 100  # sessions per page of GET /api/sessions
 
 
 def _bad_request(code: str, message: str) -> HTTPException:
-    return HTTPException(422,
-                         detail={"code": code, "message": message})
+    return HTTPException(422, detail={"code": code, "message": message})
 
 
 def _out(request: Request, row: GameSession, readable: set[int] | None = None) -> dict:
     """The session as `actor` may see it: `readable` (None: all) limits the players shown."""
     base = str(request.base_url)
-    ws_base = "ws" + base[len("http"):] if base.startswith("http") else base
+    ws_base = "ws" + base[len("http") :] if base.startswith("http") else base
     return dict(
-        id=row.id, game=row.game, template=row.template, seed=row.seed, options=row.options, status=row.status,
-        created_at=row.created_at, ended_at=row.ended_at, display_url=f"{ws_base}ws/display",
-        players=[PlayerOut(slot=p.slot, participant_id=p.participant_id,
-                           display_name=p.participant.display_name, join_code=p.join_code,
-                           join_code_expires_at=p.join_code_expires_at,
-                           join_url=f"{base}join?code={p.join_code}") for p in row.players
-                 if readable is None or p.participant_id in readable])
+        id=row.id,
+        game=row.game,
+        template=row.template,
+        seed=row.seed,
+        options=row.options,
+        status=row.status,
+        created_at=row.created_at,
+        ended_at=row.ended_at,
+        display_url=f"{ws_base}ws/display",
+        players=[
+            PlayerOut(
+                slot=p.slot,
+                participant_id=p.participant_id,
+                display_name=p.participant.display_name,
+                join_code=p.join_code,
+                join_code_expires_at=p.join_code_expires_at,
+                join_url=f"{base}join?code={p.join_code}",
+            )
+            for p in row.players
+            if readable is None or p.participant_id in readable
+        ],
+    )
 
 
 def _own_session(db: Session, actor: Actor, session_id: int) -> GameSession:
     """Admins see their centre's sessions; caregivers the ones they created."""
     row = sessions_db.load_session(db, session_id)
-    if row is None or row.centre_id != actor.centre_id or (
-            not actor.is_admin and row.created_by != actor.staff.id):
+    if row is None or row.centre_id != actor.centre_id or (not actor.is_admin and row.created_by != actor.staff.id):
         raise not_found("session")
     return row
 
@@ -67,8 +80,7 @@ def _readable(db: Session, actor: Actor) -> set[int] | None:
 
 
 @router.post("", response_model=SessionCreated, status_code=201)
-def create(body: SessionIn, request: Request, actor: CurrentActor,
-           db: DB) -> dict:
+def create(body: SessionIn, request: Request, actor: CurrentActor, db: DB) -> dict:
     games = request.app.state.hub.games
     if body.game not in games:
         raise _bad_request("unknown_game", f"Unknown game; choose one of {sorted(games)}.")
@@ -90,9 +102,16 @@ def create(body: SessionIn, request: Request, actor: CurrentActor,
     people = [readable_participant(db, actor, pid) for pid in body.participants]
     settings = request.app.state.settings
     row, token = sessions_db.create_session(
-        db, centre_id=actor.centre_id, created_by=actor.staff.id, game=body.game,
-        template=body.template, seed=settings.seed if body.seed is None else body.seed, options=body.options,
-        participants=people, code_ttl_s=settings.join_code_ttl_s)
+        db,
+        centre_id=actor.centre_id,
+        created_by=actor.staff.id,
+        game=body.game,
+        template=body.template,
+        seed=settings.seed if body.seed is None else body.seed,
+        options=body.options,
+        participants=people,
+        code_ttl_s=settings.join_code_ttl_s,
+    )
     loaded = sessions_db.load_session(db, row.id)
     if loaded is None:  # deleted between the commit and this read
         raise not_found("session")
@@ -100,18 +119,28 @@ def create(body: SessionIn, request: Request, actor: CurrentActor,
 
 
 @router.get("", response_model=list[SessionOut])
-def list_sessions(request: Request, response: Response, actor: CurrentActor, db: DB,
-                  offset: Annotated[int, Query(ge=0, le=DB_INT_MAX)] = 0,
-                  limit: Annotated[int, Query(ge=1, le=MAX_PAGE)] = 50) -> list[dict]:
+def list_sessions(
+    request: Request,
+    response: Response,
+    actor: CurrentActor,
+    db: DB,
+    offset: Annotated[int, Query(ge=0, le=DB_INT_MAX)] = 0,
+    limit: Annotated[int, Query(ge=1, le=MAX_PAGE)] = 50,
+) -> list[dict]:
     """One page of the sessions one may see, newest first (two queries whatever the page size).
     `X-Total-Count` has the number of all of them; `Link: <...>; rel="next"` the next page's URL."""
     visible = GameSession.centre_id == actor.centre_id
     if not actor.is_admin:
         visible = visible & (GameSession.created_by == actor.staff.id)
     total = db.scalar(select(func.count(GameSession.id)).where(visible)) or 0
-    rows = db.scalars(select(GameSession).where(visible)
-                      .options(selectinload(GameSession.players).selectinload(SessionPlayer.participant))
-                      .order_by(GameSession.id.desc()).offset(offset).limit(limit))
+    rows = db.scalars(
+        select(GameSession)
+        .where(visible)
+        .options(selectinload(GameSession.players).selectinload(SessionPlayer.participant))
+        .order_by(GameSession.id.desc())
+        .offset(offset)
+        .limit(limit)
+    )
     response.headers["X-Total-Count"] = str(total)
     if offset + limit < total:
         following = request.url.include_query_params(offset=offset + limit, limit=limit)
@@ -121,14 +150,12 @@ def list_sessions(request: Request, response: Response, actor: CurrentActor, db:
 
 
 @router.get("/{session_id}", response_model=SessionOut)
-def get(session_id: PathId, request: Request, actor: CurrentActor,
-        db: DB) -> dict:
+def get(session_id: PathId, request: Request, actor: CurrentActor, db: DB) -> dict:
     return _out(request, _own_session(db, actor, session_id), _readable(db, actor))
 
 
 @router.post("/{session_id}/players/{slot}/code", response_model=SessionOut)
-def renew_code(session_id: PathId, slot: PathId, request: Request,
-               actor: CurrentActor, db: DB) -> dict:
+def renew_code(session_id: PathId, slot: PathId, request: Request, actor: CurrentActor, db: DB) -> dict:
     """A fresh join code for one player (the old one stops working)."""
     row = _own_session(db, actor, session_id)
     readable = _readable(db, actor)
@@ -146,8 +173,9 @@ def _pause(session_id: int, request: Request, actor: Actor, db: Session, paused:
     _own_session(db, actor, session_id)
     outcome = request.app.state.hub.pause(session_id, paused)
     if outcome == "not_live":
-        raise HTTPException(409, detail={"code": "session_not_live",
-                                         "message": "No phone or display is connected to this session yet."})
+        raise HTTPException(
+            409, detail={"code": "session_not_live", "message": "No phone or display is connected to this session yet."}
+        )
     if outcome == "not_pausable":
         raise HTTPException(409, detail={"code": "not_pausable", "message": "This session's game cannot be paused."})
     return _out(request, _own_session(db, actor, session_id), _readable(db, actor))
@@ -167,8 +195,7 @@ async def resume(session_id: PathId, request: Request, actor: CurrentActor, db: 
 
 
 @router.post("/{session_id}/end", response_model=SessionOut)
-async def end(session_id: PathId, request: Request, actor: CurrentActor,
-              db: DB) -> dict:
+async def end(session_id: PathId, request: Request, actor: CurrentActor, db: DB) -> dict:
     _own_session(db, actor, session_id)
     if not await request.app.state.hub.end(session_id):
         sessions_db.mark_ended(db, session_id)
@@ -179,8 +206,7 @@ async def end(session_id: PathId, request: Request, actor: CurrentActor,
 
 
 @router.get("/{session_id}/results", response_model=list[ResultOut])
-def session_results(session_id: PathId, actor: CurrentActor,
-                    db: DB) -> list:
+def session_results(session_id: PathId, actor: CurrentActor, db: DB) -> list:
     row = _own_session(db, actor, session_id)
     readable = _readable(db, actor)
     return [r for r in results_db.results_for_session(db, row.id) if readable is None or r.participant_id in readable]
@@ -196,8 +222,7 @@ def session_boccia(session_id: PathId, actor: CurrentActor, db: DB) -> dict:
 
 
 @router.get("/{session_id}/summary", response_model=SummaryOut)
-def summary(session_id: PathId, actor: CurrentActor,
-            db: DB) -> SessionSummary | SummaryOut:
+def summary(session_id: PathId, actor: CurrentActor, db: DB) -> SessionSummary | SummaryOut:
     row = _own_session(db, actor, session_id)
     found = db.get(SessionSummary, row.id)
     if found is None:
@@ -207,6 +232,11 @@ def summary(session_id: PathId, actor: CurrentActor,
         return found
     # a caregiver no longer assigned to every player: the figures of the players still theirs only
     mine = [r.dtw_score for r in results_db.results_for_session(db, row.id) if r.participant_id in readable]
-    return SummaryOut(session_id=row.id, players=sum(p.participant_id in readable for p in row.players),
-                      exercises=len(mine), mean_dtw=sum(mine) / len(mine) if mine else None,
-                      duration_s=found.duration_s, created_at=found.created_at)
+    return SummaryOut(
+        session_id=row.id,
+        players=sum(p.participant_id in readable for p in row.players),
+        exercises=len(mine),
+        mean_dtw=sum(mine) / len(mine) if mine else None,
+        duration_s=found.duration_s,
+        created_at=found.created_at,
+    )

@@ -30,8 +30,7 @@ def _name(username: str) -> str:
 class SignInLimit:
     """At most `failures` refused sign-ins per `window_s` per address and per user name."""
 
-    def __init__(self, failures: int = 5, window_s: float = 60.0,
-                 clock: Callable[[], float] = time.monotonic):
+    def __init__(self, failures: int = 5, window_s: float = 60.0, clock: Callable[[], float] = time.monotonic):
         self.failures, self.window_s, self.clock = failures, window_s, clock
         self._seen: dict[str, deque[float]] = {}
         self._known: OrderedDict[tuple[str, str], None] = OrderedDict()  # (address, name) that signed in

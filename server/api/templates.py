@@ -31,9 +31,14 @@ def motion(name: str) -> dict:
     try:
         tpl = load_template(name)
     except KeyError:
-        raise HTTPException(404, {"code": "unknown_template",
-                                  "message": "There is no template of that name."}) from None
+        raise HTTPException(
+            404, {"code": "unknown_template", "message": "There is no template of that name."}
+        ) from None
     step = max(1, round(tpl.fps / MOTION_FPS))
     frames = tpl.angles[::step]
-    return {"name": tpl.name, "title": tpl.title, "fps": tpl.fps / step,
-            "angles": [[[round(float(v), 4) for v in arm] for arm in frame] for frame in frames]}
+    return {
+        "name": tpl.name,
+        "title": tpl.title,
+        "fps": tpl.fps / step,
+        "angles": [[[round(float(v), 4) for v in arm] for arm in frame] for frame in frames],
+    }

@@ -75,14 +75,20 @@ class VisitorDayOut(_Out):
     interested: int
 
 
-def reporting_watcher(token: Annotated[str | None, Depends(oauth2_scheme)],
-                      db: Annotated[Session, Depends(get_db)]) -> DepthWatcher:
+def reporting_watcher(
+    token: Annotated[str | None, Depends(oauth2_scheme)], db: Annotated[Session, Depends(get_db)]
+) -> DepthWatcher:
     row = visitors_db.watcher_of(db, token) if token else None
     if row is None:
-        raise HTTPException(status.HTTP_401_UNAUTHORIZED, headers={"WWW-Authenticate": "Bearer"}, detail={
-            "code": "token_invalid",
-            "message": "This depth camera's token is not valid: an admin issues one on the dashboard's "
-                       "Visitors page."})
+        raise HTTPException(
+            status.HTTP_401_UNAUTHORIZED,
+            headers={"WWW-Authenticate": "Bearer"},
+            detail={
+                "code": "token_invalid",
+                "message": "This depth camera's token is not valid: an admin issues one on the dashboard's "
+                "Visitors page.",
+            },
+        )
     return row
 
 
@@ -119,8 +125,9 @@ def remove_watcher(watcher_id: PathId, request: Request, actor: AdminActor, db: 
 
 
 @router.post("/depth-watchers/report", response_model=ReportOut, responses=refusals(422))
-def report(body: ReportIn, request: Request, watcher: Annotated[DepthWatcher, Depends(reporting_watcher)],
-           db: DB) -> dict:
+def report(
+    body: ReportIn, request: Request, watcher: Annotated[DepthWatcher, Depends(reporting_watcher)], db: DB
+) -> dict:
     """A watcher's report (no sign-in: its token). Counts only; nothing about who the people are."""
     arrived = sum(e.event == "arrived" for e in body.events)
     interested = sum(e.event == "interested" for e in body.events)
@@ -131,8 +138,9 @@ def report(body: ReportIn, request: Request, watcher: Annotated[DepthWatcher, De
 
 
 @router.get("/visitors", response_model=list[VisitorDayOut])
-def visitor_days(request: Request, actor: CurrentActor, db: DB,
-                 days: Annotated[int, Query(ge=1, le=MAX_DAYS)] = 30) -> list:
+def visitor_days(
+    request: Request, actor: CurrentActor, db: DB, days: Annotated[int, Query(ge=1, le=MAX_DAYS)] = 30
+) -> list:
     """People who came to the play area per day (and how many lingered), newest first; days
     without anyone are left out."""
     since = centre_today(request.app.state.settings.time_zone) - timedelta(days=days - 1)

@@ -22,8 +22,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     user.add_argument("--username", required=True)
     user.add_argument("--name", dest="display_name", help="display name (default: username)")
     user.add_argument("--role", choices=("admin", "caregiver"), default="admin")
-    user.add_argument("--password-env", metavar="VAR",
-                      help="read the password from this environment variable instead of a prompt")
+    user.add_argument(
+        "--password-env", metavar="VAR", help="read the password from this environment variable instead of a prompt"
+    )
     user.set_defaults(func=create_user)
 
 
@@ -74,8 +75,9 @@ def create_user(args: argparse.Namespace) -> int:
 
         password = getpass.getpass("password: ")
     try:
-        body = StaffIn(username=args.username, display_name=args.display_name or args.username,
-                       password=password, role=args.role)
+        body = StaffIn(
+            username=args.username, display_name=args.display_name or args.username, password=password, role=args.role
+        )
     except ValidationError as exc:
         err = exc.errors()[0]
         print(f"error: {'.'.join(map(str, err['loc']))}: {err['msg']}", file=sys.stderr)

@@ -27,34 +27,55 @@ DEFAULT_ENDS, DEFAULT_BALLS = 4, 3  # BocciaSettings' defaults (a test holds the
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
-        "boccia", help="play a boccia match with robot balls (simulated, or real Spheros)",
+        "boccia",
+        help="play a boccia match with robot balls (simulated, or real Spheros)",
         description="Play a boccia match: throws are arm swings read from the players' arm angles, "
-                    "robot balls roll where the throws send them, an overhead camera measures the "
-                    "distances to the jack. Prints the points of every end and the winner.",
+        "robot balls roll where the throws send them, an overhead camera measures the "
+        "distances to the jack. Prints the points of every end and the winner.",
         epilog="examples:\n  taiso boccia --sim --ends 2 --balls 2\n"
-               "  taiso boccia --sim tests/data/streams/boccia_thrower_{a,b}.jsonl\n"
-               "  taiso boccia --robots AA:..:01,AA:..:02,AA:..:03 --balls 1 --camera 0\n"
-               "  taiso boccia --synth-stream throws.jsonl --throws 6 --seed 1",
-        formatter_class=argparse.RawDescriptionHelpFormatter)
+        "  taiso boccia --sim tests/data/streams/boccia_thrower_{a,b}.jsonl\n"
+        "  taiso boccia --robots AA:..:01,AA:..:02,AA:..:03 --balls 1 --camera 0\n"
+        "  taiso boccia --synth-stream throws.jsonl --throws 6 --seed 1",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     mode = p.add_mutually_exclusive_group(required=True)
-    mode.add_argument("--sim", action="store_true",
-                      help="simulated court and balls; players from STREAMs, else simulated players")
-    mode.add_argument("--robots", metavar="ADDR,...",
-                      help="real Sphero balls, by Bluetooth address: the jack, then red1.., then blue1.. "
-                           "(1 + 2 x --balls addresses; needs pip install 'taiso[robots]' and --camera); "
-                           "the players are STREAMs or simulated, in real time")
-    mode.add_argument("--synth-stream", metavar="OUT", type=Path,
-                      help="write a synthetic recorded keypoint stream of one player making --throws swings")
-    p.add_argument("streams", nargs="*", type=Path, metavar="STREAM",
-                   help="recorded keypoint streams (taiso-keypoints) whose people play, looped until the match "
-                        "ends; without STREAMs simulated players swing when it is their turn")
-    p.add_argument("--camera", metavar="N|FILE",
-                   help="with --robots: the overhead IR camera, a device number or a video file")
-    p.add_argument("--players", type=int, default=2, choices=range(1, 5), metavar="1-4",
-                   help="simulated players without STREAMs (default: 2; sides alternate by player)")
+    mode.add_argument(
+        "--sim", action="store_true", help="simulated court and balls; players from STREAMs, else simulated players"
+    )
+    mode.add_argument(
+        "--robots",
+        metavar="ADDR,...",
+        help="real Sphero balls, by Bluetooth address: the jack, then red1.., then blue1.. "
+        "(1 + 2 x --balls addresses; needs pip install 'taiso[robots]' and --camera); "
+        "the players are STREAMs or simulated, in real time",
+    )
+    mode.add_argument(
+        "--synth-stream",
+        metavar="OUT",
+        type=Path,
+        help="write a synthetic recorded keypoint stream of one player making --throws swings",
+    )
+    p.add_argument(
+        "streams",
+        nargs="*",
+        type=Path,
+        metavar="STREAM",
+        help="recorded keypoint streams (taiso-keypoints) whose people play, looped until the match "
+        "ends; without STREAMs simulated players swing when it is their turn",
+    )
+    p.add_argument(
+        "--camera", metavar="N|FILE", help="with --robots: the overhead IR camera, a device number or a video file"
+    )
+    p.add_argument(
+        "--players",
+        type=int,
+        default=2,
+        choices=range(1, 5),
+        metavar="1-4",
+        help="simulated players without STREAMs (default: 2; sides alternate by player)",
+    )
     p.add_argument("--ends", type=int, default=DEFAULT_ENDS, help="ends in the match (default: %(default)s)")
-    p.add_argument("--balls", type=int, default=DEFAULT_BALLS,
-                   help="balls per side (default: %(default)s)")
+    p.add_argument("--balls", type=int, default=DEFAULT_BALLS, help="balls per side (default: %(default)s)")
     p.add_argument("--seed", type=int, default=0, help="seed of the simulation and of the players' aim")
     p.add_argument("--throws", type=int, default=6, help="with --synth-stream: swings in the stream")
     p.add_argument("--database-url", help="store the match (a session, its players, throws and ends) here")
@@ -109,8 +130,10 @@ class Report:
         for side, seats in room.sides.items():
             print(f"{side}: {', '.join(s.info.name for s in seats)}")
         if not self.complete:
-            print(f"match not finished after {self.seconds / 60:.1f} min of game time "
-                  f"({len(room.match.results)} of {room.settings.ends} ends)")
+            print(
+                f"match not finished after {self.seconds / 60:.1f} min of game time "
+                f"({len(room.match.results)} of {room.settings.ends} ends)"
+            )
             return
         winner = room.match.winner()
         print(f"winner: {winner}" if winner else "winner: none (a draw)")
@@ -148,8 +171,11 @@ def _play(args: argparse.Namespace, settings: BocciaSettings, court=None) -> Rep
             sim.join(slot, name=name)
         throwers = Throwers(sim, {slot: _aiming_player(rng) for slot in range(args.players)}, seed=args.seed)
         frames = iter(range(10**9))
-        t = throwers.run(throwers.calibrate(0.0), limit,
-                         until=over if wait is None else lambda: (wait(next(frames) / FPS), over())[1])
+        t = throwers.run(
+            throwers.calibrate(0.0),
+            limit,
+            until=over if wait is None else lambda: (wait(next(frames) / FPS), over())[1],
+        )
     if court is not None:
         court.halt()
         court.driver.close()
@@ -217,8 +243,9 @@ def _stream_players(paths: list[Path]) -> list[tuple[str, list]]:
     return players
 
 
-def _replay_looped(sim, streams: list[list], limit: float, over: Callable[[], bool],
-                   wait: Callable[[float], None] | None = None) -> float:
+def _replay_looped(
+    sim, streams: list[list], limit: float, over: Callable[[], bool], wait: Callable[[float], None] | None = None
+) -> float:
     """Feed every player's events in time order, each stream looping (shifted by its length + 1 s)."""
     from server.games.room import PoseInput
     from server.protocol.messages import FrameRef
@@ -249,8 +276,10 @@ def _hardware_court(args: argparse.Namespace, settings: BocciaSettings):
     names = ball_names(settings.balls_per_side)
     addresses = [a.strip() for a in args.robots.split(",") if a.strip()]
     if len(addresses) != len(names):
-        raise HardwareError(f"--robots needs {len(names)} addresses for {settings.balls_per_side} balls per side "
-                            f"({', '.join(names)}), got {len(addresses)}")
+        raise HardwareError(
+            f"--robots needs {len(names)} addresses for {settings.balls_per_side} balls per side "
+            f"({', '.join(names)}), got {len(addresses)}"
+        )
     if args.camera is None:
         raise HardwareError("--robots needs --camera (a device number or a video file)")
     from server.games.robots.camera import OpenCVCamera
@@ -285,13 +314,19 @@ def _synth_stream(args: argparse.Namespace) -> int:
     from server.protocol.stream import write_stream
 
     rng = np.random.default_rng(args.seed)
-    swings = [(float(rng.uniform(0.2, 0.8)), float(rng.uniform(-0.3, 0.3)), "right" if rng.random() < 0.7 else "left")
-              for _ in range(max(1, args.throws))]
+    swings = [
+        (float(rng.uniform(0.2, 0.8)), float(rng.uniform(-0.3, 0.3)), "right" if rng.random() < 0.7 else "left")
+        for _ in range(max(1, args.throws))
+    ]
     angles = throwing_trajectory([(ThrowParams().peak_for(s), a, arm) for s, a, arm in swings], gap_s=1.5)
     cameras = [Camera()]
     person = render(angles, cameras, noise_px=1.5, seed=args.seed)
-    meta = {"generator": "taiso boccia --synth-stream", "seed": args.seed, "tpose_seconds": 2.0,
-            "swings": [{"strength": round(s, 3), "aim_rad": round(a, 3), "arm": arm} for s, a, arm in swings]}
+    meta = {
+        "generator": "taiso boccia --synth-stream",
+        "seed": args.seed,
+        "tpose_seconds": 2.0,
+        "swings": [{"strength": round(s, 3), "aim_rad": round(a, 3), "arm": arm} for s, a, arm in swings],
+    }
     header, frames = to_stream([person], cameras, 30.0, meta)
     write_stream(args.synth_stream, header, frames)
     print(f"wrote {len(frames)} frame lines ({len(swings)} throws) to {args.synth_stream}")
@@ -319,10 +354,15 @@ def _store(url: str, report: Report, settings: BocciaSettings, seed: int) -> int
             db.add(centre)
             db.flush()
         start = utcnow()
-        game = GameSession(centre_id=centre.id, game="boccia", seed=seed, status="ended",
-                           options={"ends": settings.ends, "balls_per_side": settings.balls_per_side},
-                           display_token_hash=hashlib.sha256(secrets.token_bytes(16)).hexdigest(),
-                           ended_at=start + timedelta(seconds=report.seconds))
+        game = GameSession(
+            centre_id=centre.id,
+            game="boccia",
+            seed=seed,
+            status="ended",
+            options={"ends": settings.ends, "balls_per_side": settings.balls_per_side},
+            display_token_hash=hashlib.sha256(secrets.token_bytes(16)).hexdigest(),
+            ended_at=start + timedelta(seconds=report.seconds),
+        )
         db.add(game)
         ids = {}
         for slot, seat in sorted(report.room.seats.items()):
@@ -330,16 +370,23 @@ def _store(url: str, report: Report, settings: BocciaSettings, seed: int) -> int
             db.add(person)
             db.flush()
             ids[seat.info.participant_id] = person.id
-            game.players.append(SessionPlayer(slot=slot, participant_id=person.id,
-                                              join_code=f"{secrets.randbelow(10**6):06d}", join_code_expires_at=start))
+            game.players.append(
+                SessionPlayer(
+                    slot=slot,
+                    participant_id=person.id,
+                    join_code=f"{secrets.randbelow(10**6):06d}",
+                    join_code_expires_at=start,
+                )
+            )
         db.commit()
         for r in report.results:
             at = start + timedelta(seconds=r.at)
             if isinstance(r, BocciaThrowResult):
-                record_result(db, BocciaThrowOutcome(game.id, ids[r.participant_id], r.end_no, r.throw_no, r.ball,
-                                                     r.distance_m, at))
+                record_result(
+                    db,
+                    BocciaThrowOutcome(game.id, ids[r.participant_id], r.end_no, r.throw_no, r.ball, r.distance_m, at),
+                )
             else:
                 winner = None if r.winner_participant_id is None else ids[r.winner_participant_id]
                 record_result(db, BocciaEndOutcome(game.id, r.end_no, winner, r.points, at, r.winner_side))
         return game.id
-

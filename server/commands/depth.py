@@ -23,55 +23,79 @@ MISSED_READS = 3  # a camera that gives no frame this many times in a row has st
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("depth", help="a depth camera: record it, count visitors, or play with it",
-                              description="Use a depth camera (Intel RealSense) in the centre. "
-                                          "Without --recording or --simulated the first connected camera is used.")
+    p = subparsers.add_parser(
+        "depth",
+        help="a depth camera: record it, count visitors, or play with it",
+        description="Use a depth camera (Intel RealSense) in the centre. "
+        "Without --recording or --simulated the first connected camera is used.",
+    )
     sub = p.add_subparsers(dest="depth_command", required=True, metavar="ACTION")
 
-    rec = sub.add_parser("record", help="record a depth stream (taiso-depth folder of 16-bit PNGs)",
-                         description="Record depth frames into a new folder in the taiso-depth format "
-                                     "(docs/depth.md). Stops after --seconds or --frames, or on Ctrl-C; "
-                                     "a cut-off recording keeps every frame written.",
-                         epilog="examples:\n  taiso depth record hall-monday --seconds 30\n"
-                                "  taiso depth record test-visit --simulated visit",
-                         formatter_class=argparse.RawDescriptionHelpFormatter)
+    rec = sub.add_parser(
+        "record",
+        help="record a depth stream (taiso-depth folder of 16-bit PNGs)",
+        description="Record depth frames into a new folder in the taiso-depth format "
+        "(docs/depth.md). Stops after --seconds or --frames, or on Ctrl-C; "
+        "a cut-off recording keeps every frame written.",
+        epilog="examples:\n  taiso depth record hall-monday --seconds 30\n"
+        "  taiso depth record test-visit --simulated visit",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     rec.add_argument("out", type=Path, help="the recording's folder (must not exist yet)")
     rec.add_argument("--seconds", type=float, default=None, help="stop after this many seconds of frames")
     _source_options(rec)
     rec.set_defaults(func=run_record)
 
-    watch = sub.add_parser("watch", help="count visitors and tell the big screen who lingers",
-                           description="Track the people in front of the depth camera and report to the "
-                                       "server only counts and events (someone arrived, became "
-                                       "'interested' by staying, left): the dashboard counts visitors per "
-                                       "day and an idle big screen invites whoever lingers to join. No "
-                                       "image leaves this machine. Start it with the area empty (its first "
-                                       "frames are the background). An admin issues the --token on the "
-                                       "dashboard's Visitors page.",
-                           epilog="examples:\n  taiso depth watch --server https://192.168.1.20:8000 --token TOKEN\n"
-                                  "  taiso depth watch --server http://127.0.0.1:8000 --token TOKEN --simulated visit",
-                           formatter_class=argparse.RawDescriptionHelpFormatter)
+    watch = sub.add_parser(
+        "watch",
+        help="count visitors and tell the big screen who lingers",
+        description="Track the people in front of the depth camera and report to the "
+        "server only counts and events (someone arrived, became "
+        "'interested' by staying, left): the dashboard counts visitors per "
+        "day and an idle big screen invites whoever lingers to join. No "
+        "image leaves this machine. Start it with the area empty (its first "
+        "frames are the background). An admin issues the --token on the "
+        "dashboard's Visitors page.",
+        epilog="examples:\n  taiso depth watch --server https://192.168.1.20:8000 --token TOKEN\n"
+        "  taiso depth watch --server http://127.0.0.1:8000 --token TOKEN --simulated visit",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     _server_options(watch)
     watch.add_argument("--token", required=True, help="the watcher's token (dashboard: Visitors, Add a depth camera)")
-    watch.add_argument("--camera-height", type=float, default=1.25, metavar="M",
-                       help="the camera's height above the floor in metres (default: %(default)s)")
-    watch.add_argument("--linger", type=float, default=4.0, metavar="S",
-                       help="seconds in view before a person counts as interested (default: %(default)s)")
-    watch.add_argument("--realtime", action="store_true",
-                       help="play a --recording or --simulated scene at its own frame rate (default: as fast as "
-                            "it is processed)")
+    watch.add_argument(
+        "--camera-height",
+        type=float,
+        default=1.25,
+        metavar="M",
+        help="the camera's height above the floor in metres (default: %(default)s)",
+    )
+    watch.add_argument(
+        "--linger",
+        type=float,
+        default=4.0,
+        metavar="S",
+        help="seconds in view before a person counts as interested (default: %(default)s)",
+    )
+    watch.add_argument(
+        "--realtime",
+        action="store_true",
+        help="play a --recording or --simulated scene at its own frame rate (default: as fast as it is processed)",
+    )
     _source_options(watch)
     watch.set_defaults(func=run_watch)
 
-    play = sub.add_parser("play", help="the person in front of the depth camera plays, like a phone",
-                          description="Join a session's player slot with its join code, as a phone would, and "
-                                      "send the person's skeleton from the depth camera: COCO-17 keypoints in "
-                                      "the camera's image with the metric joints as world landmarks. The "
-                                      "camera first sees the play area empty (its first frames are the background); "
-                                      "then the person steps in and holds a T-pose (arms out) for a moment so "
-                                      "the skeleton learns their size.",
-                          epilog="example:\n  taiso depth play --server https://192.168.1.20:8000 --code 123456",
-                          formatter_class=argparse.RawDescriptionHelpFormatter)
+    play = sub.add_parser(
+        "play",
+        help="the person in front of the depth camera plays, like a phone",
+        description="Join a session's player slot with its join code, as a phone would, and "
+        "send the person's skeleton from the depth camera: COCO-17 keypoints in "
+        "the camera's image with the metric joints as world landmarks. The "
+        "camera first sees the play area empty (its first frames are the background); "
+        "then the person steps in and holds a T-pose (arms out) for a moment so "
+        "the skeleton learns their size.",
+        epilog="example:\n  taiso depth play --server https://192.168.1.20:8000 --code 123456",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     _server_options(play)
     play.add_argument("--code", required=True, help="the player's join code (the lobby shows it)")
     _source_options(play)
@@ -80,8 +104,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def _server_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--server", required=True, help="the server's address, e.g. https://192.168.1.20:8000")
-    p.add_argument("--ca", type=Path, default=None, metavar="FILE",
-                   help="the centre's CA certificate for https (default: ./taiso-tls/centre-ca.pem if there)")
+    p.add_argument(
+        "--ca",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="the centre's CA certificate for https (default: ./taiso-tls/centre-ca.pem if there)",
+    )
 
 
 def _verify(args: argparse.Namespace) -> bool | str:
@@ -93,9 +122,13 @@ def _source_options(p: argparse.ArgumentParser) -> None:
     src = p.add_argument_group("depth source (default: the connected RealSense camera)")
     which = src.add_mutually_exclusive_group()
     which.add_argument("--recording", type=Path, metavar="DIR", help="play a taiso-depth recording instead")
-    which.add_argument("--simulated", choices=SCENES, metavar="SCENE",
-                       help=f"a generated scene instead: {VISIT} (someone walks in, lingers, leaves) or a "
-                            f"person exercising ({', '.join(MOTIONS)})")
+    which.add_argument(
+        "--simulated",
+        choices=SCENES,
+        metavar="SCENE",
+        help=f"a generated scene instead: {VISIT} (someone walks in, lingers, leaves) or a "
+        f"person exercising ({', '.join(MOTIONS)})",
+    )
     src.add_argument("--frames", type=int, default=None, help="stop after this many frames")
     src.add_argument("--serial", default=None, help="the RealSense camera's serial number (several cameras)")
     src.add_argument("--size", default="640x480", metavar="WxH", help="camera resolution (default: %(default)s)")
@@ -132,11 +165,18 @@ def simulated_source(scene: str, seed: int = 0, frames: int | None = None, fps: 
     if scene == VISIT:
         visit = VisitScene(seed=seed)
         images = visit.render()
-        return SimulatedDepth(visit.intrinsics, lambda _i: next(images), visit.fps,
-                              min(frames or visit.frames, visit.frames))
+        return SimulatedDepth(
+            visit.intrinsics, lambda _i: next(images), visit.fps, min(frames or visit.frames, visit.frames)
+        )
     total = frames or int(10 * fps)
-    exercise = DepthScene(motion=scene, frames=max(1, total - EMPTY_FRAMES), fps=fps, seed=seed,
-                          tpose_frames=max(8, round(0.5 * fps)), transition_frames=max(4, round(0.6 * fps)))
+    exercise = DepthScene(
+        motion=scene,
+        frames=max(1, total - EMPTY_FRAMES),
+        fps=fps,
+        seed=seed,
+        tpose_frames=max(8, round(0.5 * fps)),
+        transition_frames=max(4, round(0.6 * fps)),
+    )
     rendered = exercise.render()
     rng = np.random.default_rng(seed + 99)
 
@@ -187,8 +227,10 @@ def run_record(args: argparse.Namespace) -> int:
     limit = args.frames
     if args.seconds is not None:
         limit = min(limit or 10**9, max(1, int(round(args.seconds * fps))))
-    meta = {"tool": "taiso depth record", "source": ("recording" if args.recording else
-                                                     f"simulated:{args.simulated}" if args.simulated else "realsense")}
+    meta = {
+        "tool": "taiso depth record",
+        "source": ("recording" if args.recording else f"simulated:{args.simulated}" if args.simulated else "realsense"),
+    }
     written, status = 0, 0
     recorder = DepthRecorder(args.out, source.intrinsics, fps, meta)
     try:

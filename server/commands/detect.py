@@ -71,15 +71,32 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                "      --calibration calibration/Calib.toml -o recording.jsonl\n"
                "  taiso estimate recording.jsonl --calibration calibration/Calib.toml -o angles.jsonl",
         formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
-    p.add_argument("sources", nargs="+", type=Path, metavar="SOURCE",
-                   help="video file, or a folder of .jpg/.png images; one per camera")
+    p.add_argument(
+        "sources",
+        nargs="+",
+        type=Path,
+        metavar="SOURCE",
+        help="video file, or a folder of .jpg/.png images; one per camera",
+    )
     p.add_argument("-o", "--output", type=Path, required=True, help="keypoint stream to write (.jsonl)")
-    p.add_argument("--camera", action="append", metavar="NAME",
-                   help="camera id, once per SOURCE in order, or NAME,NAME,... (default: the file names)")
-    p.add_argument("--calibration", type=Path, metavar="FILE",
-                   help="anipose/Pose2Sim TOML: the cameras' K in the header and undistorted keypoints")
-    p.add_argument("--preview", type=Path, metavar="OUT.mp4",
-                   help="also write a video with the skeletons (OUT_<camera>.mp4 with several cameras)")
+    p.add_argument(
+        "--camera",
+        action="append",
+        metavar="NAME",
+        help="camera id, once per SOURCE in order, or NAME,NAME,... (default: the file names)",
+    )
+    p.add_argument(
+        "--calibration",
+        type=Path,
+        metavar="FILE",
+        help="anipose/Pose2Sim TOML: the cameras' K in the header and undistorted keypoints",
+    )
+    p.add_argument(
+        "--preview",
+        type=Path,
+        metavar="OUT.mp4",
+        help="also write a video with the skeletons (OUT_<camera>.mp4 with several cameras)",
+    )
     p.add_argument("--model", choices=MODELS, default="full", help="landmark model (default: full)")
     p.add_argument("--threads", type=int, default=1, help="onnxruntime threads (default: 1)")
     p.add_argument("--max-people", type=int, default=4, help="people tracked at most per camera (default: 4)")
@@ -277,8 +294,12 @@ def _detect(args: argparse.Namespace) -> int:
     ids = camera_ids(args, sources)
     calibrated = calibrations(args.calibration, ids, sources) if args.calibration else {}
     if len({round(s.fps, 3) for s in sources}) > 1:
-        print("warning: the sources' frame rates differ (" + ", ".join(f"{s.fps:g}" for s in sources)
-              + f"); each camera's times use its own, the header says {sources[0].fps:g}", file=sys.stderr)
+        print(
+            "warning: the sources' frame rates differ ("
+            + ", ".join(f"{s.fps:g}" for s in sources)
+            + f"); each camera's times use its own, the header says {sources[0].fps:g}",
+            file=sys.stderr,
+        )
     (detectors, writers), problem = _opened(args, ids, sources)
     if problem is not None:
         print(f"taiso detect: {problem}", file=sys.stderr)

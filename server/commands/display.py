@@ -25,22 +25,35 @@ LOCAL_CA = Path("taiso-tls") / CA_CERT
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("display", help="start the big-screen display (Godot) on this PC",
-                              description="Start the Taiso big-screen display. Without --session it shows "
-                                          "a pairing code: type it on the session's dashboard page.")
-    p.add_argument("--server", default=None,
-                   help="the server's address, e.g. https://192.168.1.20:8000 (default: this machine, "
-                        "https when ./taiso-tls has the centre's certificate authority)")
+    p = subparsers.add_parser(
+        "display",
+        help="start the big-screen display (Godot) on this PC",
+        description="Start the Taiso big-screen display. Without --session it shows "
+        "a pairing code: type it on the session's dashboard page.",
+    )
+    p.add_argument(
+        "--server",
+        default=None,
+        help="the server's address, e.g. https://192.168.1.20:8000 (default: this machine, "
+        "https when ./taiso-tls has the centre's certificate authority)",
+    )
     p.add_argument("--port", type=int, default=8000, help="the server's port when --server is not given")
-    p.add_argument("--ca", type=Path, default=None, metavar="FILE",
-                   help="the centre's CA certificate (default: ./taiso-tls/centre-ca.pem, or fetched "
-                        "from the server once)")
+    p.add_argument(
+        "--ca",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="the centre's CA certificate (default: ./taiso-tls/centre-ca.pem, or fetched from the server once)",
+    )
     p.add_argument("--session", type=int, default=None, help="a session id (with --token), instead of pairing")
     p.add_argument("--token", default=None, help="that session's display token")
     p.add_argument("--lang", choices=("en", "ja"), default=None, help="the display's language (default: the PC's)")
     p.add_argument("--windowed", action="store_true", help="a window instead of full screen")
-    p.add_argument("--godot", default=os.environ.get("TAISO_GODOT"),
-                   help="the Godot 4 program (default: $TAISO_GODOT, else godot or godot4 on the PATH)")
+    p.add_argument(
+        "--godot",
+        default=os.environ.get("TAISO_GODOT"),
+        help="the Godot 4 program (default: $TAISO_GODOT, else godot or godot4 on the PATH)",
+    )
     p.add_argument("--dry-run", action="store_true", help="print the command instead of running it")
     p.set_defaults(func=run)
 
@@ -50,7 +63,7 @@ def socket_url(server: str) -> str:
     server = server.strip().rstrip("/")
     for web, ws in (("https://", "wss://"), ("http://", "ws://")):
         if server.startswith(web):
-            return ws + server[len(web):]
+            return ws + server[len(web) :]
     return server if server.startswith(("ws://", "wss://")) else "ws://" + server
 
 
@@ -60,7 +73,7 @@ def fetch_ca(server_ws: str, into: Path) -> Path:
     target = into / CA_CERT
     if target.is_file():
         return target
-    url = "https://" + server_ws[len("wss://"):] + "/centre-ca.pem"
+    url = "https://" + server_ws[len("wss://") :] + "/centre-ca.pem"
     unverified = ssl.create_default_context()
     unverified.check_hostname, unverified.verify_mode = False, ssl.CERT_NONE
     with urllib.request.urlopen(url, context=unverified, timeout=10) as answer:  # https only
@@ -85,8 +98,7 @@ def godot_program(chosen: str | None) -> list[str] | None:
 
 def run(args: argparse.Namespace) -> int:
     local_ca = LOCAL_CA.is_file()
-    server = socket_url(args.server) if args.server else (
-        f"{'wss' if local_ca else 'ws'}://localhost:{args.port}")
+    server = socket_url(args.server) if args.server else (f"{'wss' if local_ca else 'ws'}://localhost:{args.port}")
     ca = args.ca
     if ca is None and server.startswith("wss://"):
         if local_ca and args.server is None:
@@ -95,15 +107,24 @@ def run(args: argparse.Namespace) -> int:
             try:
                 ca = fetch_ca(server, config_dir())
             except (OSError, ValueError) as exc:
-                print(f"error: cannot get the centre's certificate from {server} ({exc}); "
-                      "check the address, or give it with --ca FILE", file=sys.stderr)
+                print(
+                    f"error: cannot get the centre's certificate from {server} ({exc}); "
+                    "check the address, or give it with --ca FILE",
+                    file=sys.stderr,
+                )
                 return 1
-        print(f"trusting the centre's certificate {ca} (SHA-256 {fingerprint(ca)}); it must match the "
-              "dashboard's 'Phones and tablets' page", file=sys.stderr)
+        print(
+            f"trusting the centre's certificate {ca} (SHA-256 {fingerprint(ca)}); it must match the "
+            "dashboard's 'Phones and tablets' page",
+            file=sys.stderr,
+        )
     program = godot_program(args.godot)
     if program is None:
-        print("error: Godot 4 is not installed. Install your distribution's godot package (or Godot 4.6 "
-              "from godotengine.org), or give its path with --godot", file=sys.stderr)
+        print(
+            "error: Godot 4 is not installed. Install your distribution's godot package (or Godot 4.6 "
+            "from godotengine.org), or give its path with --godot",
+            file=sys.stderr,
+        )
         return 1
     user = [f"--server={server}"]
     if ca is not None:

@@ -20,23 +20,43 @@ def add_estimation_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("stream", type=Path, help="keypoint stream (JSON Lines, docs/stream-format.md)")
     p.add_argument("--agents", type=int, default=300, help="SSGA population size (default: 300)")
     p.add_argument("--iterations", type=int, default=900, help="SSGA iterations per frame (default: 900)")
-    p.add_argument("--projection", choices=("auto", "orthographic", "perspective"), default="auto",
-                   help="camera model: perspective when the stream has intrinsics (auto, the default)")
-    p.add_argument("--guide", metavar="TEMPLATE", choices=template_names(),
-                   help="follow this exercise template with DTW-SSGA")
+    p.add_argument(
+        "--projection",
+        choices=("auto", "orthographic", "perspective"),
+        default="auto",
+        help="camera model: perspective when the stream has intrinsics (auto, the default)",
+    )
+    p.add_argument(
+        "--guide", metavar="TEMPLATE", choices=template_names(), help="follow this exercise template with DTW-SSGA"
+    )
     p.add_argument("--seed", type=int, default=0, help="random seed (same input + seed = same output)")
-    p.add_argument("--single-view", action="store_true",
-                   help="estimate every camera on its own even when the stream has two or more")
-    p.add_argument("--calibration", type=Path, metavar="FILE",
-                   help="camera calibration (anipose/Pose2Sim TOML) instead of self-calibration (two or more "
-                   "cameras; cameras matched by name, else in order)")
-    p.add_argument("--height", type=float, metavar="METRES",
-                   help="the subject's height, e.g. 1.62: self-calibration takes its metric scale from the limb "
-                   "lengths of this height (default: the body proportions of a 1.60 m adult; standard error says "
-                   "which)")
-    p.add_argument("--person", type=int, metavar="N",
-                   help="the person (the output's 'person' number) whose keypoints calibrate the cameras "
-                   "(default: the one the reference camera sees longest and largest)")
+    p.add_argument(
+        "--single-view",
+        action="store_true",
+        help="estimate every camera on its own even when the stream has two or more",
+    )
+    p.add_argument(
+        "--calibration",
+        type=Path,
+        metavar="FILE",
+        help="camera calibration (anipose/Pose2Sim TOML) instead of self-calibration (two or more "
+        "cameras; cameras matched by name, else in order)",
+    )
+    p.add_argument(
+        "--height",
+        type=float,
+        metavar="METRES",
+        help="the subject's height, e.g. 1.62: self-calibration takes its metric scale from the limb "
+        "lengths of this height (default: the body proportions of a 1.60 m adult; standard error says "
+        "which)",
+    )
+    p.add_argument(
+        "--person",
+        type=int,
+        metavar="N",
+        help="the person (the output's 'person' number) whose keypoints calibrate the cameras "
+        "(default: the one the reference camera sees longest and largest)",
+    )
 
 
 def options_from(args: argparse.Namespace) -> EstimationOptions:

@@ -35,14 +35,23 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "videos next to the folders where they can be; otherwise give them.")  # fmt: skip
     op.add_argument("folders", nargs="+", type=Path, metavar="DIR")
     op.add_argument("-o", "--output", type=Path, required=True, metavar="STREAM")
-    op.add_argument("--calibration", type=Path, metavar="FILE",
-                    help="anipose/Pose2Sim TOML; cameras matched to the folders by name (cam01_json = cam_01)")
-    op.add_argument("--layout", metavar="NAME",
-                    help="keypoint layout when the data cannot tell (BODY_25 or BODY_25B); checked when given")
-    op.add_argument("--fps", type=float,
-                    help="frame rate (default: read from the videos next to the folders; needed without them)")
-    op.add_argument("--size", type=_size, metavar="WxH",
-                    help="image size when neither a calibration nor the videos give it")
+    op.add_argument(
+        "--calibration",
+        type=Path,
+        metavar="FILE",
+        help="anipose/Pose2Sim TOML; cameras matched to the folders by name (cam01_json = cam_01)",
+    )
+    op.add_argument(
+        "--layout",
+        metavar="NAME",
+        help="keypoint layout when the data cannot tell (BODY_25 or BODY_25B); checked when given",
+    )
+    op.add_argument(
+        "--fps", type=float, help="frame rate (default: read from the videos next to the folders; needed without them)"
+    )
+    op.add_argument(
+        "--size", type=_size, metavar="WxH", help="image size when neither a calibration nor the videos give it"
+    )
     op.set_defaults(func=run_openpose)
 
 
@@ -94,6 +103,8 @@ def run_openpose(args: argparse.Namespace) -> int:
         return 1
     cams = ", ".join(c.id for c in header.cameras)
     layouts = ", ".join(sorted(set(header.meta["layouts"].values())))
-    print(f"wrote {args.output}: {len(frames)} frames from {len(header.cameras)} cameras ({cams}), "
-          f"{layouts} at {header.fps:g} fps" + (" with calibration" if calibration else ""))
+    print(
+        f"wrote {args.output}: {len(frames)} frames from {len(header.cameras)} cameras ({cams}), "
+        f"{layouts} at {header.fps:g} fps" + (" with calibration" if calibration else "")
+    )
     return 0

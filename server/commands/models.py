@@ -19,9 +19,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     build.set_defaults(func=run_build)
     status = sub.add_parser("status", help="list the models and whether they are intact")
-    status.add_argument(
-        "-q", "--quiet", action="store_true", help="print nothing; exit status only"
-    )
+    status.add_argument("-q", "--quiet", action="store_true", help="print nothing; exit status only")
     status.set_defaults(func=run_status)
 
 

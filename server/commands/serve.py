@@ -20,37 +20,70 @@ if TYPE_CHECKING:  # uvicorn and FastAPI load when the server starts, not for --
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("serve", help="run the community server",
-                              description="Run the Taiso server. The database (DATABASE_URL, "
-                                          "default a SQLite file taiso.db here) is created and "
-                                          "migrated on start.")
+    p = subparsers.add_parser(
+        "serve",
+        help="run the community server",
+        description="Run the Taiso server. The database (DATABASE_URL, "
+        "default a SQLite file taiso.db here) is created and "
+        "migrated on start.",
+    )
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=int, default=8000)
-    p.add_argument("--record", type=Path, metavar="DIR", default=None,
-                   help="record what phones send as keypoint streams in DIR (off by default; "
-                        "only participants with consent; see docs/server.md)")
-    p.add_argument("--wait-for-db", type=float, default=0.0, metavar="SECONDS",
-                   help="retry reaching the database this long before giving up (containers)")
+    p.add_argument(
+        "--record",
+        type=Path,
+        metavar="DIR",
+        default=None,
+        help="record what phones send as keypoint streams in DIR (off by default; "
+        "only participants with consent; see docs/server.md)",
+    )
+    p.add_argument(
+        "--wait-for-db",
+        type=float,
+        default=0.0,
+        metavar="SECONDS",
+        help="retry reaching the database this long before giving up (containers)",
+    )
     p.add_argument("--log-level", default="info")
     tls = p.add_argument_group("https (phones may use their cameras only over https, or on localhost)")
     tls.add_argument("--tls-cert", type=Path, metavar="FILE", help="TLS certificate (PEM)")
     tls.add_argument("--tls-key", type=Path, metavar="FILE", help="its private key (PEM)")
-    tls.add_argument("--tls-self-signed", type=Path, metavar="DIR", nargs="?", const=Path("taiso-tls"),
-                     help="make (once) and use a self-signed certificate in DIR (default ./taiso-tls); "
-                          "each phone accepts it once")
-    tls.add_argument("--tls-centre-ca", type=Path, metavar="DIR", nargs="?", const=Path("taiso-tls"),
-                     help="make (once) this centre's certificate authority in DIR (default ./taiso-tls) and "
-                          "a certificate for this machine's addresses signed by it; phones, tablets and "
-                          "the display trust the authority once (the dashboard's 'Phones and tablets' "
-                          "page offers it) and then see no warning")
-    p.add_argument("--centre", action="store_true",
-                   help="run for a centre's network: all addresses (--host 0.0.0.0) with https from the "
-                        "centre's certificate authority (--tls-centre-ca taiso-tls)")
+    tls.add_argument(
+        "--tls-self-signed",
+        type=Path,
+        metavar="DIR",
+        nargs="?",
+        const=Path("taiso-tls"),
+        help="make (once) and use a self-signed certificate in DIR (default ./taiso-tls); each phone accepts it once",
+    )
+    tls.add_argument(
+        "--tls-centre-ca",
+        type=Path,
+        metavar="DIR",
+        nargs="?",
+        const=Path("taiso-tls"),
+        help="make (once) this centre's certificate authority in DIR (default ./taiso-tls) and "
+        "a certificate for this machine's addresses signed by it; phones, tablets and "
+        "the display trust the authority once (the dashboard's 'Phones and tablets' "
+        "page offers it) and then see no warning",
+    )
+    p.add_argument(
+        "--centre",
+        action="store_true",
+        help="run for a centre's network: all addresses (--host 0.0.0.0) with https from the "
+        "centre's certificate authority (--tls-centre-ca taiso-tls)",
+    )
     p.set_defaults(func=run)
 
 
-def make_server(app: FastAPI, settings: Settings, host: str, port: int,
-                log_level: str = "info", tls: tuple[Path, Path] | None = None) -> uvicorn.Server:
+def make_server(
+    app: FastAPI,
+    settings: Settings,
+    host: str,
+    port: int,
+    log_level: str = "info",
+    tls: tuple[Path, Path] | None = None,
+) -> uvicorn.Server:
     """uvicorn with Taiso's WebSocket limits, which tells phones and displays it is shutting down
     (and stores the exercises in progress) before uvicorn drops their sockets."""
     import uvicorn
@@ -64,18 +97,27 @@ def make_server(app: FastAPI, settings: Settings, host: str, port: int,
                 await hub.shutdown()
             await super().shutdown(sockets)
 
-    config = uvicorn.Config(app, host=host, port=port, log_level=log_level,
-                            http=IdleClosingHttpProtocol, ws=LimitedWebSocketProtocol,
-                            ws_max_size=settings.ws_max_bytes,
-                            ws_ping_interval=20.0, ws_ping_timeout=20.0,
-                            # compressing 30 small messages/s per phone costs more server CPU
-                            # than it saves on a centre's local network
-                            ws_per_message_deflate=False, timeout_graceful_shutdown=5,
-                            # no "server: uvicorn" banner; forwarding headers only from TAISO_TRUSTED_PROXIES
-                            server_header=False, proxy_headers=bool(settings.trusted_proxies),
-                            forwarded_allow_ips=settings.trusted_proxies or None,
-                            ssl_certfile=None if tls is None else str(tls[0]),
-                            ssl_keyfile=None if tls is None else str(tls[1]))
+    config = uvicorn.Config(
+        app,
+        host=host,
+        port=port,
+        log_level=log_level,
+        http=IdleClosingHttpProtocol,
+        ws=LimitedWebSocketProtocol,
+        ws_max_size=settings.ws_max_bytes,
+        ws_ping_interval=20.0,
+        ws_ping_timeout=20.0,
+        # compressing 30 small messages/s per phone costs more server CPU
+        # than it saves on a centre's local network
+        ws_per_message_deflate=False,
+        timeout_graceful_shutdown=5,
+        # no "server: uvicorn" banner; forwarding headers only from TAISO_TRUSTED_PROXIES
+        server_header=False,
+        proxy_headers=bool(settings.trusted_proxies),
+        forwarded_allow_ips=settings.trusted_proxies or None,
+        ssl_certfile=None if tls is None else str(tls[0]),
+        ssl_keyfile=None if tls is None else str(tls[1]),
+    )
     redact_join_codes(logging.getLogger("uvicorn.access"))
     return GracefulServer(config)
 
@@ -89,8 +131,7 @@ class _RedactJoinCodes(logging.Filter):
 
     def filter(self, record: logging.LogRecord) -> bool:
         if isinstance(record.args, tuple):
-            record.args = tuple(_JOIN_CODE.sub("…", a) if isinstance(a, str) else a
-                                for a in record.args)
+            record.args = tuple(_JOIN_CODE.sub("…", a) if isinstance(a, str) else a for a in record.args)
         return True
 
 
@@ -139,8 +180,7 @@ def run(args: argparse.Namespace) -> int:
 
     problem = wait_and_migrate(settings.database_url, args.wait_for_db)
     if problem is not None:
-        print(f"error: cannot reach the database ({problem}); check DATABASE_URL",
-              file=sys.stderr)
+        print(f"error: cannot reach the database ({problem}); check DATABASE_URL", file=sys.stderr)
         return 1
     if args.record is not None:
         settings = dataclasses.replace(settings, record_dir=args.record)
@@ -154,8 +194,7 @@ def run(args: argparse.Namespace) -> int:
         tls = centre_certificate(args.tls_centre_ca)
         ca = args.tls_centre_ca / CA_CERT
         settings = dataclasses.replace(settings, centre_ca=ca.resolve())
-        print(f"https with the centre's certificate authority {ca} (SHA-256 {fingerprint(ca)})",
-              file=sys.stderr)
+        print(f"https with the centre's certificate authority {ca} (SHA-256 {fingerprint(ca)})", file=sys.stderr)
     elif args.tls_self_signed is not None:
         from server.tls import self_signed
 

@@ -22,8 +22,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--drop", type=float, default=0.0, help="share of joints dropped (0-1)")
     p.add_argument("--outliers", type=float, default=0.0, help="share of joints made outliers (0-1)")
     p.add_argument("--cameras", type=int, choices=(1, 2), default=1, help="one phone, or two (~15° apart)")
-    p.add_argument("--people", type=int, choices=range(1, 9), default=1, metavar="N",
-                   help="people side by side, 1 m apart (default: 1)")
+    p.add_argument(
+        "--people",
+        type=int,
+        choices=range(1, 9),
+        default=1,
+        metavar="N",
+        help="people side by side, 1 m apart (default: 1)",
+    )
     p.add_argument("--repeat", type=int, default=1, help="perform the template this many times")
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=_run)
@@ -48,8 +54,16 @@ def _run(args: argparse.Namespace) -> int:
         people.append(render(angles, cameras, position=(x, 0.0, 2.0 + 0.5 * (args.people > 2)),
                              noise_px=args.noise, drop_rate=args.drop, outlier_rate=args.outliers,
                              seed=args.seed + i))  # fmt: skip
-    meta = {"generator": "taiso synth", "template": args.template, "noise_px": args.noise,
-            "drop": args.drop, "outliers": args.outliers, "seed": args.seed, "tpose_seconds": 2.0, "move_seconds": 1.0}
+    meta = {
+        "generator": "taiso synth",
+        "template": args.template,
+        "noise_px": args.noise,
+        "drop": args.drop,
+        "outliers": args.outliers,
+        "seed": args.seed,
+        "tpose_seconds": 2.0,
+        "move_seconds": 1.0,
+    }
     header, frames = to_stream(people, cameras, tpl.fps, meta)
     write_stream(args.output, header, frames)
     print(f"wrote {len(frames)} frame lines to {args.output}")

@@ -33,8 +33,12 @@ def _error(response: httpx.Response) -> ApiError:
         detail = {}
     if not isinstance(detail, dict):
         detail = {}
-    return ApiError(response.status_code, str(detail.get("code", "unexpected")),
-                    str(detail.get("message", response.text[:200])), response.headers.get("retry-after"))
+    return ApiError(
+        response.status_code,
+        str(detail.get("code", "unexpected")),
+        str(detail.get("message", response.text[:200])),
+        response.headers.get("retry-after"),
+    )
 
 
 class ApiClient:
@@ -42,8 +46,11 @@ class ApiClient:
 
     def __init__(self, app: FastAPI, base_url: str, token: str | None = None, client_address: str = "unknown"):
         headers = {"Authorization": f"Bearer {token}"} if token else {}
-        self._client = httpx.AsyncClient(transport=httpx.ASGITransport(app=app, client=(client_address, 0)),
-                                         base_url=base_url.rstrip("/"), headers=headers)
+        self._client = httpx.AsyncClient(
+            transport=httpx.ASGITransport(app=app, client=(client_address, 0)),
+            base_url=base_url.rstrip("/"),
+            headers=headers,
+        )
 
     async def __aenter__(self) -> ApiClient:
         return self
@@ -79,8 +86,7 @@ class ApiClient:
 
     async def sign_in(self, username: str, password: str) -> dict | None:
         """The token body, or None when the name or password is wrong."""
-        response = await self._client.post("/api/auth/token",
-                                           data={"username": username, "password": password})
+        response = await self._client.post("/api/auth/token", data={"username": username, "password": password})
         if response.status_code == 401:
             return None
         if response.status_code >= 400:

@@ -20,8 +20,10 @@ from server.dashboard.i18n import error_text, language, translator
 
 TOKEN_COOKIE = "taiso_dashboard"
 PREFIX = "/dashboard"
-templates = Environment(loader=FileSystemLoader(Path(__file__).parent / "templates"),
-                        autoescape=select_autoescape(default=True, default_for_string=True))
+templates = Environment(
+    loader=FileSystemLoader(Path(__file__).parent / "templates"),
+    autoescape=select_autoescape(default=True, default_for_string=True),
+)
 
 
 @dataclass
@@ -40,13 +42,19 @@ class Page:
         return render(self.request, name, status=status, me=self.me, **values)
 
 
-def render(request: Request, name: str, status: int = 200, headers: dict[str, str] | None = None,
-           **values: Any) -> HTMLResponse:
+def render(
+    request: Request, name: str, status: int = 200, headers: dict[str, str] | None = None, **values: Any
+) -> HTMLResponse:
     lang = language(request)
-    body = templates.get_template(name).render(t=translator(lang), lang=lang, prefix=PREFIX,
-                                               path=request.url.path, template_title=template_titles(lang),
-                                               local_time=local_times(request.app.state.settings.time_zone),
-                                               **values)
+    body = templates.get_template(name).render(
+        t=translator(lang),
+        lang=lang,
+        prefix=PREFIX,
+        path=request.url.path,
+        template_title=template_titles(lang),
+        local_time=local_times(request.app.state.settings.time_zone),
+        **values,
+    )
     return HTMLResponse(body, status_code=status, headers={"Cache-Control": "no-store", **(headers or {})})
 
 
@@ -123,8 +131,7 @@ def page(handler: Callable[..., Awaitable[Response]]) -> Callable[..., Awaitable
                 return signed_out(request, expired=True)
             except ApiError as exc:
                 status = exc.status if exc.status in (403, 404, 422, 503) else 400
-                return render(request, "problem.html", status=status, me=me,
-                              message=error_text(t, exc.code))
+                return render(request, "problem.html", status=status, me=me, message=error_text(t, exc.code))
 
     request_param = inspect.Parameter("request", inspect.Parameter.POSITIONAL_OR_KEYWORD, annotation=Request)
     # FastAPI reads the parameters from __signature__, which typeshed does not declare on functions

@@ -36,8 +36,15 @@ async def devices(p: Page) -> Response:
         return p.render("devices.html", ca=None, platforms=PLATFORMS)
     base = server_base(p)
     download = f"{base}/centre-ca.crt"
-    return p.render("devices.html", ca=True, download=download, qr=qr_svg(download), platforms=PLATFORMS,
-                    fingerprint=fingerprint(ca), phone_url=f"{base}/capture")
+    return p.render(
+        "devices.html",
+        ca=True,
+        download=download,
+        qr=qr_svg(download),
+        platforms=PLATFORMS,
+        fingerprint=fingerprint(ca),
+        phone_url=f"{base}/capture",
+    )
 
 
 @router.post("/sessions/{session_id}/displays")

@@ -12,8 +12,7 @@ router = APIRouter(prefix=f"{PREFIX}/manage", include_in_schema=False)
 
 async def _people_page(p: Page, status: int = 200, error: str | None = None) -> Response:
     await p.api.get("/api/staff")  # admins only: a caregiver gets "not allowed" here too
-    return p.render("manage_participants.html", status=status, error=error,
-                    people=await p.api.get("/api/participants"))
+    return p.render("manage_participants.html", status=status, error=error, people=await p.api.get("/api/participants"))
 
 
 @router.get("/participants")
@@ -27,8 +26,10 @@ async def participants(p: Page) -> Response:
 async def add_participant(p: Page) -> Response:
     form = await p.request.form()
     try:
-        await p.api.post("/api/participants", json={"display_name": str(form.get("display_name", "")),
-                                                    "consent": form.get("consent") == "yes"})
+        await p.api.post(
+            "/api/participants",
+            json={"display_name": str(form.get("display_name", "")), "consent": form.get("consent") == "yes"},
+        )
     except ApiError as exc:
         if exc.status != 422:
             raise
@@ -40,8 +41,7 @@ async def add_participant(p: Page) -> Response:
 @page
 async def set_consent(p: Page, participant_id: int) -> Response:
     form = await p.request.form()
-    await p.api.call("PATCH", f"/api/participants/{participant_id}",
-                     json={"consent": form.get("consent") == "yes"})
+    await p.api.call("PATCH", f"/api/participants/{participant_id}", json={"consent": form.get("consent") == "yes"})
     return RedirectResponse(f"{PREFIX}/manage/participants", status_code=303)
 
 
@@ -49,8 +49,14 @@ async def _staff_page(p: Page, status: int = 200, error: str | None = None) -> R
     staff = await p.api.get("/api/staff")
     caregivers = [s for s in staff if s["role"] == "caregiver"]
     assigned = {s["id"]: await p.api.get(f"/api/staff/{s['id']}/participants") for s in caregivers}
-    return p.render("manage_caregivers.html", status=status, error=error, caregivers=caregivers,
-                    assigned=assigned, people=await p.api.get("/api/participants"))
+    return p.render(
+        "manage_caregivers.html",
+        status=status,
+        error=error,
+        caregivers=caregivers,
+        assigned=assigned,
+        people=await p.api.get("/api/participants"),
+    )
 
 
 @router.get("/caregivers")
@@ -69,8 +75,9 @@ async def add_caregiver(p: Page) -> Response:
     except ApiError as exc:
         if exc.status not in (409, 422):
             raise
-        return await _staff_page(p, exc.status, "error.username_taken" if exc.status == 409
-                                 else "manage.error.caregiver")
+        return await _staff_page(
+            p, exc.status, "error.username_taken" if exc.status == 409 else "manage.error.caregiver"
+        )
     return RedirectResponse(f"{PREFIX}/manage/caregivers", status_code=303)
 
 

@@ -18,10 +18,20 @@ SESSIONS_PER_PAGE = 10
 NOTES_SHOWN = 20
 RANGES_SHOWN = 10  # latest sessions in the range-of-motion table (the charts' text alternative)
 NOTE_MAX = 2000  # as the API's NoteIn
-CSV_COLUMNS = ("session_id", "template", "started_at", "ended_at", "dtw_score", "pose_accuracy",
-               "duration_s", "frames", "movement_match")
-RANGE_COLUMNS = tuple(f"{arm}_{angle}_{bound}" for arm in stats.ARMS for angle in stats.ANGLES
-                      for bound in ("min", "max"))
+CSV_COLUMNS = (
+    "session_id",
+    "template",
+    "started_at",
+    "ended_at",
+    "dtw_score",
+    "pose_accuracy",
+    "duration_s",
+    "frames",
+    "movement_match",
+)
+RANGE_COLUMNS = tuple(
+    f"{arm}_{angle}_{bound}" for arm in stats.ARMS for angle in stats.ANGLES for bound in ("min", "max")
+)
 
 
 async def _results(p: Page, participant_id: int) -> list[stats.Result]:
@@ -42,8 +52,14 @@ async def participants(p: Page) -> Response:
     people = []
     for person in await p.api.get("/api/participants"):
         results = await _results(p, person["id"])
-        people.append({"person": person, "weeks": stats.weekly_attendance(results, today),
-                       "trend": stats.trend(results), "count": len(results)})
+        people.append(
+            {
+                "person": person,
+                "weeks": stats.weekly_attendance(results, today),
+                "trend": stats.trend(results),
+                "count": len(results),
+            }
+        )
     return p.render("participants.html", people=people)
 
 
@@ -55,8 +71,9 @@ def _range_charts(p: Page, results: list[stats.Result]) -> tuple[dict, list]:
     for arm in stats.ARMS:
         series = {names[a]: pts for a, pts in stats.range_series(ranges, arm).items()}
         if series:
-            drawn[arm] = charts.line_chart(series, title=_arm_names(p)[arm],
-                                           y_label=p.t("participant.rom_axis"), chart_id=f"rom-{arm}")
+            drawn[arm] = charts.line_chart(
+                series, title=_arm_names(p)[arm], y_label=p.t("participant.rom_axis"), chart_id=f"rom-{arm}"
+            )
     return drawn, ranges[::-1][:RANGES_SHOWN]
 
 
@@ -64,31 +81,54 @@ def _arm_names(p: Page) -> dict[str, str]:
     return {"left": p.t("participant.rom_left"), "right": p.t("participant.rom_right")}
 
 
-async def _participant_page(p: Page, participant_id: int, page_no: int, status: int = 200,
-                            note_error: str | None = None, note_text: str = "") -> Response:
+async def _participant_page(
+    p: Page, participant_id: int, page_no: int, status: int = 200, note_error: str | None = None, note_text: str = ""
+) -> Response:
     person = await p.api.get(f"/api/participants/{participant_id}")
     results = await _results(p, participant_id)
     today = datetime.now(UTC).date()
-    paged = await p.api.get(f"/api/participants/{participant_id}/sessions",
-                            params={"offset": (max(1, page_no) - 1) * SESSIONS_PER_PAGE, "limit": SESSIONS_PER_PAGE})
+    paged = await p.api.get(
+        f"/api/participants/{participant_id}/sessions",
+        params={"offset": (max(1, page_no) - 1) * SESSIONS_PER_PAGE, "limit": SESSIONS_PER_PAGE},
+    )
     pages = max(1, -(-paged["total"] // SESSIONS_PER_PAGE))
     if page_no > pages:  # past the end: show the last page
         return RedirectResponse(f"{PREFIX}/participants/{participant_id}?page_no={pages}", status_code=303)
     dtw_chart = None
     if series := stats.match_series(results):  # results stored before the movement match have none
-        dtw_chart = charts.line_chart(series, title=p.t("participant.dtw_title"),
-                                      y_label=p.t("participant.dtw_axis"), chart_id="dtw-chart")
+        dtw_chart = charts.line_chart(
+            series, title=p.t("participant.dtw_title"), y_label=p.t("participant.dtw_axis"), chart_id="dtw-chart"
+        )
     rom_charts, latest_ranges = _range_charts(p, results)
-    calendar = charts.calendar(stats.attended_days(results), today,
-                               weekdays=p.t("calendar.weekdays").split(","),
-                               attended_label=p.t("calendar.attended"))
+    calendar = charts.calendar(
+        stats.attended_days(results),
+        today,
+        weekdays=p.t("calendar.weekdays").split(","),
+        attended_label=p.t("calendar.attended"),
+    )
     notes = await p.api.get(f"/api/participants/{participant_id}/notes", params={"limit": NOTES_SHOWN})
-    return p.render("participant.html", status=status, person=person, count=len(results), dtw_chart=dtw_chart,
-                    rom_charts=rom_charts, latest_ranges=latest_ranges, arm_names=_arm_names(p), angles=stats.ANGLES,
-                    calendar=calendar, trend=stats.trend(results), sessions=paged["sessions"],
-                    page_no=max(1, page_no), pages=pages, weeks=stats.weekly_attendance(results, today),
-                    notes=notes, notes_shown=NOTES_SHOWN, note_error=note_error, note_text=note_text,
-                    note_max=NOTE_MAX)
+    return p.render(
+        "participant.html",
+        status=status,
+        person=person,
+        count=len(results),
+        dtw_chart=dtw_chart,
+        rom_charts=rom_charts,
+        latest_ranges=latest_ranges,
+        arm_names=_arm_names(p),
+        angles=stats.ANGLES,
+        calendar=calendar,
+        trend=stats.trend(results),
+        sessions=paged["sessions"],
+        page_no=max(1, page_no),
+        pages=pages,
+        weeks=stats.weekly_attendance(results, today),
+        notes=notes,
+        notes_shown=NOTES_SHOWN,
+        note_error=note_error,
+        note_text=note_text,
+        note_max=NOTE_MAX,
+    )
 
 
 @router.get("/participants/{participant_id}")
@@ -131,6 +171,11 @@ async def results_csv(p: Page, participant_id: int) -> Response:
     writer.writerow(CSV_COLUMNS + RANGE_COLUMNS)
     for row in rows:
         writer.writerow(["" if row[c] is None else row[c] for c in CSV_COLUMNS] + _range_cells(row))
-    return Response(out.getvalue(), media_type="text/csv; charset=utf-8", headers={
-        "Content-Disposition": f'attachment; filename="participant-{participant_id}-results.csv"',
-        "Cache-Control": "no-store"})
+    return Response(
+        out.getvalue(),
+        media_type="text/csv; charset=utf-8",
+        headers={
+            "Content-Disposition": f'attachment; filename="participant-{participant_id}-results.csv"',
+            "Cache-Control": "no-store",
+        },
+    )

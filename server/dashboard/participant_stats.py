@@ -36,14 +36,18 @@ class Result:
 
     @classmethod
     def from_api(cls, row: dict) -> Result:
-        return cls(session_id=int(row["session_id"]), template=str(row["template"]),
-                   dtw_score=float(row["dtw_score"]),
-                   pose_accuracy=None if row["pose_accuracy"] is None else float(row["pose_accuracy"]),
-                   duration_s=float(row["duration_s"]), frames=int(row["frames"]),
-                   started_at=datetime.fromisoformat(row["started_at"]),
-                   ended_at=datetime.fromisoformat(row["ended_at"]),
-                   range_of_motion=row.get("range_of_motion"),
-                   movement_match=None if row.get("movement_match") is None else float(row["movement_match"]))
+        return cls(
+            session_id=int(row["session_id"]),
+            template=str(row["template"]),
+            dtw_score=float(row["dtw_score"]),
+            pose_accuracy=None if row["pose_accuracy"] is None else float(row["pose_accuracy"]),
+            duration_s=float(row["duration_s"]),
+            frames=int(row["frames"]),
+            started_at=datetime.fromisoformat(row["started_at"]),
+            ended_at=datetime.fromisoformat(row["ended_at"]),
+            range_of_motion=row.get("range_of_motion"),
+            movement_match=None if row.get("movement_match") is None else float(row["movement_match"]),
+        )
 
 
 def attended_days(results: list[Result]) -> set[date]:
@@ -73,7 +77,7 @@ def trend(results: list[Result]) -> str:
         bests = [v for _, v in points]
         if len(bests) < 2 * TREND_SESSIONS:
             continue
-        before = fmean(bests[-2 * TREND_SESSIONS:-TREND_SESSIONS])
+        before = fmean(bests[-2 * TREND_SESSIONS : -TREND_SESSIONS])
         latest = fmean(bests[-TREND_SESSIONS:])
         if before > 0:
             changes.append((latest - before) / before)
@@ -149,8 +153,9 @@ def _better(a: Result, b: Result) -> bool:
     return a.dtw_score < b.dtw_score
 
 
-def range_series(ranges: list[tuple[datetime, dict[str, dict[str, Bounds]]]],
-                 arm: str) -> dict[str, list[tuple[datetime, float]]]:
+def range_series(
+    ranges: list[tuple[datetime, dict[str, dict[str, Bounds]]]], arm: str
+) -> dict[str, list[tuple[datetime, float]]]:
     """Per angle of one arm, each session's span (max − min, degrees) over time, thinned like
     the match series; angles never measured are left out."""
     out = {}

@@ -22,8 +22,12 @@ from server.dashboard.i18n import error_text
 router = APIRouter(prefix=PREFIX, include_in_schema=False)
 SESSIONS_PER_PAGE = 20
 # A game's refusal of a setting (server/games, `GameConfigError.code`) -> the setting it is about.
-OPTION_OF_ERROR = {"game.error.tempo": "tempo_bpm", "game.error.gates": "gates", "game.error.moles": "moles",
-                   "game.error.rounds": "rounds"}
+OPTION_OF_ERROR = {
+    "game.error.tempo": "tempo_bpm",
+    "game.error.gates": "gates",
+    "game.error.moles": "moles",
+    "game.error.rounds": "rounds",
+}
 
 
 def qr_svg(url: str) -> Markup:
@@ -35,27 +39,39 @@ def qr_svg(url: str) -> Markup:
 @page
 async def sessions(p: Page, page_no: int = 1) -> Response:
     page_no = max(1, page_no)
-    shown, total = await p.api.page("/api/sessions", params={"offset": (page_no - 1) * SESSIONS_PER_PAGE,
-                                                             "limit": SESSIONS_PER_PAGE})
+    shown, total = await p.api.page(
+        "/api/sessions", params={"offset": (page_no - 1) * SESSIONS_PER_PAGE, "limit": SESSIONS_PER_PAGE}
+    )
     pages = max(1, -(-total // SESSIONS_PER_PAGE))
     if page_no > pages:  # past the end: show the last page
         return RedirectResponse(f"{PREFIX}/sessions?page_no={pages}", status_code=303)
     return p.render("sessions.html", sessions=shown, page_no=page_no, pages=pages)
 
 
-async def _form(p: Page, status: int = 200, error: str | None = None, option: dict | None = None,
-                chosen: dict | None = None) -> Response:
+async def _form(
+    p: Page, status: int = 200, error: str | None = None, option: dict | None = None, chosen: dict | None = None
+) -> Response:
     """The form; `error` a catalogue key (`error.CODE`: an API code), `option` the setting it is about."""
     message = None
     if error and option:
-        message = p.t(error, label=p.t(f"option.{option['name']}"), minimum=f"{option['minimum']:g}",
-                      maximum=f"{option['maximum']:g}")
+        message = p.t(
+            error,
+            label=p.t(f"option.{option['name']}"),
+            minimum=f"{option['minimum']:g}",
+            maximum=f"{option['maximum']:g}",
+        )
     elif error:
         message = error_text(p.t, error.removeprefix("error.")) if error.startswith("error.") else p.t(error)
-    return p.render("session_new.html", status=status, error=message, chosen=chosen or {},
-                    games=await p.api.get("/api/games"), options=await p.api.get("/api/game-options"),
-                    templates=await p.api.get("/api/templates"),
-                    people=await p.api.get("/api/participants"))
+    return p.render(
+        "session_new.html",
+        status=status,
+        error=message,
+        chosen=chosen or {},
+        games=await p.api.get("/api/games"),
+        options=await p.api.get("/api/game-options"),
+        templates=await p.api.get("/api/templates"),
+        people=await p.api.get("/api/participants"),
+    )
 
 
 def _number(raw: str, integer: bool) -> float | int:
@@ -111,8 +127,9 @@ async def create_session(p: Page) -> Response:
             raise
         option = offered.get(OPTION_OF_ERROR.get(exc.code, ""))
         return await _form(p, 422, "session.error.option" if option else f"error.{exc.code}", option, typed)
-    return RedirectResponse(f"{PREFIX}/sessions/{created['id']}#display={quote(created['display_token'])}",
-                            status_code=303)
+    return RedirectResponse(
+        f"{PREFIX}/sessions/{created['id']}#display={quote(created['display_token'])}", status_code=303
+    )
 
 
 @router.get("/sessions/{session_id}")
@@ -120,17 +137,39 @@ async def create_session(p: Page) -> Response:
 async def run_session(p: Page, session_id: int, error: str = "") -> Response:
     session = await p.api.get(f"/api/sessions/{session_id}")
     qr = {pl["slot"]: qr_svg(pl["join_url"]) for pl in session["players"]}
-    live_texts = {k: p.t(f"live.{k}") for k in (
-        "connected", "away", "no_token", "connecting", "live", "closed", "fps", "in_pose", "calibrated",
-        "none", "mode.keypoints", "mode.pictures", "second_camera",
-        *(f"status.{s}" for s in ("waiting", "calibrating", "tracking", "no_person", "bad_input", "left")))}
+    live_texts = {
+        k: p.t(f"live.{k}")
+        for k in (
+            "connected",
+            "away",
+            "no_token",
+            "connecting",
+            "live",
+            "closed",
+            "fps",
+            "in_pose",
+            "calibrated",
+            "none",
+            "mode.keypoints",
+            "mode.pictures",
+            "second_camera",
+            *(f"status.{s}" for s in ("waiting", "calibrating", "tracking", "no_person", "bad_input", "left")),
+        )
+    }
     displays = await p.api.get("/api/displays")
     counts: dict[int, int] = {}
     if session["status"] == "ended":  # the page is its summary now (issue 18)
         for result in await p.api.get(f"/api/sessions/{session_id}/results"):
             counts[result["participant_id"]] = counts.get(result["participant_id"], 0) + 1
-    return p.render("session_run.html", session=session, qr=qr, live_texts=live_texts, displays=displays, counts=counts,
-                    display_error=error_text(p.t, error) if error else None)
+    return p.render(
+        "session_run.html",
+        session=session,
+        qr=qr,
+        live_texts=live_texts,
+        displays=displays,
+        counts=counts,
+        display_error=error_text(p.t, error) if error else None,
+    )
 
 
 @router.post("/sessions/{session_id}/players/{slot}/code")

@@ -36,18 +36,37 @@ async def sign_in(request: Request) -> Response:
             body = await api.sign_in(username, password)
         except ApiError as exc:
             if exc.status == 503:  # the database is away or refuses writes: the API's own sentence
-                return render(request, "sign_in.html", status=503, message="error.database_unavailable",
-                              username=username, headers={"Retry-After": exc.retry_after or "5"})
+                return render(
+                    request,
+                    "sign_in.html",
+                    status=503,
+                    message="error.database_unavailable",
+                    username=username,
+                    headers={"Retry-After": exc.retry_after or "5"},
+                )
             if exc.status != 429:
                 raise
-            return render(request, "sign_in.html", status=429, message="sign_in.too_many", username=username,
-                          headers={"Retry-After": exc.retry_after or "60"})
+            return render(
+                request,
+                "sign_in.html",
+                status=429,
+                message="sign_in.too_many",
+                username=username,
+                headers={"Retry-After": exc.retry_after or "60"},
+            )
     if body is None:
         return render(request, "sign_in.html", status=401, message="sign_in.failed", username=username)
     response = RedirectResponse(f"{PREFIX}/", status_code=303)
     # The cookie outlives the token by a day, so that a late visit can say "signed out: time passed".
-    response.set_cookie(TOKEN_COOKIE, body["access_token"], max_age=int(body["expires_in"]) + 86400, path=PREFIX,
-                        httponly=True, samesite="strict", secure=request.url.scheme == "https")
+    response.set_cookie(
+        TOKEN_COOKIE,
+        body["access_token"],
+        max_age=int(body["expires_in"]) + 86400,
+        path=PREFIX,
+        httponly=True,
+        samesite="strict",
+        secure=request.url.scheme == "https",
+    )
     return response
 
 

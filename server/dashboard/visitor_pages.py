@@ -15,8 +15,15 @@ router = APIRouter(prefix=PREFIX, include_in_schema=False)
 async def _visitors_page(p: Page, status: int = 200, **values: object) -> Response:
     days = await p.api.get("/api/visitors", params={"days": 30})
     watchers = await p.api.get("/api/depth-watchers") if p.is_admin else None
-    return p.render("visitors.html", status=status, days=days, watchers=watchers,
-                    total=sum(d["visitors"] for d in days), server=server_base(p), **values)
+    return p.render(
+        "visitors.html",
+        status=status,
+        days=days,
+        watchers=watchers,
+        total=sum(d["visitors"] for d in days),
+        server=server_base(p),
+        **values,
+    )
 
 
 @router.get("/visitors")

@@ -21,7 +21,7 @@ MIGRATIONS_DIR = Path(__file__).resolve().parents[2] / "migrations"
 def normalise_url(url: str) -> str:
     for prefix in ("postgres://", "postgresql://"):
         if url.startswith(prefix):
-            return "postgresql+psycopg://" + url[len(prefix):]
+            return "postgresql+psycopg://" + url[len(prefix) :]
     return url
 
 

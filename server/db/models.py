@@ -83,18 +83,15 @@ class Assignment(Base):
     """A caregiver may read the participants assigned to them, and only those."""
 
     __tablename__ = "assignments"
-    staff_id: Mapped[int] = mapped_column(
-        ForeignKey("staff.id", ondelete="CASCADE"), primary_key=True)
-    participant_id: Mapped[int] = mapped_column(
-        ForeignKey("participants.id", ondelete="CASCADE"), primary_key=True)
+    staff_id: Mapped[int] = mapped_column(ForeignKey("staff.id", ondelete="CASCADE"), primary_key=True)
+    participant_id: Mapped[int] = mapped_column(ForeignKey("participants.id", ondelete="CASCADE"), primary_key=True)
 
 
 class GameSession(Base):
     __tablename__ = "sessions"
     id: Mapped[int] = mapped_column(primary_key=True)
     centre_id: Mapped[int] = mapped_column(ForeignKey("centres.id", ondelete="CASCADE"), index=True)
-    created_by: Mapped[int | None] = mapped_column(
-        ForeignKey("staff.id", ondelete="SET NULL"), nullable=True)
+    created_by: Mapped[int | None] = mapped_column(ForeignKey("staff.id", ondelete="SET NULL"), nullable=True)
     game: Mapped[str] = mapped_column(String(50))
     template: Mapped[str | None] = mapped_column(String(100), nullable=True)
     seed: Mapped[int] = mapped_column(Integer, default=0)
@@ -104,7 +101,8 @@ class GameSession(Base):
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
     ended_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
     players: Mapped[list[SessionPlayer]] = relationship(
-        back_populates="session", order_by="SessionPlayer.slot", cascade="all, delete-orphan")
+        back_populates="session", order_by="SessionPlayer.slot", cascade="all, delete-orphan"
+    )
 
 
 class SessionPlayer(Base):
@@ -127,10 +125,8 @@ class ExerciseResult(Base):
 
     __tablename__ = "exercise_results"
     id: Mapped[int] = mapped_column(primary_key=True)
-    session_id: Mapped[int] = mapped_column(ForeignKey("sessions.id", ondelete="CASCADE"),
-                                            index=True)
-    participant_id: Mapped[int] = mapped_column(
-        ForeignKey("participants.id", ondelete="CASCADE"), index=True)
+    session_id: Mapped[int] = mapped_column(ForeignKey("sessions.id", ondelete="CASCADE"), index=True)
+    participant_id: Mapped[int] = mapped_column(ForeignKey("participants.id", ondelete="CASCADE"), index=True)
     template: Mapped[str] = mapped_column(String(100), index=True)
     dtw_score: Mapped[float] = mapped_column(Float)
     pose_accuracy: Mapped[float | None] = mapped_column(Float, nullable=True)
@@ -165,8 +161,7 @@ class SyncResult(Base):
 
 class SessionSummary(Base):
     __tablename__ = "session_summaries"
-    session_id: Mapped[int] = mapped_column(
-        ForeignKey("sessions.id", ondelete="CASCADE"), primary_key=True)
+    session_id: Mapped[int] = mapped_column(ForeignKey("sessions.id", ondelete="CASCADE"), primary_key=True)
     players: Mapped[int] = mapped_column(Integer)
     exercises: Mapped[int] = mapped_column(Integer)
     mean_dtw: Mapped[float | None] = mapped_column(Float, nullable=True)
@@ -179,10 +174,8 @@ class CaregiverNote(Base):
 
     __tablename__ = "caregiver_notes"
     id: Mapped[int] = mapped_column(primary_key=True)
-    participant_id: Mapped[int] = mapped_column(
-        ForeignKey("participants.id", ondelete="CASCADE"), index=True)
-    author_id: Mapped[int | None] = mapped_column(
-        ForeignKey("staff.id", ondelete="SET NULL"), nullable=True)
+    participant_id: Mapped[int] = mapped_column(ForeignKey("participants.id", ondelete="CASCADE"), index=True)
+    author_id: Mapped[int | None] = mapped_column(ForeignKey("staff.id", ondelete="SET NULL"), nullable=True)
     text: Mapped[str] = mapped_column(Text)
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
 
@@ -193,8 +186,7 @@ class BocciaThrow(Base):
     __tablename__ = "boccia_throws"
     id: Mapped[int] = mapped_column(primary_key=True)
     session_id: Mapped[int] = mapped_column(ForeignKey("sessions.id", ondelete="CASCADE"), index=True)
-    participant_id: Mapped[int] = mapped_column(
-        ForeignKey("participants.id", ondelete="CASCADE"), index=True)
+    participant_id: Mapped[int] = mapped_column(ForeignKey("participants.id", ondelete="CASCADE"), index=True)
     end_no: Mapped[int] = mapped_column(Integer)
     throw_no: Mapped[int] = mapped_column(Integer)
     ball: Mapped[str] = mapped_column(String(20))
@@ -210,7 +202,8 @@ class BocciaEnd(Base):
     session_id: Mapped[int] = mapped_column(ForeignKey("sessions.id", ondelete="CASCADE"), index=True)
     end_no: Mapped[int] = mapped_column(Integer)
     winner_participant_id: Mapped[int | None] = mapped_column(
-        ForeignKey("participants.id", ondelete="CASCADE"), nullable=True)
+        ForeignKey("participants.id", ondelete="CASCADE"), nullable=True
+    )
     winner_side: Mapped[str | None] = mapped_column(String(8), nullable=True)  # "red", "blue"; None: a tie
     points: Mapped[int] = mapped_column(Integer)
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)

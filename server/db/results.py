@@ -15,8 +15,11 @@ from server.protocol.records import (
 )
 
 _ROWS: dict[type, type[ExerciseResult | SyncResult | BocciaThrow | BocciaEnd]] = {
-    ExerciseOutcome: ExerciseResult, SyncOutcome: SyncResult, BocciaThrowOutcome: BocciaThrow,
-    BocciaEndOutcome: BocciaEnd}
+    ExerciseOutcome: ExerciseResult,
+    SyncOutcome: SyncResult,
+    BocciaThrowOutcome: BocciaThrow,
+    BocciaEndOutcome: BocciaEnd,
+}
 
 
 def record_result(db: Session, outcome: Outcome) -> int:
@@ -29,8 +32,10 @@ def record_result(db: Session, outcome: Outcome) -> int:
 def write_summary(db: Session, session_id: int, players: int, duration_s: float) -> SessionSummary:
     """Summarise a session from the results stored for it (idempotent: replaces an older one)."""
     count, mean = db.execute(
-        select(func.count(ExerciseResult.id), func.avg(ExerciseResult.dtw_score))
-        .where(ExerciseResult.session_id == session_id)).one()
+        select(func.count(ExerciseResult.id), func.avg(ExerciseResult.dtw_score)).where(
+            ExerciseResult.session_id == session_id
+        )
+    ).one()
     summary = db.get(SessionSummary, session_id) or SessionSummary(session_id=session_id)
     summary.players = players
     summary.exercises = int(count)
@@ -41,8 +46,7 @@ def write_summary(db: Session, session_id: int, players: int, duration_s: float)
     return summary
 
 
-def results_for_participant(db: Session, participant_id: int,
-                            template: str | None = None) -> list[ExerciseResult]:
+def results_for_participant(db: Session, participant_id: int, template: str | None = None) -> list[ExerciseResult]:
     query = select(ExerciseResult).where(ExerciseResult.participant_id == participant_id)
     if template is not None:
         query = query.where(ExerciseResult.template == template)
@@ -50,21 +54,30 @@ def results_for_participant(db: Session, participant_id: int,
 
 
 def results_for_session(db: Session, session_id: int) -> list[ExerciseResult]:
-    return list(db.scalars(select(ExerciseResult).where(ExerciseResult.session_id == session_id)
-                           .order_by(ExerciseResult.id)))
+    return list(
+        db.scalars(select(ExerciseResult).where(ExerciseResult.session_id == session_id).order_by(ExerciseResult.id))
+    )
 
 
 def boccia_for_session(db: Session, session_id: int) -> tuple[list[BocciaThrow], list[BocciaEnd]]:
     """A boccia session's throws and ends, in the order they were played."""
-    throws = db.scalars(select(BocciaThrow).where(BocciaThrow.session_id == session_id)
-                        .order_by(BocciaThrow.end_no, BocciaThrow.throw_no, BocciaThrow.id))
+    throws = db.scalars(
+        select(BocciaThrow)
+        .where(BocciaThrow.session_id == session_id)
+        .order_by(BocciaThrow.end_no, BocciaThrow.throw_no, BocciaThrow.id)
+    )
     ends = db.scalars(select(BocciaEnd).where(BocciaEnd.session_id == session_id).order_by(BocciaEnd.end_no))
     return list(throws), list(ends)
 
 
 def boccia_throws_for_participant(db: Session, participant_id: int) -> list[BocciaThrow]:
-    return list(db.scalars(select(BocciaThrow).where(BocciaThrow.participant_id == participant_id)
-                           .order_by(BocciaThrow.created_at, BocciaThrow.id)))
+    return list(
+        db.scalars(
+            select(BocciaThrow)
+            .where(BocciaThrow.participant_id == participant_id)
+            .order_by(BocciaThrow.created_at, BocciaThrow.id)
+        )
+    )
 
 
 def progress(db: Session, participant_id: int) -> dict[str, list[ExerciseResult]]:

@@ -31,15 +31,19 @@ def count(db: Session, watcher: DepthWatcher, day: date, visitors: int, interest
     watcher.last_report_at = utcnow()
     if visitors or interested:
         for _ in range(2):  # two watchers making the day's row at once: the second adds to it
-            changed = cast(CursorResult, db.execute(update(VisitorDay).where(
-                VisitorDay.centre_id == watcher.centre_id, VisitorDay.day == day).values(
-                visitors=VisitorDay.visitors + visitors, interested=VisitorDay.interested + interested)))
+            changed = cast(
+                CursorResult,
+                db.execute(
+                    update(VisitorDay)
+                    .where(VisitorDay.centre_id == watcher.centre_id, VisitorDay.day == day)
+                    .values(visitors=VisitorDay.visitors + visitors, interested=VisitorDay.interested + interested)
+                ),
+            )
             if changed.rowcount:
                 break
             try:
                 with db.begin_nested():
-                    db.add(VisitorDay(centre_id=watcher.centre_id, day=day, visitors=visitors,
-                                      interested=interested))
+                    db.add(VisitorDay(centre_id=watcher.centre_id, day=day, visitors=visitors, interested=interested))
                 break
             except IntegrityError:
                 continue
@@ -47,8 +51,13 @@ def count(db: Session, watcher: DepthWatcher, day: date, visitors: int, interest
 
 
 def days(db: Session, centre_id: int, since: date) -> list[VisitorDay]:
-    return list(db.scalars(select(VisitorDay).where(VisitorDay.centre_id == centre_id, VisitorDay.day >= since)
-                           .order_by(VisitorDay.day.desc())))
+    return list(
+        db.scalars(
+            select(VisitorDay)
+            .where(VisitorDay.centre_id == centre_id, VisitorDay.day >= since)
+            .order_by(VisitorDay.day.desc())
+        )
+    )
 
 
 def watchers(db: Session, centre_id: int) -> list[DepthWatcher]:

@@ -233,8 +233,7 @@ def ssga_kernel(pop, fit, ranges, obs, table, prior, alpha, beta, iterations, se
 
 
 @numba.njit(cache=True, error_model="numpy")
-def pso_kernel(x, vel, pbest, pbest_f, ranges, obs, table, prior, inertia, c1, c2, iterations, seed,
-         active, best_out):
+def pso_kernel(x, vel, pbest, pbest_f, ranges, obs, table, prior, inertia, c1, c2, iterations, seed, active, best_out):
     np.random.seed(seed)
     b, p, n = x.shape
     pts = np.empty((2, 3))
@@ -252,9 +251,11 @@ def pso_kernel(x, vel, pbest, pbest_f, ranges, obs, table, prior, inertia, c1, c
             for i in range(p):
                 for j in range(n):
                     vmax = 0.25 * (ranges[lane, j, 1] - ranges[lane, j, 0])
-                    v = (inertia * vel[lane, i, j]
-                         + c1 * np.random.random() * (pbest[lane, i, j] - x[lane, i, j])
-                         + c2 * np.random.random() * (pbest[lane, g, j] - x[lane, i, j]))
+                    v = (
+                        inertia * vel[lane, i, j]
+                        + c1 * np.random.random() * (pbest[lane, i, j] - x[lane, i, j])
+                        + c2 * np.random.random() * (pbest[lane, g, j] - x[lane, i, j])
+                    )
                     v = min(max(v, -vmax), vmax)
                     vel[lane, i, j] = v
                     x[lane, i, j] = min(max(x[lane, i, j] + v, ranges[lane, j, 0]), ranges[lane, j, 1])

@@ -60,8 +60,9 @@ class ArmObservation:
         )
 
     @classmethod
-    def orthographic(cls, target: np.ndarray, weight: np.ndarray, lengths: np.ndarray,
-                     side: np.ndarray, anchor: np.ndarray) -> ArmObservation:
+    def orthographic(
+        cls, target: np.ndarray, weight: np.ndarray, lengths: np.ndarray, side: np.ndarray, anchor: np.ndarray
+    ) -> ArmObservation:
         """One orthographic view: target (B, 2, 2), weight (B, 2), anchor (B, 2)."""
         b = target.shape[0]
         return cls(target[:, None], weight[:, None], lengths, side,

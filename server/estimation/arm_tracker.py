@@ -59,8 +59,12 @@ class ArmTracker:
         self.last_shoulders = np.where(np.isfinite(sh), sh, self.last_shoulders)
         return sh, ok
 
-    def observation(self, kp: Keypoints2D, calib: list[BodyCalibration], world: np.ndarray | None = None,
-                    ) -> tuple[ArmObservation, np.ndarray, np.ndarray]:
+    def observation(
+        self,
+        kp: Keypoints2D,
+        calib: list[BodyCalibration],
+        world: np.ndarray | None = None,
+    ) -> tuple[ArmObservation, np.ndarray, np.ndarray]:
         arm, vis = kp.arm()
         n = self.people
         shoulders, ok = self._shoulders(kp, calib)
@@ -84,8 +88,13 @@ class ArmTracker:
             obs.world, obs.world_ok = world_targets(world, lengths)
         return obs, active, shoulders
 
-    def step(self, kp: Keypoints2D, calib: list[BodyCalibration], guide: np.ndarray | None = None,
-             world: np.ndarray | None = None) -> ArmFrame:
+    def step(
+        self,
+        kp: Keypoints2D,
+        calib: list[BodyCalibration],
+        guide: np.ndarray | None = None,
+        world: np.ndarray | None = None,
+    ) -> ArmFrame:
         """Estimate one frame. kp has leading shape (N,); guide (N, 2, 4) is DTW-SSGA's step;
         world (N, 17, 3) the pose model's 3D landmarks (NaN where it has none)."""
         obs, active, shoulders = self.observation(kp, calib, world)
@@ -119,7 +128,7 @@ def world_targets(world: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, n
     upper, fore = arms[:, 1] - arms[:, 0], arms[:, 2] - arms[:, 1]
     nu = np.linalg.norm(upper, axis=-1, keepdims=True)
     nf = np.linalg.norm(fore, axis=-1, keepdims=True)
-    ok = (np.isfinite(arms).all((-1, -2)) & (nu[:, 0] > 1e-6) & (nf[:, 0] > 1e-6))
+    ok = np.isfinite(arms).all((-1, -2)) & (nu[:, 0] > 1e-6) & (nf[:, 0] > 1e-6)
     with np.errstate(invalid="ignore", divide="ignore"):
         elbow = upper / nu * lengths[:, :1]
         wrist = elbow + fore / nf * lengths[:, 1:]

@@ -33,8 +33,9 @@ class BodyMeasures:
     def from_height(cls, height_m: float, source: Source = "height") -> BodyMeasures:
         if not 0.5 <= height_m <= 2.5:
             raise ValueError(f"height {height_m} m is outside 0.5-2.5 m")
-        return cls(UPPER_ARM_PER_HEIGHT * height_m, FOREARM_PER_HEIGHT * height_m,
-                   SHOULDER_WIDTH_PER_HEIGHT * height_m, source)
+        return cls(
+            UPPER_ARM_PER_HEIGHT * height_m, FOREARM_PER_HEIGHT * height_m, SHOULDER_WIDTH_PER_HEIGHT * height_m, source
+        )
 
     @classmethod
     def from_lengths(cls, upper_arm: float, forearm: float, shoulder_width: float) -> BodyMeasures:

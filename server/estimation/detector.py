@@ -150,9 +150,7 @@ class Detector:
         if model not in MODELS:
             raise ValueError(f"unknown model {model!r}; choose one of {', '.join(MODELS)}")
         if threads < 1 or max_people < 1 or detect_every < 1 or confirm_frames < 1:
-            raise ValueError(
-                "threads, max_people, detect_every and confirm_frames must be at least 1"
-            )
+            raise ValueError("threads, max_people, detect_every and confirm_frames must be at least 1")
         self.model = model
         self.max_people = max_people
         self.detect_every = detect_every
@@ -226,8 +224,7 @@ class Detector:
             lm = blazepose.landmarks(self._landmarker, image, det.roi(), self.refine_landmarks)
             needed = EXTRA_PERSON_PRESENCE if others else self.min_presence
             if lm.presence < needed or any(
-                _duplicate(lm, p.lm) or blazepose.iou(lm.body_box(), p.box) > SAME_PERSON_IOU
-                for p in others
+                _duplicate(lm, p.lm) or blazepose.iou(lm.body_box(), p.box) > SAME_PERSON_IOU for p in others
             ):
                 continue
             track = _Track(None, 1, self._born, lm, votes=(_side_weight(lm), 0.0))
@@ -305,7 +302,5 @@ def _swapped(lm: blazepose.Landmarks, prev: blazepose.Landmarks) -> bool:
     scale = max(_half_height(lm, prev), 1e-6)
     now, before = _swap_features(lm, scale), _swap_features(prev, scale)
     same = np.median(np.linalg.norm(now[SWAP_JOINTS] - before[SWAP_JOINTS], axis=1))
-    mirrored = np.median(
-        np.linalg.norm(now[blazepose.MIRROR[SWAP_JOINTS]] - before[SWAP_JOINTS], axis=1)
-    )
+    mirrored = np.median(np.linalg.norm(now[blazepose.MIRROR[SWAP_JOINTS]] - before[SWAP_JOINTS], axis=1))
     return bool(same > SWAP_MIN_JUMP and mirrored < SWAP_GAIN * same)

@@ -34,9 +34,7 @@ class Keypoints2D:
     visible: np.ndarray
 
     @classmethod
-    def from_triples(
-        cls, triples: np.ndarray, min_confidence: float = DEFAULT_MIN_CONFIDENCE
-    ) -> Keypoints2D:
+    def from_triples(cls, triples: np.ndarray, min_confidence: float = DEFAULT_MIN_CONFIDENCE) -> Keypoints2D:
         """Build from an array (..., 17, 3) of [x, y, confidence]; NaN/inf mask the joint."""
         arr = np.asarray(triples, dtype=np.float64)
         if arr.shape[-2:] != (NUM_JOINTS, 3):

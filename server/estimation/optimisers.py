@@ -25,8 +25,9 @@ from server.estimation.kinematics import ARM_RANGES_BY_SIDE
 
 
 class Optimiser(Protocol):
-    def solve(self, obs: ArmObservation, guide: np.ndarray | None = None,
-              active: np.ndarray | None = None) -> np.ndarray:
+    def solve(
+        self, obs: ArmObservation, guide: np.ndarray | None = None, active: np.ndarray | None = None
+    ) -> np.ndarray:
         """Best joint vectors (B, 4) for this frame; lanes with active=False keep their state."""
         ...  # fmt: skip
 
@@ -101,8 +102,9 @@ class SSGA:
             self.best = np.zeros((b, 4))
             self.fresh = np.ones(b, dtype=bool)
 
-    def solve(self, obs: ArmObservation, guide: np.ndarray | None = None,
-              active: np.ndarray | None = None) -> np.ndarray:
+    def solve(
+        self, obs: ArmObservation, guide: np.ndarray | None = None, active: np.ndarray | None = None
+    ) -> np.ndarray:
         cfg = self.config
         self._ensure(obs.lanes)
         active = np.ones(obs.lanes, dtype=bool) if active is None else np.asarray(active, dtype=bool)
@@ -123,11 +125,24 @@ class SSGA:
             # can still find the right one when it fits better (tracking alone never leaves it).
             n = int(cfg.reseed * cfg.agents)
             if n > 0:
-                self.pop[tracked, cfg.agents - n:] = self.rng.uniform(lo[tracked], hi[tracked],
-                                                                     size=(tracked.sum(), n, 4))
+                self.pop[tracked, cfg.agents - n :] = self.rng.uniform(
+                    lo[tracked], hi[tracked], size=(tracked.sum(), n, 4)
+                )
         prior = (cfg.prior_behind, cfg.prior_frontal, cfg.shoulder_limits, cfg.prior_world)
-        ssga_kernel(self.pop, self.fit, np.ascontiguousarray(ranges), obs.packed(), TABLE, prior,
-                    cfg.alpha, cfg.beta, cfg.iterations, _seed(self.rng), active, self.best)
+        ssga_kernel(
+            self.pop,
+            self.fit,
+            np.ascontiguousarray(ranges),
+            obs.packed(),
+            TABLE,
+            prior,
+            cfg.alpha,
+            cfg.beta,
+            cfg.iterations,
+            _seed(self.rng),
+            active,
+            self.best,
+        )
         self.fresh[active] = False
         # Put the best first so that the next frame's unperturbed elite is agent 0.
         order = np.argsort(self.fit, axis=1)
@@ -177,8 +192,9 @@ class PSO:
         self.best[lanes] = angles[lanes]
         self.fresh[lanes] = False
 
-    def solve(self, obs: ArmObservation, guide: np.ndarray | None = None,
-              active: np.ndarray | None = None) -> np.ndarray:
+    def solve(
+        self, obs: ArmObservation, guide: np.ndarray | None = None, active: np.ndarray | None = None
+    ) -> np.ndarray:
         cfg = self.config
         b, p = obs.lanes, cfg.particles
         self._ensure(b)
@@ -193,8 +209,23 @@ class PSO:
         vel = np.zeros_like(x)
         pbest, pbest_f = np.empty_like(x), np.empty((b, p))
         prior = (cfg.prior_behind, cfg.prior_frontal, cfg.shoulder_limits, cfg.prior_world)
-        pso_kernel(x, vel, pbest, pbest_f, np.ascontiguousarray(ranges), obs.packed(), TABLE, prior,
-                   cfg.inertia, cfg.c1, cfg.c2, cfg.iterations, _seed(self.rng), active, self.best)
+        pso_kernel(
+            x,
+            vel,
+            pbest,
+            pbest_f,
+            np.ascontiguousarray(ranges),
+            obs.packed(),
+            TABLE,
+            prior,
+            cfg.inertia,
+            cfg.c1,
+            cfg.c2,
+            cfg.iterations,
+            _seed(self.rng),
+            active,
+            self.best,
+        )
         self.fresh[active] = False
         return self.best.copy()
 
@@ -220,8 +251,9 @@ class LeastSquaresIK:
             self.best = ARM_RANGES_BY_SIDE[np.arange(len(angles)) % 2].mean(axis=-1)
         self.best[lanes] = angles[lanes]
 
-    def solve(self, obs: ArmObservation, guide: np.ndarray | None = None,
-              active: np.ndarray | None = None) -> np.ndarray:
+    def solve(
+        self, obs: ArmObservation, guide: np.ndarray | None = None, active: np.ndarray | None = None
+    ) -> np.ndarray:
         ranges = obs.ranges
         if self.best is None or self.best.shape[0] != obs.lanes:
             self.best = ranges.mean(axis=-1)
@@ -231,7 +263,8 @@ class LeastSquaresIK:
                 continue
             lo, hi = ranges[lane, :, 0], ranges[lane, :, 1]
             x0 = np.clip(self.best[lane] + (0 if guide is None else guide[lane]), lo + 1e-9, hi - 1e-9)
-            sol = least_squares(residuals, x0, bounds=(lo, hi), args=(lane, packed, self.prior),
-                                max_nfev=self.max_nfev, method="trf")
+            sol = least_squares(
+                residuals, x0, bounds=(lo, hi), args=(lane, packed, self.prior), max_nfev=self.max_nfev, method="trf"
+            )
             self.best[lane] = sol.x
         return self.best.copy()

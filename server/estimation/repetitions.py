@@ -127,8 +127,8 @@ def core_model(name: str) -> MovementModel:
     progress = model.progress(model.features)
     out = np.flatnonzero(progress >= model.reach)
     first = int(np.flatnonzero(progress[: out[0]] <= model.home)[-1])
-    last = out[-1] + int(np.flatnonzero(progress[out[-1]:] <= model.home)[0])
-    return model_for(model.angles[first: last + 1], name, model.fps)
+    last = out[-1] + int(np.flatnonzero(progress[out[-1] :] <= model.home)[0])
+    return model_for(model.angles[first : last + 1], name, model.fps)
 
 
 @cache
@@ -222,7 +222,7 @@ class RepetitionCounter:
         angles = np.asarray(angles, dtype=float)
         if angles.shape != (2, 4) or not np.all(np.isfinite(angles)):
             return None
-        self._recent = [*self._recent[-(SMOOTH_FRAMES - 1):], float(self.model.progress(features(angles)))]
+        self._recent = [*self._recent[-(SMOOTH_FRAMES - 1) :], float(self.model.progress(features(angles)))]
         p = float(np.median(self._recent))
         if p <= self.model.home and self._excursions.state != "out" and self._excursions.done == 0:
             # the repetition starts at the latest home frame; PAD_S of home before it is kept for
@@ -251,6 +251,12 @@ class RepetitionCounter:
         self._times, self._frames, self._start = self._times[-1:], self._frames[-1:], 0
 
     def _repetition(self) -> Repetition:
-        frames = np.array(self._frames[self._start:])
-        return Repetition(self._times[self._start], self._times[-1], frames, movement_match(frames, self.core),
-                          dtw(frames, self.template.angles), range_of_motion(self._frames))
+        frames = np.array(self._frames[self._start :])
+        return Repetition(
+            self._times[self._start],
+            self._times[-1],
+            frames,
+            movement_match(frames, self.core),
+            dtw(frames, self.template.angles),
+            range_of_motion(self._frames),
+        )

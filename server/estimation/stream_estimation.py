@@ -93,16 +93,26 @@ class StreamEstimator:
             pid = person.id if person.id is not None else index
             problem = keypoint_problem(person)
             if problem is not None:
-                out.append({"camera": line.camera, "frame": line.frame, "t": line.t, "person": pid,
-                            "status": "bad_input", "problem": "wrong_keypoint_count", "detail": problem})
+                out.append(
+                    {
+                        "camera": line.camera,
+                        "frame": line.frame,
+                        "t": line.t,
+                        "person": pid,
+                        "status": "bad_input",
+                        "problem": "wrong_keypoint_count",
+                        "detail": problem,
+                    }
+                )
                 continue
             event = self.pipeline(line.camera, pid).push(keypoint_array(person), line.t, world_array(person))
             out.append(event_record(line.camera, line.frame, pid, event))
         return out
 
 
-def estimate_lines(header: StreamHeader, lines: Iterable[FrameLine | LineIssue],
-                   options: EstimationOptions | None = None) -> Iterator[dict | LineIssue]:
+def estimate_lines(
+    header: StreamHeader, lines: Iterable[FrameLine | LineIssue], options: EstimationOptions | None = None
+) -> Iterator[dict | LineIssue]:
     """Records for every frame line; LineIssues are passed through for the caller to report."""
     est = StreamEstimator(header, options)
     for line in lines:
@@ -135,8 +145,9 @@ def multiview_record(item: MultiviewRecord) -> dict:
     return rec
 
 
-def estimate_all_views(stream: Stream, options: EstimationOptions | None = None,
-                       calibration: dict | None = None) -> Iterator[dict | MultiviewIssue]:
+def estimate_all_views(
+    stream: Stream, options: EstimationOptions | None = None, calibration: dict | None = None
+) -> Iterator[dict | MultiviewIssue]:
     """Every camera of a multi-camera stream: the multi-view estimator (correction, triangulation,
     angles against every view that saw the person), and where it gives no angles (no camera
     calibrated for 3D) the monocular pipeline on the reference camera's corrected keypoints."""

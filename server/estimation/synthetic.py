@@ -86,8 +86,12 @@ class Camera:
         return np.stack([self.fx * c[..., 0] / c[..., 2] + self.cx, self.fy * c[..., 1] / c[..., 2] + self.cy], -1)
 
     def info(self) -> CameraInfo:
-        return CameraInfo(id=self.id, width=self.width, height=self.height,
-                          intrinsics=Intrinsics(fx=self.fx, fy=self.fy, cx=self.cx, cy=self.cy))
+        return CameraInfo(
+            id=self.id,
+            width=self.width,
+            height=self.height,
+            intrinsics=Intrinsics(fx=self.fx, fy=self.fy, cx=self.cx, cy=self.cy),
+        )
 
 
 def rotation_y(degrees: float) -> np.ndarray:
@@ -114,10 +118,17 @@ class Rendered:
     dropped: np.ndarray  # (cameras, T, 17)
 
 
-def render(angles: np.ndarray, cameras: list[Camera] | None = None, body: Body | None = None,
-           position: tuple[float, float, float] = (0.0, 0.0, 2.0), noise_px: float = 0.0,
-           drop_rate: float = 0.0, outlier_rate: float = 0.0, outlier_px: float = 80.0,
-           seed: int = 0) -> Rendered:
+def render(
+    angles: np.ndarray,
+    cameras: list[Camera] | None = None,
+    body: Body | None = None,
+    position: tuple[float, float, float] = (0.0, 0.0, 2.0),
+    noise_px: float = 0.0,
+    drop_rate: float = 0.0,
+    outlier_rate: float = 0.0,
+    outlier_px: float = 80.0,
+    seed: int = 0,
+) -> Rendered:
     """Render an arm trajectory (T, 2, 4) to COCO-17 keypoints in every camera."""
     cameras = cameras or [Camera()]
     body = body or Body()
@@ -147,8 +158,9 @@ def render(angles: np.ndarray, cameras: list[Camera] | None = None, body: Body |
     return Rendered(np.concatenate([noisy, conf[..., None]], -1), clean, arms, outlier & ~dropped, dropped)
 
 
-def to_stream(people: list[Rendered], cameras: list[Camera], fps: float = 30.0,
-              meta: dict | None = None) -> tuple[StreamHeader, list[FrameLine]]:
+def to_stream(
+    people: list[Rendered], cameras: list[Camera], fps: float = 30.0, meta: dict | None = None
+) -> tuple[StreamHeader, list[FrameLine]]:
     """Stream objects for rendered people (ids 0, 1, ...), camera frames interleaved by time."""
     header = StreamHeader(format=FORMAT_NAME, version=FORMAT_VERSION, fps=fps,
                           cameras=[c.info() for c in cameras], meta=meta or {})  # fmt: skip
@@ -172,9 +184,16 @@ def tpose_lead_in(first: np.ndarray, hold_s: float = 2.0, move_s: float = 1.0, f
     return np.concatenate([hold, T_POSE * (1 - u) + np.asarray(first) * u])
 
 
-def throw_swing(peak_rad_s: float, aim_rad: float = 0.0, arm: str = "right", fps: float = 30.0,
-                back_rad: float = 0.6, forward_rad: float = 0.9, before_s: float = 0.5,
-                after_s: float = 0.8) -> np.ndarray:
+def throw_swing(
+    peak_rad_s: float,
+    aim_rad: float = 0.0,
+    arm: str = "right",
+    fps: float = 30.0,
+    back_rad: float = 0.6,
+    forward_rad: float = 0.9,
+    before_s: float = 0.5,
+    after_s: float = 0.8,
+) -> np.ndarray:
     """An underarm boccia throw (T, 2, 4) from rest and back to rest: the arm swings back (theta2
     down, 0.8 s), then forward past the body with the peak angular velocity `peak_rad_s` (the
     boccia rules' `ThrowParams.peak_for(strength)` gives the one they read as a strength), and over

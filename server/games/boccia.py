@@ -61,10 +61,22 @@ SETUP_TIMEOUT_S = 40.0  # driving every ball home before an end
 THROW_WINDOW_S = 2.5  # arm-angle history searched for a swing
 RELEASE_GRACE_S = 0.2  # a swing counts once its peak is this far in the past
 RECALIBRATE_S = 10.0  # a ball that failed aiming is aimed again this often while it is needed
-COURT_CODES = frozenset({
-    "ball_off_court", "ball_on_court", "balls_merged", "balls_separated", "ball_lost", "ball_found",
-    "robot_unresponsive", "robot_recovered", "camera_frozen", "camera_dark", "camera_recovered",
-    "goal_failed"})
+COURT_CODES = frozenset(
+    {
+        "ball_off_court",
+        "ball_on_court",
+        "balls_merged",
+        "balls_separated",
+        "ball_lost",
+        "ball_found",
+        "robot_unresponsive",
+        "robot_recovered",
+        "camera_frozen",
+        "camera_dark",
+        "camera_recovered",
+        "goal_failed",
+    }
+)
 GOAL_DONE = frozenset({"ball_arrived", "goal_failed", "robot_unresponsive"})
 
 
@@ -163,9 +175,16 @@ class BocciaRoom(GameRoom):
     max_players = 4
     rounds = 1
 
-    def __init__(self, settings: BocciaSettings | None = None, seed: int = 0, hold: HoldConfig | None = None,
-                 tick_hz: float = 30.0, court: RobotCourt | None = None, court_thread: bool = True,
-                 throw_params: ThrowParams | None = None):
+    def __init__(
+        self,
+        settings: BocciaSettings | None = None,
+        seed: int = 0,
+        hold: HoldConfig | None = None,
+        tick_hz: float = 30.0,
+        court: RobotCourt | None = None,
+        court_thread: bool = True,
+        throw_params: ThrowParams | None = None,
+    ):
         self.settings = (settings or BocciaSettings()).validate()
         super().__init__(seed, hold, tick_hz)
         self.sim: SimulatedCourt | None = None
@@ -237,8 +256,12 @@ class BocciaRoom(GameRoom):
 
     def _aimed(self, results: list[AimResult] | None) -> None:
         if results is None:
-            self.emit("boccia_court_failed", None, robots=[{"robot": "all", "reason": "camera_fault"}],
-                      message="game.boccia.court_failed")
+            self.emit(
+                "boccia_court_failed",
+                None,
+                robots=[{"robot": "all", "reason": "camera_fault"}],
+                message="game.boccia.court_failed",
+            )
             self._retry_at = self.clock + RECALIBRATE_S
             self._calibrate_next = self._calibrate_next or list(self.names)
             return
@@ -296,8 +319,14 @@ class BocciaRoom(GameRoom):
                 for robot in ev.subjects:
                     self._goals.pop(robot, None)
             if ev.code in COURT_CODES:
-                self.emit("boccia_court", None, code=ev.code, robots=list(ev.subjects), robot=", ".join(ev.subjects),
-                          message=f"game.boccia.court.{ev.code}")
+                self.emit(
+                    "boccia_court",
+                    None,
+                    code=ev.code,
+                    robots=list(ev.subjects),
+                    robot=", ".join(ev.subjects),
+                    message=f"game.boccia.court.{ev.code}",
+                )
         engine_paused = self._paused or self._staff_paused
         if self.phase is Phase.PLAY and engine_paused and self._goals and not self._halted:
             self._do(self.court.halt)  # a staff or players' pause stops the balls; their goals resume after
@@ -343,8 +372,13 @@ class BocciaRoom(GameRoom):
         self.turn = None
         self._set_stage("setup")
         self._homed = set()
-        self.emit("boccia_end_started", None, end=self.end.number, starting=str(rules.starting),
-                  message="game.boccia.end_started")
+        self.emit(
+            "boccia_end_started",
+            None,
+            end=self.end.number,
+            starting=str(rules.starting),
+            message="game.boccia.end_started",
+        )
 
     def _set_stage(self, stage: str) -> None:
         self.stage, self._stage_t, self._rest_t, self._lost_t = stage, 0.0, 0.0, 0.0
@@ -390,8 +424,12 @@ class BocciaRoom(GameRoom):
         if self.stage == "setup":
             for robot in self.names:  # every ball that can drive goes home, once
                 ball = self.balls.get(robot)
-                if robot not in self._homed and self._playable(robot) is None and ball is not None \
-                        and ball.position is not None:
+                if (
+                    robot not in self._homed
+                    and self._playable(robot) is None
+                    and ball is not None
+                    and ball.position is not None
+                ):
                     self._homed.add(robot)
                     if math.dist(ball.position, self.homes[robot]) > 0.03:
                         self._send(robot, self.homes[robot])
@@ -432,8 +470,11 @@ class BocciaRoom(GameRoom):
             self.paused_robot = None
             self._turn_since = now  # a swing made while paused does not count
         else:
-            robot = self.paused_robot if reason in ("robot_unresponsive", "ball_not_seen", "ball_not_ready",
-                                                    "jack_off_court") else None
+            robot = (
+                self.paused_robot
+                if reason in ("robot_unresponsive", "ball_not_seen", "ball_not_ready", "jack_off_court")
+                else None
+            )
             self.paused_robot = robot
             self.emit("boccia_paused", None, reason=reason, robot=robot, message=f"game.boccia.paused.{reason}")
         self.paused_reason = reason
@@ -451,8 +492,14 @@ class BocciaRoom(GameRoom):
         self.turn.robot = self._ball_for(None if turn.jack else turn.side)[0]
         self._turn_since, self._wait_t = now, 0.0
         self._set_stage("throw")
-        self.emit("boccia_turn", seat.slot, side=str(turn.side), jack=turn.jack, name=seat.info.name,
-                  message="game.boccia.turn_jack" if turn.jack else "game.boccia.turn")
+        self.emit(
+            "boccia_turn",
+            seat.slot,
+            side=str(turn.side),
+            jack=turn.jack,
+            name=seat.info.name,
+            message="game.boccia.turn_jack" if turn.jack else "game.boccia.turn",
+        )
 
     def _throw_stage(self, dt: float, now: float) -> str | None:
         """Wait for the thrower's swing; returns a pause reason while no ball can roll."""
@@ -503,12 +550,29 @@ class BocciaRoom(GameRoom):
             self.end.order.append(robot)
             self.end.thrower[robot] = self.turn.seat
         seat = self.turn.seat
-        self.last_throw = {"robot": robot, "side": str(self.turn.side), "slot": seat.slot,
-                           "participant": seat.info.name, "jack": self.turn.jack, "strength": round(throw.strength, 3),
-                           "aim_deg": round(math.degrees(throw.aim), 1), "distance_m": None, "dead": False}
-        self.emit("boccia_throw", seat.slot, robot=robot, side=str(self.turn.side), jack=self.turn.jack,
-                  strength=throw.strength, aim_deg=math.degrees(throw.aim), arm=throw.arm, name=seat.info.name,
-                  message="game.boccia.throw")
+        self.last_throw = {
+            "robot": robot,
+            "side": str(self.turn.side),
+            "slot": seat.slot,
+            "participant": seat.info.name,
+            "jack": self.turn.jack,
+            "strength": round(throw.strength, 3),
+            "aim_deg": round(math.degrees(throw.aim), 1),
+            "distance_m": None,
+            "dead": False,
+        }
+        self.emit(
+            "boccia_throw",
+            seat.slot,
+            robot=robot,
+            side=str(self.turn.side),
+            jack=self.turn.jack,
+            strength=throw.strength,
+            aim_deg=math.degrees(throw.aim),
+            arm=throw.arm,
+            name=seat.info.name,
+            message="game.boccia.throw",
+        )
         self._set_stage("rolling")
 
     def _clip(self, start: tuple[float, float], heading: float, distance: float) -> tuple[float, float]:
@@ -554,12 +618,16 @@ class BocciaRoom(GameRoom):
             if robot not in self.end.dead and not (self._seen(robot) and ball is not None and ball.on_court):
                 self.end.dead.add(robot)  # off the court (or out of sight) once: dead for this end
                 if self.turn is None or robot != self.turn.robot:  # knocked out by another ball, or a foot
-                    self.emit("boccia_ball_out", None, robot=robot, seen=self._seen(robot),
-                              message="game.boccia.ball_out")
+                    self.emit(
+                        "boccia_ball_out", None, robot=robot, seen=self._seen(robot), message="game.boccia.ball_out"
+                    )
             side = side_of(robot)
             assert side is not None
-            pos = ball.position if ball is not None and ball.position is not None else self.last_seen.get(
-                robot, self.homes[robot])
+            pos = (
+                ball.position
+                if ball is not None and ball.position is not None
+                else self.last_seen.get(robot, self.homes[robot])
+            )
             placed.append(PlacedBall(side, pos, robot not in self.end.dead))
         return Layout(jack_pos or self.cross, tuple(placed), jack_on)
 
@@ -583,11 +651,20 @@ class BocciaRoom(GameRoom):
         dead = robot in self.end.dead or (self.turn.jack and not self.end.rules.layout.jack_on_court)
         if self.last_throw is not None:
             self.last_throw.update(distance_m=distance, dead=dead)
-        self.emit("boccia_ball_stopped", self.turn.seat.slot, robot=robot, distance_m=distance, dead=dead,
-                  message="game.boccia.ball_dead" if dead else "game.boccia.ball_stopped")
+        self.emit(
+            "boccia_ball_stopped",
+            self.turn.seat.slot,
+            robot=robot,
+            distance_m=distance,
+            dead=dead,
+            message="game.boccia.ball_dead" if dead else "game.boccia.ball_stopped",
+        )
         if not self.turn.jack:
-            self._scored.append(BocciaThrowResult(self.turn.seat.info.participant_id, self.end.number,
-                                                   len(self.end.order), robot, distance, now))
+            self._scored.append(
+                BocciaThrowResult(
+                    self.turn.seat.info.participant_id, self.end.number, len(self.end.order), robot, distance, now
+                )
+            )
         self._after_throw(now)
 
     def _after_throw(self, now: float) -> None:
@@ -607,8 +684,9 @@ class BocciaRoom(GameRoom):
             self._set_stage("jack_off_court")  # staff put it on the cross by hand; the camera sees it
             return
         self.end.rules.layout = layout
-        self.emit("boccia_jack_replaced", None, position=list(layout.jack or self.cross),
-                  message="game.boccia.jack_replaced")
+        self.emit(
+            "boccia_jack_replaced", None, position=list(layout.jack or self.cross), message="game.boccia.jack_replaced"
+        )
         self._next_turn(now)
 
     def _forfeit(self, robot: str, now: float) -> None:
@@ -618,8 +696,11 @@ class BocciaRoom(GameRoom):
         self.end.dead.add(robot)
         self.end.rules.record(self._layout())
         self.emit("boccia_ball_forfeited", self.turn.seat.slot, robot=robot, message="game.boccia.ball_forfeited")
-        self._scored.append(BocciaThrowResult(self.turn.seat.info.participant_id, self.end.number,
-                                               len(self.end.order), robot, None, now))
+        self._scored.append(
+            BocciaThrowResult(
+                self.turn.seat.info.participant_id, self.end.number, len(self.end.order), robot, None, now
+            )
+        )
         self.paused_robot = None
         self._after_throw(now)
 
@@ -630,13 +711,24 @@ class BocciaRoom(GameRoom):
         points = score.points[score.side] if score.side is not None else max(score.points.values())
         side = None if score.side is None else str(score.side)
         self._scored.append(BocciaEndResult(self.end.number, winner, side, points, now))
-        self.emit("boccia_end", None, end=self.end.number, side=side,
-                  points={str(s): p for s, p in score.points.items()}, totals=self.totals(),
-                  message="game.boccia.end_tie" if score.side is None else f"game.boccia.end_{score.side}")
+        self.emit(
+            "boccia_end",
+            None,
+            end=self.end.number,
+            side=side,
+            points={str(s): p for s, p in score.points.items()},
+            totals=self.totals(),
+            message="game.boccia.end_tie" if score.side is None else f"game.boccia.end_{score.side}",
+        )
         if self.match.finished:
             winner_side = self.match.winner()
-            self.emit("boccia_match", None, winner=str(winner_side) if winner_side else "draw", totals=self.totals(),
-                      message=f"game.boccia.match_{winner_side or 'draw'}")
+            self.emit(
+                "boccia_match",
+                None,
+                winner=str(winner_side) if winner_side else "draw",
+                totals=self.totals(),
+                message=f"game.boccia.match_{winner_side or 'draw'}",
+            )
         self._set_stage("end_over")
 
     def _end_winner(self, score: EndScore) -> int | None:
@@ -662,10 +754,14 @@ class BocciaRoom(GameRoom):
             for seat in seats:
                 if seat.slot in out:  # a player alone plays both sides
                     continue
-                out[seat.slot] = {"cleared": winner is side or (winner is None and self.match.finished),
-                                  "points": self.match.totals()[side], "side": str(side), "totals": self.totals(),
-                                  "winner": str(winner) if winner else ("draw" if self.match.finished else None),
-                                  "ends": len(self.match.results)}
+                out[seat.slot] = {
+                    "cleared": winner is side or (winner is None and self.match.finished),
+                    "points": self.match.totals()[side],
+                    "side": str(side),
+                    "totals": self.totals(),
+                    "winner": str(winner) if winner else ("draw" if self.match.finished else None),
+                    "ends": len(self.match.results),
+                }
         return out
 
     def drain_results(self) -> list[BocciaThrowResult | BocciaEndResult]:
@@ -676,13 +772,28 @@ class BocciaRoom(GameRoom):
         out: list[Outcome] = []
         for r in self.drain_results():
             if isinstance(r, BocciaThrowResult):
-                out.append(BocciaThrowOutcome(
-                    session_id=self.session_id, participant_id=r.participant_id, end_no=r.end_no,
-                    throw_no=r.throw_no, ball=r.ball, distance_m=r.distance_m, created_at=self.at(r.at)))
+                out.append(
+                    BocciaThrowOutcome(
+                        session_id=self.session_id,
+                        participant_id=r.participant_id,
+                        end_no=r.end_no,
+                        throw_no=r.throw_no,
+                        ball=r.ball,
+                        distance_m=r.distance_m,
+                        created_at=self.at(r.at),
+                    )
+                )
             else:
-                out.append(BocciaEndOutcome(
-                    session_id=self.session_id, end_no=r.end_no, winner_participant_id=r.winner_participant_id,
-                    winner_side=r.winner_side, points=r.points, created_at=self.at(r.at)))
+                out.append(
+                    BocciaEndOutcome(
+                        session_id=self.session_id,
+                        end_no=r.end_no,
+                        winner_participant_id=r.winner_participant_id,
+                        winner_side=r.winner_side,
+                        points=r.points,
+                        created_at=self.at(r.at),
+                    )
+                )
         return out
 
     def _game_state(self) -> dict[str, Any]:

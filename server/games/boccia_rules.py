@@ -242,12 +242,10 @@ class RollCommand:
     distance: float  # metres to roll
 
     def target(self, start: Point) -> Point:
-        return (start[0] + self.distance * math.cos(self.heading),
-                start[1] + self.distance * math.sin(self.heading))
+        return (start[0] + self.distance * math.cos(self.heading), start[1] + self.distance * math.sin(self.heading))
 
 
-def throw_from_arm_angles(angles: np.ndarray, times: np.ndarray,
-                          params: ThrowParams | None = None) -> Throw | None:
+def throw_from_arm_angles(angles: np.ndarray, times: np.ndarray, params: ThrowParams | None = None) -> Throw | None:
     """The throw in a window of arm angles (T, 2, 4), or None if nobody threw."""
     p = params or ThrowParams()
     angles, times = np.asarray(angles, float), np.asarray(times, float)
@@ -265,8 +263,7 @@ def throw_from_arm_angles(angles: np.ndarray, times: np.ndarray,
     strength = (peak - p.min_peak_rad_s) / (p.max_peak_rad_s - p.min_peak_rad_s)
     sideways = float(angles[frame, arm, 2] - angles[start, arm, 2])
     aim = float(np.clip(p.aim_gain * sideways, -p.max_aim_rad, p.max_aim_rad))
-    return Throw("left" if arm == 0 else "right", float(np.clip(strength, 0.0, 1.0)), aim,
-                 float(times[frame]))
+    return Throw("left" if arm == 0 else "right", float(np.clip(strength, 0.0, 1.0)), aim, float(times[frame]))
 
 
 def roll_for_throw(throw: Throw, facing: float, params: ThrowParams | None = None) -> RollCommand:
@@ -274,5 +271,8 @@ def roll_for_throw(throw: Throw, facing: float, params: ThrowParams | None = Non
     p = params or ThrowParams()
     s = throw.strength
     heading = (facing - throw.aim + math.pi) % (2 * math.pi) - math.pi  # left = anticlockwise
-    return RollCommand(p.min_speed + s * (p.max_speed - p.min_speed), heading,
-                       p.min_distance_m + s * (p.max_distance_m - p.min_distance_m))
+    return RollCommand(
+        p.min_speed + s * (p.max_speed - p.min_speed),
+        heading,
+        p.min_distance_m + s * (p.max_distance_m - p.min_distance_m),
+    )

@@ -276,8 +276,11 @@ class GameRoom(Room):
             if t - seat.last_t > (now - seat.last_now) + FUTURE_TOLERANCE_S:
                 seat.future_streak += 1
                 if seat.future_streak < FUTURE_RESYNC:  # one odd frame is dropped ...
-                    self._reject(seat.slot, "pose_from_future",
-                                 f"t advanced {t - seat.last_t:.2f} s in {now - seat.last_now:.2f} s")
+                    self._reject(
+                        seat.slot,
+                        "pose_from_future",
+                        f"t advanced {t - seat.last_t:.2f} s in {now - seat.last_now:.2f} s",
+                    )
                     return
                 # ... but a clock that stays ahead (a burst after a stall, a reset clock) is followed
         seat.future_streak = 0
@@ -342,8 +345,7 @@ class GameRoom(Room):
                 out.outcomes.append(self._sync(ev.data))
             if ev.kind not in CORE_EVENT_KINDS:
                 self._game_seq += 1
-                self._recent.append({"game_seq": self._game_seq, "kind": ev.kind, "player": ev.slot,
-                                     "data": ev.data})
+                self._recent.append({"game_seq": self._game_seq, "kind": ev.kind, "player": ev.slot, "data": ev.data})
         out.outcomes.extend(self._record(o) for o in outcomes)
         out.outcomes.extend(self._game_records())
         return out
@@ -354,18 +356,35 @@ class GameRoom(Room):
 
     def _record(self, o: GameOutcome) -> ExerciseOutcome:
         return ExerciseOutcome(
-            session_id=self.session_id, participant_id=o.participant_id, template=o.template,
-            dtw_score=o.dtw_score, pose_accuracy=o.pose_accuracy, duration_s=o.duration_s,
-            frames=o.frames, started_at=self.at(o.started_at), ended_at=self.at(o.ended_at),
-            round=o.round, reaction_time_s=o.reaction_time_s, quality=o.quality,
-            range_of_motion=o.range_of_motion)
+            session_id=self.session_id,
+            participant_id=o.participant_id,
+            template=o.template,
+            dtw_score=o.dtw_score,
+            pose_accuracy=o.pose_accuracy,
+            duration_s=o.duration_s,
+            frames=o.frames,
+            started_at=self.at(o.started_at),
+            ended_at=self.at(o.ended_at),
+            round=o.round,
+            reaction_time_s=o.reaction_time_s,
+            quality=o.quality,
+            range_of_motion=o.range_of_motion,
+        )
 
     def _sync(self, data: dict[str, Any]) -> SyncOutcome:
         a, b = (self.seats[slot].info.participant_id for slot in data["players"])
         lock_a, lock_b = data["beat_locking"]
-        return SyncOutcome(session_id=self.session_id, participant_a=a, participant_b=b, round=data["round"],
-                           correlation=data["correlation"], lag_s=data["lag_s"], angle_dtw=data["angle_dtw"],
-                           beat_locking_a=lock_a, beat_locking_b=lock_b)
+        return SyncOutcome(
+            session_id=self.session_id,
+            participant_a=a,
+            participant_b=b,
+            round=data["round"],
+            correlation=data["correlation"],
+            lag_s=data["lag_s"],
+            angle_dtw=data["angle_dtw"],
+            beat_locking_a=lock_a,
+            beat_locking_b=lock_b,
+        )
 
     def _game_records(self) -> list[Outcome]:
         """A game's own outcomes (boccia's throws and ends) as database records."""
@@ -385,21 +404,39 @@ class GameRoom(Room):
 
     def _view(self) -> tuple[list[PlayerState], dict[str, Any]]:
         players = [
-            PlayerState(slot=s.slot, participant=s.info.name, connected=s.connected,
-                        status=s.status, calibration_progress=s.calibration_progress,
-                        pose=s.pose, pose_confidence=s.pose_confidence,
-                        angles=None if s.angles is None else s.angles.tolist(),
-                        score=s.points, exercises_done=s.exercises_done, last_frame=s.last_frame,
-                        keypoints=s.keypoints)
+            PlayerState(
+                slot=s.slot,
+                participant=s.info.name,
+                connected=s.connected,
+                status=s.status,
+                calibration_progress=s.calibration_progress,
+                pose=s.pose,
+                pose_confidence=s.pose_confidence,
+                angles=None if s.angles is None else s.angles.tolist(),
+                score=s.points,
+                exercises_done=s.exercises_done,
+                last_frame=s.last_frame,
+                keypoints=s.keypoints,
+            )
             for s in sorted(self.seats.values(), key=lambda s: s.slot)
         ]
         state = {
-            "phase": self.phase.value, "round": self.round, "rounds": self.rounds,
-            "paused": self._paused or self._staff_paused, "staff_paused": self._staff_paused,
+            "phase": self.phase.value,
+            "round": self.round,
+            "rounds": self.rounds,
+            "paused": self._paused or self._staff_paused,
+            "staff_paused": self._staff_paused,
             "countdown": self._countdown_left(self.clock),
-            "seats": {str(s.slot): {"held_pose": s.hold.held, "paused": s.paused_reason,
-                                    "in_round": s.in_round, "points": round(s.points, 1),
-                                    "rejected": dict(s.rejected)} for s in self.seats.values()},
+            "seats": {
+                str(s.slot): {
+                    "held_pose": s.hold.held,
+                    "paused": s.paused_reason,
+                    "in_round": s.in_round,
+                    "points": round(s.points, 1),
+                    "rejected": dict(s.rejected),
+                }
+                for s in self.seats.values()
+            },
             "unknown_inputs": self.unknown_inputs,
         }
         state.update(self._game_state())
@@ -408,12 +445,21 @@ class GameRoom(Room):
     def emit(self, kind: str, slot: int | None = None, **data: Any) -> None:
         self._events.append(Event(kind, slot, data))  # type: ignore[arg-type]
 
-    def schedule_exercise(self, seat: Seat, template: str, start: float, end: float, until_s: float,
-                          pose_window: tuple[float, float], reaction_time_s: float | None,
-                          on_scored: Callable[[ExerciseScore], None] | None = None) -> None:
+    def schedule_exercise(
+        self,
+        seat: Seat,
+        template: str,
+        start: float,
+        end: float,
+        until_s: float,
+        pose_window: tuple[float, float],
+        reaction_time_s: float | None,
+        on_scored: Callable[[ExerciseScore], None] | None = None,
+    ) -> None:
         """Score seat's movement between room times start..end once `end` has passed."""
-        self._pending.append(_PendingExercise(seat, self.round, template, start, end, until_s,
-                                              pose_window, reaction_time_s, on_scored))
+        self._pending.append(
+            _PendingExercise(seat, self.round, template, start, end, until_s, pose_window, reaction_time_s, on_scored)
+        )
 
     # ---- hooks for games -----------------------------------------------------------------------
     def _start_round(self, players: list[Seat], now: float) -> None:
@@ -445,9 +491,13 @@ class GameRoom(Room):
                 self.emit("pose_changed", seat.slot, pose=None)
             self._update_pause(seat, now)
         self._score_pending(now)
-        handler = {Phase.LOBBY: self._lobby, Phase.CALIBRATION: self._calibration,
-                   Phase.COUNTDOWN: self._countdown, Phase.PLAY: self._play,
-                   Phase.RESULTS: self._results}.get(self.phase)
+        handler = {
+            Phase.LOBBY: self._lobby,
+            Phase.CALIBRATION: self._calibration,
+            Phase.COUNTDOWN: self._countdown,
+            Phase.PLAY: self._play,
+            Phase.RESULTS: self._results,
+        }.get(self.phase)
         if handler is not None:
             handler(now)
 
@@ -465,8 +515,7 @@ class GameRoom(Room):
         if reason is None:
             self.emit("player_resumed", seat.slot, message="game.resumed")
         else:
-            self.emit("player_paused", seat.slot, reason=reason, message=f"game.paused.{reason}",
-                      name=seat.info.name)
+            self.emit("player_paused", seat.slot, reason=reason, message=f"game.paused.{reason}", name=seat.info.name)
         seat.paused_reason = reason
 
     def _set_phase(self, phase: Phase, now: float) -> None:
@@ -474,8 +523,7 @@ class GameRoom(Room):
             return
         self.phase, self._phase_since = phase, now
         self._countdown_shown = None
-        self.emit("phase_changed", None, phase=phase.value, round=self.round,
-                  message=f"game.phase.{phase.value}")
+        self.emit("phase_changed", None, phase=phase.value, round=self.round, message=f"game.phase.{phase.value}")
 
     def _ready(self) -> list[Seat]:
         return [s for s in self.seats.values() if not s.left and s.connected and s.calibrated]
@@ -498,13 +546,16 @@ class GameRoom(Room):
         waited = now - self._phase_since >= CALIBRATION_WAIT_S
         if len(ready) >= self.min_players and ((not waiting and not_joined <= 0) or waited):
             for seat in waiting:
-                self.emit("sitting_out", seat.slot, message="game.calibration.sitting_out",
-                          name=seat.info.name)
+                self.emit("sitting_out", seat.slot, message="game.calibration.sitting_out", name=seat.info.name)
             self._enter_countdown(ready, now)
         elif self._help_at is not None and now >= self._help_at:
             self._help_at = now + HELP_EVERY_S
-            self.emit("help_needed", None, players=[s.slot for s in waiting],
-                      message="game.calibration.slow" if waiting else "game.waiting_for_players")
+            self.emit(
+                "help_needed",
+                None,
+                players=[s.slot for s in waiting],
+                message="game.calibration.slow" if waiting else "game.waiting_for_players",
+            )
 
     def _enter_countdown(self, players: list[Seat], now: float) -> None:
         for seat in self.seats.values():
@@ -535,8 +586,9 @@ class GameRoom(Room):
             self._set_phase(Phase.PLAY, now)
             players = self.participants()
             self._start_round(players, now)
-            self.emit("round_started", None, round=self.round, players=[s.slot for s in players],
-                      at=now, message="game.start")
+            self.emit(
+                "round_started", None, round=self.round, players=[s.slot for s in players], at=now, message="game.start"
+            )
 
     def _play(self, now: float) -> None:
         players = self.participants()
@@ -544,13 +596,17 @@ class GameRoom(Room):
             self._end_round(now)
             return
         paused = [s for s in players if s.paused_reason]
-        room_paused = self._staff_paused or len(paused) == len(players) or (
-            self.waits_for_everyone and bool(paused))
+        room_paused = self._staff_paused or len(paused) == len(players) or (self.waits_for_everyone and bool(paused))
         if room_paused and not self._paused:
             self._paused, self._resume_until = True, None
             by = "staff" if self._staff_paused else "players"
-            self.emit("room_paused", None, by=by, players=[s.slot for s in paused],
-                      message="game.paused.staff" if by == "staff" else "game.paused.waiting")
+            self.emit(
+                "room_paused",
+                None,
+                by=by,
+                players=[s.slot for s in paused],
+                message="game.paused.staff" if by == "staff" else "game.paused.waiting",
+            )
         elif not room_paused and self._paused:
             self._paused, self._resume_until = False, now + RESUME_S
             self.emit("room_resumed", None, seconds=RESUME_S, message="game.resumed")
@@ -628,15 +684,34 @@ class GameRoom(Room):
             return
         seat = job.seat
         started, ended = samples[0].t, samples[-1].t
-        outcome = GameOutcome(seat.slot, seat.info.participant_id, job.round, job.template,
-                              result.dtw_score, result.pose_accuracy, job.reaction_time_s,
-                              result.quality, ended - started, result.frames, started, ended,
-                              result.range_of_motion)
+        outcome = GameOutcome(
+            seat.slot,
+            seat.info.participant_id,
+            job.round,
+            job.template,
+            result.dtw_score,
+            result.pose_accuracy,
+            job.reaction_time_s,
+            result.quality,
+            ended - started,
+            result.frames,
+            started,
+            ended,
+            result.range_of_motion,
+        )
         self._outcomes.append(outcome)
         seat.exercises_done += 1
-        self.emit("exercise_result", seat.slot, template=job.template, round=job.round,
-                  dtw_score=result.dtw_score, pose_accuracy=result.pose_accuracy,
-                  reaction_time_s=job.reaction_time_s, quality=result.quality,
-                  frames=result.frames, duration_s=outcome.duration_s)
+        self.emit(
+            "exercise_result",
+            seat.slot,
+            template=job.template,
+            round=job.round,
+            dtw_score=result.dtw_score,
+            pose_accuracy=result.pose_accuracy,
+            reaction_time_s=job.reaction_time_s,
+            quality=result.quality,
+            frames=result.frames,
+            duration_s=outcome.duration_s,
+        )
         if job.on_scored is not None:
             job.on_scored(result)

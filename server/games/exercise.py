@@ -121,22 +121,49 @@ class ExerciseRoom(Room):
         ended = datetime.now(UTC)
         player.score = match
         player.exercises_done += 1
-        self._out.outcomes.append(ExerciseOutcome(
-            session_id=self.session_id, participant_id=player.info.participant_id,
-            template=self.template.name, dtw_score=rep.dtw_score, pose_accuracy=accuracy,
-            duration_s=rep.duration_s, frames=frames, started_at=ended - timedelta(seconds=rep.duration_s),
-            ended_at=ended, quality=match / 100.0, range_of_motion=rep.range_of_motion))
-        self._emit("exercise_result", player.info.slot, template=self.template.name, match=match,
-                   quality=match / 100.0, dtw_score=rep.dtw_score, pose_accuracy=accuracy, frames=frames,
-                   duration_s=rep.duration_s)
+        self._out.outcomes.append(
+            ExerciseOutcome(
+                session_id=self.session_id,
+                participant_id=player.info.participant_id,
+                template=self.template.name,
+                dtw_score=rep.dtw_score,
+                pose_accuracy=accuracy,
+                duration_s=rep.duration_s,
+                frames=frames,
+                started_at=ended - timedelta(seconds=rep.duration_s),
+                ended_at=ended,
+                quality=match / 100.0,
+                range_of_motion=rep.range_of_motion,
+            )
+        )
+        self._emit(
+            "exercise_result",
+            player.info.slot,
+            template=self.template.name,
+            match=match,
+            quality=match / 100.0,
+            dtw_score=rep.dtw_score,
+            pose_accuracy=accuracy,
+            frames=frames,
+            duration_s=rep.duration_s,
+        )
 
     def state(self, now: float) -> tuple[list[PlayerState], dict[str, Any]]:
         players = [
-            PlayerState(slot=p.info.slot, participant=p.info.name, connected=p.connected,
-                        status=p.status, calibration_progress=p.calibration_progress,
-                        pose=p.pose, pose_confidence=p.pose_confidence, angles=p.angles,
-                        score=p.score, exercises_done=p.exercises_done, last_frame=p.last_frame,
-                        keypoints=p.keypoints)
+            PlayerState(
+                slot=p.info.slot,
+                participant=p.info.name,
+                connected=p.connected,
+                status=p.status,
+                calibration_progress=p.calibration_progress,
+                pose=p.pose,
+                pose_confidence=p.pose_confidence,
+                angles=p.angles,
+                score=p.score,
+                exercises_done=p.exercises_done,
+                last_frame=p.last_frame,
+                keypoints=p.keypoints,
+            )
             for p in sorted(self._players.values(), key=lambda p: p.info.slot)
         ]
         return players, {"template": self.template.name}

@@ -41,8 +41,9 @@ def template_part(name: str, until_s: float) -> np.ndarray:
     return tpl.angles[: max(2, int(round(until_s * tpl.fps)))]
 
 
-def score_movement(samples: list[Sample], template: str, until_s: float,
-                   pose_window: tuple[float, float]) -> ExerciseScore | None:
+def score_movement(
+    samples: list[Sample], template: str, until_s: float, pose_window: tuple[float, float]
+) -> ExerciseScore | None:
     """DTW of the samples against the template's first `until_s` seconds; pose accuracy is the share
     of samples inside `pose_window` (room times) classified as the template's pose. None when the
     player was not seen at all during the slice."""

@@ -64,4 +64,6 @@ def _exercise_room(live: _Session) -> Room:
 
 
 ROOM_FACTORIES: dict[str, Callable[[_Session], Room]] = {
-    "exercise": _exercise_room, **{name: _factory(name) for name in ROOMS}}
+    "exercise": _exercise_room,
+    **{name: _factory(name) for name in ROOMS},
+}

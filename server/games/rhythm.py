@@ -102,8 +102,13 @@ class Track:
 class RhythmRoom(GameRoom):
     game = "rhythm"
 
-    def __init__(self, settings: RhythmSettings | None = None, seed: int = 0,
-                 hold: HoldConfig | None = None, tick_hz: float = 30.0):
+    def __init__(
+        self,
+        settings: RhythmSettings | None = None,
+        seed: int = 0,
+        hold: HoldConfig | None = None,
+        tick_hz: float = 30.0,
+    ):
         self.settings = (settings or RhythmSettings()).validate()
         super().__init__(seed, hold, tick_hz)
         self.rounds = self.settings.rounds
@@ -123,8 +128,13 @@ class RhythmRoom(GameRoom):
         self._difficulty.clear()
         for track in self.tracks.values():
             track.tempo = tempo
-            self.emit("difficulty_changed", track.seat.slot, tempo_bpm=tempo, window_s=track.window_s,
-                      message="game.rhythm.tempo_set")
+            self.emit(
+                "difficulty_changed",
+                track.seat.slot,
+                tempo_bpm=tempo,
+                window_s=track.window_s,
+                message="game.rhythm.tempo_set",
+            )
 
     # ---- hooks -------------------------------------------------------------------------------------
     def _start_round(self, players: list[Seat], now: float) -> None:
@@ -133,8 +143,7 @@ class RhythmRoom(GameRoom):
         self.tracks = {}
         for seat in players:
             tempo, window = self._difficulty.get(seat.slot, (s.tempo_bpm, s.window_s))
-            gates = [Gate(i, chart[i], i * s.beats_between, i * s.beats_between + s.fall_beats)
-                     for i in range(s.gates)]
+            gates = [Gate(i, chart[i], i * s.beats_between, i * s.beats_between + s.fall_beats) for i in range(s.gates)]
             self.tracks[seat.slot] = Track(seat, tempo, window, gates)
 
     def _random_chart(self, n: int) -> tuple[str, ...]:
@@ -155,10 +164,16 @@ class RhythmRoom(GameRoom):
         while track.spawned < len(track.gates) and track.gates[track.spawned].spawn_beat <= track.beat:
             gate = track.gates[track.spawned]
             track.spawned += 1
-            self.emit("gate_spawned", slot, index=gate.index, pose=gate.pose, lane=gate.lane,
-                      arrives_in_s=(gate.arrive_beat - track.beat) * 60.0 / track.tempo)
+            self.emit(
+                "gate_spawned",
+                slot,
+                index=gate.index,
+                pose=gate.pose,
+                lane=gate.lane,
+                arrives_in_s=(gate.arrive_beat - track.beat) * 60.0 / track.tempo,
+            )
         lane = track.lane()
-        open_gates = [g for g in track.gates[:track.spawned] if g.result is None]
+        open_gates = [g for g in track.gates[: track.spawned] if g.result is None]
         for i, gate in enumerate(open_gates):
             if i == 0 and gate.cued_at is None:
                 gate.cued_at = now
@@ -185,8 +200,15 @@ class RhythmRoom(GameRoom):
             if track.streak >= 4:
                 track.streak = 0
                 self._adapt(track, min(s.tempo_bpm, track.tempo * 1.05), max(s.window_s, track.window_s - 0.1))
-            self.emit("gate_passed", seat.slot, index=gate.index, pose=gate.pose, offset_s=gate.offset_s,
-                      points=gained, message="game.rhythm.passed")
+            self.emit(
+                "gate_passed",
+                seat.slot,
+                index=gate.index,
+                pose=gate.pose,
+                offset_s=gate.offset_s,
+                points=gained,
+                message="game.rhythm.passed",
+            )
         else:
             gained = 0.0
             track.streak = 0
@@ -196,8 +218,7 @@ class RhythmRoom(GameRoom):
                 track.misses_in_row = 0
                 tempo = max(s.tempo_bpm * SLOWEST_SHARE, MIN_BPM, track.tempo * 0.9)
             self._adapt(track, tempo, min(s.max_window_s, track.window_s + s.window_step_s))
-            self.emit("gate_missed", seat.slot, index=gate.index, pose=gate.pose,
-                      message="game.rhythm.missed")
+            self.emit("gate_missed", seat.slot, index=gate.index, pose=gate.pose, message="game.rhythm.missed")
         track.points += gained
         seat.points += gained
         reaction = None
@@ -209,9 +230,16 @@ class RhythmRoom(GameRoom):
             track.points += QUALITY_POINTS * score.quality
             seat.points += QUALITY_POINTS * score.quality
 
-        self.schedule_exercise(seat, gate.pose, arrival - MOVE_LEAD_S, arrival + MOVE_TAIL_S,
-                               MOVE_LEAD_S + MOVE_TAIL_S, (arrival - track.window_s, arrival + track.window_s),
-                               reaction, add_quality)
+        self.schedule_exercise(
+            seat,
+            gate.pose,
+            arrival - MOVE_LEAD_S,
+            arrival + MOVE_TAIL_S,
+            MOVE_LEAD_S + MOVE_TAIL_S,
+            (arrival - track.window_s, arrival + track.window_s),
+            reaction,
+            add_quality,
+        )
 
     def _adapt(self, track: Track, tempo: float, window: float) -> None:
         if (tempo, window) == (track.tempo, track.window_s):
@@ -235,9 +263,12 @@ class RhythmRoom(GameRoom):
             offsets = [g.offset_s for g in passed if g.offset_s is not None]
             out[slot] = {
                 "cleared": len(passed) >= self.settings.pass_share * len(t.gates),
-                "passed": len(passed), "gates": len(t.gates),
+                "passed": len(passed),
+                "gates": len(t.gates),
                 "missed": sum(g.result == "missed" for g in t.gates),
-                "points": round(t.points, 1), "tempo_bpm": t.tempo, "window_s": t.window_s,
+                "points": round(t.points, 1),
+                "tempo_bpm": t.tempo,
+                "window_s": t.window_s,
                 "mean_offset_s": sum(offsets) / len(offsets) if offsets else None,
             }
         return out
@@ -245,13 +276,22 @@ class RhythmRoom(GameRoom):
     def _game_state(self) -> dict[str, Any]:
         tracks = {}
         for slot, t in self.tracks.items():
-            visible = [g for g in t.gates[:t.spawned] if g.result is None
-                       or t.beat - g.arrive_beat < 1.0]
+            visible = [g for g in t.gates[: t.spawned] if g.result is None or t.beat - g.arrive_beat < 1.0]
             tracks[str(slot)] = {
-                "lane": t.lane(), "tempo_bpm": t.tempo, "window_s": t.window_s, "beat": t.beat,
+                "lane": t.lane(),
+                "tempo_bpm": t.tempo,
+                "window_s": t.window_s,
+                "beat": t.beat,
                 "points": round(t.points, 1),
-                "gates": [{"index": g.index, "pose": g.pose, "lane": g.lane, "result": g.result,
-                           "y": min(1.0, 1.0 - (g.arrive_beat - t.beat) / self.settings.fall_beats)}
-                          for g in visible],
+                "gates": [
+                    {
+                        "index": g.index,
+                        "pose": g.pose,
+                        "lane": g.lane,
+                        "result": g.result,
+                        "y": min(1.0, 1.0 - (g.arrive_beat - t.beat) / self.settings.fall_beats),
+                    }
+                    for g in visible
+                ],
             }
         return {"lanes": list(LANES), "tempo_bpm": self.settings.tempo_bpm, "tracks": tracks}

@@ -47,8 +47,14 @@ def held_angles(pose: str) -> np.ndarray:
     return REST_ANGLES if pose == REST else load_template(pose).held
 
 
-def script_trajectory(steps: list[tuple[float, str]], duration_s: float, fps: float = FPS,
-                      move_s: float = 0.6, noise_rad: float = 0.03, seed: int = 0) -> np.ndarray:
+def script_trajectory(
+    steps: list[tuple[float, str]],
+    duration_s: float,
+    fps: float = FPS,
+    move_s: float = 0.6,
+    noise_rad: float = 0.03,
+    seed: int = 0,
+) -> np.ndarray:
     """Angles (T, 2, 4): rest until the first step, then each step's pose from its start second."""
     n = int(round(duration_s * fps))
     t = np.arange(n) / fps
@@ -79,16 +85,18 @@ def calibration_events(seconds: float = 1.0, fps: float = FPS) -> list[PoseEvent
     return [PoseEvent(i / fps, "calibrating", (i + 1) / (n + 1)) for i in range(n)]
 
 
-def scripted_player(steps: list[tuple[float, str]], duration_s: float, calibrate_s: float = 1.0,
-                    seed: int = 0) -> list[PoseEvent]:
+def scripted_player(
+    steps: list[tuple[float, str]], duration_s: float, calibrate_s: float = 1.0, seed: int = 0
+) -> list[PoseEvent]:
     """A player who calibrates for `calibrate_s`, then moves per `steps` (seconds after calibration)."""
     cal = calibration_events(calibrate_s)
     angles = script_trajectory(steps, duration_s, seed=seed)
     return cal + classified_events(angles, t0=len(cal) / FPS)
 
 
-def pipeline_events(keypoints: np.ndarray, times: list[float], config: PipelineConfig,
-                    seed: int = 0) -> list[PoseEvent]:
+def pipeline_events(
+    keypoints: np.ndarray, times: list[float], config: PipelineConfig, seed: int = 0
+) -> list[PoseEvent]:
     pipe = PersonPipeline(config, seed=seed)
     return [pipe.push(k, t) for k, t in zip(keypoints, times, strict=True)]
 
@@ -142,8 +150,15 @@ class _Motion:
 class Bots:
     """Simulated players: every frame each one moves (cosine, `move_s`) towards its policy's pose."""
 
-    def __init__(self, sim: Simulation, policies: dict[int, Policy], move_s: float = 0.6,
-                 noise_rad: float = 0.03, seed: int = 0, fps: float = FPS):
+    def __init__(
+        self,
+        sim: Simulation,
+        policies: dict[int, Policy],
+        move_s: float = 0.6,
+        noise_rad: float = 0.03,
+        seed: int = 0,
+        fps: float = FPS,
+    ):
         self.sim, self.policies, self.move_s, self.noise, self.fps = sim, policies, move_s, noise_rad, fps
         self.rng = np.random.default_rng(seed)
         self.motion = {slot: _Motion(REST_ANGLES.copy(), REST_ANGLES.copy()) for slot in policies}
@@ -188,8 +203,7 @@ class Bots:
     def _send(self, slot: int, t: float, ev: PoseEvent) -> None:
         m = self.motion[slot]
         m.frame += 1
-        self.sim.room.on_pose(PoseInput(slot, FrameRef(camera="cam0", frame=m.frame, t=t), ev),
-                              t + self.sim.latency_s)
+        self.sim.room.on_pose(PoseInput(slot, FrameRef(camera="cam0", frame=m.frame, t=t), ev), t + self.sim.latency_s)
 
 
 def still(room: GameRoom, slot: int, now: float) -> str:
@@ -204,8 +218,7 @@ class Throwers:
     `throw`), then one swing (server.estimation.synthetic.throw_swing) of the strength and aim their
     `aim` policy picks; a swing the room did not take is simply made again."""
 
-    def __init__(self, sim: Simulation, aims: dict[int, Aim], noise_rad: float = 0.01, seed: int = 0,
-                 fps: float = FPS):
+    def __init__(self, sim: Simulation, aims: dict[int, Aim], noise_rad: float = 0.01, seed: int = 0, fps: float = FPS):
         self.sim, self.aims, self.noise, self.fps = sim, aims, noise_rad, fps
         self.rng = np.random.default_rng(seed)
         self.queue: dict[int, list[np.ndarray]] = {slot: [] for slot in aims}
@@ -240,5 +253,6 @@ class Throwers:
 
     def _send(self, slot: int, t: float, ev: PoseEvent) -> None:
         self.frame[slot] += 1
-        self.sim.room.on_pose(PoseInput(slot, FrameRef(camera="cam0", frame=self.frame[slot], t=t), ev),
-                              t + self.sim.latency_s)
+        self.sim.room.on_pose(
+            PoseInput(slot, FrameRef(camera="cam0", frame=self.frame[slot], t=t), ev), t + self.sim.latency_s
+        )

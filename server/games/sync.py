@@ -36,8 +36,12 @@ class SyncResult:
     beat_locking: tuple[float | None, float | None]
 
     def as_dict(self) -> dict[str, float | None | list[float | None]]:
-        return {"correlation": self.correlation, "lag_s": self.lag_s, "angle_dtw": self.angle_dtw,
-                "beat_locking": list(self.beat_locking)}
+        return {
+            "correlation": self.correlation,
+            "lag_s": self.lag_s,
+            "angle_dtw": self.angle_dtw,
+            "beat_locking": list(self.beat_locking),
+        }
 
 
 def _moving_average(a: np.ndarray, width: int) -> np.ndarray:
@@ -62,8 +66,9 @@ def motion_speed(angles: np.ndarray, fps: float) -> np.ndarray:
     return speed
 
 
-def lagged_correlation(x: np.ndarray, y: np.ndarray, fps: float,
-                       max_lag_s: float = 1.0) -> tuple[float | None, float | None]:
+def lagged_correlation(
+    x: np.ndarray, y: np.ndarray, fps: float, max_lag_s: float = 1.0
+) -> tuple[float | None, float | None]:
     """(peak correlation, its lag in seconds) of y against x; None when they barely overlap."""
     best: tuple[float, int] | None = None
     min_overlap = int(MIN_OVERLAP_S * fps)
@@ -104,8 +109,7 @@ def angle_dtw(a: np.ndarray, b: np.ndarray, fps: float) -> float | None:
     return dtw(a, b) / max(len(a), len(b))
 
 
-def synchronisation(a: np.ndarray, b: np.ndarray, fps: float, bpm: float,
-                    max_lag_s: float = 1.0) -> SyncResult:
+def synchronisation(a: np.ndarray, b: np.ndarray, fps: float, bpm: float, max_lag_s: float = 1.0) -> SyncResult:
     """Synchronisation of two trajectories (T, 2, 4) sampled together at fps (NaN: not seen)."""
     sa, sb = motion_speed(a, fps), motion_speed(b, fps)
     r, lag = lagged_correlation(sa, sb, fps, max_lag_s)

@@ -50,8 +50,9 @@ class MoleSettings:
             raise GameConfigError("game.error.rounds", f"{self.rounds} rounds; allowed 1..20")
         if not (1 <= self.min_up_beats <= self.up_beats <= self.max_up_beats and self.gap_beats >= 0):
             raise GameConfigError("game.error.timing", "1 <= min_up_beats <= up_beats <= max_up_beats")
-        if self.holes is not None and (len(self.holes) < self.moles or any(
-                not (0 <= r < GRID and 0 <= c < GRID) for r, c in self.holes)):
+        if self.holes is not None and (
+            len(self.holes) < self.moles or any(not (0 <= r < GRID and 0 <= c < GRID) for r, c in self.holes)
+        ):
             raise GameConfigError("game.error.holes", f"holes needs {self.moles} (row, column) in 0..2")
         return self
 
@@ -74,8 +75,9 @@ class WhackAMoleRoom(GameRoom):
     min_players = max_players = 2
     waits_for_everyone = True
 
-    def __init__(self, settings: MoleSettings | None = None, seed: int = 0,
-                 hold: HoldConfig | None = None, tick_hz: float = 30.0):
+    def __init__(
+        self, settings: MoleSettings | None = None, seed: int = 0, hold: HoldConfig | None = None, tick_hz: float = 30.0
+    ):
         self.settings = (settings or MoleSettings()).validate()
         super().__init__(seed, hold, tick_hz)
         self.rounds = self.settings.rounds
@@ -100,8 +102,10 @@ class WhackAMoleRoom(GameRoom):
         if self.pair is None:
             return None, None
         col_pose, row_pose = self.pair[0].hold.held, self.pair[1].hold.held
-        return (ROW_POSES.index(row_pose) if row_pose in ROW_POSES else None,
-                COLUMN_POSES.index(col_pose) if col_pose in COLUMN_POSES else None)
+        return (
+            ROW_POSES.index(row_pose) if row_pose in ROW_POSES else None,
+            COLUMN_POSES.index(col_pose) if col_pose in COLUMN_POSES else None,
+        )
 
     def _play_tick(self, dt: float, now: float) -> None:
         assert self.pair is not None
@@ -140,8 +144,17 @@ class WhackAMoleRoom(GameRoom):
             holes = [(r, c) for r in range(GRID) for c in range(GRID) if (r, c) != last]
             row, col = holes[int(self.rng.integers(len(holes)))]
         self.moles.append(Mole(index, row, col, self.beat, now))
-        self.emit("mole_up", None, index=index, row=row, col=col, up_s=self.up_beats * 60.0 / self.tempo,
-                  column_pose=COLUMN_POSES[col], row_pose=ROW_POSES[row], message="game.mole.up")
+        self.emit(
+            "mole_up",
+            None,
+            index=index,
+            row=row,
+            col=col,
+            up_s=self.up_beats * 60.0 / self.tempo,
+            column_pose=COLUMN_POSES[col],
+            row_pose=ROW_POSES[row],
+            message="game.mole.up",
+        )
 
     def _resolve(self, mole: Mole, result: str, now: float) -> None:
         assert self.pair is not None
@@ -158,8 +171,9 @@ class WhackAMoleRoom(GameRoom):
             if self.quick_hits >= 2:
                 self.quick_hits = 0
                 self._set_up_beats(max(s.min_up_beats, self.up_beats - 1.0))
-            self.emit("mole_hit", None, index=mole.index, reaction_s=mole.reaction_s, points=gained,
-                      message="game.mole.hit")
+            self.emit(
+                "mole_hit", None, index=mole.index, reaction_s=mole.reaction_s, points=gained, message="game.mole.hit"
+            )
         else:
             self.quick_hits = 0
             self._set_up_beats(min(s.max_up_beats, self.up_beats + 2.0))
@@ -174,8 +188,12 @@ class WhackAMoleRoom(GameRoom):
     def _set_up_beats(self, beats: float) -> None:
         if beats != self.up_beats:
             self.up_beats = beats
-            self.emit("difficulty_changed", None, up_s=beats * 60.0 / self.tempo,
-                      message="game.mole.longer" if beats > self.settings.up_beats else "game.mole.quicker")
+            self.emit(
+                "difficulty_changed",
+                None,
+                up_s=beats * 60.0 / self.tempo,
+                message="game.mole.longer" if beats > self.settings.up_beats else "game.mole.quicker",
+            )
 
     def _round_over(self) -> bool:
         done = len(self.moles) == self.settings.moles and all(m.result for m in self.moles)
@@ -188,17 +206,21 @@ class WhackAMoleRoom(GameRoom):
         self.last_sync = synchronisation(a, b, 1.0 / self.period, self.tempo)
         hits = [m for m in self.moles if m.result == "hit"]
         team = [m.reaction_s for m in hits if m.reaction_s is not None]
-        self.emit("sync_result", None, round=self.round, players=[s.slot for s in self.pair],
-                  **self.last_sync.as_dict())
+        self.emit(
+            "sync_result", None, round=self.round, players=[s.slot for s in self.pair], **self.last_sync.as_dict()
+        )
         out = {}
         for i, seat in enumerate(self.pair):
             own = [got - m.popped_at for m in self.moles if (got := m.got_it[i]) is not None]
             out[seat.slot] = {
                 "cleared": len(hits) >= self.settings.pass_share * self.settings.moles,
-                "hits": len(hits), "moles": self.settings.moles, "points": round(self.points, 1),
+                "hits": len(hits),
+                "moles": self.settings.moles,
+                "points": round(self.points, 1),
                 "team_reaction_s": sum(team) / len(team) if team else None,
                 "reaction_s": sum(own) / len(own) if own else None,
-                "role": "column" if i == 0 else "row", "sync": self.last_sync.as_dict(),
+                "role": "column" if i == 0 else "row",
+                "sync": self.last_sync.as_dict(),
             }
         return out
 
@@ -206,11 +228,15 @@ class WhackAMoleRoom(GameRoom):
         mole = self.moles[-1] if self.moles and self.moles[-1].result is None else None
         row, col = self.aim()
         return {
-            "grid": GRID, "column_poses": list(COLUMN_POSES), "row_poses": list(ROW_POSES),
-            "tempo_bpm": self.tempo, "up_s": self.up_beats * 60.0 / self.tempo,
+            "grid": GRID,
+            "column_poses": list(COLUMN_POSES),
+            "row_poses": list(ROW_POSES),
+            "tempo_bpm": self.tempo,
+            "up_s": self.up_beats * 60.0 / self.tempo,
             "roles": {} if self.pair is None else {"column": self.pair[0].slot, "row": self.pair[1].slot},
             "aim": {"row": row, "col": col},
             "mole": None if mole is None else {"index": mole.index, "row": mole.row, "col": mole.col},
-            "hits": sum(m.result == "hit" for m in self.moles), "moles_done": sum(bool(m.result) for m in self.moles),
+            "hits": sum(m.result == "hit" for m in self.moles),
+            "moles_done": sum(bool(m.result) for m in self.moles),
             "points": round(self.points, 1),
         }

@@ -85,9 +85,7 @@ def model_path(file_name: str) -> Path:
         raise ModelsMissing(f"model {file_name} is not built: run `taiso models build` ({path})")
     st = path.stat()
     if not _verified(path, st.st_size, st.st_mtime_ns):
-        raise ModelsMissing(
-            f"model {path} does not match its recorded checksum: run `taiso models build` again"
-        )
+        raise ModelsMissing(f"model {path} does not match its recorded checksum: run `taiso models build` again")
     return path
 
 

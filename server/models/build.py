@@ -79,9 +79,7 @@ def fetch_package(dest: Path, expected_sha256: str, log: Callable[[str], None]) 
     """`npm pack` the pinned package into dest, check its hash, unpack; returns package/."""
     spec = f"{models.PACKAGE}@{models.PACKAGE_VERSION}"
     log(f"fetching {spec} with npm pack ...")
-    done = _run(
-        ["npm", "pack", spec, "--json", "--pack-destination", str(dest)], "npm pack", cwd=dest
-    )
+    done = _run(["npm", "pack", spec, "--json", "--pack-destination", str(dest)], "npm pack", cwd=dest)
     tarball = dest / json.loads(done.stdout)[0]["filename"]
     got = models.sha256(tarball)
     if got != expected_sha256:
@@ -128,9 +126,7 @@ def build(log: Callable[[str], None] = print, record: bool = False) -> Path:
                 models.CHECKSUMS_FILE.write_text(json.dumps(recorded, indent=2) + "\n")
                 log(f"recorded new checksums in {models.CHECKSUMS_FILE}")
             elif digests != recorded["outputs"]:
-                bad = sorted(
-                    k for k in recorded["outputs"] if digests.get(k) != recorded["outputs"][k]
-                )
+                bad = sorted(k for k in recorded["outputs"] if digests.get(k) != recorded["outputs"][k])
                 raise BuildError(f"built files differ from checksums.json: {', '.join(bad)}")
             target = models.model_dir()
             target.mkdir(parents=True, exist_ok=True)

@@ -148,9 +148,7 @@ def test_inputs(shape: tuple[int, ...], low: float) -> list[np.ndarray]:
         img = np.zeros(shape[1:])
         for _ in range(6):
             cx, cy, r = rng.uniform(0.1, 0.9), rng.uniform(0.1, 0.9), rng.uniform(0.05, 0.3)
-            img += (
-                rng.uniform(0, 1, 3) * np.exp(-((xx - cx) ** 2 + (yy - cy) ** 2) / r**2)[..., None]
-            )
+            img += rng.uniform(0, 1, 3) * np.exp(-((xx - cx) ** 2 + (yy - cy) ** 2) / r**2)[..., None]
         inputs.append((low + (1 - low) * img / img.max())[None])
     return [x.astype(np.float32) for x in inputs]
 
@@ -169,9 +167,7 @@ def compare(tflite: Path, onnx_path: Path) -> dict[str, float]:
     for x in test_inputs(tuple(inp["shape"]), low):
         interp.set_tensor(inp["index"], x)
         interp.invoke()
-        got = dict(
-            zip([o.name for o in sess.get_outputs()], sess.run(None, {onnx_in: x}), strict=True)
-        )
+        got = dict(zip([o.name for o in sess.get_outputs()], sess.run(None, {onnx_in: x}), strict=True))
         for det in interp.get_output_details():
             if det["name"] not in got:
                 continue

@@ -54,10 +54,15 @@ def constants() -> tuple[int, dict[str, str], dict[str, int]]:
 
 def render_js() -> str:
     version, errors, closes = constants()
-    lines = [f"// {_HEADER}", "// Reference: docs/protocol.md.", "",
-             f"export const PROTOCOL_VERSION = {version};", "",
-             "/** WebSocket close codes (docs/protocol.md, \"Close codes\"). */",
-             "export const CloseCode = Object.freeze({"]
+    lines = [
+        f"// {_HEADER}",
+        "// Reference: docs/protocol.md.",
+        "",
+        f"export const PROTOCOL_VERSION = {version};",
+        "",
+        '/** WebSocket close codes (docs/protocol.md, "Close codes"). */',
+        "export const CloseCode = Object.freeze({",
+    ]
     lines += [f"  {name}: {value}," for name, value in closes.items()]
     lines += ["});", "", "/** The `code` of a server `error` message. */", "export const ErrorCode = Object.freeze({"]
     lines += [f"  {name}: {json.dumps(value)}," for name, value in errors.items()]
@@ -67,9 +72,13 @@ def render_js() -> str:
 
 def render_gd() -> str:
     version, errors, closes = constants()
-    lines = ["extends RefCounted", f"## {_HEADER}",
-             "## WebSocket close codes (CLOSE_*) and error codes (ERROR_*): docs/protocol.md.", "",
-             f"const PROTOCOL_VERSION := {version}"]
+    lines = [
+        "extends RefCounted",
+        f"## {_HEADER}",
+        "## WebSocket close codes (CLOSE_*) and error codes (ERROR_*): docs/protocol.md.",
+        "",
+        f"const PROTOCOL_VERSION := {version}",
+    ]
     lines += [f"const CLOSE_{name} := {value}" for name, value in closes.items()]
     lines += [f"const ERROR_{name} := {json.dumps(value)}" for name, value in errors.items()]
     return "\n".join(lines) + "\n"

@@ -45,8 +45,6 @@ class ErrorCode(StrEnum):
     GAME_FAILED = "game_failed"
 
 
-
-
 class CloseCode(IntEnum):
     """WebSocket close codes. 1000/1001/1009 are the RFC 6455 ones; 4xxx are Taiso's."""
 

@@ -217,7 +217,8 @@ class CameraLink(_Message):
     primary: bool = Field(description="the camera whose estimate the game plays with")
     connected: bool
     mode: Literal["keypoints", "pictures"] | None = Field(
-        default=None, description="what the phone sends: its own keypoints, or pictures detected here")
+        default=None, description="what the phone sends: its own keypoints, or pictures detected here"
+    )
 
 
 PlayerStatus = Literal["waiting", "calibrating", "tracking", "no_person", "bad_input", "left"]
@@ -250,14 +251,40 @@ CoreEventKind = Literal[  # every room's (and the session's own `session_ended`)
     "session_ended",
 ]
 GameEventKind = Literal[  # the game engine's and each game's (docs/games.md, docs/boccia.md)
-    "phase_changed", "countdown", "round_started", "round_result", "game_over", "help_needed",
-    "sitting_out", "player_paused", "player_resumed", "room_paused", "room_resumed",
-    "input_rejected", "sync_result", "difficulty_changed",
-    "gate_spawned", "gate_cue", "gate_passed", "gate_missed",
-    "mole_up", "mole_hit", "mole_hid",
-    "boccia_court", "boccia_court_failed", "boccia_turn", "boccia_throw", "boccia_ball_stopped",
-    "boccia_ball_out", "boccia_ball_forfeited", "boccia_jack_replaced", "boccia_end_started",
-    "boccia_end", "boccia_match", "boccia_paused", "boccia_resumed",
+    "phase_changed",
+    "countdown",
+    "round_started",
+    "round_result",
+    "game_over",
+    "help_needed",
+    "sitting_out",
+    "player_paused",
+    "player_resumed",
+    "room_paused",
+    "room_resumed",
+    "input_rejected",
+    "sync_result",
+    "difficulty_changed",
+    "gate_spawned",
+    "gate_cue",
+    "gate_passed",
+    "gate_missed",
+    "mole_up",
+    "mole_hit",
+    "mole_hid",
+    "boccia_court",
+    "boccia_court_failed",
+    "boccia_turn",
+    "boccia_throw",
+    "boccia_ball_stopped",
+    "boccia_ball_out",
+    "boccia_ball_forfeited",
+    "boccia_jack_replaced",
+    "boccia_end_started",
+    "boccia_end",
+    "boccia_match",
+    "boccia_paused",
+    "boccia_resumed",
 ]
 EventKind = CoreEventKind | GameEventKind
 CORE_EVENT_KINDS = frozenset(get_args(CoreEventKind))
@@ -317,8 +344,9 @@ FRAME_HEADER_LIMIT = 4096
 class ProtocolError(Exception):
     """A message that cannot be used; `fatal` ones close the socket with `close_code`."""
 
-    def __init__(self, code: ErrorCode, detail: str | None = None, ref: str | None = None,
-                 close_code: int | None = None):
+    def __init__(
+        self, code: ErrorCode, detail: str | None = None, ref: str | None = None, close_code: int | None = None
+    ):
         super().__init__(f"{code}: {detail or message_for(code)}")
         self.code = code
         self.detail = detail
@@ -326,8 +354,13 @@ class ProtocolError(Exception):
         self.close_code = close_code
 
     def to_message(self) -> ErrorMessage:
-        return ErrorMessage(code=self.code, message=message_for(self.code), detail=self.detail,
-                            ref=self.ref, fatal=self.close_code is not None)
+        return ErrorMessage(
+            code=self.code,
+            message=message_for(self.code),
+            detail=self.detail,
+            ref=self.ref,
+            fatal=self.close_code is not None,
+        )
 
 
 def _first_error(exc: ValidationError) -> str:
@@ -353,11 +386,11 @@ def _validate(obj: dict, adapter: TypeAdapter, types: frozenset[str]) -> Any:
     ref = obj.get("id") if isinstance(obj.get("id"), str) else None
     kind = obj.get("type")
     if not isinstance(kind, str) or kind not in types:  # a list or object is no type either
-        raise ProtocolError(ErrorCode.UNKNOWN_TYPE, f"type {repr(kind)[:64]}; expected one of "
-                            f"{sorted(types)}", ref)
+        raise ProtocolError(ErrorCode.UNKNOWN_TYPE, f"type {repr(kind)[:64]}; expected one of {sorted(types)}", ref)
     if obj.get("v") != PROTOCOL_VERSION:
-        raise ProtocolError(ErrorCode.PROTOCOL_VERSION,
-                            f"got v={obj.get('v')!r}, this server speaks v={PROTOCOL_VERSION}", ref)
+        raise ProtocolError(
+            ErrorCode.PROTOCOL_VERSION, f"got v={obj.get('v')!r}, this server speaks v={PROTOCOL_VERSION}", ref
+        )
     try:
         return adapter.validate_python(obj)
     except ValidationError as exc:
@@ -389,14 +422,13 @@ def decode_frame(data: bytes, max_frame_bytes: int) -> tuple[FrameHeader, bytes]
     (size,) = struct.unpack(">I", data[:4])
     if size == 0 or size > FRAME_HEADER_LIMIT or 4 + size > len(data):
         raise ProtocolError(ErrorCode.FRAME_HEADER, f"header length {size} is not plausible")
-    obj = _decode_object(data[4:4 + size])
+    obj = _decode_object(data[4 : 4 + size])
     if obj.get("type") != "frame":
         raise ProtocolError(ErrorCode.FRAME_HEADER, "binary messages must carry a 'frame' header")
     header = _validate(obj, TypeAdapter(FrameHeader), frozenset({"frame"}))
-    jpeg = data[4 + size:]
+    jpeg = data[4 + size :]
     if len(jpeg) > max_frame_bytes:
-        raise ProtocolError(ErrorCode.FRAME_TOO_LARGE,
-                            f"{len(jpeg)} bytes, limit {max_frame_bytes}", header.id)
+        raise ProtocolError(ErrorCode.FRAME_TOO_LARGE, f"{len(jpeg)} bytes, limit {max_frame_bytes}", header.id)
     if not math.isfinite(header.t):
         raise ProtocolError(ErrorCode.TIMESTAMP_NOT_FINITE, ref=header.id)
     if jpeg[:3] != b"\xff\xd8\xff":
@@ -406,8 +438,7 @@ def decode_frame(data: bytes, max_frame_bytes: int) -> tuple[FrameHeader, bytes]
 
 def dump(msg: BaseModel) -> str:
     """Server messages are strict JSON (no NaN): non-finite floats become null."""
-    return json.dumps(_finite(msg.model_dump(mode="json", exclude_none=False)),
-                      separators=(",", ":"), allow_nan=False)
+    return json.dumps(_finite(msg.model_dump(mode="json", exclude_none=False)), separators=(",", ":"), allow_nan=False)
 
 
 def _finite(value: Any) -> Any:

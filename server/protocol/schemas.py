@@ -37,8 +37,11 @@ def render() -> dict[str, str]:
     out = {}
     for name, model in SCHEMAS.items():
         schema = TypeAdapter(model).json_schema(mode="serialization")
-        schema = {"$schema": "https://json-schema.org/draft/2020-12/schema",
-                  "$id": f"https://taiso.invalid/protocol/v1/{name}", **schema}
+        schema = {
+            "$schema": "https://json-schema.org/draft/2020-12/schema",
+            "$id": f"https://taiso.invalid/protocol/v1/{name}",
+            **schema,
+        }
         out[name] = json.dumps(schema, indent=2, sort_keys=True, ensure_ascii=False) + "\n"
     return out
 

@@ -67,7 +67,8 @@ class PersonKeypoints(BaseModel):
     # guess, 17 [x, y, z] triples in metres in COCO-17 order, camera-aligned (x right in the image,
     # y down, z away from the camera), origin at the hip midpoint (BlazePose's world landmarks).
     world: list[list[float | None]] | None = Field(
-        default=None, description="the pose model's 3D landmarks: 17 [x, y, z], metres, origin at the hip midpoint")
+        default=None, description="the pose model's 3D landmarks: 17 [x, y, z], metres, origin at the hip midpoint"
+    )
 
 
 class FrameLine(BaseModel):
@@ -176,8 +177,10 @@ class Stream:
     issues: list[LineIssue]
 
 
-def open_stream(path: Path | str, progress: Callable[[int], None] | None = None,
-                ) -> tuple[StreamHeader, Iterator[FrameLine | LineIssue]]:
+def open_stream(
+    path: Path | str,
+    progress: Callable[[int], None] | None = None,
+) -> tuple[StreamHeader, Iterator[FrameLine | LineIssue]]:
     """The header (read at once: a bad or missing one raises StreamError here), and an iterator
     over the frame lines that follow, each parsed or replaced by the issue that made it unusable.
 

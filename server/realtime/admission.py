@@ -118,8 +118,9 @@ def size_problem(raw: str | bytes, limit: int, fatal: bool) -> ProtocolError | N
     of them from their frame header already; this covers servers without that hook)."""
     if len(raw) <= limit:
         return None
-    return ProtocolError(ErrorCode.MESSAGE_TOO_LARGE, f"{len(raw)} bytes, limit {limit}",
-                         close_code=CloseCode.TOO_BIG if fatal else None)
+    return ProtocolError(
+        ErrorCode.MESSAGE_TOO_LARGE, f"{len(raw)} bytes, limit {limit}", close_code=CloseCode.TOO_BIG if fatal else None
+    )
 
 
 async def refuse_at_the_door(ws: WebSocket, hub: SessionHub) -> bool:

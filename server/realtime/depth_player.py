@@ -26,9 +26,25 @@ from server.protocol.stream import FrameLine, PersonKeypoints
 from server.realtime.phone_client import ReplayError, ReplayReport, _join, _Phone
 
 # COCO-17 in order, from the depth body's joints; the face's eyes and ears it does not have
-COCO_FROM_BODY = ("head", None, None, None, None, "left_shoulder", "right_shoulder", "left_elbow",
-                  "right_elbow", "left_hand", "right_hand", "left_hip", "right_hip", "left_knee",
-                  "right_knee", "left_foot", "right_foot")
+COCO_FROM_BODY = (
+    "head",
+    None,
+    None,
+    None,
+    None,
+    "left_shoulder",
+    "right_shoulder",
+    "left_elbow",
+    "right_elbow",
+    "left_hand",
+    "right_hand",
+    "left_hip",
+    "right_hip",
+    "left_knee",
+    "right_knee",
+    "left_foot",
+    "right_foot",
+)
 CONFIDENCE = 0.9  # a fitted joint: the skeleton fit gives no per-joint confidence
 
 
@@ -60,13 +76,25 @@ class DepthPlayReport:
 
 
 def camera_info(k: DepthIntrinsics, camera: str = "depth") -> dict:
-    return {"id": camera, "width": k.width, "height": k.height,
-            "intrinsics": {"fx": k.fx, "fy": k.fy, "cx": k.cx, "cy": k.cy}}
+    return {
+        "id": camera,
+        "width": k.width,
+        "height": k.height,
+        "intrinsics": {"fx": k.fx, "fy": k.fy, "cx": k.cx, "cy": k.cy},
+    }
 
 
-async def play(frames: Iterable[DepthFrame], intrinsics: DepthIntrinsics, url: str, code: str, *,
-               pipeline: DepthPersonPipeline | None = None, player: int | None = None,
-               camera: str = "depth", leave: bool = True) -> DepthPlayReport:
+async def play(
+    frames: Iterable[DepthFrame],
+    intrinsics: DepthIntrinsics,
+    url: str,
+    code: str,
+    *,
+    pipeline: DepthPersonPipeline | None = None,
+    player: int | None = None,
+    camera: str = "depth",
+    leave: bool = True,
+) -> DepthPlayReport:
     """Join with `code` and send each frame's keypoints, each after the previous one's answer (the
     skeleton is slower than a camera: nothing queues up). Refusals are ReplayError, as for a phone."""
     if not url.startswith(("ws://", "wss://")):
@@ -82,8 +110,9 @@ async def play(frames: Iterable[DepthFrame], intrinsics: DepthIntrinsics, url: s
             report.statuses[estimate.status] = report.statuses.get(estimate.status, 0) + 1
             people = [keypoints_of(estimate.joints, intrinsics)] if estimate.joints is not None else []
             t0 = frame.t if t0 is None else t0
-            await phone.send(FrameLine(camera=camera, t=frame.t - t0, frame=report.frames - 1, people=people),
-                             wait=True)
+            await phone.send(
+                FrameLine(camera=camera, t=frame.t - t0, frame=report.frames - 1, people=people), wait=True
+            )
         if leave:
             await phone.ws.send(json.dumps({"type": "leave", "v": PROTOCOL_VERSION}))
             await asyncio.wait_for(phone.reader, 30.0)

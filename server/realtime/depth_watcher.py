@@ -61,9 +61,11 @@ class VisitWatch:
         targets = self.tracker.update(self.detector.detect(point_cloud(frame.depth_mm, frame.intrinsics, mask)))
         now = {t.id for t in targets}
         keen = {t.id for t in self.tracker.interested()}
-        events = ([{"event": "arrived", "person": i} for i in sorted(now - self._seen)]
-                  + [{"event": "interested", "person": i} for i in sorted(keen - self._interested)]
-                  + [{"event": "left", "person": i} for i in sorted(self._seen - now)])
+        events = (
+            [{"event": "arrived", "person": i} for i in sorted(now - self._seen)]
+            + [{"event": "interested", "person": i} for i in sorted(keen - self._interested)]
+            + [{"event": "left", "person": i} for i in sorted(self._seen - now)]
+        )
         self._seen, self._interested = now, keen
         self.in_view, self.interested = len(now), len(keen)
         return events
@@ -103,7 +105,7 @@ class Reporter:
         counted = answer.json()
         self.counted["visitors"] += counted["visitors"]
         self.counted["interested"] += counted["interested"]
-        del self._pending[:len(events)]
+        del self._pending[: len(events)]
         self.unreachable = None
         return True
 

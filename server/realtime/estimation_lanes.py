@@ -22,8 +22,14 @@ Batch = list[tuple[CameraFeed, CaptureInput]]
 
 
 class EstimationLanes:
-    def __init__(self, session_id: int, feeds: dict[tuple[int, str], CameraFeed], executor: Executor,
-                 detectors: FrameDetectors, deliver: Callable[[Batch, list[Any]], None]) -> None:
+    def __init__(
+        self,
+        session_id: int,
+        feeds: dict[tuple[int, str], CameraFeed],
+        executor: Executor,
+        detectors: FrameDetectors,
+        deliver: Callable[[Batch, list[Any]], None],
+    ) -> None:
         self.session_id = session_id
         self.feeds = feeds
         self.executor = executor
@@ -66,8 +72,9 @@ class EstimationLanes:
         out: list[Any] = list(keypoints)
         if ready and isinstance(batch[ready[0][0]][0].pipeline, RemotePipeline):
             try:
-                events = EstimationPool.push_group([(cast(RemotePipeline, batch[i][0].pipeline), kp,
-                                                     batch[i][1].frame.t) for i, kp in ready])
+                events = EstimationPool.push_group(
+                    [(cast(RemotePipeline, batch[i][0].pipeline), kp, batch[i][1].frame.t) for i, kp in ready]
+                )
             except Exception as exc:
                 events = [exc] * len(ready)
             for (i, _), ev in zip(ready, events, strict=True):
@@ -105,15 +112,12 @@ class EstimationLanes:
                 self._tasks.add(task)
                 task.add_done_callback(self._tasks.discard)
 
-    async def _run_lane(self, lane: int, batch: Batch,
-                             busy: set[int]) -> None:
+    async def _run_lane(self, lane: int, batch: Batch, busy: set[int]) -> None:
         try:
-            events = await asyncio.get_running_loop().run_in_executor(
-                self.executor, self._batch, batch)
+            events = await asyncio.get_running_loop().run_in_executor(self.executor, self._batch, batch)
             self._deliver(batch, events)
         except Exception:  # a failed batch loses its frames, never the session
             log.exception("estimation batch failed in session %s", self.session_id)
         finally:
             busy.discard(lane)
             self._wake.set()  # input that arrived meanwhile
-

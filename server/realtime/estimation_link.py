@@ -39,8 +39,7 @@ PipelineFactory = Callable[[str | None, int, CameraInfo], Pipeline]
 def realtime_pipeline(template: str | None, seed: int, camera: CameraInfo) -> Pipeline:
     """A pipeline with the real-time optimiser budget; perspective when intrinsics are known."""
     k = camera.intrinsics
-    config = PipelineConfig(ssga=REALTIME_SSGA,
-                            intrinsics=None if k is None else (k.fx, k.fy, k.cx, k.cy))
+    config = PipelineConfig(ssga=REALTIME_SSGA, intrinsics=None if k is None else (k.fx, k.fy, k.cx, k.cy))
     return PersonPipeline(config, seed=seed, template=template)
 
 
@@ -110,10 +109,15 @@ def warm_up(factory: PipelineFactory) -> None:
 def calibration_record(calibration: Any, camera: CameraInfo, source: str = "tpose") -> dict:
     """A participant's body calibration as stored (limb lengths in the camera's pixels; source
     "tpose", or "stream" for limbs measured from the person's movement)."""
-    return {"upper_arm": [float(v) for v in calibration.upper_arm],
-            "forearm": [float(v) for v in calibration.forearm],
-            "shoulder_width": float(calibration.shoulder_width), "frames": int(calibration.frames),
-            "units": "pixels", "source": source, "camera": camera.model_dump(exclude_none=True)}
+    return {
+        "upper_arm": [float(v) for v in calibration.upper_arm],
+        "forearm": [float(v) for v in calibration.forearm],
+        "shoulder_width": float(calibration.shoulder_width),
+        "frames": int(calibration.frames),
+        "units": "pixels",
+        "source": source,
+        "camera": camera.model_dump(exclude_none=True),
+    }
 
 
 def measures_from_record(record: Any) -> BodyMeasures | None:

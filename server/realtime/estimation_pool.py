@@ -65,8 +65,7 @@ def _serve(conn: Connection, factory: PipelineFactory) -> None:
 class _Worker:
     def __init__(self, ctx: Any, factory: PipelineFactory) -> None:
         self.conn, child = ctx.Pipe()
-        self.process = ctx.Process(target=_serve, args=(child, factory), daemon=True,
-                                   name="taiso-estimation")
+        self.process = ctx.Process(target=_serve, args=(child, factory), daemon=True, name="taiso-estimation")
         self.process.start()
         child.close()
         self.lock = threading.Lock()
@@ -139,4 +138,3 @@ class EstimationPool:
             w.process.join(timeout=10)
             if w.process.is_alive():
                 w.process.kill()
-

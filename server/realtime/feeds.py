@@ -25,8 +25,7 @@ def choose_person(people: list[np.ndarray]) -> np.ndarray:
         return NO_PERSON
     if len(people) == 1:
         return people[0]
-    usable = [int((np.isfinite(p).all(axis=1) & (np.nan_to_num(p[:, 2]) >= 0.3)).sum())
-              for p in people]
+    usable = [int((np.isfinite(p).all(axis=1) & (np.nan_to_num(p[:, 2]) >= 0.3)).sum()) for p in people]
     return people[int(np.argmax(usable))]
 
 

@@ -75,10 +75,19 @@ def _feedback(item: CaptureInput, ev: Any, result: tuple[int, float] | None = No
     ref = item.frame
     angles = None if ev.angles is None else np.asarray(ev.angles, dtype=float).tolist()
     keypoints = skeleton(getattr(ev, "keypoints", None)) if item.keypoints is None else None
-    return Feedback(camera=ref.camera, frame=ref.frame, t=ref.t, status=ev.status, pose=ev.pose,
-                    pose_confidence=float(ev.pose_confidence), angles=angles, problem=ev.problem,
-                    keypoints=keypoints, repetitions=result[0] if result else None,
-                    match=result[1] if result else None)
+    return Feedback(
+        camera=ref.camera,
+        frame=ref.frame,
+        t=ref.t,
+        status=ev.status,
+        pose=ev.pose,
+        pose_confidence=float(ev.pose_confidence),
+        angles=angles,
+        problem=ev.problem,
+        keypoints=keypoints,
+        repetitions=result[0] if result else None,
+        match=result[1] if result else None,
+    )
 
 
 class LiveSession:
@@ -87,8 +96,16 @@ class LiveSession:
     the result writer (`result_writer`), the room (`server.games`); here they are joined up: joins
     and leaves, the room's clock and the snapshots, the room's outputs to the writer."""
 
-    def __init__(self, hub: SessionHub, session_id: int, game: str, template: str | None,
-                 seed: int, players: dict[int, PlayerInfo], options: dict | None = None) -> None:
+    def __init__(
+        self,
+        hub: SessionHub,
+        session_id: int,
+        game: str,
+        template: str | None,
+        seed: int,
+        players: dict[int, PlayerInfo],
+        options: dict | None = None,
+    ) -> None:
         self.hub = hub
         self.id = session_id
         self.game = game
@@ -112,8 +129,7 @@ class LiveSession:
         self._idle_epoch = 0
         self._closer: asyncio.Task | None = None  # the close a failed game started
         self.lanes = EstimationLanes(session_id, self.feeds, hub.executor, hub.detectors, self._delivered)
-        self._tasks = [asyncio.create_task(self.lanes.run()),
-                       asyncio.create_task(self._clock_loop())]
+        self._tasks = [asyncio.create_task(self.lanes.run()), asyncio.create_task(self._clock_loop())]
         for task in self._tasks:
             task.add_done_callback(self._loop_ended)
 
@@ -124,38 +140,38 @@ class LiveSession:
         """A session loop must only end with the session: a crash ends the game cleanly."""
         if task.cancelled() or task.exception() is None:
             return
-        log.error("session %s: %s crashed", self.id, getattr(task.get_coro(), "__name__", "a loop"),
-                  exc_info=task.exception())
+        log.error(
+            "session %s: %s crashed", self.id, getattr(task.get_coro(), "__name__", "a loop"), exc_info=task.exception()
+        )
         self._game_failed()
 
     def _game_failed(self) -> None:
         """The room (or a session loop) failed: end this game, keep what it stored; the
         server's other sessions go on."""
         if not self._closed:
-            self._closer = asyncio.get_running_loop().create_task(self.close(
-                ended=True, error=ErrorCode.GAME_FAILED))
+            self._closer = asyncio.get_running_loop().create_task(self.close(ended=True, error=ErrorCode.GAME_FAILED))
 
     # ---- phones --------------------------------------------------------------------------
     def _slot_feeds(self, slot: int) -> list[CameraFeed]:
         return [f for (s, _), f in self.feeds.items() if s == slot]
 
-    async def join(self, grant: SlotGrant, msg: JoinMessage,
-                   conn: Connection) -> tuple[CameraFeed, bool]:
+    async def join(self, grant: SlotGrant, msg: JoinMessage, conn: Connection) -> tuple[CameraFeed, bool]:
         if msg.player is not None and msg.player != grant.slot:
-            raise ProtocolError(ErrorCode.WRONG_PLAYER, f"the code is for player {grant.slot}",
-                                msg.id, CloseCode.AUTH_FAILED)
+            raise ProtocolError(
+                ErrorCode.WRONG_PLAYER, f"the code is for player {grant.slot}", msg.id, CloseCode.AUTH_FAILED
+            )
         key = (grant.slot, msg.camera.id)
         feed = self.feeds.get(key)
         if feed is not None:
-            token_ok = msg.resume_token is not None and secrets.compare_digest(
-                msg.resume_token, feed.resume_token)
+            token_ok = msg.resume_token is not None and secrets.compare_digest(msg.resume_token, feed.resume_token)
             if feed.conn is not None and not token_ok:
-                raise ProtocolError(ErrorCode.SLOT_TAKEN, ref=msg.id,
-                                    close_code=CloseCode.SLOT_TAKEN)
+                raise ProtocolError(ErrorCode.SLOT_TAKEN, ref=msg.id, close_code=CloseCode.SLOT_TAKEN)
             if feed.conn is not None:
                 old, feed.conn = feed.conn, None
-                await old.close(CloseCode.REPLACED, ErrorMessage(
-                    code=ErrorCode.REPLACED, message=message_for(ErrorCode.REPLACED), fatal=True))
+                await old.close(
+                    CloseCode.REPLACED,
+                    ErrorMessage(code=ErrorCode.REPLACED, message=message_for(ErrorCode.REPLACED), fatal=True),
+                )
             was_offline = not any(f.conn for f in self._slot_feeds(grant.slot))
             feed.conn = conn
             feed.disconnect_epoch += 1
@@ -164,17 +180,24 @@ class LiveSession:
             self._after_room()
             return feed, True
         pipeline = await asyncio.get_running_loop().run_in_executor(
-            self.hub.executor, self.hub.pipeline_factory, self.template, self.seed, msg.camera)
+            self.hub.executor, self.hub.pipeline_factory, self.template, self.seed, msg.camera
+        )
         stored = await self._stored_measures(grant.slot, pipeline)
         if key in self.feeds:  # another phone won the race while the pipeline was built
             raise ProtocolError(ErrorCode.SLOT_TAKEN, ref=msg.id, close_code=CloseCode.SLOT_TAKEN)
         recorder = None
         if self.hub.settings.record_dir is not None and grant.consent:
             recorder = StreamRecorder(self.hub.settings.record_dir, self.id, grant.slot, msg.camera)
-        feed = CameraFeed(slot=grant.slot, camera=msg.camera, pipeline=pipeline,
-                          resume_token=secrets.token_urlsafe(18), conn=conn,
-                          primary=not self._slot_feeds(grant.slot), recorder=recorder,
-                          stored_source=stored)
+        feed = CameraFeed(
+            slot=grant.slot,
+            camera=msg.camera,
+            pipeline=pipeline,
+            resume_token=secrets.token_urlsafe(18),
+            conn=conn,
+            primary=not self._slot_feeds(grant.slot),
+            recorder=recorder,
+            stored_source=stored,
+        )
         self.feeds[key] = feed
         if grant.slot not in self.joined:
             self.joined.add(grant.slot)
@@ -203,14 +226,14 @@ class LiveSession:
     async def recalibrate(self, feed: CameraFeed) -> None:
         """Measure the player afresh. Tracking goes on meanwhile (lengths from the stream); the
         T-pose prompt is guidance: held, it replaces the estimate."""
-        await asyncio.get_running_loop().run_in_executor(self.hub.executor,
-                                                         feed.pipeline.recalibrate)
+        await asyncio.get_running_loop().run_in_executor(self.hub.executor, feed.pipeline.recalibrate)
         feed.last_prompt = -1.0
         feed.calibration_saved = False
         if feed.conn is not None:
             feed.last_prompt = 0.0
-            feed.conn.send(Calibration(prompt="t_pose", progress=0.0,
-                                       message="Stand with both arms stretched out to the sides."))
+            feed.conn.send(
+                Calibration(prompt="t_pose", progress=0.0, message="Stand with both arms stretched out to the sides.")
+            )
 
     def disconnected(self, feed: CameraFeed, conn: Connection) -> None:
         """The phone's socket closed: keep its place for the grace period."""
@@ -223,7 +246,8 @@ class LiveSession:
             self.room.on_disconnect(feed.slot, self.now())
         epoch = feed.disconnect_epoch
         asyncio.get_running_loop().call_later(
-            self.hub.settings.grace_s, lambda: asyncio.ensure_future(self._expire(feed, epoch)))
+            self.hub.settings.grace_s, lambda: asyncio.ensure_future(self._expire(feed, epoch))
+        )
         self._check_idle()
 
     async def _expire(self, feed: CameraFeed, epoch: int) -> None:
@@ -246,8 +270,7 @@ class LiveSession:
         if feed.recorder is not None:
             feed.recorder.close()
         if isinstance(feed.pipeline, RemotePipeline):
-            await asyncio.get_running_loop().run_in_executor(self.hub.executor,
-                                                             feed.pipeline.close)
+            await asyncio.get_running_loop().run_in_executor(self.hub.executor, feed.pipeline.close)
         self._after_room()
         self._check_idle()
 
@@ -256,12 +279,10 @@ class LiveSession:
         from the person's own proportions); returns the stored record's source. A database that
         cannot be read leaves the population's proportions: never a failed join."""
         try:
-            record = await asyncio.to_thread(self.hub.with_db, load_calibration,
-                                             self.players[slot].participant_id)
+            record = await asyncio.to_thread(self.hub.with_db, load_calibration, self.players[slot].participant_id)
             measures = measures_from_record(record)
             if measures is not None:
-                await asyncio.get_running_loop().run_in_executor(
-                    self.hub.executor, pipeline.use_measures, measures)
+                await asyncio.get_running_loop().run_in_executor(self.hub.executor, pipeline.use_measures, measures)
                 return str(record.get("source", "tpose"))
         except Exception:  # degrade to the proportions: the session goes on
             log.exception("stored body measures of slot %s not loaded", slot)
@@ -270,16 +291,18 @@ class LiveSession:
     async def _save_calibration(self, feed: CameraFeed, at_end: bool = False) -> None:
         """Store the body lengths a player's stream measured: a T-pose as soon as it completes;
         at the session's end the limbs measured from movement, unless a T-pose is stored."""
-        measured = await asyncio.get_running_loop().run_in_executor(
-            self.hub.executor, lambda: feed.pipeline.measured)
+        measured = await asyncio.get_running_loop().run_in_executor(self.hub.executor, lambda: feed.pipeline.measured)
         if measured is None:
             return
         calibration, source = measured
         if at_end and source != "tpose" and feed.stored_source == "tpose":
             return
-        await asyncio.to_thread(self.hub.with_db, save_calibration,
-                                self.players[feed.slot].participant_id,
-                                calibration_record(calibration, feed.camera, source))
+        await asyncio.to_thread(
+            self.hub.with_db,
+            save_calibration,
+            self.players[feed.slot].participant_id,
+            calibration_record(calibration, feed.camera, source),
+        )
 
     def _delivered(self, batch: Batch, events: list[Any]) -> None:
         now = self.now()
@@ -290,39 +313,49 @@ class LiveSession:
     def _deliver(self, feed: CameraFeed, item: CaptureInput, ev: Any, now: float) -> None:
         conn = feed.conn
         if conn is not None:
-            conn.send(Ack(ref=item.ref, camera=item.frame.camera, frame=item.frame.frame,
-                          dropped=feed.dropped, dropped_total=feed.dropped_total))
+            conn.send(
+                Ack(
+                    ref=item.ref,
+                    camera=item.frame.camera,
+                    frame=item.frame.frame,
+                    dropped=feed.dropped,
+                    dropped_total=feed.dropped_total,
+                )
+            )
         feed.dropped = []
         if isinstance(ev, Exception):
             if conn is not None:
-                code = (ErrorCode.FRAME_UNREADABLE if isinstance(ev, PictureError)
-                        else ErrorCode.ESTIMATION_FAILED)
+                code = ErrorCode.FRAME_UNREADABLE if isinstance(ev, PictureError) else ErrorCode.ESTIMATION_FAILED
                 detail = f"{ev.code}: {ev}" if isinstance(ev, PictureError) else type(ev).__name__
-                conn.send(ErrorMessage(code=code, message=message_for(code), detail=detail,
-                                       ref=item.ref))
+                conn.send(ErrorMessage(code=code, message=message_for(code), detail=detail, ref=item.ref))
             return
         if conn is not None:
             self._prompt(feed, conn, ev)
             conn.send(_feedback(item, ev, self.results.get(feed.slot)))
         if feed.primary and (feed.slot, feed.camera.id) in self.feeds:
             self.room.on_pose(PoseInput(feed.slot, item.frame, ev), now)
-            if getattr(ev, "body_source", "tpose") == "tpose" and ev.status == "tracking" \
-                    and not feed.calibration_saved:
+            if (
+                getattr(ev, "body_source", "tpose") == "tpose"
+                and ev.status == "tracking"
+                and not feed.calibration_saved
+            ):
                 feed.calibration_saved = True
-                self.writer.put(f"the calibration of slot {feed.slot}",
-                                lambda: self._save_calibration(feed))
+                self.writer.put(f"the calibration of slot {feed.slot}", lambda: self._save_calibration(feed))
 
     def _prompt(self, feed: CameraFeed, conn: Connection, ev: Any) -> None:
         progress = float(ev.calibration_progress)
-        if ev.status == "calibrating" and (feed.last_prompt < 0 or
-                                           progress - feed.last_prompt >= CALIBRATION_STEP):
+        if ev.status == "calibrating" and (feed.last_prompt < 0 or progress - feed.last_prompt >= CALIBRATION_STEP):
             feed.last_prompt = progress
-            conn.send(Calibration(prompt="t_pose", progress=min(max(progress, 0.0), 1.0),
-                                  message="Stand with both arms stretched out to the sides."))
+            conn.send(
+                Calibration(
+                    prompt="t_pose",
+                    progress=min(max(progress, 0.0), 1.0),
+                    message="Stand with both arms stretched out to the sides.",
+                )
+            )
         elif ev.status == "tracking" and 0 <= feed.last_prompt < 1.0:
             feed.last_prompt = 1.0
-            conn.send(Calibration(prompt="done", progress=1.0,
-                                  message="Thank you! Calibration is done."))
+            conn.send(Calibration(prompt="done", progress=1.0, message="Thank you! Calibration is done."))
 
     def _after_room(self) -> None:
         """Number the room's new events; hand its outcomes to the writer."""
@@ -333,8 +366,10 @@ class LiveSession:
                 self.results[slot] = (done, round(100.0 * data["quality"], 1))
             self.events.add(kind, slot, data)
         for outcome in out.outcomes:
-            self.writer.put(f"a {type(outcome).__name__}",
-                            partial(asyncio.to_thread, self.hub.with_db, results_db.record_result, outcome))
+            self.writer.put(
+                f"a {type(outcome).__name__}",
+                partial(asyncio.to_thread, self.hub.with_db, results_db.record_result, outcome),
+            )
 
     # ---- displays --------------------------------------------------------------------------
     def subscribe(self, conn: Connection, last_seq: int | None) -> int:
@@ -362,16 +397,23 @@ class LiveSession:
                 continue
             if cursor not in rendered:
                 events = self.events.since(cursor)
-                rendered[cursor] = Snapshot(session=self.id, seq=self.snapshot_seq, t=now,
-                                            game=self.game, players=players,
-                                            game_state=game_state, events=events).model_dump_json()
+                rendered[cursor] = Snapshot(
+                    session=self.id,
+                    seq=self.snapshot_seq,
+                    t=now,
+                    game=self.game,
+                    players=players,
+                    game_state=game_state,
+                    events=events,
+                ).model_dump_json()
             conn.send(rendered[cursor])
             self.displays[conn] = self.events.seq
 
     def _camera_links(self, slot: int) -> list[CameraLink]:
-        return [CameraLink(id=f.camera.id, primary=f.primary, connected=f.conn is not None,
-                           mode=f.mode)  # type: ignore[arg-type]
-                for f in self._slot_feeds(slot)]
+        return [
+            CameraLink(id=f.camera.id, primary=f.primary, connected=f.conn is not None, mode=f.mode)  # type: ignore[arg-type]
+            for f in self._slot_feeds(slot)
+        ]
 
     async def _clock_loop(self) -> None:
         """The session's clock: the room's tick at its fixed rate (its time goes on without input,
@@ -405,16 +447,21 @@ class LiveSession:
         self._idle_epoch += 1
         epoch = self._idle_epoch
         asyncio.get_running_loop().call_later(
-            self.hub.settings.grace_s * 2,
-            lambda: asyncio.ensure_future(self._dispose_if_idle(epoch)))
+            self.hub.settings.grace_s * 2, lambda: asyncio.ensure_future(self._dispose_if_idle(epoch))
+        )
 
     async def _dispose_if_idle(self, epoch: int) -> None:
-        if not self._closed and epoch == self._idle_epoch and not self.displays and not any(
-                f.conn for f in self.feeds.values()):
+        if (
+            not self._closed
+            and epoch == self._idle_epoch
+            and not self.displays
+            and not any(f.conn for f in self.feeds.values())
+        ):
             await self.close(ended=False)
 
-    async def close(self, ended: bool, code: int = CloseCode.SESSION_ENDED,
-                    error: ErrorCode = ErrorCode.SESSION_ENDED) -> None:
+    async def close(
+        self, ended: bool, code: int = CloseCode.SESSION_ENDED, error: ErrorCode = ErrorCode.SESSION_ENDED
+    ) -> None:
         """Score what is in progress, store it, tell the displays, close every socket."""
         if self._closed:
             return
@@ -430,8 +477,9 @@ class LiveSession:
                 self.room_event("session_ended", reason=error.value)
         for feed in self.feeds.values():
             if feed.primary and not feed.calibration_saved:
-                self.writer.put(f"the body measures of slot {feed.slot}",
-                                partial(self._save_calibration, feed, at_end=True))
+                self.writer.put(
+                    f"the body measures of slot {feed.slot}", partial(self._save_calibration, feed, at_end=True)
+                )
         await self.writer.flush(FLUSH_S)
         self._broadcast(final=True)
         final = ErrorMessage(code=error, message=message_for(error), fatal=True)
@@ -446,8 +494,7 @@ class LiveSession:
                     await loop.run_in_executor(self.hub.executor, feed.pipeline.close)
         for task in self._tasks:
             task.cancel()
-        await asyncio.to_thread(self.hub.with_db, results_db.write_summary, self.id,
-                                len(self.joined), self.now())
+        await asyncio.to_thread(self.hub.with_db, results_db.write_summary, self.id, len(self.joined), self.now())
         if ended:
             await asyncio.to_thread(self.hub.with_db, sessions_db.mark_ended, self.id)
 
@@ -462,9 +509,14 @@ RoomFactory = Callable[[Any], Room]  # a LiveSession in, the session's room out
 class SessionHub:
     """All live sessions of this server process."""
 
-    def __init__(self, settings: Settings, sessions: sessionmaker[Session],
-                 pipeline_factory: PipelineFactory, detectors: FrameDetectors | None = None,
-                 games: dict[str, RoomFactory] | None = None) -> None:
+    def __init__(
+        self,
+        settings: Settings,
+        sessions: sessionmaker[Session],
+        pipeline_factory: PipelineFactory,
+        detectors: FrameDetectors | None = None,
+        games: dict[str, RoomFactory] | None = None,
+    ) -> None:
         self.settings = settings
         self.sessions = sessions
         self.pipeline_factory = pipeline_factory
@@ -474,8 +526,9 @@ class SessionHub:
         self.join_guard = JoinGuard(settings.join_failures_per_minute)
         self.sockets = AddressCaps(settings)  # /ws/* sockets per client address
         # One estimation thread; with worker processes, one thread per worker talks to it.
-        self.executor = ThreadPoolExecutor(max_workers=max(1, settings.estimation_processes),
-                                           thread_name_prefix="estimation")
+        self.executor = ThreadPoolExecutor(
+            max_workers=max(1, settings.estimation_processes), thread_name_prefix="estimation"
+        )
         self.pool: EstimationPool | None = None
         self._lock = asyncio.Lock()
 
@@ -509,8 +562,7 @@ class SessionHub:
             row = await asyncio.to_thread(self.with_db, sessions_db.load_session, session_id)
             if row is None or row.status == "ended":
                 return None
-            players = {p.slot: PlayerInfo(p.slot, p.participant_id, p.participant.display_name)
-                       for p in row.players}
+            players = {p.slot: PlayerInfo(p.slot, p.participant_id, p.participant.display_name) for p in row.players}
             live = LiveSession(self, row.id, row.game, row.template, row.seed, players, row.options)
             self.live[session_id] = live
             return live
@@ -537,8 +589,7 @@ class SessionHub:
         """Close every live session (idempotent: uvicorn's shutdown and the lifespan both call)."""
         for live in list(self.live.values()):
             with contextlib.suppress(Exception):
-                await live.close(ended=False, code=CloseCode.GOING_AWAY,
-                                 error=ErrorCode.SERVER_SHUTDOWN)
+                await live.close(ended=False, code=CloseCode.GOING_AWAY, error=ErrorCode.SERVER_SHUTDOWN)
         if self.pool is not None:
             await asyncio.to_thread(self.pool.close)
             self.pool = None

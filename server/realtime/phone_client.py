@@ -59,24 +59,29 @@ class _Phone:
                     self.report.acked += 1
                     self.report.dropped += len(msg["dropped"])
                 elif kind == "feedback":
-                    self.report.statuses[msg["status"]] = self.report.statuses.get(
-                        msg["status"], 0) + 1
+                    self.report.statuses[msg["status"]] = self.report.statuses.get(msg["status"], 0) + 1
                 elif kind == "error":
                     self.report.errors.append(msg["code"])
-                fut = self.waiting.pop(msg.get("ref") or "", None) if kind in (
-                    "ack", "error") else None
+                fut = self.waiting.pop(msg.get("ref") or "", None) if kind in ("ack", "error") else None
                 if fut is not None and not fut.done():
                     fut.set_result(msg)
         for fut in self.waiting.values():  # the server went away: nothing more will answer
             if not fut.done():
-                fut.set_exception(ReplayError("connection_closed", "the server closed the connection "
-                                              f"(code {self.ws.close_code}) after {self.report.sent} frames"))
+                fut.set_exception(
+                    ReplayError(
+                        "connection_closed",
+                        f"the server closed the connection (code {self.ws.close_code}) after {self.report.sent} frames",
+                    )
+                )
 
     async def send(self, line: FrameLine, wait: bool) -> None:
         ref = f"{self.camera}-{line.frame}"
-        payload = {"type": "keypoints", "v": PROTOCOL_VERSION, "id": ref,
-                   **line.model_dump(include={"camera", "t", "frame", "people"},
-                                     exclude_none=True)}
+        payload = {
+            "type": "keypoints",
+            "v": PROTOCOL_VERSION,
+            "id": ref,
+            **line.model_dump(include={"camera", "t", "frame", "people"}, exclude_none=True),
+        }
         fut = asyncio.get_running_loop().create_future() if wait else None
         if fut is not None:
             self.waiting[ref] = fut
@@ -86,11 +91,9 @@ class _Phone:
             await asyncio.wait_for(fut, ACK_TIMEOUT_S)
 
 
-async def _join(url: str, code: str, camera: dict, player: int | None,
-                report: ReplayReport) -> _Phone:
+async def _join(url: str, code: str, camera: dict, player: int | None, report: ReplayReport) -> _Phone:
     ws = await websockets.connect(url, max_size=2**24)
-    join = {"type": "join", "v": PROTOCOL_VERSION, "id": "join", "code": code,
-            "camera": camera}
+    join = {"type": "join", "v": PROTOCOL_VERSION, "id": "join", "code": code, "camera": camera}
     if player is not None:
         join["player"] = player
     await ws.send(json.dumps(join))
@@ -102,39 +105,51 @@ async def _join(url: str, code: str, camera: dict, player: int | None,
     return _Phone(ws, camera["id"], report)
 
 
-async def replay(path: Path | str, url: str, code: str, *, speed: float = 1.0,
-                 lockstep: bool = False, player: int | None = None,
-                 leave: bool = True) -> ReplayReport:
+async def replay(
+    path: Path | str,
+    url: str,
+    code: str,
+    *,
+    speed: float = 1.0,
+    lockstep: bool = False,
+    player: int | None = None,
+    leave: bool = True,
+) -> ReplayReport:
     """Play the stream; a server that refuses, goes away or stops answering is a ReplayError
     with a sentence for the command line (not a traceback)."""
     if not url.startswith(("ws://", "wss://")):
-        raise ReplayError("bad_url", f"--url must start with ws:// or wss:// (for example "
-                                     f"ws://127.0.0.1:8000/ws/capture), not {url!r}")
+        raise ReplayError(
+            "bad_url",
+            f"--url must start with ws:// or wss:// (for example ws://127.0.0.1:8000/ws/capture), not {url!r}",
+        )
     stream = read_stream(path)
     report = ReplayReport(skipped_lines=len(stream.issues))
     try:
         return await _play(stream, url, code, report, speed, lockstep, player, leave)
     except websockets.InvalidStatus as exc:
-        raise ReplayError("refused", f"the server refused the WebSocket at {url} "
-                                     f"(HTTP {exc.response.status_code})") from None
+        raise ReplayError(
+            "refused", f"the server refused the WebSocket at {url} (HTTP {exc.response.status_code})"
+        ) from None
     except websockets.InvalidURI as exc:
         raise ReplayError("bad_url", str(exc)) from None
     except websockets.ConnectionClosed as exc:
         why = f"code {exc.rcvd.code}" if exc.rcvd else "without a close frame: did it stop?"
-        raise ReplayError("connection_closed", f"the server closed the connection ({why}) "
-                                               f"after {report.sent} frames") from None
+        raise ReplayError(
+            "connection_closed", f"the server closed the connection ({why}) after {report.sent} frames"
+        ) from None
     except TimeoutError:
-        raise ReplayError("timeout", f"no answer from the server within {ACK_TIMEOUT_S:g} s "
-                                     f"after {report.sent} frames") from None
+        raise ReplayError(
+            "timeout", f"no answer from the server within {ACK_TIMEOUT_S:g} s after {report.sent} frames"
+        ) from None
 
 
-async def _play(stream, url: str, code: str, report: ReplayReport, speed: float,
-                lockstep: bool, player: int | None, leave: bool) -> ReplayReport:
+async def _play(
+    stream, url: str, code: str, report: ReplayReport, speed: float, lockstep: bool, player: int | None, leave: bool
+) -> ReplayReport:
     phones: dict[str, _Phone] = {}
     try:
         for cam in stream.header.cameras:
-            phones[cam.id] = await _join(url, code, cam.model_dump(exclude_none=True), player,
-                                         report)
+            phones[cam.id] = await _join(url, code, cam.model_dump(exclude_none=True), player, report)
         start = time.perf_counter()
         t0 = stream.frames[0].t if stream.frames else 0.0
         for line in stream.frames:

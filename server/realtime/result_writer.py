@@ -45,8 +45,13 @@ class ResultWriter:
             try:
                 await write()
             except UNREACHABLE as exc:  # keep it, try again
-                log.warning("%s: database unavailable (%s); %d writes kept, retrying in %.1f s",
-                            self.name, type(exc.orig).__name__ if exc.orig else exc, len(self._pending), pause)
+                log.warning(
+                    "%s: database unavailable (%s); %d writes kept, retrying in %.1f s",
+                    self.name,
+                    type(exc.orig).__name__ if exc.orig else exc,
+                    len(self._pending),
+                    pause,
+                )
                 await asyncio.sleep(pause)
                 pause = min(pause * 2, RETRY_MAX_S)
                 continue
@@ -61,6 +66,7 @@ class ResultWriter:
         if self._task is not None and not self._task.done():
             await asyncio.wait({self._task}, timeout=timeout)
         if self._pending:
-            log.error("%s: %d writes not stored yet (database unavailable); still retrying",
-                      self.name, len(self._pending))
+            log.error(
+                "%s: %d writes not stored yet (database unavailable); still retrying", self.name, len(self._pending)
+            )
         return len(self._pending)

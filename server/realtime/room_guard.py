@@ -37,8 +37,9 @@ class GuardedRoom:
         try:
             return getattr(self._room, name)(*args)
         except Exception:
-            log.exception("session %s: the %s room failed in %s", self._session_id,
-                          getattr(self._room, "game", "?"), name)
+            log.exception(
+                "session %s: the %s room failed in %s", self._session_id, getattr(self._room, "game", "?"), name
+            )
             if not self.failed:
                 self.failed = True
                 self._on_fault()

@@ -33,8 +33,7 @@ class IdleClosingHttpProtocol(HttpToolsProtocol):
     def connection_made(self, transport: Any) -> None:
         super().connection_made(transport)
         # cancelled by the first bytes received (data_received), like the keep-alive timer itself
-        self.timeout_keep_alive_task = self.loop.call_later(self.timeout_keep_alive,
-                                                            self.timeout_keep_alive_handler)
+        self.timeout_keep_alive_task = self.loop.call_later(self.timeout_keep_alive, self.timeout_keep_alive_handler)
 
 
 class LimitedWebSocketProtocol(WebSocketsSansIOProtocol):

@@ -36,5 +36,7 @@ class VisitorPresence:
     def attract(self, centre_id: int | None) -> bool:
         """Whether an interested person is in front of a screen of this centre (None: any centre's)."""
         now = self._clock()
-        return any(s.interested > 0 and now - s.at <= STALE_S and centre_id in (None, s.centre_id)
-                   for s in self._by_watcher.values())
+        return any(
+            s.interested > 0 and now - s.at <= STALE_S and centre_id in (None, s.centre_id)
+            for s in self._by_watcher.values()
+        )

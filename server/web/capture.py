@@ -19,9 +19,15 @@ from fastapi.responses import FileResponse, HTMLResponse, RedirectResponse
 CLIENT_DIR = Path(__file__).resolve().parents[2] / "clients" / "phone_capture"
 BUILD_DIR = Path(os.environ.get("TAISO_PHONE_PAGE_DIR") or CLIENT_DIR / "dist")
 # mimetypes does not know these; a browser compiles wasm only with its own type.
-MEDIA_TYPES = {".wasm": "application/wasm", ".data": "application/octet-stream",
-               ".binarypb": "application/octet-stream", ".tflite": "application/octet-stream",
-               ".js": "text/javascript", ".css": "text/css", ".json": "application/json"}
+MEDIA_TYPES = {
+    ".wasm": "application/wasm",
+    ".data": "application/octet-stream",
+    ".binarypb": "application/octet-stream",
+    ".tflite": "application/octet-stream",
+    ".js": "text/javascript",
+    ".css": "text/css",
+    ".json": "application/json",
+}
 NO_STORE = {"Cache-Control": "no-cache"}
 log = logging.getLogger(__name__)
 

@@ -20,18 +20,25 @@ DOWNLOAD = "taiso-centre-ca"
 def _ca(request: Request) -> x509.Certificate:
     path = request.app.state.settings.centre_ca
     if path is None or not path.is_file():
-        raise HTTPException(404, {"code": "no_centre_ca",
-                                  "message": "This server does not use a certificate authority of its own."})
+        raise HTTPException(
+            404, {"code": "no_centre_ca", "message": "This server does not use a certificate authority of its own."}
+        )
     return x509.load_pem_x509_certificate(path.read_bytes())
 
 
 @router.get("/centre-ca.crt", include_in_schema=False)
 def ca_der(request: Request) -> Response:
-    return Response(_ca(request).public_bytes(serialization.Encoding.DER), media_type="application/x-x509-ca-cert",
-                    headers={"Content-Disposition": f'attachment; filename="{DOWNLOAD}.crt"'})
+    return Response(
+        _ca(request).public_bytes(serialization.Encoding.DER),
+        media_type="application/x-x509-ca-cert",
+        headers={"Content-Disposition": f'attachment; filename="{DOWNLOAD}.crt"'},
+    )
 
 
 @router.get("/centre-ca.pem", include_in_schema=False)
 def ca_pem(request: Request) -> Response:
-    return Response(_ca(request).public_bytes(serialization.Encoding.PEM), media_type="application/x-pem-file",
-                    headers={"Content-Disposition": f'attachment; filename="{DOWNLOAD}.pem"'})
+    return Response(
+        _ca(request).public_bytes(serialization.Encoding.PEM),
+        media_type="application/x-pem-file",
+        headers={"Content-Disposition": f'attachment; filename="{DOWNLOAD}.pem"'},
+    )

@@ -9,13 +9,16 @@ from server.protocol.codegen import ROOT, constants, outputs
 from server.protocol.errors import CloseCode, ErrorCode
 from server.protocol.messages import PROTOCOL_VERSION
 
-CLIENTS = [ROOT / p for p in (
-    "clients/phone_capture/src/link.js",
-    "clients/phone_capture/src/sender.js",
-    "clients/phone_capture/src/capture_session.js",
-    "server/dashboard/static/live.js",
-    "clients/godot/scripts/connection.gd",
-)]
+CLIENTS = [
+    ROOT / p
+    for p in (
+        "clients/phone_capture/src/link.js",
+        "clients/phone_capture/src/sender.js",
+        "clients/phone_capture/src/capture_session.js",
+        "server/dashboard/static/live.js",
+        "clients/godot/scripts/connection.gd",
+    )
+]
 # A protocol version written out (`v: 1`, `"v": 1`), or a close code as a number on a line about
 # closing (4000 may be milliseconds elsewhere).
 _VERSION = re.compile(r"""["']?\bv["']?\s*:\s*\d|PROTOCOL\w*\s*:?=\s*\d""")
@@ -23,8 +26,11 @@ _CLOSE = re.compile(r"(?i)(close|code).*\b(" + "|".join(str(c.value) for c in Cl
 
 
 def test_generated_files_are_current() -> None:
-    stale = [str(path.relative_to(ROOT)) for path, text in outputs().items()
-             if not path.exists() or path.read_text("utf-8") != text]
+    stale = [
+        str(path.relative_to(ROOT))
+        for path, text in outputs().items()
+        if not path.exists() or path.read_text("utf-8") != text
+    ]
     assert not stale, f"run `python -m server.protocol.codegen` and commit: {stale}"
 
 
@@ -56,9 +62,16 @@ def test_clients_use_the_generated_constants() -> None:
 
 
 def test_the_literal_check_catches_literals() -> None:
-    for line in ('ws.send({ type: "leave", v: 1 })', 'var m := {"type": "subscribe", "v": 1}',
-                 "if (e.code === 4011) return;", "ws.close(1000)", "const FINAL_CLOSES = new Set([1000, 4000]);",
-                 "_socket.close(1000, 'protocol version')", "const PROTOCOL = 1;", "const PROTOCOL_VERSION := 1"):
+    for line in (
+        'ws.send({ type: "leave", v: 1 })',
+        'var m := {"type": "subscribe", "v": 1}',
+        "if (e.code === 4011) return;",
+        "ws.close(1000)",
+        "const FINAL_CLOSES = new Set([1000, 4000]);",
+        "_socket.close(1000, 'protocol version')",
+        "const PROTOCOL = 1;",
+        "const PROTOCOL_VERSION := 1",
+    ):
         code = _code(line)
         assert _VERSION.search(code) or _CLOSE.search(code), line
     assert not _CLOSE.search("const ACK_TIMEOUT_MS = 4000;")

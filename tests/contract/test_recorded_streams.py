@@ -27,10 +27,8 @@ def _names_a_template(path: Path) -> bool:
         return "template" in json.loads(f.readline()).get("meta", {})
 
 
-STREAMS = sorted(p for p in (Path(__file__).parents[1] / "data" / "streams").glob("*.jsonl")
-                 if _names_a_template(p))
-SERVER_SCHEMA = jsonschema.Draft202012Validator(
-    json.loads((DOCS_DIR / "server.schema.json").read_text("utf-8")))
+STREAMS = sorted(p for p in (Path(__file__).parents[1] / "data" / "streams").glob("*.jsonl") if _names_a_template(p))
+SERVER_SCHEMA = jsonschema.Draft202012Validator(json.loads((DOCS_DIR / "server.schema.json").read_text("utf-8")))
 
 
 def test_there_are_recorded_streams() -> None:
@@ -43,8 +41,7 @@ def _run(dep: Deployment, path: Path, seed: int) -> tuple[dict, DisplayRecorder,
     person = dep.ada.participant(f"Replay {path.stem}")
     game = dep.ada.session([person["id"]], template=template, seed=seed)
     display = DisplayRecorder(dep.server, game)
-    report = asyncio.run(replay(path, dep.server.ws + "/ws/capture",
-                                game["players"][0]["join_code"], lockstep=True))
+    report = asyncio.run(replay(path, dep.server.ws + "/ws/capture", game["players"][0]["join_code"], lockstep=True))
     display.wait_for(lambda e: e["kind"] == "player_left")
     ended = dep.ada.post(f"/api/sessions/{game['id']}/end")
     assert ended.status_code == 200
@@ -54,13 +51,11 @@ def _run(dep: Deployment, path: Path, seed: int) -> tuple[dict, DisplayRecorder,
 
 
 def _comparable(events: list[dict]) -> list[tuple]:
-    return [(e["seq"], e["kind"], e["player"], json.dumps(e["data"], sort_keys=True))
-            for e in events]
+    return [(e["seq"], e["kind"], e["player"], json.dumps(e["data"], sort_keys=True)) for e in events]
 
 
 @pytest.mark.parametrize("path", STREAMS, ids=[p.stem for p in STREAMS])
-def test_replayed_stream_reaches_display_and_database(deployment: Deployment,
-                                                      path: Path) -> None:
+def test_replayed_stream_reaches_display_and_database(deployment: Deployment, path: Path) -> None:
     stream = read_stream(path)
     primary = stream.header.cameras[0].id
     game, display, report = _run(deployment, path, seed=7)
@@ -80,14 +75,18 @@ def test_replayed_stream_reaches_display_and_database(deployment: Deployment,
     assert kinds[:2] == ["player_joined", "calibrated"]
     assert "exercise_started" in kinds and kinds.index("exercise_started") < kinds.index("exercise_result")
     assert kinds[-2:] == ["player_left", "session_ended"]
-    frames_seen = [s["players"][0]["last_frame"]["frame"] for s in snapshots
-                   if s["players"] and s["players"][0]["last_frame"]]
+    frames_seen = [
+        s["players"][0]["last_frame"]["frame"] for s in snapshots if s["players"] and s["players"][0]["last_frame"]
+    ]
     assert frames_seen == sorted(frames_seen)
     assert frames_seen[-1] == max(f.frame for f in stream.frames if f.camera == primary)
     results = [e["data"] for e in events if e["kind"] == "exercise_result"]
     with session_factory(make_engine(deployment.database_url))() as db:
-        rows = list(db.scalars(select(ExerciseResult).where(
-            ExerciseResult.session_id == game["id"]).order_by(ExerciseResult.id)))
+        rows = list(
+            db.scalars(
+                select(ExerciseResult).where(ExerciseResult.session_id == game["id"]).order_by(ExerciseResult.id)
+            )
+        )
     assert len(rows) == len(results) >= 1
     for row, result in zip(rows, results, strict=True):
         assert row.template == stream.header.meta["template"] == result["template"]
@@ -103,6 +102,5 @@ def test_same_seed_same_events(deployment: Deployment, path: Path) -> None:
     _, second, _ = _run(deployment, path, seed=11)
     assert _comparable(first.events()) == _comparable(second.events())
     _, other, _ = _run(deployment, path, seed=12)  # and the seed is really used
-    scores = [[e["data"]["dtw_score"] for e in d.events() if e["kind"] == "exercise_result"]
-              for d in (first, other)]
+    scores = [[e["data"]["dtw_score"] for e in d.events() if e["kind"] == "exercise_result"] for d in (first, other)]
     assert scores[0] != scores[1]

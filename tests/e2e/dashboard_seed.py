@@ -47,15 +47,23 @@ def synth(out: Path, noise_px: float, seed: int, scale: float = 1.0, template: s
     motion = scaled_motion(tpl.angles, scale)
     angles = np.concatenate([tpose_lead_in(motion[0], fps=tpl.fps)] + [motion] * REPEATS)
     person = render(angles, [Camera()], noise_px=noise_px, seed=seed)
-    header, frames = to_stream([person], [Camera()], tpl.fps, {"generator": "tests/e2e/dashboard_seed.py",
-                                                               "template": template, "noise_px": noise_px,
-                                                               "motion_scale": scale, "seed": seed})
+    header, frames = to_stream(
+        [person],
+        [Camera()],
+        tpl.fps,
+        {
+            "generator": "tests/e2e/dashboard_seed.py",
+            "template": template,
+            "noise_px": noise_px,
+            "motion_scale": scale,
+            "seed": seed,
+        },
+    )
     write_stream(out, header, frames)
     return out
 
 
-def seed_weeks(dep: Deployment, participant: dict, tmp: Path, weeks: int = 6,
-               days: tuple[int, ...] = (1, 3)) -> Seeded:
+def seed_weeks(dep: Deployment, participant: dict, tmp: Path, weeks: int = 6, days: tuple[int, ...] = (1, 3)) -> Seeded:
     """Sessions on `days` (0 = Monday) of each of the last `weeks` weeks, oldest first."""
     noise = [round(20.0 - 19.5 * w / (weeks - 1), 2) for w in range(weeks)]
     scale = [round(0.5 + 0.5 * w / (weeks - 1), 2) for w in range(weeks)]

@@ -35,7 +35,7 @@ def rhythm_follower(room, slot, now):  # a Bots policy
     track = room.tracks.get(slot)
     if track is None or room.phase is not Phase.PLAY:
         return REST
-    for gate in track.gates[:track.spawned]:
+    for gate in track.gates[: track.spawned]:
         to_arrival = (gate.arrive_beat - track.beat) * 60.0 / track.tempo
         if to_arrival >= -0.5:
             return gate.pose if to_arrival <= 1.6 else REST
@@ -65,9 +65,19 @@ def game_feed(game: str, seconds: float) -> list[dict]:
             seq += 1
             events.append({"seq": seq, "kind": kind, "player": slot, "data": data})
         players, state = live.state(now)
-        snapshots.append({"type": "snapshot", "v": 1, "session": 1, "seq": len(snapshots) + 1, "t": now,
-                          "game": game, "players": [p.model_dump(mode="json") for p in players],
-                          "game_state": json.loads(json.dumps(state)), "events": events})
+        snapshots.append(
+            {
+                "type": "snapshot",
+                "v": 1,
+                "session": 1,
+                "seq": len(snapshots) + 1,
+                "t": now,
+                "game": game,
+                "players": [p.model_dump(mode="json") for p in players],
+                "game_state": json.loads(json.dumps(state)),
+                "events": events,
+            }
+        )
 
     for _ in range(20):  # an empty lobby for 2 s
         snap(now)
@@ -103,8 +113,15 @@ def paced(messages: list[dict], speed: float) -> list[Step]:
 
 
 def subscribed(game: str) -> dict:
-    return {"type": "subscribed", "v": 1, "session": 1, "game": game, "snapshot_hz": 10.0,
-            "grace_s": 30.0, "replayed": 0}
+    return {
+        "type": "subscribed",
+        "v": 1,
+        "session": 1,
+        "game": game,
+        "snapshot_hz": 10.0,
+        "grace_s": 30.0,
+        "replayed": 0,
+    }
 
 
 class FeedServer:

@@ -47,12 +47,19 @@ class Display:
         out.mkdir(parents=True, exist_ok=True)
         self.out = out
         user = ["--record=/out/record.json", *args] + (["--shots=/out"] if screenshots else [])
-        engine = (["--path", "/project", "--rendering-driver", "opengl3"] if screenshots
-                  else ["--headless", "--path", "/project"])
+        engine = (
+            ["--path", "/project", "--rendering-driver", "opengl3"]
+            if screenshots
+            else ["--headless", "--path", "/project"]
+        )
         self.log = open(out / "godot.log", "w")  # noqa: SIM115 - closed in wait()
-        self.proc = subprocess.Popen([str(SCRIPT), "xrun" if screenshots else "run", *engine, "--", *user],
-                                     env={**os.environ, "TAISO_GODOT_OUT": str(out)},
-                                     stdout=self.log, stderr=subprocess.STDOUT, start_new_session=True)
+        self.proc = subprocess.Popen(
+            [str(SCRIPT), "xrun" if screenshots else "run", *engine, "--", *user],
+            env={**os.environ, "TAISO_GODOT_OUT": str(out)},
+            stdout=self.log,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
 
     @property
     def record(self) -> dict:
@@ -83,8 +90,11 @@ class Display:
         """GDScript errors in the log (a script that failed to load, a runtime error)."""
         if not self.log.closed:
             self.log.flush()
-        return [line for line in (self.out / "godot.log").read_text().splitlines()
-                if "SCRIPT ERROR" in line or "Parse Error" in line]
+        return [
+            line
+            for line in (self.out / "godot.log").read_text().splitlines()
+            if "SCRIPT ERROR" in line or "Parse Error" in line
+        ]
 
     def keep_screenshots(self, suffix: str = "", only: tuple[str, ...] = ()) -> None:
         """TAISO_SCREENSHOTS=1: copy this run's screenshots (those of the screens `only`, if given)

@@ -26,37 +26,74 @@ STREAM = ROOT / "tests" / "data" / "streams" / "pose2_forward.jsonl"
 
 
 def taiso(cwd: Path, env: dict, *args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "server.cli", *args], cwd=cwd, env=env, capture_output=True,
-                          text=True, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "server.cli", *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=120
+    )
 
 
 def test_a_new_staff_member_runs_a_two_player_session_from_the_guide(tmp_path: Path) -> None:
     require_godot()
     centre = tmp_path / "centre"  # the checkout's folder on the centre's PC
     centre.mkdir()
-    env = {**os.environ, "DATABASE_URL": f"sqlite:///{centre}/taiso.db", "PYTHONPATH": str(ROOT),
-           "TAISO_ESTIMATION_PROCESSES": "0", "TAISO_STAFF_PASSWORD": PASSWORD}
+    env = {
+        **os.environ,
+        "DATABASE_URL": f"sqlite:///{centre}/taiso.db",
+        "PYTHONPATH": str(ROOT),
+        "TAISO_ESTIMATION_PROCESSES": "0",
+        "TAISO_STAFF_PASSWORD": PASSWORD,
+    }
     # step 2: the centre and the first account
     assert taiso(centre, env, "admin", "create-centre", "Sunrise Centre").returncode == 0
-    assert taiso(centre, env, "admin", "create-user", "--centre", "Sunrise Centre", "--username", "ada",
-                 "--role", "admin", "--password-env", "TAISO_STAFF_PASSWORD").returncode == 0
+    assert (
+        taiso(
+            centre,
+            env,
+            "admin",
+            "create-user",
+            "--centre",
+            "Sunrise Centre",
+            "--username",
+            "ada",
+            "--role",
+            "admin",
+            "--password-env",
+            "TAISO_STAFF_PASSWORD",
+        ).returncode
+        == 0
+    )
     # step 3: scripts/serve --centre
     port = free_port()
-    server = subprocess.Popen([sys.executable, "-m", "server.cli", "serve", "--centre", "--port", str(port)],
-                              cwd=centre, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    server = subprocess.Popen(
+        [sys.executable, "-m", "server.cli", "serve", "--centre", "--port", str(port)],
+        cwd=centre,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     ca = centre / "taiso-tls" / CA_CERT
     base = f"https://127.0.0.1:{port}"
     try:
         deadline = time.monotonic() + 120
-        while not ca.is_file() or subprocess.run(["curl", "-sf", "--cacert", str(ca), f"{base}/healthz"],
-                                                 capture_output=True).returncode != 0:
+        while (
+            not ca.is_file()
+            or subprocess.run(["curl", "-sf", "--cacert", str(ca), f"{base}/healthz"], capture_output=True).returncode
+            != 0
+        ):
             assert server.poll() is None and time.monotonic() < deadline, "the server did not start"
             time.sleep(0.5)
         # step 4: the big screen, with the CA as `taiso display` passes it
         (tmp_path / "display").mkdir()
         (tmp_path / "display" / CA_CERT).write_bytes(ca.read_bytes())
-        display = Display(tmp_path / "display", f"--server=wss://127.0.0.1:{port}", f"--ca=/out/{CA_CERT}",
-                          "--exit-on=results", "--timeout=300", "--lang=en", screenshots=False)
+        display = Display(
+            tmp_path / "display",
+            f"--server=wss://127.0.0.1:{port}",
+            f"--ca=/out/{CA_CERT}",
+            "--exit-on=results",
+            "--timeout=300",
+            "--lang=en",
+            screenshots=False,
+        )
         phones_env = {**env, "SSL_CERT_FILE": str(ca)}  # phones that installed the CA (step 6)
 
         def staff(browser) -> dict:  # steps 5-11 on the tablet
@@ -91,10 +128,29 @@ def test_a_new_staff_member_runs_a_two_player_session_from_the_guide(tmp_path: P
             shot(page, "session-big-screen")
             display.wait_screen("lobby")
             codes = [el.get_attribute("data-code") for el in page.query_selector_all(".join-code")]
-            phones = [subprocess.Popen([sys.executable, "-m", "server.cli", "replay", str(STREAM), "--url",
-                                        f"wss://127.0.0.1:{port}/ws/capture", "--code", c, "--speed", "0.5"], cwd=ROOT,
-                                       env=phones_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-                      for c in codes]  # step 10 (half speed: one estimation thread on a shared machine)
+            phones = [
+                subprocess.Popen(
+                    [
+                        sys.executable,
+                        "-m",
+                        "server.cli",
+                        "replay",
+                        str(STREAM),
+                        "--url",
+                        f"wss://127.0.0.1:{port}/ws/capture",
+                        "--code",
+                        c,
+                        "--speed",
+                        "0.5",
+                    ],
+                    cwd=ROOT,
+                    env=phones_env,
+                    stdout=subprocess.PIPE,
+                    stderr=subprocess.STDOUT,
+                    text=True,
+                )
+                for c in codes
+            ]  # step 10 (half speed: one estimation thread on a shared machine)
             outputs = [p.communicate(timeout=180)[0] for p in phones]
             assert [p.returncode for p in phones] == [0, 0], outputs
             display.wait_screen("lobby", times=2, timeout_s=60)  # both have left: every result stored
@@ -102,9 +158,11 @@ def test_a_new_staff_member_runs_a_two_player_session_from_the_guide(tmp_path: P
             page.click("#end-session")  # step 11
             page.wait_for_selector("#session-summary")
             shot(page, "session-summary")
-            return {"counts": [int(c) for c in page.locator("#session-summary .count").all_inner_texts()],
-                    "names": page.locator("#session-summary td:first-child").all_inner_texts(),
-                    "phones": [o[-300:] for o in outputs]}
+            return {
+                "counts": [int(c) for c in page.locator("#session-summary .count").all_inner_texts()],
+                "names": page.locator("#session-summary td:first-child").all_inner_texts(),
+                "phones": [o[-300:] for o in outputs],
+            }
 
         seen = with_chromium(staff, env=trusting_home(tmp_path / "home", ca))
         status, record = display.wait(timeout_s=120)

@@ -28,8 +28,7 @@ def trusting_home(home: Path, ca: Path) -> dict:
     db = home / ".pki" / "nssdb"
     db.mkdir(parents=True)
     subprocess.run(["certutil", "-N", "-d", f"sql:{db}", "--empty-password"], check=True)
-    subprocess.run(["certutil", "-A", "-d", f"sql:{db}", "-n", "Taiso centre", "-t", "C,,", "-i", str(ca)],
-                   check=True)
+    subprocess.run(["certutil", "-A", "-d", f"sql:{db}", "-n", "Taiso centre", "-t", "C,,", "-i", str(ca)], check=True)
     return {**os.environ, "HOME": str(home)}
 
 
@@ -57,8 +56,11 @@ def test_phone_page_and_dashboard_open_without_a_warning_once_the_ca_is_trusted(
     def trusted(browser) -> dict:
         phone = browser.new_context(viewport=PHONE, is_mobile=True, has_touch=True).new_page()
         response = phone.goto(f"{server.http}/capture?code={code}")
-        seen = {"status": response.status, "secure": phone.evaluate("window.isSecureContext"),
-                "text": phone.inner_text("body")}
+        seen = {
+            "status": response.status,
+            "secure": phone.evaluate("window.isSecureContext"),
+            "text": phone.inner_text("body"),
+        }
         page = tablet(browser)
         sign_in(page, server.http, "ada")
         page.goto(f"{server.http}/dashboard/devices")

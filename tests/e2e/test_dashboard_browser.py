@@ -88,14 +88,15 @@ def _caregiver(chromium, dep: Deployment, seed: Seeded, newcomer: dict, tmp_path
     assert row.locator("a.name").inner_text() == NAME  # the markup is text, not tags
     assert row.locator(".trend").get_attribute("data-trend") == "improving"
     weeks = [int(d) for d in row.locator(".weeks li").evaluate_all("els => els.map(e => e.dataset.days)")]
-    assert weeks[-seed.weeks:] == [2] * seed.weeks  # two sessions a week, every seeded week
+    assert weeks[-seed.weeks :] == [2] * seed.weeks  # two sessions a week, every seeded week
     shot(page, "participants")
 
     row.locator("a.name").click()
     page.wait_for_selector("#dtw-chart")
     assert page.inner_text("#participant-name") == NAME
     points = page.locator("#dtw-chart .point").evaluate_all(
-        "els => els.map(e => [e.dataset.time, Number(e.dataset.value)])")
+        "els => els.map(e => [e.dataset.time, Number(e.dataset.value)])"
+    )
     results = dep.carl.get(f"/api/participants/{seed.participant['id']}/results").json()
     best: dict[int, float] = {}
     for r in results:  # each session's best movement match (0-100, higher is better)
@@ -114,7 +115,8 @@ def _caregiver(chromium, dep: Deployment, seed: Seeded, newcomer: dict, tmp_path
     # range of motion: θ3 (raising the arms sideways) widens week by week, as the streams were made
     for arm in ("left", "right"):
         spans = page.locator(f'#rom-{arm} .series[data-series="θ3 raise sideways"] .point').evaluate_all(
-            "els => els.map(e => Number(e.dataset.value))")
+            "els => els.map(e => Number(e.dataset.value))"
+        )
         assert [round(v, 2) for v in spans] == [round(v, 2) for v in _expected_theta3_spans(results, arm)]
         assert len(spans) == len(seed.sessions) and _slope(spans) > 0
         assert sum(spans[-2:]) / 2 > sum(spans[:2]) / 2 + 20, spans  # degrees wider in the last week
@@ -147,7 +149,8 @@ def _caregiver(chromium, dep: Deployment, seed: Seeded, newcomer: dict, tmp_path
         rows = list(csv.DictReader(f))
     assert len(rows) == len(results) and {r["template"] for r in rows} == {TEMPLATE}
     assert [(int(r["session_id"]), float(r["dtw_score"])) for r in rows] == [
-        (r["session_id"], r["dtw_score"]) for r in results]
+        (r["session_id"], r["dtw_score"]) for r in results
+    ]
     for row, result in zip(rows, results, strict=True):
         for arm in ("left", "right"):
             lo, hi = result["range_of_motion"][arm]["theta3"]
@@ -224,8 +227,10 @@ def _staff(chromium, dep: Deployment, newcomer: dict, tmp_path: Path) -> None:
 
     stream = synth(tmp_path / "phone.jsonl", noise_px=1.0, seed=7)
     done: dict[str, object] = {}
-    phone = threading.Thread(target=lambda: done.update(report=asyncio.run(
-        replay(stream, f"{dep.server.ws}/ws/capture", code, speed=1.0))), daemon=True)
+    phone = threading.Thread(
+        target=lambda: done.update(report=asyncio.run(replay(stream, f"{dep.server.ws}/ws/capture", code, speed=1.0))),
+        daemon=True,
+    )
     phone.start()
     page.wait_for_selector("dl.live[data-slot='0'][data-connected='true']")
     assert box.locator(".phone").inner_text() == "Connected"

@@ -46,6 +46,7 @@ def _other_site(link: str) -> tuple[http.server.ThreadingHTTPServer, str]:
 def test_a_link_from_another_site_keeps_the_caregiver_signed_in(dep: Deployment) -> None:
     other, other_url = _other_site(f"{dep.server.http}/dashboard/participants")
     try:
+
         def body(browser) -> tuple[str, str, list[str]]:
             page = tablet(browser)
             sign_in(page, dep.server.http, "carl")
@@ -56,6 +57,7 @@ def test_a_link_from_another_site_keeps_the_caregiver_signed_in(dep: Deployment)
             page.wait_for_selector("form[action='/dashboard/sign-out']")  # signed in: the sign-out button
             cookies = [c["name"] for c in page.context.cookies(f"{dep.server.http}/dashboard/")]
             return page.url, page.content(), cookies
+
         url, html, cookies = with_chromium(body)
     finally:
         other.shutdown()

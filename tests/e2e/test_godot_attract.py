@@ -52,8 +52,7 @@ def test_the_invitation_in_japanese(deployment: Deployment, tmp_path: Path) -> N
     # first: the displays share their key file (user://), and the next test attaches it to a session
     watcher = Watcher(deployment, "hall ja")
     watcher.interested = 1
-    display = Display(tmp_path, f"--server={deployment.server.ws}", "--exit-on=attract", "--timeout=90",
-                      "--lang=ja")
+    display = Display(tmp_path, f"--server={deployment.server.ws}", "--exit-on=attract", "--timeout=90", "--lang=ja")
     try:
         status, record = display.wait(timeout_s=100)
     finally:
@@ -68,8 +67,7 @@ def test_an_idle_display_invites_whoever_lingers(deployment: Deployment, tmp_pat
     ada = deployment.ada
     session = ada.session([ada.participant("Hana")["id"]])
     watcher = Watcher(deployment, "hall")
-    display = Display(tmp_path, f"--server={deployment.server.ws}", "--exit-on=results", "--timeout=150",
-                      "--lang=en")
+    display = Display(tmp_path, f"--server={deployment.server.ws}", "--exit-on=results", "--timeout=150", "--lang=en")
     header, frames = synthetic_stream("pose1")
     try:
         code = wait_record(display, lambda r: len(r.get("pairing_code") or "") == 6)["pairing_code"]
@@ -83,8 +81,11 @@ def test_an_idle_display_invites_whoever_lingers(deployment: Deployment, tmp_pat
         display.wait_screen("attract", times=2)  # in front of the session's lobby too
         time.sleep(1.0)  # the screenshot of the attract screen
         # the person joins with a phone and starts: the game's screen takes over while they still linger
-        ws, welcome = join(deployment.server, session["players"][0]["join_code"],
-                           camera=header.cameras[0].model_dump(exclude_none=True))
+        ws, welcome = join(
+            deployment.server,
+            session["players"][0]["join_code"],
+            camera=header.cameras[0].model_dump(exclude_none=True),
+        )
         assert welcome["type"] == "welcome", welcome
         for line in frames:
             send(ws, keypoints_message(line))

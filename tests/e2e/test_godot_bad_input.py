@@ -16,15 +16,34 @@ HUGE = "Hana " * 2000
 
 
 def snapshot(seq: int, players: list, events: list, v: int = 1) -> dict:
-    return {"type": "snapshot", "v": v, "session": 1, "seq": seq, "t": seq / 10, "game": "exercise",
-            "players": players, "game_state": {"template": "pose1"}, "events": events}
+    return {
+        "type": "snapshot",
+        "v": v,
+        "session": 1,
+        "seq": seq,
+        "t": seq / 10,
+        "game": "exercise",
+        "players": players,
+        "game_state": {"template": "pose1"},
+        "events": events,
+    }
 
 
 def player(slot: int, name: str, **extra: object) -> dict:
-    return {"slot": slot, "participant": name, "connected": True, "status": "tracking",
-            "calibration_progress": 1.0, "pose": "arms_up", "pose_confidence": 0.9,
-            "angles": [[0.0, 0.0, 2.4, 0.0], [0.0, 0.0, -2.4, 0.0]], "score": 10.0, "exercises_done": 1,
-            "last_frame": {"camera": "front", "frame": 3, "t": 0.1}, **extra}
+    return {
+        "slot": slot,
+        "participant": name,
+        "connected": True,
+        "status": "tracking",
+        "calibration_progress": 1.0,
+        "pose": "arms_up",
+        "pose_confidence": 0.9,
+        "angles": [[0.0, 0.0, 2.4, 0.0], [0.0, 0.0, -2.4, 0.0]],
+        "score": 10.0,
+        "exercises_done": 1,
+        "last_frame": {"camera": "front", "frame": 3, "t": 0.1},
+        **extra,
+    }
 
 
 def test_bad_messages_and_a_lost_server_leave_a_calm_display(tmp_path: Path) -> None:
@@ -34,8 +53,14 @@ def test_bad_messages_and_a_lost_server_leave_a_calm_display(tmp_path: Path) -> 
         ("send", snapshot(1, [player(0, HUGE)], [{"seq": 4, "kind": "player_joined", "player": 0, "data": {}}])),
         ("send", "this is not JSON {"),
         ("send", {"type": "hologram", "v": 1}),
-        ("send", snapshot(2, [player(0, HUGE, angles=[[1, 2], "x"], pose=7)],
-                          [{"seq": 5, "kind": "exercise_result", "player": 7, "data": {"pose_accuracy": "high"}}])),
+        (
+            "send",
+            snapshot(
+                2,
+                [player(0, HUGE, angles=[[1, 2], "x"], pose=7)],
+                [{"seq": 5, "kind": "exercise_result", "player": 7, "data": {"pose_accuracy": "high"}}],
+            ),
+        ),
         ("send", snapshot(3, "not a list", [])),
         ("send", snapshot(4, [player(0, HUGE)], [])),
         ("sleep", 2.0),
@@ -50,8 +75,9 @@ def test_bad_messages_and_a_lost_server_leave_a_calm_display(tmp_path: Path) -> 
     ]
     server = FeedServer([first, second])
     try:
-        display = Display(tmp_path, f"--server={server.url}", "--session=1", "--token=t",
-                          "--exit-on=msg_update", "--timeout=90")
+        display = Display(
+            tmp_path, f"--server={server.url}", "--session=1", "--token=t", "--exit-on=msg_update", "--timeout=90"
+        )
         status, record = display.wait(timeout_s=120)
     finally:
         server.stop()
@@ -73,8 +99,15 @@ def test_a_refusing_server_gets_a_calm_explanation(close_code: int, screen: str,
     require_godot()
     server = FeedServer([[("close", close_code)]])
     try:
-        display = Display(tmp_path, f"--server={server.url}", "--session=1", "--token=wrong",
-                          f"--exit-on={screen}", "--timeout=60", screenshots=False)
+        display = Display(
+            tmp_path,
+            f"--server={server.url}",
+            "--session=1",
+            "--token=wrong",
+            f"--exit-on={screen}",
+            "--timeout=60",
+            screenshots=False,
+        )
         status, record = display.wait(timeout_s=90)
     finally:
         server.stop()
@@ -85,16 +118,35 @@ def test_a_refusing_server_gets_a_calm_explanation(close_code: int, screen: str,
 def test_a_failed_game_says_so_and_does_not_retry(tmp_path: Path) -> None:
     """`game_failed` then 4011: the "game stopped" message, not the normal end (issue 17)."""
     require_godot()
-    server = FeedServer([[
-        ("send", subscribed("exercise")),
-        ("send", snapshot(1, [player(0, "Hana")], [])),
-        ("send", {"type": "error", "v": 1, "code": "game_failed", "fatal": True,
-                  "message": "The game stopped because of a fault on the server. The results so far are saved."}),
-        ("close", 4011, "game_failed"),  # as the server closes: the reason is the error code
-    ]])
+    server = FeedServer(
+        [
+            [
+                ("send", subscribed("exercise")),
+                ("send", snapshot(1, [player(0, "Hana")], [])),
+                (
+                    "send",
+                    {
+                        "type": "error",
+                        "v": 1,
+                        "code": "game_failed",
+                        "fatal": True,
+                        "message": "The game stopped because of a fault on the server. The results so far are saved.",
+                    },
+                ),
+                ("close", 4011, "game_failed"),  # as the server closes: the reason is the error code
+            ]
+        ]
+    )
     try:
-        display = Display(tmp_path, f"--server={server.url}", "--session=1", "--token=t",
-                          "--exit-on=msg_game_failed", "--timeout=60", screenshots=False)
+        display = Display(
+            tmp_path,
+            f"--server={server.url}",
+            "--session=1",
+            "--token=t",
+            "--exit-on=msg_game_failed",
+            "--timeout=60",
+            screenshots=False,
+        )
         status, record = display.wait(timeout_s=90)
     finally:
         server.stop()

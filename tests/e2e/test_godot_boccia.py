@@ -61,33 +61,61 @@ def thrower_stream(path: Path, strength: float, aim_deg: float, seconds: float, 
 
 
 def replay(deployment: Deployment, stream: Path, code: str) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "server.cli", "replay", str(stream), "--url",
-                             deployment.server.ws + "/ws/capture", "--code", code, "--stay"],
-                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    return subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "server.cli",
+            "replay",
+            str(stream),
+            "--url",
+            deployment.server.ws + "/ws/capture",
+            "--code",
+            code,
+            "--stay",
+        ],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
 
 
 def test_the_display_follows_a_live_boccia_match(deployment: Deployment, tmp_path: Path) -> None:
     people = [deployment.ada.participant("Hana"), deployment.ada.participant("Kenji")]
-    r = deployment.ada.post("/api/sessions", json={
-        "game": "boccia", "participants": [p["id"] for p in people], "seed": 2,
-        "options": {"ends": 1, "balls_per_side": 1, "end_result_s": 4.0}})
+    r = deployment.ada.post(
+        "/api/sessions",
+        json={
+            "game": "boccia",
+            "participants": [p["id"] for p in people],
+            "seed": 2,
+            "options": {"ends": 1, "balls_per_side": 1, "end_result_s": 4.0},
+        },
+    )
     assert r.status_code == 201, r.text
     session = r.json()
     streams = []
     for k, (strength, aim) in enumerate([(0.42, 0.0), (0.38, 6.0)]):
         streams.append(tmp_path / f"phone{k}.jsonl")
         thrower_stream(streams[-1], strength, aim, seconds=240, every_s=4.0, seed=k)
-    display = Display(tmp_path / "godot", f"--server={deployment.server.ws}", f"--session={session['id']}",
-                      f"--token={session['display_token']}", "--exit-on=results", "--timeout=260",
-                      screenshots=False)
+    display = Display(
+        tmp_path / "godot",
+        f"--server={deployment.server.ws}",
+        f"--session={session['id']}",
+        f"--token={session['display_token']}",
+        "--exit-on=results",
+        "--timeout=260",
+        screenshots=False,
+    )
     watcher = DisplayRecorder(deployment.server, session)
     phones = []
     try:
         display.wait_screen("lobby")
         # the phones start once the balls are aimed, so the streams' throws fall into the match
         watcher.wait_snapshot(lambda s: s["game_state"].get("court_status") == "ready", timeout=120)
-        phones = [replay(deployment, stream, p["join_code"]) for stream, p in zip(streams, session["players"],
-                                                                                   strict=True)]
+        phones = [
+            replay(deployment, stream, p["join_code"]) for stream, p in zip(streams, session["players"], strict=True)
+        ]
         status, record = display.wait(timeout_s=300)
         last = watcher.wait_snapshot(lambda s: s["game_state"].get("phase") in ("results", "finished"), timeout=30)
     finally:
@@ -105,8 +133,11 @@ def test_the_display_follows_a_live_boccia_match(deployment: Deployment, tmp_pat
     assert "Hana throws the jack" in shown["headline"] and "Kenji's turn" in shown["headline"]
     assert "End 1 of 1" in shown["end"]
     # the last throw's distance to the jack, in centimetres, as the server measured it
-    measured = {round(s["last_throw"]["distance_m"] * 100) for s in states
-                if s.get("last_throw") and s["last_throw"].get("distance_m") is not None}
+    measured = {
+        round(s["last_throw"]["distance_m"] * 100)
+        for s in states
+        if s.get("last_throw") and s["last_throw"].get("distance_m") is not None
+    }
     assert measured, "no throw was measured"
     for cm in measured:
         assert any(f"{cm} cm from the jack" in text for text in shown["last_throw"]), (cm, shown["last_throw"])
@@ -132,8 +163,7 @@ def test_the_display_follows_a_live_boccia_match(deployment: Deployment, tmp_pat
 def fault_feed() -> list[dict]:
     """Snapshots of a one-end match of Hana (red) and Kenji (blue): the court camera goes dark for 3 s
     while Kenji is to throw, and his ball is kicked off the court while it rolls."""
-    room = BocciaRoom(BocciaSettings(ends=1, balls_per_side=1, end_result_s=3.0), seed=3,
-                      court_thread=False)
+    room = BocciaRoom(BocciaSettings(ends=1, balls_per_side=1, end_result_s=3.0), seed=3, court_thread=False)
     sim = Simulation(room, collect=False)
     snapshots: list[dict] = []
     now = 0.0
@@ -142,14 +172,25 @@ def fault_feed() -> list[dict]:
         room.tick(now)
         room.drain()
         players, state = room.state(now)
-        snapshots.append({"type": "snapshot", "v": 1, "session": 1, "seq": len(snapshots) + 1, "t": now,
-                          "game": "boccia", "players": [p.model_dump(mode="json") for p in players],
-                          "game_state": json.loads(json.dumps(state)), "events": []})
+        snapshots.append(
+            {
+                "type": "snapshot",
+                "v": 1,
+                "session": 1,
+                "seq": len(snapshots) + 1,
+                "t": now,
+                "game": "boccia",
+                "players": [p.model_dump(mode="json") for p in players],
+                "game_state": json.loads(json.dumps(state)),
+                "events": [],
+            }
+        )
 
     def towards(ball: tuple[float, float], jack: tuple[float, float] = (1.8, 1.2)):  # Throwers' aim
         def aim(room: BocciaRoom, slot: int) -> tuple[float, float, str]:
             robot = "jack" if room.turn.jack else room._ball_for(room.turn.side)[0]
             return (*room.throw_towards(robot, jack if robot == "jack" else ball), "right")
+
         return aim
 
     for _ in range(10):
@@ -205,9 +246,17 @@ def test_the_display_shows_court_faults_calmly(faults: list[dict], lang: str, tm
     moment = dark if lang == "ja" else rolling
     server = FeedServer([[("send", subscribed("boccia")), *paced(feed, speed=2.0), ("hold",)]])
     try:
-        display = Display(tmp_path, f"--server={server.url}", "--session=1", "--token=t", "--exit-on=results",
-                          "--timeout=200", f"--lang={lang}", "--codes=482913,551204",
-                          f"--shot-delay=boccia:{(moment - play) / 2.0 + (0.5 if lang == 'ja' else 2.0):.1f}")
+        display = Display(
+            tmp_path,
+            f"--server={server.url}",
+            "--session=1",
+            "--token=t",
+            "--exit-on=results",
+            "--timeout=200",
+            f"--lang={lang}",
+            "--codes=482913,551204",
+            f"--shot-delay=boccia:{(moment - play) / 2.0 + (0.5 if lang == 'ja' else 2.0):.1f}",
+        )
         status, record = display.wait(timeout_s=230)
     finally:
         server.stop()
@@ -228,15 +277,24 @@ def test_the_display_shows_court_faults_calmly(faults: list[dict], lang: str, tm
     assert text["BOCCIA_LAST_THROW_DEAD"] % "Kenji" in shown["last_throw"]  # kicked off the court: dead
     assert any("blue1:dimmed" in balls for balls in shown["balls"])  # out of sight: dimmed where last seen
     assert any("red1:shown" in balls and "jack:shown" in balls for balls in shown["balls"])
-    names = {"blue1": text["BOCCIA_BALL"] % (blue, 1), "red1": text["BOCCIA_BALL"] % (red, 1),
-             "jack": text["BOCCIA_JACK"]}
-    court = {(e["data"]["code"], e["data"]["robots"][0] if e["data"]["robots"] else "")
-             for s in feed if s["game_state"]["phase"] == "play" for e in s["game_state"]["events"]
-             if e["kind"] == "boccia_court" and f"BOCCIA_EVENT_{e['data']['code'].upper()}" in text}
+    names = {
+        "blue1": text["BOCCIA_BALL"] % (blue, 1),
+        "red1": text["BOCCIA_BALL"] % (red, 1),
+        "jack": text["BOCCIA_JACK"],
+    }
+    court = {
+        (e["data"]["code"], e["data"]["robots"][0] if e["data"]["robots"] else "")
+        for s in feed
+        if s["game_state"]["phase"] == "play"
+        for e in s["game_state"]["events"]
+        if e["kind"] == "boccia_court" and f"BOCCIA_EVENT_{e['data']['code'].upper()}" in text
+    }
     expected = {text[f"BOCCIA_EVENT_{code.upper()}"].replace("%s", names.get(robot, "")) for code, robot in court}
     expected = {line[:1].upper() + line[1:] for line in expected}
     assert expected and all(any(line in said for said in shown["message"]) for line in expected), (
-        expected, shown["message"])
+        expected,
+        shown["message"],
+    )
     # each player in their side's colour on every screen that names them (the lobby too, and the results)
     colours = {"red": "d55e00", "blue": "56b4e9"}
     for side in ("red", "blue"):

@@ -28,17 +28,38 @@ def test_the_motion_endpoint_needs_no_sign_in(deployment: Deployment) -> None:
 
 
 @pytest.mark.parametrize(("lang", "title"), [("ja", "腕を前へ上げ下げ")])
-def test_a_coach_figure_performs_the_template(deployment: Deployment, tmp_path: Path, lang: str,
-                                              title: str) -> None:
+def test_a_coach_figure_performs_the_template(deployment: Deployment, tmp_path: Path, lang: str, title: str) -> None:
     frames = len(httpx.get(f"{deployment.server.http}/api/templates/pose2/motion").json()["angles"])
     session = deployment.ada.session([deployment.ada.participant("Hana")["id"]], template="pose2")
-    display = Display(tmp_path, f"--server={deployment.server.ws}", f"--session={session['id']}",
-                      f"--token={session['display_token']}", "--exit-on=exercise", "--timeout=150", f"--lang={lang}",
-                      "--shot-delay=exercise:1.3")
+    display = Display(
+        tmp_path,
+        f"--server={deployment.server.ws}",
+        f"--session={session['id']}",
+        f"--token={session['display_token']}",
+        "--exit-on=exercise",
+        "--timeout=150",
+        f"--lang={lang}",
+        "--shot-delay=exercise:1.3",
+    )
     display.wait_screen("lobby")
-    phone = subprocess.Popen([sys.executable, "-m", "server.cli", "replay", str(STREAM), "--url",
-                              deployment.server.ws + "/ws/capture", "--code", session["players"][0]["join_code"],
-                              "--stay"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    phone = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "server.cli",
+            "replay",
+            str(STREAM),
+            "--url",
+            deployment.server.ws + "/ws/capture",
+            "--code",
+            session["players"][0]["join_code"],
+            "--stay",
+        ],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     try:
         status, record = display.wait(timeout_s=150)
     finally:

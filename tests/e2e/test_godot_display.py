@@ -23,26 +23,47 @@ HUGE_NAME = "Grandmother of the whole neighbourhood " * 5
 
 
 def replay(deployment: Deployment, code: str, stay: bool = True) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "server.cli", "replay", str(STREAM), "--url",
-                             deployment.server.ws + "/ws/capture", "--code", code, *(["--stay"] if stay else [])],
-                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    return subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "server.cli",
+            "replay",
+            str(STREAM),
+            "--url",
+            deployment.server.ws + "/ws/capture",
+            "--code",
+            code,
+            *(["--stay"] if stay else []),
+        ],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
 
 
 def test_the_display_follows_a_live_session_from_lobby_to_results(deployment: Deployment, tmp_path: Path) -> None:
     people = [deployment.ada.participant("Hana"), deployment.ada.participant(HUGE_NAME.strip()[:200])]
     session = deployment.ada.session([p["id"] for p in people], template="pose2")
     codes = [p["join_code"] for p in session["players"]]
-    display = Display(tmp_path, f"--server={deployment.server.ws}", f"--session={session['id']}",
-                      f"--token={session['display_token']}", "--exit-on=results",
-                      "--timeout=150")
+    display = Display(
+        tmp_path,
+        f"--server={deployment.server.ws}",
+        f"--session={session['id']}",
+        f"--token={session['display_token']}",
+        "--exit-on=results",
+        "--timeout=150",
+    )
     watcher = DisplayRecorder(deployment.server, session)  # what the server sent, to compare with
     display.wait_screen("lobby")
     phones = [replay(deployment, code, stay=False) for code in codes]  # they leave: the last repetition is scored
     for phone in phones:
         out, _ = phone.communicate(timeout=120)
         assert phone.returncode == 0, out
-    last = watcher.wait_snapshot(lambda s: all(p["exercises_done"] >= 1 for p in s["players"])
-                                 and len(s["players"]) == 2, timeout=60)
+    last = watcher.wait_snapshot(
+        lambda s: all(p["exercises_done"] >= 1 for p in s["players"]) and len(s["players"]) == 2, timeout=60
+    )
     # Both have left: back to the lobby, with every result. Only then end the session: Godot's
     # WebSocketPeer can drop the server's very last snapshot when the close arrives with it.
     display.wait_screen("lobby", times=2)
@@ -83,9 +104,16 @@ def test_the_display_reconnects_and_resumes_when_the_network_drops(deployment: D
     session = deployment.ada.session([deployment.ada.participant("Kenji")["id"]], template="pose2")
     code = session["players"][0]["join_code"]
     relay = TcpRelay(deployment.server.port)  # the display's network: cut like a dropped Wi-Fi
-    display = Display(tmp_path, f"--server=ws://127.0.0.1:{relay.port}", f"--session={session['id']}",
-                      f"--token={session['display_token']}", f"--codes={code}", "--exit-on=results",
-                      "--timeout=150", screenshots=False)
+    display = Display(
+        tmp_path,
+        f"--server=ws://127.0.0.1:{relay.port}",
+        f"--session={session['id']}",
+        f"--token={session['display_token']}",
+        f"--codes={code}",
+        "--exit-on=results",
+        "--timeout=150",
+        screenshots=False,
+    )
     watcher = DisplayRecorder(deployment.server, session)
     try:
         display.wait_screen("lobby")
@@ -119,21 +147,48 @@ def test_the_display_follows_a_live_rhythm_game(deployment: Deployment, tmp_path
     subprocess.run([sys.executable, "-m", "server.cli", "synth", "arms_side", "-o", str(stream), "--noise", "1",
                     "--repeat", "6"], check=True, capture_output=True, cwd=ROOT)  # fmt: skip
     person = deployment.ada.participant("Hana")
-    r = deployment.ada.post("/api/sessions", json={"game": "rhythm", "participants": [person["id"]], "seed": 1,
-                                                   "options": {"tempo_bpm": 120, "gates": 2, "rounds": 1,
-                                                               "chart": ["arms_side", "arms_side"]}})
+    r = deployment.ada.post(
+        "/api/sessions",
+        json={
+            "game": "rhythm",
+            "participants": [person["id"]],
+            "seed": 1,
+            "options": {"tempo_bpm": 120, "gates": 2, "rounds": 1, "chart": ["arms_side", "arms_side"]},
+        },
+    )
     assert r.status_code == 201, r.text
     session = r.json()
     code = session["players"][0]["join_code"]
-    display = Display(tmp_path / "display", f"--server={deployment.server.ws}", f"--session={session['id']}",
-                      f"--token={session['display_token']}", f"--codes={code}", "--exit-on=results",
-                      "--timeout=150", screenshots=False)
+    display = Display(
+        tmp_path / "display",
+        f"--server={deployment.server.ws}",
+        f"--session={session['id']}",
+        f"--token={session['display_token']}",
+        f"--codes={code}",
+        "--exit-on=results",
+        "--timeout=150",
+        screenshots=False,
+    )
     watcher = DisplayRecorder(deployment.server, session)
     try:
         display.wait_screen("lobby")
-        phone = subprocess.Popen([sys.executable, "-m", "server.cli", "replay", str(stream), "--url",
-                                  deployment.server.ws + "/ws/capture", "--code", code],
-                                 cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        phone = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "server.cli",
+                "replay",
+                str(stream),
+                "--url",
+                deployment.server.ws + "/ws/capture",
+                "--code",
+                code,
+            ],
+            cwd=ROOT,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
         status, record = display.wait(timeout_s=150)
         phone.kill()
         phone.communicate()

@@ -21,9 +21,17 @@ def test_the_display_shows_a_game_from_lobby_to_results(game: str, lang: str, tm
     feed = game_feed(game, seconds=90)
     server = FeedServer([[("send", subscribed(game)), *paced(feed, speed=2.0), ("hold",)]])
     try:
-        display = Display(tmp_path, f"--server={server.url}", "--session=1", "--token=t",
-                          "--codes=482913,551204", "--exit-on=results", "--timeout=120", f"--lang={lang}",
-                          f"--shot-delay={game}:4")
+        display = Display(
+            tmp_path,
+            f"--server={server.url}",
+            "--session=1",
+            "--token=t",
+            "--codes=482913,551204",
+            "--exit-on=results",
+            "--timeout=120",
+            f"--lang={lang}",
+            f"--shot-delay={game}:4",
+        )
         status, record = display.wait(timeout_s=150)
     finally:
         server.stop()

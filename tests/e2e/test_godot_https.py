@@ -38,8 +38,9 @@ def test_the_display_connects_over_wss_when_it_trusts_the_centre_ca(https_server
 
     (tmp_path / "ca").mkdir()
     (tmp_path / "ca" / CA_CERT).write_bytes(ca.read_bytes())
-    display = Display(tmp_path / "ca", *args, f"--ca=/out/{CA_CERT}", "--exit-on=msg_ended", "--timeout=60",
-                      screenshots=False)
+    display = Display(
+        tmp_path / "ca", *args, f"--ca=/out/{CA_CERT}", "--exit-on=msg_ended", "--timeout=60", screenshots=False
+    )
     deadline = time.monotonic() + 60
     while "live" not in display.record.get("connection", []):
         assert display.proc.poll() is None and time.monotonic() < deadline, (display.record, display.errors())

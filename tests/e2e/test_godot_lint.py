@@ -23,8 +23,9 @@ def test_gdscript_passes_gdlint() -> None:
 
 
 def test_gdscript_is_formatted() -> None:
-    proc = subprocess.run([str(BIN / "gdformat"), "--check", "--line-length", "120", *map(str, SCRIPTS)],
-                          capture_output=True, text=True)
+    proc = subprocess.run(
+        [str(BIN / "gdformat"), "--check", "--line-length", "120", *map(str, SCRIPTS)], capture_output=True, text=True
+    )
     assert proc.returncode == 0, proc.stdout + proc.stderr
 
 

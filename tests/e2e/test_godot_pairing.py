@@ -23,8 +23,7 @@ def wait_record(display: Display, check, timeout_s: float = 60) -> dict:
 def test_a_kiosk_display_pairs_and_is_moved_to_the_next_session(deployment: Deployment, tmp_path: Path) -> None:
     ada = deployment.ada
     sessions = [ada.session([ada.participant(name)["id"]]) for name in ("Hana", "Kenji")]
-    display = Display(tmp_path, f"--server={deployment.server.ws}", "--exit-on=msg_ended", "--timeout=120",
-                      "--lang=en")
+    display = Display(tmp_path, f"--server={deployment.server.ws}", "--exit-on=msg_ended", "--timeout=120", "--lang=en")
     record = wait_record(display, lambda r: len(r.get("pairing_code") or "") == 6)
     code = record["pairing_code"]
     assert record["screens"][-1] == "pairing"
@@ -33,8 +32,7 @@ def test_a_kiosk_display_pairs_and_is_moved_to_the_next_session(deployment: Depl
     wait_record(display, lambda r: "live" in r.get("connection", []))
     display.wait_screen("lobby")
     ada.post(f"/api/sessions/{sessions[1]['id']}/displays", json={"code": code})  # the next class
-    wait_record(display, lambda r: r.get("paired_session") == sessions[1]["id"]
-                and r["connection"].count("live") == 2)
+    wait_record(display, lambda r: r.get("paired_session") == sessions[1]["id"] and r["connection"].count("live") == 2)
     assert ada.post(f"/api/sessions/{sessions[1]['id']}/end").status_code in (200, 204)
     status, record = display.wait(timeout_s=60)
     assert status == 0 and not display.errors(), (record, display.errors())

@@ -10,15 +10,21 @@ import numpy as np
 
 from e2e.godotkit import SCRIPT, require_godot
 
-TEXTS = ["http://127.0.0.1:8000/capture?code=482913",  # version 3
-         "12",  # version 1
-         "https://taiso.sunrise-centre.example.org:8443/capture?code=551204&lang=ja",  # version 5
-         "https://a-rather-long-host-name.community-centre.example.org/capture?code=551204&lang=ja&x=1"]
+TEXTS = [
+    "http://127.0.0.1:8000/capture?code=482913",  # version 3
+    "12",  # version 1
+    "https://taiso.sunrise-centre.example.org:8443/capture?code=551204&lang=ja",  # version 5
+    "https://a-rather-long-host-name.community-centre.example.org/capture?code=551204&lang=ja&x=1",
+]
 
 
 def encode(items: list[str]) -> list[np.ndarray]:
-    proc = subprocess.run([str(SCRIPT), "run", "--headless", "--path", "/project", "-s", "res://tests/qr_dump.gd",
-                           "--", *items], capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [str(SCRIPT), "run", "--headless", "--path", "/project", "-s", "res://tests/qr_dump.gd", "--", *items],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 0, proc.stdout + proc.stderr
     lines = [line for line in proc.stdout.splitlines() if line == "" or set(line) <= {"0", "1"}]
     codes, rows = [], []
@@ -36,8 +42,7 @@ def decode(modules: np.ndarray) -> str:
     locator layouts of version 6 at some scales, the ArUco-based one does not)."""
     image = np.where(np.pad(modules, 4), 0, 255).astype(np.uint8)
     image = cv2.resize(image, None, fx=8, fy=8, interpolation=cv2.INTER_NEAREST)
-    return (cv2.QRCodeDetectorAruco().detectAndDecode(image)[0]
-            or cv2.QRCodeDetector().detectAndDecode(image)[0])
+    return cv2.QRCodeDetectorAruco().detectAndDecode(image)[0] or cv2.QRCodeDetector().detectAndDecode(image)[0]
 
 
 def test_qr_codes_decode_to_the_join_links() -> None:

@@ -27,22 +27,32 @@ class PostgresCluster:
         if os.geteuid() == 0:  # initdb refuses to run as root
             shutil.chown(self.root, "postgres")
             self._as = ["runuser", "-u", "postgres", "--"]
-        self._run("initdb", "-D", str(self.root / "data"), "-A", "trust", "-U", "taiso",
-                  "--no-sync", "-E", "UTF8")
+        self._run("initdb", "-D", str(self.root / "data"), "-A", "trust", "-U", "taiso", "--no-sync", "-E", "UTF8")
 
     def _run(self, tool: str, *args: str) -> None:
-        subprocess.run([*self._as, str(self.bin / tool), *args], check=True,
-                       stdout=subprocess.DEVNULL, timeout=120)
+        subprocess.run([*self._as, str(self.bin / tool), *args], check=True, stdout=subprocess.DEVNULL, timeout=120)
 
     def start(self) -> None:
-        self._run("pg_ctl", "-D", str(self.root / "data"), "-l", str(self.root / "log"), "-w",
-                  "-s", "start", "-o", f"-p {self.port} -k {self.root} "
-                  "-c listen_addresses=127.0.0.1 -c fsync=off")
+        self._run(
+            "pg_ctl",
+            "-D",
+            str(self.root / "data"),
+            "-l",
+            str(self.root / "log"),
+            "-w",
+            "-s",
+            "start",
+            "-o",
+            f"-p {self.port} -k {self.root} -c listen_addresses=127.0.0.1 -c fsync=off",
+        )
 
     def stop(self) -> None:
         self._run("pg_ctl", "-D", str(self.root / "data"), "-m", "fast", "-w", "-s", "stop")
 
     def remove(self) -> None:
-        subprocess.run([*self._as, str(self.bin / "pg_ctl"), "-D", str(self.root / "data"),
-                        "-m", "immediate", "-s", "stop"], stderr=subprocess.DEVNULL, check=False)
+        subprocess.run(
+            [*self._as, str(self.bin / "pg_ctl"), "-D", str(self.root / "data"), "-m", "immediate", "-s", "stop"],
+            stderr=subprocess.DEVNULL,
+            check=False,
+        )
         shutil.rmtree(self.root, ignore_errors=True)

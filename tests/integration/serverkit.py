@@ -29,8 +29,10 @@ from server.settings import Settings
 POSTGRES_URL = os.environ.get("TAISO_TEST_POSTGRES_URL")
 BACKENDS = [
     "sqlite",
-    pytest.param("postgres", marks=pytest.mark.skipif(
-        not POSTGRES_URL, reason="TAISO_TEST_POSTGRES_URL not set (scripts/test sets it)")),
+    pytest.param(
+        "postgres",
+        marks=pytest.mark.skipif(not POSTGRES_URL, reason="TAISO_TEST_POSTGRES_URL not set (scripts/test sets it)"),
+    ),
 ]
 PASSWORD = "correct horse battery"
 
@@ -63,8 +65,9 @@ def fresh_database(backend: str, tmp_dir: str) -> Iterator[str]:
 class LiveServer:
     """`taiso serve`'s uvicorn configuration, run on a thread of the test process."""
 
-    def __init__(self, settings: Settings,
-                 pipeline_factory: PipelineFactory = realtime_pipeline, tls: tuple | None = None):
+    def __init__(
+        self, settings: Settings, pipeline_factory: PipelineFactory = realtime_pipeline, tls: tuple | None = None
+    ):
         self.settings = settings
         self.port = free_port()
         self.app = create_app(settings, pipeline_factory)
@@ -129,8 +132,10 @@ class Api:
         return r.json()
 
     def session(self, participant_ids: list[int], template: str = "pose1", seed: int = 0) -> dict:
-        r = self.post("/api/sessions", json={"game": "exercise", "template": template,
-                                             "participants": participant_ids, "seed": seed})
+        r = self.post(
+            "/api/sessions",
+            json={"game": "exercise", "template": template, "participants": participant_ids, "seed": seed},
+        )
         assert r.status_code == 201, r.text
         return r.json()
 
@@ -145,30 +150,57 @@ class Deployment:
     carl: Api
     bob: Api
 
-    def fresh_server(self, pipeline_factory: PipelineFactory = realtime_pipeline,
-                     **overrides: object) -> LiveServer:
+    def fresh_server(self, pipeline_factory: PipelineFactory = realtime_pipeline, **overrides: object) -> LiveServer:
         """Another server on the same database (e.g. with other settings)."""
         return LiveServer(replace(self.server.settings, **overrides), pipeline_factory)
 
 
 def deploy(database_url: str, **overrides: object) -> Deployment:
-    for args in (("create-centre", "Sunrise Centre"), ("create-centre", "Harbour Centre"),
-                 ("create-user", "--centre", "Sunrise Centre", "--username", "ada",
-                  "--role", "admin", "--password-env", "TAISO_TEST_PASSWORD"),
-                 ("create-user", "--centre", "Sunrise Centre", "--username", "carl",
-                  "--role", "caregiver", "--password-env", "TAISO_TEST_PASSWORD"),
-                 ("create-user", "--centre", "Harbour Centre", "--username", "bob",
-                  "--role", "admin", "--password-env", "TAISO_TEST_PASSWORD")):
+    for args in (
+        ("create-centre", "Sunrise Centre"),
+        ("create-centre", "Harbour Centre"),
+        (
+            "create-user",
+            "--centre",
+            "Sunrise Centre",
+            "--username",
+            "ada",
+            "--role",
+            "admin",
+            "--password-env",
+            "TAISO_TEST_PASSWORD",
+        ),
+        (
+            "create-user",
+            "--centre",
+            "Sunrise Centre",
+            "--username",
+            "carl",
+            "--role",
+            "caregiver",
+            "--password-env",
+            "TAISO_TEST_PASSWORD",
+        ),
+        (
+            "create-user",
+            "--centre",
+            "Harbour Centre",
+            "--username",
+            "bob",
+            "--role",
+            "admin",
+            "--password-env",
+            "TAISO_TEST_PASSWORD",
+        ),
+    ):
         assert admin_cli(database_url, *args) == 0
     settings = Settings(database_url=database_url, grace_s=1.0, snapshot_hz=30.0)
     server = LiveServer(replace(settings, **overrides))
-    return Deployment(server, database_url, Api(server.http, "ada"), Api(server.http, "carl"),
-                      Api(server.http, "bob"))
+    return Deployment(server, database_url, Api(server.http, "ada"), Api(server.http, "carl"), Api(server.http, "bob"))
 
 
 @pytest.fixture(scope="module", params=BACKENDS)
-def deployment(request: pytest.FixtureRequest,
-               tmp_path_factory: pytest.TempPathFactory) -> Iterator[Deployment]:
+def deployment(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Deployment]:
     with fresh_database(request.param, str(tmp_path_factory.mktemp("db"))) as url:
         dep = deploy(url)
         try:
@@ -182,8 +214,7 @@ CAMERA = {"id": "front", "width": 1204, "height": 1204}
 
 
 def ws_connect(server: LiveServer, path: str) -> ClientConnection:
-    return connect(server.ws + path, max_size=2**25, open_timeout=10, close_timeout=5,
-                   legacy=True)
+    return connect(server.ws + path, max_size=2**25, open_timeout=10, close_timeout=5, legacy=True)
 
 
 def send(ws: ClientConnection, msg: dict | str | bytes) -> None:
@@ -203,11 +234,9 @@ def recv_until(ws: ClientConnection, kind: str, timeout: float = 20.0) -> dict:
             return msg
 
 
-def join(server: LiveServer, code: str, camera: dict | None = None,
-         **extra: object) -> tuple[ClientConnection, dict]:
+def join(server: LiveServer, code: str, camera: dict | None = None, **extra: object) -> tuple[ClientConnection, dict]:
     ws = ws_connect(server, "/ws/capture")
-    send(ws, {"type": "join", "v": 1, "id": "j1", "code": code, "camera": camera or CAMERA,
-              **extra})
+    send(ws, {"type": "join", "v": 1, "id": "j1", "code": code, "camera": camera or CAMERA, **extra})
     return ws, recv(ws)
 
 
@@ -227,8 +256,9 @@ def close_code(ws: ClientConnection, timeout: float = 10.0) -> int | None:
 
 
 # ---- synthetic phones ------------------------------------------------------------------------
-def synthetic_stream(template: str = "pose1", camera_ids: tuple[str, ...] = ("front",),
-                     noise_px: float = 1.0, seed: int = 0):  # header, frames
+def synthetic_stream(
+    template: str = "pose1", camera_ids: tuple[str, ...] = ("front",), noise_px: float = 1.0, seed: int = 0
+):  # header, frames
     """A T-pose lead-in, the template once (one repetition) and 0.7 s still in its end posture,
     rendered by server.estimation.synthetic."""
     import numpy as np
@@ -245,8 +275,13 @@ def synthetic_stream(template: str = "pose1", camera_ids: tuple[str, ...] = ("fr
 
 
 def keypoints_message(line, **extra: object) -> dict:  # a FrameLine
-    return {"type": "keypoints", "v": 1, "id": f"{line.camera}-{line.frame}",
-            **line.model_dump(include={"camera", "t", "frame", "people"}), **extra}
+    return {
+        "type": "keypoints",
+        "v": 1,
+        "id": f"{line.camera}-{line.frame}",
+        **line.model_dump(include={"camera", "t", "frame", "people"}),
+        **extra,
+    }
 
 
 class DisplayRecorder:
@@ -254,8 +289,7 @@ class DisplayRecorder:
 
     def __init__(self, server: LiveServer, session: dict, last_seq: int | None = None):
         self.ws = ws_connect(server, "/ws/display")
-        sub = {"type": "subscribe", "v": 1, "session": session["id"],
-               "token": session["display_token"]}
+        sub = {"type": "subscribe", "v": 1, "session": session["id"], "token": session["display_token"]}
         if last_seq is not None:
             sub["last_seq"] = last_seq
         send(self.ws, sub)

@@ -25,15 +25,36 @@ def test_boccia_match_runs_live_and_is_stored(deployment: Deployment, tmp_path) 
     streams = []
     for seed in (1, 2):  # a player who swings every few seconds for about 150 s
         path = tmp_path / f"throws{seed}.jsonl"
-        subprocess.run([sys.executable, "-m", "server.cli", "boccia", "--synth-stream", str(path), "--throws", "40",
-                        "--seed", str(seed)], check=True, capture_output=True)
+        subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "server.cli",
+                "boccia",
+                "--synth-stream",
+                str(path),
+                "--throws",
+                "40",
+                "--seed",
+                str(seed),
+            ],
+            check=True,
+            capture_output=True,
+        )
         streams.append(path)
     ada = deployment.ada
     red, blue = ada.participant("Boccia red"), ada.participant("Boccia blue")
     bad = ada.post("/api/sessions", json={"game": "boccia", "participants": [red["id"]], "options": {"ends": 0}})
     assert bad.status_code == 422 and bad.json()["detail"]["code"] == "game.error.boccia_ends"
-    r = ada.post("/api/sessions", json={"game": "boccia", "participants": [red["id"], blue["id"]], "seed": 1,
-                                        "options": {"ends": 1, "balls_per_side": 1, "end_result_s": 1.0}})
+    r = ada.post(
+        "/api/sessions",
+        json={
+            "game": "boccia",
+            "participants": [red["id"], blue["id"]],
+            "seed": 1,
+            "options": {"ends": 1, "balls_per_side": 1, "end_result_s": 1.0},
+        },
+    )
     assert r.status_code == 201, r.text
     game = r.json()
     display = DisplayRecorder(deployment.server, game)
@@ -65,11 +86,14 @@ def test_boccia_match_runs_live_and_is_stored(deployment: Deployment, tmp_path) 
         thread.join(timeout=120)
     assert not any(t.is_alive() for t in phones)
     with session_factory(make_engine(deployment.database_url))() as db:
-        throws = list(db.scalars(select(BocciaThrow).where(BocciaThrow.session_id == game["id"])
-                                 .order_by(BocciaThrow.throw_no)))
+        throws = list(
+            db.scalars(select(BocciaThrow).where(BocciaThrow.session_id == game["id"]).order_by(BocciaThrow.throw_no))
+        )
         ends = list(db.scalars(select(BocciaEnd).where(BocciaEnd.session_id == game["id"])))
     assert [(t.end_no, t.throw_no, t.ball, t.participant_id) for t in throws] == [
-        (1, 1, "red1", red["id"]), (1, 2, "blue1", blue["id"])]
+        (1, 1, "red1", red["id"]),
+        (1, 2, "blue1", blue["id"]),
+    ]
     assert len(ends) == 1 and ends[0].end_no == 1
     points = scored[0]["points"]
     assert ends[0].points == max(points.values())

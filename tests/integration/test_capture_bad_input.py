@@ -77,7 +77,8 @@ def _error(ws, code: str) -> dict:
 
 
 def test_malformed_json_unknown_type_and_bad_fields_keep_the_connection(
-        deployment: Deployment, game: dict, frames: list) -> None:
+    deployment: Deployment, game: dict, frames: list
+) -> None:
     before = _db_state(deployment)
     ws, welcome = join(deployment.server, _code(game))
     assert welcome["type"] == "welcome"
@@ -106,8 +107,7 @@ def test_malformed_json_unknown_type_and_bad_fields_keep_the_connection(
     assert _db_state(deployment) == before
 
 
-def test_nan_keypoints_are_masked_and_reported(deployment: Deployment, game: dict,
-                                               frames: list) -> None:
+def test_nan_keypoints_are_masked_and_reported(deployment: Deployment, game: dict, frames: list) -> None:
     before = _db_state(deployment)
     ws, _ = join(deployment.server, _code(game), camera={**CAMERA, "id": "nan-cam"})
     line = frames[1].model_copy(update={"camera": "nan-cam"})
@@ -152,8 +152,7 @@ def test_oversized_and_broken_frames(deployment: Deployment, game: dict, frames:
     assert _db_state(deployment) == before
 
 
-def test_messages_above_the_transport_limit_close_with_1009(deployment: Deployment,
-                                                            game: dict) -> None:
+def test_messages_above_the_transport_limit_close_with_1009(deployment: Deployment, game: dict) -> None:
     ws, _ = join(deployment.server, _code(game), camera={**CAMERA, "id": "huge"})
     # Only the frame header, announcing one byte more than the limit: the server refuses it from
     # the header alone. (Streaming 32 MiB instead races the close frame against a TCP reset.)
@@ -162,18 +161,22 @@ def test_messages_above_the_transport_limit_close_with_1009(deployment: Deployme
     assert close_code(ws) == CloseCode.TOO_BIG
 
 
-def test_handshake_violations_close_with_documented_codes(deployment: Deployment,
-                                                          game: dict) -> None:
+def test_handshake_violations_close_with_documented_codes(deployment: Deployment, game: dict) -> None:
     before = _db_state(deployment)
     cases = [
         ({"type": "ping", "v": 1}, "not_joined", CloseCode.NOT_JOINED),
         ("garbage", "bad_json", CloseCode.NOT_JOINED),
-        ({"type": "join", "v": 7, "code": _code(game), "camera": CAMERA}, "protocol_version",
-         CloseCode.PROTOCOL_VERSION),
-        ({"type": "join", "v": 1, "code": "12ab56", "camera": CAMERA}, "bad_message",
-         CloseCode.NOT_JOINED),
-        ({"type": "join", "v": 1, "code": _code(game), "camera": CAMERA, "player": 1},
-         "wrong_player", CloseCode.AUTH_FAILED),
+        (
+            {"type": "join", "v": 7, "code": _code(game), "camera": CAMERA},
+            "protocol_version",
+            CloseCode.PROTOCOL_VERSION,
+        ),
+        ({"type": "join", "v": 1, "code": "12ab56", "camera": CAMERA}, "bad_message", CloseCode.NOT_JOINED),
+        (
+            {"type": "join", "v": 1, "code": _code(game), "camera": CAMERA, "player": 1},
+            "wrong_player",
+            CloseCode.AUTH_FAILED,
+        ),
     ]
     for first, code, close in cases:
         ws = ws_connect(deployment.server, "/ws/capture")
@@ -191,8 +194,9 @@ def test_unknown_and_expired_join_codes(deployment: Deployment, game: dict) -> N
     person = deployment.ada.participant("Expired code")
     expired = deployment.ada.session([person["id"]])
     with session_factory(make_engine(deployment.database_url))() as db:
-        db.execute(update(SessionPlayer).where(SessionPlayer.session_id == expired["id"])
-                   .values(join_code_expires_at=utcnow()))
+        db.execute(
+            update(SessionPlayer).where(SessionPlayer.session_id == expired["id"]).values(join_code_expires_at=utcnow())
+        )
         db.commit()
     before = _db_state(deployment)
     ws, reply = join(deployment.server, expired["players"][0]["join_code"])
@@ -201,8 +205,7 @@ def test_unknown_and_expired_join_codes(deployment: Deployment, game: dict) -> N
     assert _db_state(deployment) == before
 
 
-def test_second_phone_for_the_same_player_and_camera(deployment: Deployment, game: dict,
-                                                     frames: list) -> None:
+def test_second_phone_for_the_same_player_and_camera(deployment: Deployment, game: dict, frames: list) -> None:
     cam = {**CAMERA, "id": "twin"}
     first, welcome = join(deployment.server, _code(game, 1), camera=cam)
     assert welcome["player"] == 1
@@ -234,8 +237,7 @@ def test_display_token_for_another_session(deployment: Deployment, game: dict) -
     assert _db_state(deployment) == before
 
 
-def test_an_estimator_that_cannot_be_built_refuses_the_phone_not_the_server(
-        deployment: Deployment, game: dict) -> None:
+def test_an_estimator_that_cannot_be_built_refuses_the_phone_not_the_server(deployment: Deployment, game: dict) -> None:
     def broken(template, seed, camera):
         raise RuntimeError("no estimator here")
 

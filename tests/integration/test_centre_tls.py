@@ -57,10 +57,21 @@ def test_lan_urls_name_reachable_addresses_not_the_wildcard() -> None:
 
 def test_serve_centre_is_trusted_through_the_ca_and_offers_it(tmp_path) -> None:
     port = free_port()
-    env = {"DATABASE_URL": f"sqlite:///{tmp_path}/taiso.db", "PATH": "/usr/bin:/bin", "HOME": str(tmp_path),
-           "TAISO_ESTIMATION_PROCESSES": "0", "PYTHONPATH": str(ROOT)}
-    proc = subprocess.Popen([sys.executable, "-m", "server.cli", "serve", "--port", str(port), "--centre"],
-                            env=env, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    env = {
+        "DATABASE_URL": f"sqlite:///{tmp_path}/taiso.db",
+        "PATH": "/usr/bin:/bin",
+        "HOME": str(tmp_path),
+        "TAISO_ESTIMATION_PROCESSES": "0",
+        "PYTHONPATH": str(ROOT),
+    }
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "server.cli", "serve", "--port", str(port), "--centre"],
+        env=env,
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     ca_path = tmp_path / "taiso-tls" / CA_CERT
     try:
         deadline = time.monotonic() + 120

@@ -40,8 +40,12 @@ def test_caregiver_cannot_open_an_unassigned_participant_even_by_url(deployment:
     assert "Assigned Aiko" in listing and "Unassigned Ube" not in listing
     assert carl.get(f"/dashboard/participants/{mine['id']}").status_code == 200
     assert carl.get(f"/dashboard/participants/{mine['id']}/results.csv").status_code == 200
-    for path in (f"/dashboard/participants/{other['id']}", f"/dashboard/participants/{other['id']}/results.csv",
-                 "/dashboard/participants/999999", "/dashboard/participants/999999/results.csv"):
+    for path in (
+        f"/dashboard/participants/{other['id']}",
+        f"/dashboard/participants/{other['id']}/results.csv",
+        "/dashboard/participants/999999",
+        "/dashboard/participants/999999/results.csv",
+    ):
         r = carl.get(path)
         assert r.status_code == 404, path
         assert "Unassigned Ube" not in r.text and "participant" in r.text.lower()
@@ -68,8 +72,12 @@ def test_caregiver_may_not_open_the_management_pages(deployment: Deployment) -> 
         assert carl.get(path).status_code == 403
     assert carl.post("/dashboard/manage/participants", data={"display_name": "Sneaky"}).status_code == 403
     assert "Sneaky" not in [p["display_name"] for p in deployment.ada.get("/api/participants").json()]
-    assert carl.post(f"/dashboard/manage/caregivers/{staff_id(deployment, 'carl')}/participants",
-                     data={"participant": "1"}).status_code == 403
+    assert (
+        carl.post(
+            f"/dashboard/manage/caregivers/{staff_id(deployment, 'carl')}/participants", data={"participant": "1"}
+        ).status_code
+        == 403
+    )
     assert "/manage/" not in carl.get("/dashboard/participants").text  # not even offered
 
 
@@ -81,9 +89,20 @@ def test_a_participant_without_results(deployment: Deployment) -> None:
     assert 'id="no-results"' in page.text and 'id="dtw-chart"' not in page.text
     assert 'data-trend="unknown"' in page.text and 'id="rom-left"' not in page.text and 'id="no-notes"' in page.text
     rows = list(csv.reader(io.StringIO(carl.get(f"/dashboard/participants/{person['id']}/results.csv").text)))
-    assert rows == [["session_id", "template", "started_at", "ended_at", "dtw_score", "pose_accuracy",
-                     "duration_s", "frames", "movement_match", *(f"{arm}_theta{k}_{b}" for arm in ("left", "right")
-                                               for k in (2, 3, 4) for b in ("min", "max"))]]
+    assert rows == [
+        [
+            "session_id",
+            "template",
+            "started_at",
+            "ended_at",
+            "dtw_score",
+            "pose_accuracy",
+            "duration_s",
+            "frames",
+            "movement_match",
+            *(f"{arm}_theta{k}_{b}" for arm in ("left", "right") for k in (2, 3, 4) for b in ("min", "max")),
+        ]
+    ]
 
 
 def test_range_of_motion_chart_table_and_csv(deployment: Deployment) -> None:
@@ -92,14 +111,28 @@ def test_range_of_motion_chart_table_and_csv(deployment: Deployment) -> None:
     start = datetime(2026, 3, 2, 10, tzinfo=UTC)
     with session_factory(make_engine(deployment.database_url))() as db:
         for k, (hi, right_seen) in enumerate(((60.0, True), (90.0, False), (120.0, True))):
-            right = ({"theta2": [-1.0, 2.0], "theta3": [-hi, -5.0], "theta4": None} if right_seen
-                     else dict.fromkeys(("theta2", "theta3", "theta4")))
+            right = (
+                {"theta2": [-1.0, 2.0], "theta3": [-hi, -5.0], "theta4": None}
+                if right_seen
+                else dict.fromkeys(("theta2", "theta3", "theta4"))
+            )
             rom = {"left": {"theta2": [-2.0, 3.0], "theta3": [5.0, hi], "theta4": [1.0, 9.0]}, "right": right}
             at = start + timedelta(days=7 * k)
-            record_result(db, ExerciseOutcome(session_id=session["id"], participant_id=person["id"],
-                                              template="arms_up", dtw_score=80.0 - k, pose_accuracy=0.9,
-                                              duration_s=3.0, frames=90, started_at=at, ended_at=at,
-                                              range_of_motion=rom))
+            record_result(
+                db,
+                ExerciseOutcome(
+                    session_id=session["id"],
+                    participant_id=person["id"],
+                    template="arms_up",
+                    dtw_score=80.0 - k,
+                    pose_accuracy=0.9,
+                    duration_s=3.0,
+                    frames=90,
+                    started_at=at,
+                    ended_at=at,
+                    range_of_motion=rom,
+                ),
+            )
     # one session, so one point per angle: the widest of its exercises' best repetitions (here: the last, DTW 78)
     page = dashboard(deployment.server.http, "carl").get(f"/dashboard/participants/{person['id']}").text
     assert 'id="rom-left"' in page and 'id="rom-right"' in page
@@ -107,8 +140,15 @@ def test_range_of_motion_chart_table_and_csv(deployment: Deployment) -> None:
     assert re.findall(r'data-series="([^"]+)"', left) == ["θ2 swing forward", "θ3 raise sideways", "θ4 bend the elbow"]
     assert re.findall(r'data-value="([\d.]+)"', left) == ["5.0000", "115.0000", "8.0000"]
     assert "5° to 120° (115°)" in page  # the table, the charts' text alternative
-    rows = list(csv.DictReader(io.StringIO(dashboard(deployment.server.http, "carl").get(
-        f"/dashboard/participants/{person['id']}/results.csv").text)))
+    rows = list(
+        csv.DictReader(
+            io.StringIO(
+                dashboard(deployment.server.http, "carl")
+                .get(f"/dashboard/participants/{person['id']}/results.csv")
+                .text
+            )
+        )
+    )
     assert [r["left_theta3_max"] for r in rows] == ["60.0", "90.0", "120.0"]
     assert [r["right_theta3_min"] for r in rows] == ["-60.0", "", "-120.0"] and rows[0]["right_theta4_min"] == ""
 
@@ -137,8 +177,10 @@ def test_notes_on_the_participant_page(deployment: Deployment) -> None:
     assert r.status_code == 303 and r.headers["location"] == "/dashboard/sign-in"
     assert [n["text"] for n in deployment.ada.get(f"/api/participants/{mine['id']}/notes").json()] == [text]
     ja = dashboard(deployment.server.http, "carl", lang="ja")
-    assert "メモを書いてから保存してください。" in ja.post(f"/dashboard/participants/{mine['id']}/notes",
-                                                          data={"text": ""}).text
+    assert (
+        "メモを書いてから保存してください。"
+        in ja.post(f"/dashboard/participants/{mine['id']}/notes", data={"text": ""}).text
+    )
 
 
 def test_game_settings_in_the_session_form(deployment: Deployment) -> None:
@@ -149,8 +191,10 @@ def test_game_settings_in_the_session_form(deployment: Deployment) -> None:
     assert "From 30 to 120 (standard: 60)" in form
     assert 'name="whack_a_mole.moles"' in form and 'min="1" max="100"' in form
     base = {"game": "rhythm", "participant": str(person["id"])}
-    r = ada.post("/dashboard/sessions", data={**base, "rhythm.tempo_bpm": "55", "rhythm.gates": "12",
-                                              "whack_a_mole.moles": "abc"})  # another game's field: not sent
+    r = ada.post(
+        "/dashboard/sessions",
+        data={**base, "rhythm.tempo_bpm": "55", "rhythm.gates": "12", "whack_a_mole.moles": "abc"},
+    )  # another game's field: not sent
     assert r.status_code == 303
     session_id = int(r.headers["location"].split("#")[0].rsplit("/", 1)[1])
     assert deployment.ada.get(f"/api/sessions/{session_id}").json()["options"] == {"tempo_bpm": 55.0, "gates": 12}
@@ -167,8 +211,10 @@ def test_game_settings_in_the_session_form(deployment: Deployment) -> None:
     for bad in ({"rhythm.gates": "2.5"}, {"rhythm.gates": "many"}, {"rhythm.gates": "inf"}):
         r = ada.post("/dashboard/sessions", data={**base, **bad})
         assert r.status_code == 422 and "Gates per round: please enter a number from 1 to 200." in r.text
-    plain = ada.post("/dashboard/sessions", data={"game": "exercise", "template": "pose1",
-                                                  "participant": str(person["id"]), "rhythm.tempo_bpm": "50"})
+    plain = ada.post(
+        "/dashboard/sessions",
+        data={"game": "exercise", "template": "pose1", "participant": str(person["id"]), "rhythm.tempo_bpm": "50"},
+    )
     assert plain.status_code == 303  # settings of a game not chosen are ignored
 
 
@@ -176,14 +222,19 @@ def test_names_with_markup_are_escaped_everywhere(deployment: Deployment) -> Non
     name = '<script>alert("x")</script><b>Bo</b> & co'
     person = _assign(deployment, name)
     ada = dashboard(deployment.server.http, "ada")
-    r = ada.post("/dashboard/sessions", data={"game": "exercise", "template": "pose1",
-                                              "participant": str(person["id"])})
+    r = ada.post(
+        "/dashboard/sessions", data={"game": "exercise", "template": "pose1", "participant": str(person["id"])}
+    )
     assert r.status_code == 303
-    pages = [dashboard(deployment.server.http, "carl").get("/dashboard/participants").text,
-             ada.get(f"/dashboard/participants/{person['id']}").text,
-             ada.get("/dashboard/manage/participants").text, ada.get("/dashboard/manage/caregivers").text,
-             ada.get("/dashboard/sessions").text, ada.get(r.headers["location"].split("#")[0]).text,
-             ada.get("/dashboard/sessions/new").text]
+    pages = [
+        dashboard(deployment.server.http, "carl").get("/dashboard/participants").text,
+        ada.get(f"/dashboard/participants/{person['id']}").text,
+        ada.get("/dashboard/manage/participants").text,
+        ada.get("/dashboard/manage/caregivers").text,
+        ada.get("/dashboard/sessions").text,
+        ada.get(r.headers["location"].split("#")[0]).text,
+        ada.get("/dashboard/sessions/new").text,
+    ]
     for text in pages:
         assert "<script>alert" not in text and "<b>Bo</b>" not in text
         assert "&lt;script&gt;alert(&#34;x&#34;)&lt;/script&gt;&lt;b&gt;Bo&lt;/b&gt; &amp; co" in text
@@ -195,8 +246,9 @@ def test_staff_create_a_session_and_see_its_codes(deployment: Deployment) -> Non
     form = ada.get("/dashboard/sessions/new").text
     assert 'value="pose1"' in form and f'value="{person["id"]}"' in form
     assert ada.post("/dashboard/sessions", data={"game": "exercise", "template": "pose1"}).status_code == 422
-    r = ada.post("/dashboard/sessions", data={"game": "exercise", "template": "pose1",
-                                              "participant": str(person["id"])})
+    r = ada.post(
+        "/dashboard/sessions", data={"game": "exercise", "template": "pose1", "participant": str(person["id"])}
+    )
     assert r.status_code == 303
     path, _, fragment = r.headers["location"].partition("#")
     assert re.fullmatch(r"display=[\w%-]+", fragment)
@@ -213,28 +265,44 @@ def test_staff_create_a_session_and_see_its_codes(deployment: Deployment) -> Non
     # a caregiver cannot start a session with someone not assigned to them
     other = deployment.ada.participant("Not Carl's")
     carl = dashboard(deployment.server.http, "carl")
-    assert carl.post("/dashboard/sessions", data={"game": "exercise", "template": "pose1",
-                                                  "participant": str(other["id"])}).status_code == 404
+    assert (
+        carl.post(
+            "/dashboard/sessions", data={"game": "exercise", "template": "pose1", "participant": str(other["id"])}
+        ).status_code
+        == 404
+    )
     assert carl.get(path).status_code == 404  # nor open a session someone else created
 
 
 def test_admin_manages_participants_consent_caregivers_and_assignments(deployment: Deployment) -> None:
     ada = dashboard(deployment.server.http, "ada")
-    assert ada.post("/dashboard/manage/participants", data={"display_name": "Consenting Chie",
-                                                            "consent": "yes"}).status_code == 303
+    assert (
+        ada.post(
+            "/dashboard/manage/participants", data={"display_name": "Consenting Chie", "consent": "yes"}
+        ).status_code
+        == 303
+    )
     assert ada.post("/dashboard/manage/participants", data={"display_name": "   "}).status_code == 422
     chie = next(p for p in deployment.ada.get("/api/participants").json() if p["display_name"] == "Consenting Chie")
     assert chie["consent"] is True and chie["consent_at"]
     assert ada.post(f"/dashboard/manage/participants/{chie['id']}/consent", data={"consent": "no"}).status_code == 303
     assert deployment.ada.get(f"/api/participants/{chie['id']}").json()["consent"] is False
-    r = ada.post("/dashboard/manage/caregivers", data={"username": "cara", "display_name": "Cara",
-                                                       "password": "long enough pw"})
+    r = ada.post(
+        "/dashboard/manage/caregivers", data={"username": "cara", "display_name": "Cara", "password": "long enough pw"}
+    )
     assert r.status_code == 303
-    assert ada.post("/dashboard/manage/caregivers", data={"username": "cara", "display_name": "Again",
-                                                          "password": "long enough pw"}).status_code == 409
+    assert (
+        ada.post(
+            "/dashboard/manage/caregivers",
+            data={"username": "cara", "display_name": "Again", "password": "long enough pw"},
+        ).status_code
+        == 409
+    )
     cara = staff_id(deployment, "cara")
-    assert ada.post(f"/dashboard/manage/caregivers/{cara}/participants",
-                    data={"participant": str(chie["id"])}).status_code == 303
+    assert (
+        ada.post(f"/dashboard/manage/caregivers/{cara}/participants", data={"participant": str(chie["id"])}).status_code
+        == 303
+    )
     cara_page = dashboard(deployment.server.http, "cara", password="long enough pw")
     assert "Consenting Chie" in cara_page.get("/dashboard/participants").text
     assert ada.post(f"/dashboard/manage/caregivers/{cara}/participants/{chie['id']}/remove").status_code == 303

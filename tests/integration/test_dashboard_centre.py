@@ -20,8 +20,21 @@ def test_the_root_address_leads_to_the_dashboard(deployment: Deployment) -> None
 
 def test_a_new_admin_is_shown_the_first_steps(deployment: Deployment) -> None:
     assert admin_cli(deployment.database_url, "create-centre", "Empty Centre") == 0
-    assert admin_cli(deployment.database_url, "create-user", "--centre", "Empty Centre", "--username", "nia",
-                     "--role", "admin", "--password-env", "TAISO_TEST_PASSWORD") == 0
+    assert (
+        admin_cli(
+            deployment.database_url,
+            "create-user",
+            "--centre",
+            "Empty Centre",
+            "--username",
+            "nia",
+            "--role",
+            "admin",
+            "--password-env",
+            "TAISO_TEST_PASSWORD",
+        )
+        == 0
+    )
     for lang, words in (("en", "Getting started"), ("ja", "はじめに")):
         page = dashboard(deployment.server.http, "nia", lang=lang).get("/dashboard/participants").text
         assert 'id="first-steps"' in page and words in page and "/dashboard/devices" in page
@@ -37,8 +50,9 @@ def test_template_titles_and_no_exercise_for_a_game(deployment: Deployment) -> N
         assert f'<option value="arms_forward">{title}</option>' in form
         assert 'class="exercise-only"' in form
     ada = dashboard(deployment.server.http, "ada", lang="ja")
-    r = ada.post("/dashboard/sessions", data={"game": "rhythm", "template": "arms_forward",
-                                              "participant": str(person["id"])})
+    r = ada.post(
+        "/dashboard/sessions", data={"game": "rhythm", "template": "arms_forward", "participant": str(person["id"])}
+    )
     assert r.status_code == 303
     rhythm_id = int(r.headers["location"].partition("#")[0].rsplit("/", 1)[1])
     assert deployment.ada.get(f"/api/sessions/{rhythm_id}").json()["template"] is None

@@ -11,8 +11,12 @@ def test_games_are_the_ones_a_session_accepts(deployment: Deployment) -> None:
     games = deployment.carl.get("/api/games").json()
     assert "exercise" in games
     person = deployment.ada.participant("Gamer")
-    assert deployment.ada.post("/api/sessions", json={"game": "no_such_game", "participants": [person["id"]]}
-                               ).json()["detail"]["code"] == "unknown_game"
+    assert (
+        deployment.ada.post("/api/sessions", json={"game": "no_such_game", "participants": [person["id"]]}).json()[
+            "detail"
+        ]["code"]
+        == "unknown_game"
+    )
 
 
 def test_a_participants_sessions_are_paged_newest_first(deployment: Deployment) -> None:
@@ -20,8 +24,7 @@ def test_a_participants_sessions_are_paged_newest_first(deployment: Deployment) 
     bulk_sessions(deployment, person["id"], 45)
     first = deployment.ada.get(f"/api/participants/{person['id']}/sessions", params={"limit": 20}).json()
     assert (first["total"], first["offset"], first["limit"], len(first["sessions"])) == (45, 0, 20, 20)
-    last = deployment.ada.get(f"/api/participants/{person['id']}/sessions",
-                              params={"offset": 40, "limit": 20}).json()
+    last = deployment.ada.get(f"/api/participants/{person['id']}/sessions", params={"offset": 40, "limit": 20}).json()
     assert len(last["sessions"]) == 5
     created = [s["created_at"] for s in first["sessions"] + last["sessions"]]
     assert created == sorted(created, reverse=True)

@@ -25,16 +25,14 @@ def _read_only(url: str) -> str:
 
 
 @pytest.mark.parametrize("lang, sentence", [("en", "cannot reach its database"), ("ja", "データベース")])
-def test_sign_in_while_the_database_refuses_writes_says_so(deployment: Deployment, lang: str,
-                                                           sentence: str) -> None:
+def test_sign_in_while_the_database_refuses_writes_says_so(deployment: Deployment, lang: str, sentence: str) -> None:
     server = deployment.fresh_server(database_url=_read_only(deployment.database_url))
     try:
         client = dashboard(server.http, lang=lang)
         r = client.post("/dashboard/sign-in", data={"username": "carl", "password": PASSWORD})
         assert r.status_code == 503 and sentence in r.text and r.headers["retry-after"]
         assert "taiso_dashboard" not in client.cookies
-        api = httpx.post(f"{server.http}/api/auth/token", data={"username": "carl", "password": PASSWORD},
-                         timeout=60)
+        api = httpx.post(f"{server.http}/api/auth/token", data={"username": "carl", "password": PASSWORD}, timeout=60)
         assert api.status_code == 503 and api.json()["detail"]["code"] == "database_unavailable"
         assert httpx.get(f"{server.http}/healthz", timeout=60).json() == {"status": "ok", "database": "ok"}
     finally:
@@ -60,8 +58,9 @@ def test_a_link_from_another_site_does_not_sign_out(deployment: Deployment) -> N
     client = dashboard(deployment.server.http, "carl")
     token = client.cookies["taiso_dashboard"]
     bare = httpx.Client(base_url=deployment.server.http)  # what the browser sends for the link: no cookie
-    r = bare.get("/dashboard/participants?page_no=1", headers={"Sec-Fetch-Site": "cross-site",
-                                                                "Sec-Fetch-Mode": "navigate"})
+    r = bare.get(
+        "/dashboard/participants?page_no=1", headers={"Sec-Fetch-Site": "cross-site", "Sec-Fetch-Mode": "navigate"}
+    )
     assert r.status_code == 200 and "set-cookie" not in r.headers
     assert re.search(r'http-equiv="refresh" content="0; url=/dashboard/participants\?page_no=1"', r.text)
     r = bare.get("/dashboard/participants")  # no cookie and no cross-site hint: sign in, cookie left alone
@@ -81,13 +80,17 @@ def test_a_cross_site_form_post_is_still_sent_to_sign_in(deployment: Deployment)
     assert r.status_code == 303 and r.headers["location"] == "/dashboard/sign-in"
 
 
-@pytest.mark.parametrize("path", [
-    f"/dashboard/participants/{BIG}", f"/dashboard/participants/{BIG}/results.csv",
-    f"/dashboard/participants/1?page_no={BIG}", f"/dashboard/sessions?page_no={BIG}",
-    f"/dashboard/sessions/{BIG}",
-])
-def test_integers_beyond_64_bits_in_dashboard_urls_are_refused_not_crashed(deployment: Deployment,
-                                                                          path: str) -> None:
+@pytest.mark.parametrize(
+    "path",
+    [
+        f"/dashboard/participants/{BIG}",
+        f"/dashboard/participants/{BIG}/results.csv",
+        f"/dashboard/participants/1?page_no={BIG}",
+        f"/dashboard/sessions?page_no={BIG}",
+        f"/dashboard/sessions/{BIG}",
+    ],
+)
+def test_integers_beyond_64_bits_in_dashboard_urls_are_refused_not_crashed(deployment: Deployment, path: str) -> None:
     client = dashboard(deployment.server.http, "ada")
     r = client.get(path)
     assert r.status_code in (303, 404, 422), (path, r.status_code, r.text[:300])
@@ -96,9 +99,11 @@ def test_integers_beyond_64_bits_in_dashboard_urls_are_refused_not_crashed(deplo
 def test_integers_beyond_64_bits_in_dashboard_forms_are_refused(deployment: Deployment) -> None:
     client = dashboard(deployment.server.http, "ada")
     person = deployment.ada.participant("Form Big")
-    for path, data in ((f"/dashboard/manage/caregivers/{BIG}/participants", {"participant": str(person["id"])}),
-                       ("/dashboard/manage/caregivers/1/participants", {"participant": str(BIG)}),
-                       (f"/dashboard/sessions/{BIG}/players/0/code", {}),
-                       ("/dashboard/sessions", {"game": "exercise", "template": "pose1", "participant": str(BIG)})):
+    for path, data in (
+        (f"/dashboard/manage/caregivers/{BIG}/participants", {"participant": str(person["id"])}),
+        ("/dashboard/manage/caregivers/1/participants", {"participant": str(BIG)}),
+        (f"/dashboard/sessions/{BIG}/players/0/code", {}),
+        ("/dashboard/sessions", {"game": "exercise", "template": "pose1", "participant": str(BIG)}),
+    ):
         r = client.post(path, data=data)
         assert r.status_code in (303, 404, 422), (path, r.status_code, r.text[:300])

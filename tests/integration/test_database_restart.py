@@ -34,8 +34,7 @@ pytestmark = pytest.mark.skipif(not POSTGRES_URL, reason="needs PostgreSQL (scri
 
 def _stored(engine: Engine, session_id: int) -> int:
     with session_factory(engine)() as db:
-        return db.scalar(select(func.count(ExerciseResult.id))
-                         .where(ExerciseResult.session_id == session_id))
+        return db.scalar(select(func.count(ExerciseResult.id)).where(ExerciseResult.session_id == session_id))
 
 
 def _play(ws, frames: list) -> None:
@@ -61,8 +60,9 @@ def test_results_finished_while_the_database_restarts_are_written_when_it_is_bac
         _, frames = synthetic.to_stream([synthetic.render(angles, [camera], noise_px=1.0)], [camera])
         first_rep_done = len(lead_in) + len(tpl) + 15  # the first repetition is over and counted
         display = DisplayRecorder(dep.server, game)
-        ws, welcome = join(dep.server, game["players"][0]["join_code"],
-                           camera=camera.info().model_dump(exclude_none=True))
+        ws, welcome = join(
+            dep.server, game["players"][0]["join_code"], camera=camera.info().model_dump(exclude_none=True)
+        )
         assert welcome["type"] == "welcome"
         _play(ws, frames[:first_rep_done])
         display.wait_for(lambda e: e["kind"] == "exercise_result")

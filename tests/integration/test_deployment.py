@@ -29,9 +29,14 @@ BIN = Path(sys.executable).parent
 def test_serve_creates_and_migrates_the_default_sqlite_file(tmp_path: Path) -> None:
     port = free_port()
     env = {k: v for k, v in os.environ.items() if k != "DATABASE_URL"}
-    proc = subprocess.Popen([str(BIN / "taiso"), "serve", "--port", str(port),
-                             "--log-level", "warning"], cwd=tmp_path, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    proc = subprocess.Popen(
+        [str(BIN / "taiso"), "serve", "--port", str(port), "--log-level", "warning"],
+        cwd=tmp_path,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     try:
         deadline = time.monotonic() + 60
         while True:
@@ -52,8 +57,7 @@ def test_serve_creates_and_migrates_the_default_sqlite_file(tmp_path: Path) -> N
 
 def test_serve_refuses_an_unreachable_database(monkeypatch, capsys) -> None:
     monkeypatch.setenv("DATABASE_URL", f"postgresql://taiso@127.0.0.1:{free_port()}/none")
-    args = argparse.Namespace(host="127.0.0.1", port=free_port(), record=None,
-                              log_level="warning", wait_for_db=1.0)
+    args = argparse.Namespace(host="127.0.0.1", port=free_port(), record=None, log_level="warning", wait_for_db=1.0)
     assert serve.run(args) == 1
     assert "cannot reach the database" in capsys.readouterr().err
 
@@ -72,9 +76,11 @@ def test_migrations_match_the_models(tmp_path: Path) -> None:
 
 
 def test_compose_file_is_valid_and_wires_server_to_postgres() -> None:
-    check = subprocess.run([str(BIN / "check-jsonschema"), "--builtin-schema",
-                            "vendor.compose-spec", str(ROOT / "docker-compose.yml")],
-                           capture_output=True, text=True)
+    check = subprocess.run(
+        [str(BIN / "check-jsonschema"), "--builtin-schema", "vendor.compose-spec", str(ROOT / "docker-compose.yml")],
+        capture_output=True,
+        text=True,
+    )
     assert check.returncode == 0, check.stdout + check.stderr
     compose = YAML(typ="safe").load((ROOT / "docker-compose.yml").read_text())
     db, server = compose["services"]["db"], compose["services"]["server"]
@@ -82,13 +88,13 @@ def test_compose_file_is_valid_and_wires_server_to_postgres() -> None:
     assert any(v.startswith("pgdata:") for v in db["volumes"]) and "pgdata" in compose["volumes"]
     assert server["depends_on"]["db"]["condition"] == "service_healthy"
     assert re.match(r"postgresql://taiso:.*@db:5432/taiso$", server["environment"]["DATABASE_URL"])
-    assert server["command"][:2] == [".venv/bin/taiso", "serve"] and "--wait-for-db" in server[
-        "command"]
+    assert server["command"][:2] == [".venv/bin/taiso", "serve"] and "--wait-for-db" in server["command"]
 
 
 def test_dockerfile_builds_with_the_setup_script() -> None:
-    lines = [ln.strip() for ln in (ROOT / "Dockerfile").read_text().splitlines()
-             if ln.strip() and not ln.startswith("#")]
+    lines = [
+        ln.strip() for ln in (ROOT / "Dockerfile").read_text().splitlines() if ln.strip() and not ln.startswith("#")
+    ]
     runs = [ln[4:] for ln in lines if ln.startswith("RUN ")]
     assert runs == ["scripts/setup"]  # the README's set-up step, nothing else
     assert (ROOT / "scripts" / "setup").exists()

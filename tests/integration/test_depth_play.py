@@ -51,8 +51,14 @@ def test_a_depth_player_exercises_in_a_session_and_the_results_are_stored(deploy
     person = ada.participant("Depth player")
     game = ada.session([person["id"]], template="pose2")  # arms forward and back, as raise_forward
     source = simulated_source("raise_forward", frames=EMPTY_FRAMES + 14 + int(3 * 3.0 * FPS), fps=FPS)
-    report = asyncio.run(play(frames_of(source, None, live=False), source.intrinsics,
-                              deployment.server.ws + "/ws/capture", game["players"][0]["join_code"]))
+    report = asyncio.run(
+        play(
+            frames_of(source, None, live=False),
+            source.intrinsics,
+            deployment.server.ws + "/ws/capture",
+            game["players"][0]["join_code"],
+        )
+    )
     assert report.replay.errors == [] and report.replay.acked == report.frames == source._frames
     assert report.statuses.get("learning_background") == EMPTY_FRAMES  # the empty room first
     assert report.statuses.get("tracking", 0) >= 3 * 3.0 * FPS

@@ -26,8 +26,12 @@ def new_watcher(dep: Deployment, name: str = "Hall camera") -> str:
 
 
 def report(dep: Deployment, token: str, body: object) -> httpx.Response:
-    return httpx.post(f"{dep.server.http}/api/depth-watchers/report", json=body,
-                      headers={"Authorization": f"Bearer {token}"}, timeout=10)
+    return httpx.post(
+        f"{dep.server.http}/api/depth-watchers/report",
+        json=body,
+        headers={"Authorization": f"Bearer {token}"},
+        timeout=10,
+    )
 
 
 def attract(dep: Deployment) -> bool:
@@ -56,21 +60,31 @@ def test_presence_goes_stale_and_follows_centres() -> None:
 def test_reports_count_visitors_per_centre_and_day_and_drive_attract(deployment: Deployment) -> None:
     dep = deployment
     token = new_watcher(dep)
-    before = (today_row(dep.ada) or {"visitors": 0, "interested": 0})
+    before = today_row(dep.ada) or {"visitors": 0, "interested": 0}
     assert not attract(dep)
     r = report(dep, token, {"in_view": 1, "interested": 0, "events": [{"event": "arrived", "person": 0}]})
     assert r.status_code == 200 and r.json()["visitors"] == 1
     assert not attract(dep)
-    r = report(dep, token, {"in_view": 2, "interested": 1, "events": [
-        {"event": "arrived", "person": 1}, {"event": "interested", "person": 0}]})
+    r = report(
+        dep,
+        token,
+        {
+            "in_view": 2,
+            "interested": 1,
+            "events": [{"event": "arrived", "person": 1}, {"event": "interested", "person": 0}],
+        },
+    )
     assert r.json() == {"day": centre_today("").isoformat(), "visitors": 1, "interested": 1}
     assert attract(dep)  # an unattached kiosk display follows the server's watchers
     row = today_row(dep.ada)
     assert row["visitors"] - before["visitors"] == 2 and row["interested"] - before["interested"] == 1
     assert today_row(dep.carl) == row  # caregivers read the counts too
     assert today_row(dep.bob) is None  # another centre's are not theirs
-    report(dep, token, {"in_view": 0, "interested": 0, "events": [
-        {"event": "left", "person": 0}, {"event": "left", "person": 1}]})
+    report(
+        dep,
+        token,
+        {"in_view": 0, "interested": 0, "events": [{"event": "left", "person": 0}, {"event": "left", "person": 1}]},
+    )
     assert not attract(dep)
     assert today_row(dep.ada) == row  # leaving counts nothing
     listed = dep.ada.get("/api/depth-watchers").json()
@@ -86,8 +100,10 @@ def test_watchers_reporting_at_once_lose_no_count(deployment: Deployment) -> Non
     before = (today_row(dep.ada) or {"visitors": 0})["visitors"]
     arrive = {"in_view": 1, "interested": 0, "events": [{"event": "arrived", "person": 0}]}
     answers: list[int] = []
-    threads = [threading.Thread(target=lambda t=t: answers.extend(
-        report(dep, t, arrive).status_code for _ in range(5))) for t in tokens]
+    threads = [
+        threading.Thread(target=lambda t=t: answers.extend(report(dep, t, arrive).status_code for _ in range(5)))
+        for t in tokens
+    ]
     for thread in threads:
         thread.start()
     for thread in threads:
@@ -102,10 +118,16 @@ def test_garbage_from_a_watcher_is_refused_clearly(deployment: Deployment) -> No
     url = f"{dep.server.http}/api/depth-watchers/report"
     auth = {"Authorization": f"Bearer {token}"}
     before = today_row(dep.ada)
-    for body in ({"in_view": -1, "interested": 0}, {"in_view": 1, "interested": 2},
-                 {"in_view": 10**30, "interested": 0}, {"in_view": 1, "interested": 0, "pictures": "x"},
-                 {"in_view": 1, "interested": 0, "events": [{"event": "danced", "person": 1}]},
-                 {"in_view": 1, "interested": 0, "events": [{"event": "arrived"}] * 501}, [1, 2], "no"):
+    for body in (
+        {"in_view": -1, "interested": 0},
+        {"in_view": 1, "interested": 2},
+        {"in_view": 10**30, "interested": 0},
+        {"in_view": 1, "interested": 0, "pictures": "x"},
+        {"in_view": 1, "interested": 0, "events": [{"event": "danced", "person": 1}]},
+        {"in_view": 1, "interested": 0, "events": [{"event": "arrived"}] * 501},
+        [1, 2],
+        "no",
+    ):
         r = httpx.post(url, json=body, headers=auth, timeout=10)
         assert r.status_code == 422 and r.json()["detail"]["code"] == "invalid_request", body
     r = httpx.post(url, content=b"\xff{not json", headers={**auth, "Content-Type": "application/json"}, timeout=10)
@@ -125,8 +147,15 @@ def test_garbage_from_a_watcher_is_refused_clearly(deployment: Deployment) -> No
 def test_dashboard_visitors_page(deployment: Deployment) -> None:
     dep = deployment
     token = new_watcher(dep, "page camera")
-    report(dep, token, {"in_view": 1, "interested": 1, "events": [
-        {"event": "arrived", "person": 0}, {"event": "interested", "person": 0}]})
+    report(
+        dep,
+        token,
+        {
+            "in_view": 1,
+            "interested": 1,
+            "events": [{"event": "arrived", "person": 0}, {"event": "interested", "person": 0}],
+        },
+    )
     row = today_row(dep.ada)
     words_of = {"en": ("Visitors per day", "Stayed a while"), "ja": ("日ごとの来場者", "しばらく留まった人")}
     for lang, words in words_of.items():
@@ -135,7 +164,7 @@ def test_dashboard_visitors_page(deployment: Deployment) -> None:
             assert page.status_code == 200
             html = page.text
             assert all(w in html for w in words)
-            assert f"<td>{row['day']}</td><td class=\"number\">{row['visitors']}</td>" in html
+            assert f'<td>{row["day"]}</td><td class="number">{row["visitors"]}</td>' in html
             assert "page camera" in html
     with closing(dashboard(dep.server.http, "ada")) as browser:
         added = browser.post("/dashboard/visitors/watchers", data={"name": "Lobby camera"})

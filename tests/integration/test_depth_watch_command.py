@@ -27,9 +27,25 @@ def deployment(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Deployment]
 def test_taiso_depth_watch_reports_a_simulated_visit(deployment: Deployment) -> None:
     dep = deployment
     token = new_watcher(dep, "simulated")
-    before = (today_row(dep.ada) or {"visitors": 0, "interested": 0})
-    done = subprocess.run([sys.executable, "-m", "server.cli", "depth", "watch", "--server", dep.server.http,
-                           "--token", token, "--simulated", "visit"], capture_output=True, text=True, timeout=300)
+    before = today_row(dep.ada) or {"visitors": 0, "interested": 0}
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "server.cli",
+            "depth",
+            "watch",
+            "--server",
+            dep.server.http,
+            "--token",
+            token,
+            "--simulated",
+            "visit",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert done.returncode == 0, done.stderr
     lines = done.stdout.splitlines()
     assert lines[:3] == ["person 0 arrived", "person 0 interested", "person 0 left"], done.stdout
@@ -37,7 +53,24 @@ def test_taiso_depth_watch_reports_a_simulated_visit(deployment: Deployment) -> 
     row = today_row(dep.ada)
     assert row["visitors"] - before["visitors"] == 1 and row["interested"] - before["interested"] == 1
     assert not attract(dep)  # the visitor left
-    refused = subprocess.run([sys.executable, "-m", "server.cli", "depth", "watch", "--server", dep.server.http,
-                              "--token", "wrong", "--simulated", "visit", "--frames", "3"],
-                             capture_output=True, text=True, timeout=120)
+    refused = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "server.cli",
+            "depth",
+            "watch",
+            "--server",
+            dep.server.http,
+            "--token",
+            "wrong",
+            "--simulated",
+            "visit",
+            "--frames",
+            "3",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert refused.returncode == 1 and "token_invalid" in refused.stderr and "Traceback" not in refused.stderr

@@ -59,8 +59,12 @@ def test_on_the_server_machine_it_uses_the_local_ca(tmp_path, monkeypatch, capsy
     centre_certificate(tmp_path / "taiso-tls", ["localhost"])
     assert taiso_display("--godot", "godot", "--dry-run", "--session", "12", "--token", "T") == 0
     command = shlex.split(capsys.readouterr().out)
-    assert command[-4:] == ["--server=wss://localhost:8000", f"--ca={tmp_path / 'taiso-tls' / CA_CERT}",
-                            "--session=12", "--token=T"]
+    assert command[-4:] == [
+        "--server=wss://localhost:8000",
+        f"--ca={tmp_path / 'taiso-tls' / CA_CERT}",
+        "--session=12",
+        "--token=T",
+    ]
 
 
 def test_plain_http_and_missing_godot(tmp_path, monkeypatch, capsys) -> None:

@@ -65,8 +65,11 @@ def test_a_display_pairs_is_attached_moved_and_subscribes_with_its_key(deploymen
     assert subscribe(dep, first["id"], KEY) == ("closed", 4003)  # not attached yet
 
     assert ada.post(f"/api/sessions/{first['id']}/displays", json={"code": code}).json()["session"] == first["id"]
-    assert ada.client.post("/api/displays/pair", json={"key": KEY}).json() == {"code": code, "session": first["id"],
-                                                                              "attract": False}
+    assert ada.client.post("/api/displays/pair", json={"key": KEY}).json() == {
+        "code": code,
+        "session": first["id"],
+        "attract": False,
+    }
     assert subscribe(dep, first["id"], KEY) == ("subscribed", None)
     assert ada.get("/api/displays").json() == [{"code": code, "session": first["id"]}]
 

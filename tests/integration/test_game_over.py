@@ -20,15 +20,22 @@ def test_a_finished_game_ends_its_session_and_refuses_late_phones(deployment: De
                     "--repeat", "4"], check=True, capture_output=True)  # fmt: skip
     ada = deployment.ada
     person = ada.participant("Quick player")
-    r = ada.post("/api/sessions", json={"game": "rhythm", "participants": [person["id"]], "seed": 1,
-                                        "options": {"tempo_bpm": 120, "gates": 1, "rounds": 1,
-                                                    "chart": ["arms_side"]}})
+    r = ada.post(
+        "/api/sessions",
+        json={
+            "game": "rhythm",
+            "participants": [person["id"]],
+            "seed": 1,
+            "options": {"tempo_bpm": 120, "gates": 1, "rounds": 1, "chart": ["arms_side"]},
+        },
+    )
     assert r.status_code == 201, r.text
     game = r.json()
     code = game["players"][0]["join_code"]
     display = DisplayRecorder(deployment.server, game)
-    phone = threading.Thread(target=lambda: asyncio.run(replay(
-        stream, deployment.server.ws + "/ws/capture", code, speed=1.0)))
+    phone = threading.Thread(
+        target=lambda: asyncio.run(replay(stream, deployment.server.ws + "/ws/capture", code, speed=1.0))
+    )
     phone.start()
     display.wait_snapshot(lambda s: s["game_state"].get("phase") == "finished", timeout=120)
     display._thread.join(timeout=30)  # nobody ends it: the server closes the display by itself

@@ -33,8 +33,11 @@ def test_rhythm_game_runs_live_and_staff_can_pause_it(deployment: Deployment, tm
     game = r.json()
     assert ada.post(f"/api/sessions/{game['id']}/pause").json()["detail"]["code"] == "session_not_live"
     display = DisplayRecorder(deployment.server, game)
-    phone = threading.Thread(target=lambda: asyncio.run(replay(
-        stream, deployment.server.ws + "/ws/capture", game["players"][0]["join_code"], speed=1.0)))
+    phone = threading.Thread(
+        target=lambda: asyncio.run(
+            replay(stream, deployment.server.ws + "/ws/capture", game["players"][0]["join_code"], speed=1.0)
+        )
+    )
     phone.start()
     playing = display.wait_snapshot(lambda s: s["game_state"].get("phase") in ("countdown", "play"), timeout=60)
     assert playing["game"] == "rhythm" and playing["players"]
@@ -55,7 +58,8 @@ def test_rhythm_game_runs_live_and_staff_can_pause_it(deployment: Deployment, tm
 
 
 def test_a_display_resuming_with_last_seq_gets_every_event_since_of_every_kind(
-        deployment: Deployment, tmp_path) -> None:
+    deployment: Deployment, tmp_path
+) -> None:
     """One numbered stream per session: the game's events (phase changes, the countdown, the round
     starting) are numbered with the players', and a display that comes back with `last_seq` is
     sent every one of them since, in order, without a gap."""
@@ -67,8 +71,11 @@ def test_a_display_resuming_with_last_seq_gets_every_event_since_of_every_kind(
     game = ada.post("/api/sessions", json={"game": "rhythm", "participants": [person["id"]], "seed": 1,
                                            "options": {"gates": 2, "rounds": 1}}).json()  # fmt: skip
     first = DisplayRecorder(deployment.server, game)
-    phone = threading.Thread(target=lambda: asyncio.run(replay(
-        stream, deployment.server.ws + "/ws/capture", game["players"][0]["join_code"], speed=1.0)))
+    phone = threading.Thread(
+        target=lambda: asyncio.run(
+            replay(stream, deployment.server.ws + "/ws/capture", game["players"][0]["join_code"], speed=1.0)
+        )
+    )
     phone.start()
     joined = first.wait_for(lambda e: e["kind"] == "player_joined")
     first.close()  # the display's network drops; the game goes on without it

@@ -41,8 +41,7 @@ def _results(dep: Deployment, session_id: int, at_least: int = 0) -> list[Exerci
     try:
         while True:
             with session_factory(engine)() as db:
-                rows = list(db.scalars(select(ExerciseResult)
-                                       .where(ExerciseResult.session_id == session_id)))
+                rows = list(db.scalars(select(ExerciseResult).where(ExerciseResult.session_id == session_id)))
             if len(rows) >= at_least or time.monotonic() > deadline:
                 return rows
             time.sleep(0.05)
@@ -65,20 +64,22 @@ def _play(ws, frames: list) -> list[dict]:
     return feedback
 
 
-def test_phone_to_display_with_results_written_as_they_happen(deployment: Deployment,
-                                                              stream: tuple) -> None:
+def test_phone_to_display_with_results_written_as_they_happen(deployment: Deployment, stream: tuple) -> None:
     person = deployment.ada.participant("Live player")
     game = deployment.ada.session([person["id"]])
     display = DisplayRecorder(deployment.server, game)
-    ws, welcome = join(deployment.server, game["players"][0]["join_code"],
-                       camera=stream[0].cameras[0].model_dump(exclude_none=True))
+    ws, welcome = join(
+        deployment.server, game["players"][0]["join_code"], camera=stream[0].cameras[0].model_dump(exclude_none=True)
+    )
     assert welcome["player"] == 0 and welcome["template"] == "pose1" and not welcome["resumed"]
     feedback = _play(ws, stream[1])
     statuses = [f["status"] for f in feedback]
     assert statuses[0] == "tracking" and statuses[-1] == "tracking"  # no T-pose gate (issue 15)
     deadline = time.monotonic() + 10
-    while not (stored := deployment.ada.get(f"/api/participants/{person['id']}").json()[
-            "calibration"]) and time.monotonic() < deadline:
+    while (
+        not (stored := deployment.ada.get(f"/api/participants/{person['id']}").json()["calibration"])
+        and time.monotonic() < deadline
+    ):
         time.sleep(0.1)
     assert stored["units"] == "pixels" and stored["camera"]["id"] == "front"
     assert len(stored["upper_arm"]) == 2 and all(v > 0 for v in stored["upper_arm"])
@@ -97,8 +98,13 @@ def test_phone_to_display_with_results_written_as_they_happen(deployment: Deploy
     assert kinds.index("calibrated") < kinds.index("exercise_started") < kinds.index("exercise_result")
     seqs = [e["seq"] for e in display.events()]
     assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))
-    last = display.wait_snapshot(lambda s: s["players"] and s["players"][0]["last_frame"] and s[
-        "players"][0]["last_frame"]["frame"] == stream[1][-1].frame)["players"][0]
+    last = display.wait_snapshot(
+        lambda s: (
+            s["players"]
+            and s["players"][0]["last_frame"]
+            and s["players"][0]["last_frame"]["frame"] == stream[1][-1].frame
+        )
+    )["players"][0]
     assert last["exercises_done"] == 1 and last["status"] == "tracking"
     assert last["cameras"] == [{"id": "front", "primary": True, "connected": True, "mode": "keypoints"}]
     ws.close()
@@ -162,8 +168,7 @@ def test_phone_resumes_within_the_grace_period(deployment: Deployment, stream: t
     display.close()
 
 
-def test_display_resumes_with_the_events_it_missed(deployment: Deployment,
-                                                   stream: tuple) -> None:
+def test_display_resumes_with_the_events_it_missed(deployment: Deployment, stream: tuple) -> None:
     person = deployment.ada.participant("Watched player")
     game = deployment.ada.session([person["id"]])
     first = DisplayRecorder(deployment.server, game)
@@ -179,8 +184,7 @@ def test_display_resumes_with_the_events_it_missed(deployment: Deployment,
     second.close()
 
 
-def test_ending_a_session_closes_sockets_and_writes_the_summary(deployment: Deployment,
-                                                                stream: tuple) -> None:
+def test_ending_a_session_closes_sockets_and_writes_the_summary(deployment: Deployment, stream: tuple) -> None:
     person = deployment.ada.participant("Ending player")
     game = deployment.ada.session([person["id"]])
     code = game["players"][0]["join_code"]
@@ -215,8 +219,9 @@ def test_ping_and_leave(deployment: Deployment, stream: tuple) -> None:
     assert deployment.ada.get(f"/api/sessions/{game['id']}").json()["status"] == "open"
 
 
-def test_clean_shutdown_keeps_the_results_summary_and_recording(deployment: Deployment, stream: tuple,
-                                                   tmp_path) -> None:
+def test_clean_shutdown_keeps_the_results_summary_and_recording(
+    deployment: Deployment, stream: tuple, tmp_path
+) -> None:
     server = deployment.fresh_server(record_dir=tmp_path)
     consenting = deployment.ada.participant("Recorded", consent=True)
     private = deployment.ada.participant("Not recorded", consent=False)
@@ -239,8 +244,7 @@ def test_clean_shutdown_keeps_the_results_summary_and_recording(deployment: Depl
     assert recorded.frames[5].people == stream[1][5].people
 
 
-def test_replay_command_plays_a_stream_as_a_phone(deployment: Deployment, tmp_path,
-                                                  capsys) -> None:
+def test_replay_command_plays_a_stream_as_a_phone(deployment: Deployment, tmp_path, capsys) -> None:
     import argparse
 
     from server.commands import replay as replay_command
@@ -254,8 +258,9 @@ def test_replay_command_plays_a_stream_as_a_phone(deployment: Deployment, tmp_pa
     parser = argparse.ArgumentParser(prog="taiso")
     replay_command.register(parser.add_subparsers(dest="command", required=True))
     url = deployment.server.ws + "/ws/capture"
-    args = parser.parse_args(["replay", str(path), "--url", url, "--code",
-                              game["players"][0]["join_code"], "--speed", "8"])
+    args = parser.parse_args(
+        ["replay", str(path), "--url", url, "--code", game["players"][0]["join_code"], "--speed", "8"]
+    )
     assert args.func(args) == 0
     out = capsys.readouterr().out
     assert "sent 40, acknowledged" in out and "statuses: tracking" in out  # no T-pose gate (issue 15)
@@ -264,8 +269,7 @@ def test_replay_command_plays_a_stream_as_a_phone(deployment: Deployment, tmp_pa
     assert "join_code_unknown" in capsys.readouterr().err
 
 
-def test_worker_processes_estimate_exactly_like_the_estimation_thread(
-        deployment: Deployment, stream: tuple) -> None:
+def test_worker_processes_estimate_exactly_like_the_estimation_thread(deployment: Deployment, stream: tuple) -> None:
     pooled = deployment.fresh_server(estimation_processes=1)
     try:
         feedback, calibrations = [], []
@@ -343,8 +347,7 @@ def test_a_player_who_left_can_join_again_afresh(deployment: Deployment, stream:
     display.close()
 
 
-def test_limbs_measured_without_a_tpose_are_stored_at_the_end_and_used_next_time(
-        deployment: Deployment) -> None:
+def test_limbs_measured_without_a_tpose_are_stored_at_the_end_and_used_next_time(deployment: Deployment) -> None:
     from server.estimation import synthetic
     from server.estimation.templates import load_template
 
@@ -353,8 +356,7 @@ def test_limbs_measured_without_a_tpose_are_stored_at_the_end_and_used_next_time
     frames = synthetic.to_stream([rendered], [cam])[1]
     person = deployment.ada.participant("Never a T-pose")
     game = deployment.ada.session([person["id"]])
-    ws, _ = join(deployment.server, game["players"][0]["join_code"],
-                 camera=cam.info().model_dump(exclude_none=True))
+    ws, _ = join(deployment.server, game["players"][0]["join_code"], camera=cam.info().model_dump(exclude_none=True))
     feedback = _play(ws, frames)
     assert all(f["status"] == "tracking" for f in feedback)  # from the first frame, no T-pose
     assert deployment.ada.get(f"/api/participants/{person['id']}").json()["calibration"] is None
@@ -364,8 +366,9 @@ def test_limbs_measured_without_a_tpose_are_stored_at_the_end_and_used_next_time
     assert stored["source"] == "stream" and stored["units"] == "pixels"
     assert 0.6 < stored["forearm"][0] / stored["upper_arm"][0] < 1.0
     again = deployment.ada.session([person["id"]])
-    ws, welcome = join(deployment.server, again["players"][0]["join_code"],
-                       camera=cam.info().model_dump(exclude_none=True))
+    ws, welcome = join(
+        deployment.server, again["players"][0]["join_code"], camera=cam.info().model_dump(exclude_none=True)
+    )
     assert welcome["type"] == "welcome"
     assert _play(ws, frames[:10])[0]["status"] == "tracking"  # with the stored proportions
     ws.close()

@@ -52,8 +52,9 @@ def test_admin_manages_participants_caregiver_may_not(deployment: Deployment) ->
     person = deployment.ada.participant("Hana")
     assert person["consent"] is True and person["consent_at"]
     assert deployment.carl.post("/api/participants", json={"display_name": "X"}).status_code == 403
-    renamed = deployment.ada.patch(f"/api/participants/{person['id']}",
-                                   json={"display_name": "Hana S.", "consent": False})
+    renamed = deployment.ada.patch(
+        f"/api/participants/{person['id']}", json={"display_name": "Hana S.", "consent": False}
+    )
     assert renamed.json()["display_name"] == "Hana S." and renamed.json()["consent_at"] is None
     assert deployment.carl.get("/api/staff").status_code == 403
 
@@ -69,8 +70,7 @@ def test_caregiver_reads_only_assigned_participants(deployment: Deployment) -> N
     for path in ("", "/results", "/progress"):
         r = deployment.carl.get(f"/api/participants/{other['id']}{path}")
         assert r.status_code == 404 and r.json()["detail"]["code"] == "participant_not_found"
-    assert deployment.carl.patch(f"/api/participants/{mine['id']}",
-                                 json={"consent": False}).status_code == 403
+    assert deployment.carl.patch(f"/api/participants/{mine['id']}", json={"consent": False}).status_code == 403
 
 
 def test_nobody_reads_another_centres_data(deployment: Deployment) -> None:
@@ -84,13 +84,14 @@ def test_nobody_reads_another_centres_data(deployment: Deployment) -> None:
     assert deployment.bob.post(f"/api/sessions/{session['id']}/end").status_code == 404
     carl = _staff_id(deployment, "carl")
     assert deployment.bob.put(f"/api/staff/{carl}/participants/{theirs['id']}").status_code == 404
-    assert deployment.bob.post("/api/sessions", json={
-        "template": "pose1", "participants": [ours["id"]]}).status_code == 404
+    assert (
+        deployment.bob.post("/api/sessions", json={"template": "pose1", "participants": [ours["id"]]}).status_code
+        == 404
+    )
     assert all(s["id"] != session["id"] for s in deployment.bob.get("/api/sessions").json())
 
 
-def test_session_creation_gives_short_expiring_codes_and_a_display_token(
-        deployment: Deployment) -> None:
+def test_session_creation_gives_short_expiring_codes_and_a_display_token(deployment: Deployment) -> None:
     a, b = deployment.ada.participant("A"), deployment.ada.participant("B")
     session = deployment.ada.session([a["id"], b["id"]])
     codes = [p["join_code"] for p in session["players"]]
@@ -107,25 +108,25 @@ def test_caregiver_sessions_only_with_assigned_participants(deployment: Deployme
     mine, other = deployment.ada.participant("C1"), deployment.ada.participant("C2")
     carl = _staff_id(deployment, "carl")
     deployment.ada.put(f"/api/staff/{carl}/participants/{mine['id']}")
-    ok = deployment.carl.post("/api/sessions", json={"template": "pose1",
-                                                     "participants": [mine["id"]]})
+    ok = deployment.carl.post("/api/sessions", json={"template": "pose1", "participants": [mine["id"]]})
     assert ok.status_code == 201
-    refused = deployment.carl.post("/api/sessions", json={"template": "pose1",
-                                                          "participants": [other["id"]]})
+    refused = deployment.carl.post("/api/sessions", json={"template": "pose1", "participants": [other["id"]]})
     assert refused.status_code == 404
     admin_session = deployment.ada.session([other["id"]])
     assert deployment.carl.get(f"/api/sessions/{admin_session['id']}").status_code == 404
 
 
-@pytest.mark.parametrize("body, code", [
-    ({"template": "no_such_template", "participants": [1]}, "unknown_template"),
-    ({"game": "chess", "template": "pose1", "participants": [1]}, "unknown_game"),
-    ({"participants": [1]}, "template_required"),
-    ({"template": "pose1", "participants": []}, "invalid_request"),
-    ({"template": "pose1", "participants": [1], "extra": 1}, "invalid_request"),
-])
-def test_bad_session_requests_say_what_is_wrong(deployment: Deployment, body: dict,
-                                                code: str) -> None:
+@pytest.mark.parametrize(
+    "body, code",
+    [
+        ({"template": "no_such_template", "participants": [1]}, "unknown_template"),
+        ({"game": "chess", "template": "pose1", "participants": [1]}, "unknown_game"),
+        ({"participants": [1]}, "template_required"),
+        ({"template": "pose1", "participants": []}, "invalid_request"),
+        ({"template": "pose1", "participants": [1], "extra": 1}, "invalid_request"),
+    ],
+)
+def test_bad_session_requests_say_what_is_wrong(deployment: Deployment, body: dict, code: str) -> None:
     r = deployment.ada.post("/api/sessions", json=body)
     assert r.status_code == 422 and r.json()["detail"]["code"] == code
 
@@ -135,8 +136,10 @@ def test_sql_looking_names_are_stored_verbatim(deployment: Deployment) -> None:
     person = deployment.ada.participant(SQLISH)
     assert deployment.ada.get(f"/api/participants/{person['id']}").json()["display_name"] == SQLISH
     assert _count(deployment, Participant) == before + 1
-    r = deployment.ada.post("/api/staff", json={"username": "x' OR '1'='1", "password": "p" * 12,
-                                                "display_name": SQLISH, "role": "caregiver"})
+    r = deployment.ada.post(
+        "/api/staff",
+        json={"username": "x' OR '1'='1", "password": "p" * 12, "display_name": SQLISH, "role": "caregiver"},
+    )
     assert r.status_code == 422  # user names are restricted to letters, digits and ._@-
     r = deployment.ada.post("/api/participants", json={"display_name": "bad\x00name"})
     assert r.status_code == 422 and _count(deployment, Participant) == before + 1
@@ -149,29 +152,40 @@ def test_progress_per_exercise_over_time(deployment: Deployment) -> None:
     session = deployment.ada.session([person["id"]])
     start = datetime(2026, 1, 1, 10, tzinfo=UTC)
     with session_factory(make_engine(deployment.database_url))() as db:
-        for day, (template, score) in enumerate([("pose1", 30.0), ("pose2", 50.0),
-                                                 ("pose1", 20.0), ("pose1", 25.0)]):
+        for day, (template, score) in enumerate([("pose1", 30.0), ("pose2", 50.0), ("pose1", 20.0), ("pose1", 25.0)]):
             at = start + timedelta(days=day)
-            record_result(db, ExerciseOutcome(
-                session_id=session["id"], participant_id=person["id"], template=template,
-                dtw_score=score, pose_accuracy=0.5, duration_s=4.0, frames=120,
-                started_at=at, ended_at=at + timedelta(seconds=4)))
-    progress = {p["template"]: p for p in
-                deployment.ada.get(f"/api/participants/{person['id']}/progress").json()}
+            record_result(
+                db,
+                ExerciseOutcome(
+                    session_id=session["id"],
+                    participant_id=person["id"],
+                    template=template,
+                    dtw_score=score,
+                    pose_accuracy=0.5,
+                    duration_s=4.0,
+                    frames=120,
+                    started_at=at,
+                    ended_at=at + timedelta(seconds=4),
+                ),
+            )
+    progress = {p["template"]: p for p in deployment.ada.get(f"/api/participants/{person['id']}/progress").json()}
     assert set(progress) == {"pose1", "pose2"}
     assert [pt["dtw_score"] for pt in progress["pose1"]["points"]] == [30.0, 20.0, 25.0]
     assert progress["pose1"]["best_dtw"] == 20.0 and progress["pose1"]["latest_dtw"] == 25.0
-    only = deployment.ada.get(f"/api/participants/{person['id']}/results",
-                              params={"template": "pose2"}).json()
+    only = deployment.ada.get(f"/api/participants/{person['id']}/results", params={"template": "pose2"}).json()
     assert [r["dtw_score"] for r in only] == [50.0]
 
 
 def test_templates_and_openapi_docs(deployment: Deployment) -> None:
     assert "pose1" in deployment.ada.get("/api/templates").json()
     paths = deployment.server.app.openapi()["paths"]  # served only with TAISO_API_DOCS (test_rest_hardening.py)
-    for path in ("/api/participants", "/api/sessions", "/api/templates",
-                 "/api/participants/{participant_id}/progress",
-                 "/api/staff/{staff_id}/participants/{participant_id}"):
+    for path in (
+        "/api/participants",
+        "/api/sessions",
+        "/api/templates",
+        "/api/participants/{participant_id}/progress",
+        "/api/staff/{staff_id}/participants/{participant_id}",
+    ):
         assert path in paths
 
 
@@ -179,21 +193,49 @@ def test_admin_cli_refuses_bad_bootstrap_input(deployment: Deployment) -> None:
     url = deployment.database_url
     assert admin_cli(url, "create-centre", "Sunrise Centre") == 1  # exists already
     assert admin_cli(url, "create-centre", "   ") == 2
-    assert admin_cli(url, "create-user", "--centre", "Nowhere", "--username", "zed",
-                     "--password-env", "TAISO_TEST_PASSWORD") == 1
-    assert admin_cli(url, "create-user", "--centre", "Sunrise Centre", "--username", "ada",
-                     "--password-env", "TAISO_TEST_PASSWORD") == 1  # user name taken
-    assert admin_cli(url, "create-user", "--centre", "Sunrise Centre", "--username", "shorty",
-                     "--password-env", "NO_SUCH_VARIABLE") == 2  # empty password
+    assert (
+        admin_cli(
+            url, "create-user", "--centre", "Nowhere", "--username", "zed", "--password-env", "TAISO_TEST_PASSWORD"
+        )
+        == 1
+    )
+    assert (
+        admin_cli(
+            url,
+            "create-user",
+            "--centre",
+            "Sunrise Centre",
+            "--username",
+            "ada",
+            "--password-env",
+            "TAISO_TEST_PASSWORD",
+        )
+        == 1
+    )  # user name taken
+    assert (
+        admin_cli(
+            url,
+            "create-user",
+            "--centre",
+            "Sunrise Centre",
+            "--username",
+            "shorty",
+            "--password-env",
+            "NO_SUCH_VARIABLE",
+        )
+        == 2
+    )  # empty password
     assert Api(deployment.server.http, "ada").get("/api/me").status_code == 200
 
 
 def _login_from(server: object, address: str, username: str, password: str) -> httpx.Response:
     """POST /api/auth/token as if from `address` (the app in-process; the live server sees only 127.0.0.1)."""
+
     async def go() -> httpx.Response:
         transport = httpx.ASGITransport(app=server.app, client=(address, 50000))  # type: ignore[attr-defined]
         async with httpx.AsyncClient(transport=transport, base_url="http://taiso.test") as client:
             return await client.post("/api/auth/token", data={"username": username, "password": password})
+
     return asyncio.run(go())
 
 
@@ -280,10 +322,16 @@ def test_game_options_are_the_ranges_the_games_accept(deployment: Deployment) ->
     assert {o["name"] for o in offered["rhythm"]} == {"tempo_bpm", "gates", "rounds"}
     for game, options in offered.items():
         for o in options:
-            for value, ok in ((o["minimum"], True), (o["maximum"], True), (o["default"], True),
-                              (o["minimum"] - 1, False), (o["maximum"] + 1, False)):
-                r = deployment.ada.post("/api/sessions", json={"game": game, "participants": [person["id"]],
-                                                               "options": {o["name"]: value}})
+            for value, ok in (
+                (o["minimum"], True),
+                (o["maximum"], True),
+                (o["default"], True),
+                (o["minimum"] - 1, False),
+                (o["maximum"] + 1, False),
+            ):
+                r = deployment.ada.post(
+                    "/api/sessions", json={"game": game, "participants": [person["id"]], "options": {o["name"]: value}}
+                )
                 assert (r.status_code == 201) is ok, (game, o, value, r.text)
                 if not ok:
                     assert r.json()["detail"]["code"].startswith("game.error.")
@@ -296,16 +344,18 @@ def test_notes_follow_the_participants_access_rules(deployment: Deployment) -> N
     mine, other = deployment.ada.participant("Noted Nao"), deployment.ada.participant("Not Carl's Noriko")
     carl = _staff_id(deployment, "carl")
     assert deployment.ada.put(f"/api/staff/{carl}/participants/{mine['id']}").status_code == 204
-    text = '<script>alert(1)</script> walked well\r\nsecond line'
+    text = "<script>alert(1)</script> walked well\r\nsecond line"
     r = deployment.carl.post(f"/api/participants/{mine['id']}/notes", json={"text": text})
     assert r.status_code == 201
     note = r.json()
-    assert note["text"] == '<script>alert(1)</script> walked well\nsecond line'  # stored as text, line ends as \n
+    assert note["text"] == "<script>alert(1)</script> walked well\nsecond line"  # stored as text, line ends as \n
     assert note["author_name"] == deployment.carl.get("/api/me").json()["display_name"]
     r = deployment.ada.post(f"/api/participants/{mine['id']}/notes", json={"text": "Admin's note"})
     assert r.status_code == 201
     assert [n["text"] for n in deployment.carl.get(f"/api/participants/{mine['id']}/notes").json()] == [
-        "Admin's note", note["text"]]  # newest first
+        "Admin's note",
+        note["text"],
+    ]  # newest first
     for who, pid in ((deployment.carl, other["id"]), (deployment.bob, mine["id"]), (deployment.carl, 999999)):
         assert who.get(f"/api/participants/{pid}/notes").status_code == 404
         assert who.post(f"/api/participants/{pid}/notes", json={"text": "sneaky"}).status_code == 404
@@ -321,15 +371,28 @@ def test_notes_follow_the_participants_access_rules(deployment: Deployment) -> N
 def test_results_and_progress_carry_the_range_of_motion(deployment: Deployment) -> None:
     person = deployment.ada.participant("Moving Mika")
     session = deployment.ada.session([person["id"]])
-    rom = {"left": {"theta2": [-3.0, 4.5], "theta3": [8.0, 120.5], "theta4": None},
-           "right": {"theta2": [-2.0, 3.0], "theta3": [-119.0, -9.5], "theta4": [-20.0, -1.0]}}
+    rom = {
+        "left": {"theta2": [-3.0, 4.5], "theta3": [8.0, 120.5], "theta4": None},
+        "right": {"theta2": [-2.0, 3.0], "theta3": [-119.0, -9.5], "theta4": [-20.0, -1.0]},
+    }
     at = datetime(2026, 2, 1, 10, tzinfo=UTC)
     with session_factory(make_engine(deployment.database_url))() as db:
         for k, value in enumerate((rom, None)):
-            record_result(db, ExerciseOutcome(
-                session_id=session["id"], participant_id=person["id"], template="arms_up", dtw_score=50.0 + k,
-                pose_accuracy=0.5, duration_s=3.0, frames=90, started_at=at, ended_at=at + timedelta(minutes=k + 1),
-                range_of_motion=value))
+            record_result(
+                db,
+                ExerciseOutcome(
+                    session_id=session["id"],
+                    participant_id=person["id"],
+                    template="arms_up",
+                    dtw_score=50.0 + k,
+                    pose_accuracy=0.5,
+                    duration_s=3.0,
+                    frames=90,
+                    started_at=at,
+                    ended_at=at + timedelta(minutes=k + 1),
+                    range_of_motion=value,
+                ),
+            )
     results = deployment.ada.get(f"/api/participants/{person['id']}/results").json()
     assert [r["range_of_motion"] for r in results] == [rom, None]
     assert deployment.ada.get(f"/api/sessions/{session['id']}/results").json()[0]["range_of_motion"] == rom

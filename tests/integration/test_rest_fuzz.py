@@ -35,13 +35,20 @@ def fuzzed(deployment: Deployment) -> Iterator[tuple[Deployment, dict]]:
 
 
 @schema.parametrize()
-@settings(max_examples=EXAMPLES, derandomize=True, deadline=None, database=None,
-          suppress_health_check=list(HealthCheck))
+@settings(
+    max_examples=EXAMPLES, derandomize=True, deadline=None, database=None, suppress_health_check=list(HealthCheck)
+)
 def test_the_api_answers_as_documented(case: schemathesis.Case, fuzzed: tuple[Deployment, dict]) -> None:
     deployment, headers = fuzzed
     response = case.call(base_url=deployment.server.http, headers={"Authorization": headers["authorization"]})
-    case.validate_response(response, checks=[
-        schemathesis.checks.not_a_server_error, schemathesis.checks.status_code_conformance,
-        schemathesis.checks.content_type_conformance, schemathesis.checks.response_schema_conformance,
-        schemathesis.checks.response_headers_conformance])
+    case.validate_response(
+        response,
+        checks=[
+            schemathesis.checks.not_a_server_error,
+            schemathesis.checks.status_code_conformance,
+            schemathesis.checks.content_type_conformance,
+            schemathesis.checks.response_schema_conformance,
+            schemathesis.checks.response_headers_conformance,
+        ],
+    )
     assert MARKER not in response.text, (case.method, case.formatted_path, response.text[:300])

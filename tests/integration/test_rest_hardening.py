@@ -22,9 +22,11 @@ PG_BIG = 2**31  # beyond PostgreSQL's Integer columns
 def test_parallel_wrong_passwords_are_checked_no_more_than_the_limit(deployment: Deployment) -> None:
     server = deployment.fresh_server()  # its own limiter
     try:
+
         def guess(k: int) -> int:
             with httpx.Client(base_url=server.http, timeout=60) as client:
                 return client.post("/api/auth/token", data={"username": "carl", "password": f"guess {k}"}).status_code
+
         with ThreadPoolExecutor(30) as pool:
             answers = list(pool.map(guess, range(60)))
         assert answers.count(401) == SignInLimit().failures, answers  # checked: exactly the limit
@@ -38,9 +40,20 @@ def _result(dep: Deployment, session_id: int, participant_id: int, dtw: float = 
 
     at = datetime(2026, 3, 1, 10, tzinfo=UTC)
     with session_factory(make_engine(dep.database_url))() as db:
-        record_result(db, ExerciseOutcome(session_id=session_id, participant_id=participant_id, template="pose1",
-                                          dtw_score=dtw, pose_accuracy=0.5, duration_s=3.0, frames=90,
-                                          started_at=at, ended_at=at + timedelta(seconds=3)))
+        record_result(
+            db,
+            ExerciseOutcome(
+                session_id=session_id,
+                participant_id=participant_id,
+                template="pose1",
+                dtw_score=dtw,
+                pose_accuracy=0.5,
+                duration_s=3.0,
+                frames=90,
+                started_at=at,
+                ended_at=at + timedelta(seconds=3),
+            ),
+        )
 
 
 def test_an_unassigned_caregiver_loses_the_participant_in_their_own_sessions(deployment: Deployment) -> None:
@@ -95,15 +108,29 @@ def test_the_access_matrix_holds_for_every_reader(deployment: Deployment) -> Non
 
     expected: dict[tuple[str, str], int] = {}
     for suffix in participant_paths:
-        for who, pid, code in (("ada", assigned, 200), ("ada", unassigned, 200), ("ada", theirs, 404),
-                               ("carl", assigned, 200), ("carl", unassigned, 404), ("carl", theirs, 404),
-                               ("bob", assigned, 404), ("bob", theirs, 200)):
+        for who, pid, code in (
+            ("ada", assigned, 200),
+            ("ada", unassigned, 200),
+            ("ada", theirs, 404),
+            ("carl", assigned, 200),
+            ("carl", unassigned, 404),
+            ("carl", theirs, 404),
+            ("bob", assigned, 404),
+            ("bob", theirs, 200),
+        ):
             expected[(who, f"/api/participants/{pid['id']}{suffix}")] = code
     for suffix in session_paths:
-        for who, sess, code in (("ada", admin_session, 200), ("ada", carl_session, 200), ("ada", bob_session, 404),
-                                ("carl", admin_session, 404), ("carl", carl_session, 200),
-                                ("carl", bob_session, 404), ("bob", admin_session, 404),
-                                ("bob", carl_session, 404), ("bob", bob_session, 200)):
+        for who, sess, code in (
+            ("ada", admin_session, 200),
+            ("ada", carl_session, 200),
+            ("ada", bob_session, 404),
+            ("carl", admin_session, 404),
+            ("carl", carl_session, 200),
+            ("carl", bob_session, 404),
+            ("bob", admin_session, 404),
+            ("bob", carl_session, 404),
+            ("bob", bob_session, 200),
+        ):
             # a session without a summary answers 404 summary_not_found even to its owner
             expected[(who, f"/api/sessions/{sess['id']}{suffix}")] = 404 if suffix == "/summary" else code
     clients = {"ada": ada, "carl": carl, "bob": bob}
@@ -115,14 +142,23 @@ def test_the_access_matrix_holds_for_every_reader(deployment: Deployment) -> Non
     assert unassigned["id"] not in [p["id"] for p in carl.get("/api/participants").json()]
     assert {s["id"] for s in bob.get("/api/sessions", params={"limit": 100}).json()} >= {bob_session["id"]}
     assert not {admin_session["id"], carl_session["id"]} & {
-        s["id"] for s in bob.get("/api/sessions", params={"limit": 100}).json()}
+        s["id"] for s in bob.get("/api/sessions", params={"limit": 100}).json()
+    }
 
 
-@pytest.mark.parametrize("path", [
-    f"/api/participants/{BIG}", f"/api/participants/{BIG}/results", f"/api/participants/{BIG}/notes",
-    f"/api/sessions/{BIG}", f"/api/sessions/{BIG}/results", f"/api/sessions/1/players/{BIG}/code",
-    f"/api/participants/{BIG}/sessions", f"/api/staff/{BIG}/participants",
-])
+@pytest.mark.parametrize(
+    "path",
+    [
+        f"/api/participants/{BIG}",
+        f"/api/participants/{BIG}/results",
+        f"/api/participants/{BIG}/notes",
+        f"/api/sessions/{BIG}",
+        f"/api/sessions/{BIG}/results",
+        f"/api/sessions/1/players/{BIG}/code",
+        f"/api/participants/{BIG}/sessions",
+        f"/api/staff/{BIG}/participants",
+    ],
+)
 def test_integers_beyond_64_bits_in_paths_are_refused_not_crashed(deployment: Deployment, path: str) -> None:
     method = "POST" if path.endswith("/code") else "GET"
     r = deployment.ada.client.request(method, path)
@@ -137,10 +173,12 @@ def test_integers_beyond_64_bits_in_queries_and_bodies_are_refused(deployment: D
         r = ada.get("/api/sessions", params=params)
         assert r.status_code == 422, (params, r.text)
         assert ada.get(f"/api/participants/{person['id']}/notes", params=params).status_code == 422
-    for body in ({"template": "pose1", "participants": [BIG]}, {"template": "pose1", "participants": [person["id"]],
-                                                                 "seed": BIG},
-                 {"template": "pose1", "participants": [person["id"]], "seed": PG_BIG},
-                 {"template": "pose1", "participants": [PG_BIG]}):
+    for body in (
+        {"template": "pose1", "participants": [BIG]},
+        {"template": "pose1", "participants": [person["id"]], "seed": BIG},
+        {"template": "pose1", "participants": [person["id"]], "seed": PG_BIG},
+        {"template": "pose1", "participants": [PG_BIG]},
+    ):
         r = ada.post("/api/sessions", json=body)
         assert r.status_code in (404, 422), (body, r.text)
     assert ada.put(f"/api/staff/{BIG}/participants/{person['id']}").status_code in (404, 422)
@@ -151,8 +189,9 @@ def test_integers_beyond_64_bits_in_queries_and_bodies_are_refused(deployment: D
 
 def test_the_password_never_comes_back_in_an_error(deployment: Deployment) -> None:
     for secret in ("hunter2", "h" * 300, 12345678901):  # too short, too long, not a string: each refused
-        r = deployment.ada.post("/api/staff", json={"username": "newbie", "display_name": "N", "password": secret,
-                                                    "role": "caregiver"})
+        r = deployment.ada.post(
+            "/api/staff", json={"username": "newbie", "display_name": "N", "password": secret, "role": "caregiver"}
+        )
         assert r.status_code == 422 and str(secret) not in r.text, r.text
         assert [e["loc"] for e in r.json()["detail"]["errors"]] == [["body", "password"]]
     r = deployment.ada.post("/api/auth/token", data={"username": "ada"})  # the form without its password
@@ -161,16 +200,30 @@ def test_the_password_never_comes_back_in_an_error(deployment: Deployment) -> No
 
 @pytest.mark.parametrize("password", ["12345678", "passw0rd", "Password1", "qwertyuiop", "short"])
 def test_common_and_short_passwords_are_refused(deployment: Deployment, password: str) -> None:
-    r = deployment.ada.post("/api/staff", json={"username": f"weak{len(password)}{password[:2]}",
-                                                "display_name": "Weak", "password": password, "role": "caregiver"})
+    r = deployment.ada.post(
+        "/api/staff",
+        json={
+            "username": f"weak{len(password)}{password[:2]}",
+            "display_name": "Weak",
+            "password": password,
+            "role": "caregiver",
+        },
+    )
     assert r.status_code == 422 and r.json()["detail"]["code"] == "invalid_request"
     (error,) = r.json()["detail"]["errors"]
     assert error["loc"] == ["body", "password"] and "input" not in error and password not in error["msg"]
 
 
 def test_a_strong_password_is_accepted(deployment: Deployment) -> None:
-    r = deployment.ada.post("/api/staff", json={"username": "strong1", "display_name": "Strong",
-                                                "password": "blue kettle on the hill", "role": "caregiver"})
+    r = deployment.ada.post(
+        "/api/staff",
+        json={
+            "username": "strong1",
+            "display_name": "Strong",
+            "password": "blue kettle on the hill",
+            "role": "caregiver",
+        },
+    )
     assert r.status_code == 201, r.text
     assert Api(deployment.server.http, "strong1", "blue kettle on the hill").get("/api/me").status_code == 200
 
@@ -213,11 +266,17 @@ def test_forwarded_for_is_ignored_unless_a_proxy_is_trusted(deployment: Deployme
     try:
         client = httpx.Client(base_url=server.http, timeout=60)
         for k in range(SignInLimit().failures):
-            r = client.post("/api/auth/token", data={"username": f"fwd{k}", "password": "x"},
-                            headers={"X-Forwarded-For": f"203.0.113.{k}"})
+            r = client.post(
+                "/api/auth/token",
+                data={"username": f"fwd{k}", "password": "x"},
+                headers={"X-Forwarded-For": f"203.0.113.{k}"},
+            )
             assert r.status_code == 401
-        r = client.post("/api/auth/token", data={"username": "ada", "password": PASSWORD},
-                        headers={"X-Forwarded-For": "203.0.113.99"})
+        r = client.post(
+            "/api/auth/token",
+            data={"username": "ada", "password": PASSWORD},
+            headers={"X-Forwarded-For": "203.0.113.99"},
+        )
         assert r.status_code == 429
     finally:
         server.stop()
@@ -225,11 +284,17 @@ def test_forwarded_for_is_ignored_unless_a_proxy_is_trusted(deployment: Deployme
     try:
         client = httpx.Client(base_url=proxied.http, timeout=60)
         for k in range(SignInLimit().failures):
-            r = client.post("/api/auth/token", data={"username": f"fwd{k}", "password": "x"},
-                            headers={"X-Forwarded-For": "203.0.113.7"})
+            r = client.post(
+                "/api/auth/token",
+                data={"username": f"fwd{k}", "password": "x"},
+                headers={"X-Forwarded-For": "203.0.113.7"},
+            )
             assert r.status_code == 401
-        r = client.post("/api/auth/token", data={"username": "ada", "password": PASSWORD},
-                        headers={"X-Forwarded-For": "203.0.113.8"})
+        r = client.post(
+            "/api/auth/token",
+            data={"username": "ada", "password": PASSWORD},
+            headers={"X-Forwarded-For": "203.0.113.8"},
+        )
         assert r.status_code == 200  # behind the trusted proxy, another tablet is another address
     finally:
         proxied.stop()
@@ -240,11 +305,13 @@ def test_user_names_of_other_centres_cannot_be_probed(deployment: Deployment) ->
     Sunrise as for a free one, and each account signs in with its own password."""
     bob, ada = deployment.bob, deployment.ada
     theirs = "harbour carl's own pass"
-    r = bob.post("/api/staff", json={"username": "carl", "display_name": "Harbour Carl", "password": theirs,
-                                     "role": "caregiver"})
+    r = bob.post(
+        "/api/staff", json={"username": "carl", "display_name": "Harbour Carl", "password": theirs, "role": "caregiver"}
+    )
     assert r.status_code == 201, r.text  # "carl" exists in Sunrise: not told
-    again = ada.post("/api/staff", json={"username": "carl", "display_name": "Carl", "password": theirs,
-                                         "role": "caregiver"})
+    again = ada.post(
+        "/api/staff", json={"username": "carl", "display_name": "Carl", "password": theirs, "role": "caregiver"}
+    )
     assert again.status_code == 409 and again.json()["detail"]["code"] == "username_taken"  # own centre only
     sunrise, harbour = Api(deployment.server.http, "carl"), Api(deployment.server.http, "carl", theirs)
     assert sunrise.get("/api/me").json()["centre_id"] == ada.get("/api/me").json()["centre_id"]
@@ -259,10 +326,16 @@ def test_every_time_is_utc_with_a_z_on_create_and_on_read(deployment: Deployment
     read = ada.get(f"/api/sessions/{created['id']}").json()
     note = ada.post(f"/api/participants/{person['id']}/notes", json={"text": "on time"}).json()
     _result(deployment, created["id"], person["id"])
-    times = [created["created_at"], read["created_at"], read["players"][0]["join_code_expires_at"],
-             created["players"][0]["join_code_expires_at"], person["consent_at"],
-             ada.get(f"/api/participants/{person['id']}").json()["consent_at"], note["created_at"],
-             ada.get(f"/api/participants/{person['id']}/notes").json()[0]["created_at"],
-             ada.get(f"/api/sessions/{created['id']}/results").json()[0]["ended_at"],
-             ada.get(f"/api/participants/{person['id']}/sessions").json()["sessions"][0]["created_at"]]
+    times = [
+        created["created_at"],
+        read["created_at"],
+        read["players"][0]["join_code_expires_at"],
+        created["players"][0]["join_code_expires_at"],
+        person["consent_at"],
+        ada.get(f"/api/participants/{person['id']}").json()["consent_at"],
+        note["created_at"],
+        ada.get(f"/api/participants/{person['id']}/notes").json()[0]["created_at"],
+        ada.get(f"/api/sessions/{created['id']}/results").json()[0]["ended_at"],
+        ada.get(f"/api/participants/{person['id']}/sessions").json()["sessions"][0]["created_at"],
+    ]
     assert all(t.endswith("Z") for t in times), times

@@ -27,11 +27,17 @@ def test_self_signed_certificate_is_made_once_and_names_this_machine(tmp_path) -
 def test_the_certificate_names_the_lan_addresses_phones_use(tmp_path) -> None:
     """`hostname -I` lists the machine's addresses on its networks; phones reach the server at one of them."""
     cert, _ = self_signed(tmp_path)
-    names = x509.load_pem_x509_certificate(cert.read_bytes()).extensions.get_extension_for_class(
-        x509.SubjectAlternativeName).value
+    names = (
+        x509.load_pem_x509_certificate(cert.read_bytes())
+        .extensions.get_extension_for_class(x509.SubjectAlternativeName)
+        .value
+    )
     in_cert = {str(a) for a in names.get_values_for_type(x509.IPAddress)}
-    lan = {a for a in subprocess.run(["hostname", "-I"], capture_output=True, text=True, check=True).stdout.split()
-           if ipaddress.ip_address(a).version == 4 and not ipaddress.ip_address(a).is_loopback}
+    lan = {
+        a
+        for a in subprocess.run(["hostname", "-I"], capture_output=True, text=True, check=True).stdout.split()
+        if ipaddress.ip_address(a).version == 4 and not ipaddress.ip_address(a).is_loopback
+    }
     assert lan, "this machine has no IPv4 network address to check against"
     assert lan & in_cert, (lan, in_cert)  # at least the default route's address (usually the only one)
 

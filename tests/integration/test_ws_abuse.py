@@ -101,9 +101,11 @@ async def _raw_guess(port: int, code: str) -> str:
     join_text = json.dumps({"type": "join", "v": 1, "code": code, "camera": CAMERA}).encode()
     reader, writer = await asyncio.open_connection("127.0.0.1", port)
     try:
-        writer.write(f"GET /ws/capture HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\n"
-                     "Connection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
-                     "Sec-WebSocket-Version: 13\r\n\r\n".encode())
+        writer.write(
+            f"GET /ws/capture HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\n"
+            "Connection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
+            "Sec-WebSocket-Version: 13\r\n\r\n".encode()
+        )
         status = int((await reader.readuntil(b"\r\n\r\n")).split()[1])
         if status != 101:
             return f"http {status}"
@@ -138,12 +140,15 @@ async def _guess_all(url: str, codes: list[str], raw_port: int | None = None) ->
     return outcomes
 
 
-def test_parallel_guesses_are_counted_before_the_look_up(deployment: Deployment,
-                                                          monkeypatch: pytest.MonkeyPatch) -> None:
+def test_parallel_guesses_are_counted_before_the_look_up(
+    deployment: Deployment, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """The limiter alone (no socket caps): 400 guesses at once, at most 20 looked up."""
     game = deployment.ada.session([deployment.ada.participant("Guessed")["id"]])
-    with server_with(deployment, ws_pending_per_address=10_000, ws_per_address=10_000) as server, \
-            counted_look_ups(monkeypatch) as looked_up:
+    with (
+        server_with(deployment, ws_pending_per_address=10_000, ws_per_address=10_000) as server,
+        counted_look_ups(monkeypatch) as looked_up,
+    ):
         outcomes = asyncio.run(_guess_all(server.ws + "/ws/capture", _wrong_codes(game, 400)))
     assert len(looked_up) <= 20, (len(looked_up), outcomes)
     assert set(outcomes) <= {"close 4003", "close 4029"}, outcomes
@@ -151,19 +156,20 @@ def test_parallel_guesses_are_counted_before_the_look_up(deployment: Deployment,
 
 
 def test_three_thousand_parallel_guesses_at_the_default_limits(
-        deployment: Deployment, monkeypatch: pytest.MonkeyPatch) -> None:
+    deployment: Deployment, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """The attack as reported: 3,000 guesses at once from one address; a phone on another
     address joins meanwhile."""
     game = deployment.ada.session([deployment.ada.participant("Guessed 3000")["id"]])
     with server_with(deployment) as server, counted_look_ups(monkeypatch) as looked_up:
-        outcomes = asyncio.run(_guess_all(server.ws + "/ws/capture", _wrong_codes(game, 3000),
-                                          raw_port=server.port))
+        outcomes = asyncio.run(_guess_all(server.ws + "/ws/capture", _wrong_codes(game, 3000), raw_port=server.port))
         guesses_looked_up = len(looked_up)
 
         async def legit() -> dict:
             async with aconnect(server.ws + "/ws/capture", local_addr=("127.0.0.2", 0)) as ws:
-                await ws.send(json.dumps({"type": "join", "v": 1, "camera": CAMERA,
-                                          "code": game["players"][0]["join_code"]}))
+                await ws.send(
+                    json.dumps({"type": "join", "v": 1, "camera": CAMERA, "code": game["players"][0]["join_code"]})
+                )
                 return json.loads(await ws.recv())
 
         welcome = asyncio.run(legit())
@@ -186,15 +192,17 @@ def test_origin_of_another_site_is_refused(deployment: Deployment) -> None:
         assert recv(ws)["code"] == "not_joined"
         ws.close()
     with server_with(deployment, allowed_origins=("https://taiso.example.org",)) as other:
-        ws = websockets.sync.client.connect(other.ws + "/ws/capture", legacy=True,
-                                            origin="https://taiso.example.org", open_timeout=10)
+        ws = websockets.sync.client.connect(
+            other.ws + "/ws/capture", legacy=True, origin="https://taiso.example.org", open_timeout=10
+        )
         send(ws, {"type": "ping", "v": 1})
         assert recv(ws)["code"] == "not_joined"
         ws.close()
 
 
-def test_a_big_message_before_joining_is_refused_unread(deployment: Deployment,
-                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+def test_a_big_message_before_joining_is_refused_unread(
+    deployment: Deployment, monkeypatch: pytest.MonkeyPatch
+) -> None:
     import server.realtime.capture as capture
 
     parsed: list[int] = []
@@ -212,8 +220,7 @@ def test_a_big_message_before_joining_is_refused_unread(deployment: Deployment,
     assert all(n <= 8 * 1024 for n in parsed), parsed
 
 
-def test_after_joining_text_has_a_limit_and_pictures_theirs(deployment: Deployment,
-                                                            frames: list) -> None:
+def test_after_joining_text_has_a_limit_and_pictures_theirs(deployment: Deployment, frames: list) -> None:
     game = deployment.ada.session([deployment.ada.participant("Big texts")["id"]])
     ws, welcome = join(deployment.server, game["players"][0]["join_code"])
     assert welcome["type"] == "welcome"
@@ -226,8 +233,7 @@ def test_after_joining_text_has_a_limit_and_pictures_theirs(deployment: Deployme
 
 
 def test_idle_sockets_time_out_and_are_capped_per_address(deployment: Deployment) -> None:
-    with server_with(deployment, join_timeout_s=1.0, ws_pending_per_address=4,
-                     ws_per_address=6) as server:
+    with server_with(deployment, join_timeout_s=1.0, ws_pending_per_address=4, ws_per_address=6) as server:
         idle = [ws_connect(server, "/ws/capture") for _ in range(4)]
         with pytest.raises(InvalidStatus) as refused:
             ws_connect(server, "/ws/display")
@@ -265,8 +271,7 @@ def test_a_message_flood_is_closed_with_4008(deployment: Deployment) -> None:
         display.close()
 
 
-def test_hostile_json_is_bad_json_before_and_after_joining(deployment: Deployment,
-                                                           frames: list) -> None:
+def test_hostile_json_is_bad_json_before_and_after_joining(deployment: Deployment, frames: list) -> None:
     nested = "[" * 5000 + "]" * 5000
     huge = '{"type": "join", "v": 1, "code": "123456", "player": 1' + "0" * 5000 + "}"
     for raw in (nested, huge):
@@ -281,14 +286,15 @@ def test_hostile_json_is_bad_json_before_and_after_joining(deployment: Deploymen
     assert recv_until(ws, "error")["code"] == "bad_json"
     send(ws, '{"type": "keypoints", "v": 1, "camera": "front", "t": 0, "frame": 1' + "0" * 5000 + "}")
     assert recv_until(ws, "error")["code"] == "bad_json"
-    big_frame = keypoints_message(frames[0].model_copy(update={"frame": 10 ** 3999}))
+    big_frame = keypoints_message(frames[0].model_copy(update={"frame": 10**3999}))
     send(ws, big_frame)
     assert recv_until(ws, "error")["code"] == "bad_message"
     send(ws, keypoints_message(frames[1]))
     assert recv_until(ws, "ack")["frame"] == frames[1].frame
     display.wait_snapshot(lambda s: s["players"] and s["players"][0]["last_frame"])
-    assert all(len(str(p["last_frame"]["frame"])) < 20 for s in display.snapshots
-               for p in s["players"] if p["last_frame"])
+    assert all(
+        len(str(p["last_frame"]["frame"])) < 20 for s in display.snapshots for p in s["players"] if p["last_frame"]
+    )
     ws.close()
     display.close()
 
@@ -299,8 +305,7 @@ def _results(dep: Deployment, session_id: int, at_least: int) -> list[ExerciseRe
     try:
         while True:
             with session_factory(engine)() as db:
-                rows = list(db.scalars(select(ExerciseResult)
-                                       .where(ExerciseResult.session_id == session_id)))
+                rows = list(db.scalars(select(ExerciseResult).where(ExerciseResult.session_id == session_id)))
             if len(rows) >= at_least or time.monotonic() > deadline:
                 return rows
             time.sleep(0.05)
@@ -324,8 +329,7 @@ def _play(ws, frames: list) -> list[dict]:
 def test_a_phone_clock_jump_is_not_a_duration(deployment: Deployment, frames: list) -> None:
     game = deployment.ada.session([deployment.ada.participant("Clock jump")["id"]])
     ws, _ = join(deployment.server, game["players"][0]["join_code"])
-    jumped = [f if i < len(frames) // 2 else f.model_copy(update={"t": f.t + 1e12})
-              for i, f in enumerate(frames)]
+    jumped = [f if i < len(frames) // 2 else f.model_copy(update={"t": f.t + 1e12}) for i, f in enumerate(frames)]
     _play(ws, jumped)
     ws.close()
     rows = _results(deployment, game["id"], at_least=1)
@@ -343,16 +347,20 @@ class _BrokenRoom(ExerciseRoom):
         return super().state(now)
 
 
-def test_a_failing_room_ends_its_game_cleanly_and_no_other(deployment: Deployment, frames: list,
-                                                           caplog: pytest.LogCaptureFixture) -> None:
+def test_a_failing_room_ends_its_game_cleanly_and_no_other(
+    deployment: Deployment, frames: list, caplog: pytest.LogCaptureFixture
+) -> None:
     server = deployment.server
     hub = server.app.state.hub
     broken = deployment.ada.session([deployment.ada.participant("Broken room")["id"]])
     healthy = deployment.ada.session([deployment.ada.participant("Healthy room")["id"]])
     default = hub.games["exercise"]
-    hub.games = {**hub.games, "exercise": lambda live: (
-        _BrokenRoom(live.id, load_template(live.template)) if live.id == broken["id"]
-        else default(live))}
+    hub.games = {
+        **hub.games,
+        "exercise": lambda live: (
+            _BrokenRoom(live.id, load_template(live.template)) if live.id == broken["id"] else default(live)
+        ),
+    }
     try:
         display_b, display_h = DisplayRecorder(server, broken), DisplayRecorder(server, healthy)
         ws_h, _ = join(server, healthy["players"][0]["join_code"])
@@ -372,8 +380,9 @@ def test_a_failing_room_ends_its_game_cleanly_and_no_other(deployment: Deploymen
             time.sleep(0.05)
         assert display_b.close_code == CloseCode.SESSION_ENDED
         assert any(m.get("code") == "game_failed" for m in display_b.messages)
-        assert any(f"session {broken['id']}" in r.getMessage() and r.exc_info
-                   for r in caplog.records), [r.getMessage() for r in caplog.records]
+        assert any(f"session {broken['id']}" in r.getMessage() and r.exc_info for r in caplog.records), [
+            r.getMessage() for r in caplog.records
+        ]
         assert len(_results(deployment, broken["id"], at_least=1)) == 1  # the repetition before
         engine, status = make_engine(deployment.database_url), None
         deadline = time.monotonic() + 10

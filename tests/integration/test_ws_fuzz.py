@@ -37,12 +37,39 @@ SEED = 17
 PRE_JOIN_CASES = 60
 JOINED_CASES = 300
 HANDSHAKE_CLOSES = {1009, 4000, 4001, 4003, 4009, 4011, 4029}
-HOSTILE = [None, True, -1, 0, 1.5, -1e308, 1e308, 2**53, 2**63, 10**4000, "", "x" * 5000,
-           "日本語", [], {}, [[[[]]]], {"a": {"b": {"c": None}}}, [1] * 200, float("nan")]
-RAW_HOSTILE = ["", "{", "null", "[]", '"text"', "[" * 3000 + "]" * 3000,
-               '{"type": "keypoints", "v": 1, "frame": 1' + "0" * 5000 + "}",
-               '{"type": "join", "v": 1e999}', '{"type": "ping", "v": 1, "id": "\\ud800"}',
-               "\x00\x01\x02"]
+HOSTILE = [
+    None,
+    True,
+    -1,
+    0,
+    1.5,
+    -1e308,
+    1e308,
+    2**53,
+    2**63,
+    10**4000,
+    "",
+    "x" * 5000,
+    "日本語",
+    [],
+    {},
+    [[[[]]]],
+    {"a": {"b": {"c": None}}},
+    [1] * 200,
+    float("nan"),
+]
+RAW_HOSTILE = [
+    "",
+    "{",
+    "null",
+    "[]",
+    '"text"',
+    "[" * 3000 + "]" * 3000,
+    '{"type": "keypoints", "v": 1, "frame": 1' + "0" * 5000 + "}",
+    '{"type": "join", "v": 1e999}',
+    '{"type": "ping", "v": 1, "id": "\\ud800"}',
+    "\x00\x01\x02",
+]
 JPEG = b"\xff\xd8\xff\xe0" + bytes(64)
 
 
@@ -93,8 +120,7 @@ def _binary(rng: random.Random, camera: str) -> bytes:
 
 
 def _server_errors(records: list[logging.LogRecord]) -> list[str]:
-    return [r.getMessage() for r in records if r.levelno >= logging.ERROR
-            and r.name.startswith(("server", "uvicorn"))]
+    return [r.getMessage() for r in records if r.levelno >= logging.ERROR and r.name.startswith(("server", "uvicorn"))]
 
 
 @pytest.fixture(scope="module")
@@ -102,15 +128,21 @@ def frames() -> list:
     return synthetic_stream()[1]
 
 
-def test_fuzzed_messages_get_documented_answers(deployment: Deployment, frames: list,
-                                                caplog: pytest.LogCaptureFixture) -> None:
+def test_fuzzed_messages_get_documented_answers(
+    deployment: Deployment, frames: list, caplog: pytest.LogCaptureFixture
+) -> None:
     rng = random.Random(SEED)
     game = deployment.ada.session([deployment.ada.participant("Fuzzed")["id"]])
     code = game["players"][0]["join_code"]
     valid_join = {"type": "join", "v": 1, "id": "j", "code": code, "camera": CAMERA}
-    valid = [valid_join, keypoints_message(frames[0]), {"type": "ping", "v": 1, "id": "p"},
-             {"type": "recalibrate", "v": 1}, {"type": "leave", "v": 1},
-             {"type": "subscribe", "v": 1, "session": game["id"], "token": "t"}]
+    valid = [
+        valid_join,
+        keypoints_message(frames[0]),
+        {"type": "ping", "v": 1, "id": "p"},
+        {"type": "recalibrate", "v": 1},
+        {"type": "leave", "v": 1},
+        {"type": "subscribe", "v": 1, "session": game["id"], "token": "t"},
+    ]
     # Rate and join-code limits out of the way: the fuzzer checks answers, not the limits.
     server = deployment.fresh_server(ws_messages_per_s=100_000.0, join_failures_per_minute=10_000)
     failures: list[str] = []
@@ -154,8 +186,7 @@ def test_fuzzed_messages_get_documented_answers(deployment: Deployment, frames: 
             display.wait_snapshot(lambda s: s["seq"] > seq + 3)
         failures += [f"server log: {m}" for m in _server_errors(caplog.records)]
         assert display.close_code is None, display.close_code
-        frames_seen = [p["last_frame"]["frame"] for s in display.snapshots for p in s["players"]
-                       if p.get("last_frame")]
+        frames_seen = [p["last_frame"]["frame"] for s in display.snapshots for p in s["players"] if p.get("last_frame")]
         assert all(0 <= f <= MAX_INT for f in frames_seen)
         display.close()
     finally:

@@ -42,7 +42,11 @@ def test_simulated_match_is_printed_and_stored(tmp_path, capsys):
         throws = list(db.scalars(select(BocciaThrow).where(BocciaThrow.session_id == session_id)))
         rows = list(db.scalars(select(BocciaEnd).where(BocciaEnd.session_id == session_id).order_by(BocciaEnd.end_no)))
     assert sorted((t.end_no, t.ball, t.participant_id) for t in throws) == [
-        (1, "blue1", players[1]), (1, "red1", players[0]), (2, "blue1", players[1]), (2, "red1", players[0])]
+        (1, "blue1", players[1]),
+        (1, "red1", players[0]),
+        (2, "blue1", players[1]),
+        (2, "red1", players[0]),
+    ]
     assert [r.points for r in rows] == [max(e) for e in ends]
     for row, (r, b) in zip(rows, ends, strict=True):
         assert row.winner_participant_id == (players[0] if r > b else players[1] if b > r else None)
@@ -74,11 +78,14 @@ def _video(path, frames=3):
     return path
 
 
-@pytest.mark.parametrize(("argv", "message"), [
-    (["--robots", "AA,BB", "--balls", "1", "--camera", "0"], "--robots needs 3 addresses"),
-    (["--robots", "AA,BB,CC", "--balls", "1"], "--robots needs --camera"),
-    (["--robots", "AA,BB,CC", "--balls", "1", "--camera", "/nonexistent/court.avi"], "cannot open the camera"),
-])
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--robots", "AA,BB", "--balls", "1", "--camera", "0"], "--robots needs 3 addresses"),
+        (["--robots", "AA,BB,CC", "--balls", "1"], "--robots needs --camera"),
+        (["--robots", "AA,BB,CC", "--balls", "1", "--camera", "/nonexistent/court.avi"], "cannot open the camera"),
+    ],
+)
 def test_hardware_arguments_are_checked(argv, message, capsys):
     assert main(["boccia", *argv]) == 1
     assert message in capsys.readouterr().err

@@ -43,8 +43,7 @@ def throw_to(plan):
 
 def setup(players=2, ends=1, balls=1, seed=3, plan=None, **settings):
     settings.setdefault("end_result_s", 1.0)
-    room = BocciaRoom(BocciaSettings(ends=ends, balls_per_side=balls, **settings), seed=seed,
-                      court_thread=False)
+    room = BocciaRoom(BocciaSettings(ends=ends, balls_per_side=balls, **settings), seed=seed, court_thread=False)
     sim = Simulation(room)
     for slot in range(players):
         sim.join(slot, name=f"P{slot}")
@@ -90,12 +89,25 @@ def test_two_ends_turns_and_points_match_the_layout():
     throwers.run(t, 400.0, until=finished(room))
     assert room.phase is Phase.RESULTS
     turns = [(e.slot, e.data["side"], e.data["jack"]) for e in kinds(sim, "boccia_turn")]
-    assert turns == [(0, "red", True), (0, "red", False), (1, "blue", False), (1, "blue", False), (0, "red", False),
-                     (1, "blue", True), (1, "blue", False), (0, "red", False), (0, "red", False), (1, "blue", False)]
+    assert turns == [
+        (0, "red", True),
+        (0, "red", False),
+        (1, "blue", False),
+        (1, "blue", False),
+        (0, "red", False),
+        (1, "blue", True),
+        (1, "blue", False),
+        (0, "red", False),
+        (0, "red", False),
+        (1, "blue", False),
+    ]
     ends = [(e.data["side"], e.data["points"]) for e in kinds(sim, "boccia_end")]
     assert ends == [("red", {"red": 2, "blue": 0}), ("blue", {"red": 0, "blue": 1})]
-    assert kinds(sim, "boccia_match")[0].data == {"winner": "red", "totals": {"red": 2, "blue": 1},
-                                                  "message": "game.boccia.match_red"}
+    assert kinds(sim, "boccia_match")[0].data == {
+        "winner": "red",
+        "totals": {"red": 2, "blue": 1},
+        "message": "game.boccia.match_red",
+    }
     result = {e.slot: e.data for e in kinds(sim, "round_result")}
     assert result[0]["side"] == "red" and result[0]["cleared"] and not result[1]["cleared"]
     # the throws as stored: distances within the navigator's few centimetres of the plan
@@ -107,8 +119,10 @@ def test_two_ends_turns_and_points_match_the_layout():
         assert [r.throw_no for r in throws if r.end_no == end_no] == [1, 2, 3, 4]
     assert {r.participant_id for r in throws if r.ball.startswith("red")} == {100}
     state = room.snapshot(room.clock)[1]
-    assert state["ends_scored"] == [{"end": 1, "side": "red", "points": {"red": 2, "blue": 0}},
-                                    {"end": 2, "side": "blue", "points": {"red": 0, "blue": 1}}]
+    assert state["ends_scored"] == [
+        {"end": 1, "side": "red", "points": {"red": 2, "blue": 0}},
+        {"end": 2, "side": "blue", "points": {"red": 0, "blue": 1}},
+    ]
     assert state["winner"] == "red" and state["totals"] == {"red": 2, "blue": 1}
     json.dumps(state, allow_nan=False)
     assert not court_codes(sim).count("goal_failed")
@@ -119,8 +133,26 @@ def test_snapshot_while_playing_has_the_documented_keys():
     room, sim, throwers, t = setup()
     throwers.run(t, 60.0, until=lambda: room.stage == "rolling" and not room.turn.jack)
     state = room.snapshot(room.clock)[1]
-    for key in ("court", "camera", "court_status", "stage", "end", "ends", "balls_per_side", "turn", "jack", "balls",
-                "sides", "closest", "last_throw", "ends_scored", "totals", "winner", "paused_reason", "paused_robot"):
+    for key in (
+        "court",
+        "camera",
+        "court_status",
+        "stage",
+        "end",
+        "ends",
+        "balls_per_side",
+        "turn",
+        "jack",
+        "balls",
+        "sides",
+        "closest",
+        "last_throw",
+        "ends_scored",
+        "totals",
+        "winner",
+        "paused_reason",
+        "paused_robot",
+    ):
         assert key in state
     assert state["turn"] == {"side": "red", "slot": 0, "participant": "P0", "jack": False, "robot": "red1"}
     assert [b["robot"] for b in state["balls"]] == ["red1", "blue1"] and state["jack"]["thrown"]

@@ -53,8 +53,7 @@ def test_a_side_out_of_balls_lets_the_other_throw_the_rest():
 
 def test_scoring_counts_balls_closer_than_the_opponents_best():
     end = BocciaEnd(RED, balls_per_side=3)
-    order = play(end, [at(0.10, RED), at(0.30, BLUE), at(0.40, BLUE), at(0.35, BLUE),
-                       at(0.20, RED), at(0.50, RED)])
+    order = play(end, [at(0.10, RED), at(0.30, BLUE), at(0.40, BLUE), at(0.35, BLUE), at(0.20, RED), at(0.50, RED)])
     assert order == [RED, BLUE, BLUE, BLUE, RED, RED]
     score = end.score()
     assert score.side == RED and score.points == {RED: 2, BLUE: 0}
@@ -70,10 +69,8 @@ def test_equidistant_closest_balls_score_one_each_and_the_last_thrower_goes_agai
     end = BocciaEnd(RED, balls_per_side=2)
     play(end, [at(0.30, RED), PlacedBall(BLUE, (JACK[0], JACK[1] + 0.302))])
     assert end.next_turn().side == BLUE  # blue threw last into the tie
-    end.record(Layout(JACK, (at(0.30, RED), PlacedBall(BLUE, (JACK[0], JACK[1] + 0.302)),
-                             at(0.9, BLUE))))
-    end.record(Layout(JACK, (at(0.30, RED), PlacedBall(BLUE, (JACK[0], JACK[1] + 0.302)),
-                             at(0.9, BLUE), at(1.0, RED))))
+    end.record(Layout(JACK, (at(0.30, RED), PlacedBall(BLUE, (JACK[0], JACK[1] + 0.302)), at(0.9, BLUE))))
+    end.record(Layout(JACK, (at(0.30, RED), PlacedBall(BLUE, (JACK[0], JACK[1] + 0.302)), at(0.9, BLUE), at(1.0, RED))))
     score = end.score()
     assert score.side is None and score.points == {RED: 1, BLUE: 1}
 

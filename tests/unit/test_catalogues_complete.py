@@ -37,8 +37,10 @@ def _godot() -> dict[str, dict[str, str]]:
     with (ROOT / "clients/godot/i18n/texts.csv").open(encoding="utf-8", newline="") as f:
         rows = list(csv.reader(f))
     header = rows[0]
-    return {lang: {r[0]: (r[header.index(lang)] if len(r) > header.index(lang) else "") for r in rows[1:] if r}
-            for lang in ("en", "ja")}
+    return {
+        lang: {r[0]: (r[header.index(lang)] if len(r) > header.index(lang) else "") for r in rows[1:] if r}
+        for lang in ("en", "ja")
+    }
 
 
 CATALOGUES = {

@@ -63,8 +63,14 @@ def two_calibrated_views(tmp_path: Path) -> Path:
     for cal in cams:
         cam = cal.camera
         K = cam.K
-        headers.append(CameraInfo(id=cal.name, width=cam.width, height=cam.height,
-                                  intrinsics=Intrinsics(fx=K[0, 0], fy=K[1, 1], cx=K[0, 2], cy=K[1, 2])))
+        headers.append(
+            CameraInfo(
+                id=cal.name,
+                width=cam.width,
+                height=cam.height,
+                intrinsics=Intrinsics(fx=K[0, 0], fy=K[1, 1], cx=K[0, 2], cy=K[1, 2]),
+            )
+        )
         px = cv2.projectPoints(body.reshape(-1, 3), cv2.Rodrigues(cam.R)[0], cam.t, K, None)[0].reshape(frames, 17, 2)
         for k in range(frames):
             kp = [[float(x), float(y), 0.9] for x, y in px[k]]
@@ -120,6 +126,7 @@ def test_every_json_writing_command_writes_strict_json(tmp_path):
 
 def test_the_writer_turns_every_non_finite_number_into_null_and_refuses_what_is_not_json():
     assert dumps({"a": [1.5, float("nan"), (float("inf"), -float("inf"))], "b": {"c": float("nan")}}) == (
-        '{"a":[1.5,null,[null,null]],"b":{"c":null}}')
+        '{"a":[1.5,null,[null,null]],"b":{"c":null}}'
+    )
     with pytest.raises(TypeError):
         dumps({"a": object()})

@@ -86,8 +86,20 @@ def test_compiled_kinematics_equal_the_dh_model():
     for _ in range(5):
         q, root = rng.uniform(-1, 1, 20), rng.uniform(-1, 1, 3)
         out = np.zeros((len(JOINTS), 3))
-        body_joints_kernel(q, root, lengths, shape.shoulder_width, shape.hip_width, t.rows, t.base0, t.base_sw,
-                           t.base_hw, t.parent, t.joint_frames, out)
+        body_joints_kernel(
+            q,
+            root,
+            lengths,
+            shape.shoulder_width,
+            shape.hip_width,
+            t.rows,
+            t.base0,
+            t.base_sw,
+            t.base_hw,
+            t.parent,
+            t.joint_frames,
+            out,
+        )
         np.testing.assert_allclose(out, joints(shape, q, root), atol=1e-12)
 
 
@@ -159,14 +171,20 @@ def test_bad_frames_while_tracking_keep_the_track_and_a_resized_camera_says_so()
     assert pipe.calibrated
     before = (pipe.fitter.q.copy(), pipe.fitter.root.copy())
     small = DepthIntrinsics.default(160, 120)
-    bad = {"no_depth": frame(np.zeros((240, 320), np.uint16)),  # the camera sends zeros
-           "saturated": frame(np.full((240, 320), 65535, np.uint16)),
-           "wrong_size": frame(np.full((120, 160), 2000, np.uint16)),
-           # the camera came back at another resolution: its frames are whole, but not the background's size
-           "resized": DepthFrame(np.full((120, 160), 2000, np.uint16), small, 0.0)}
+    bad = {
+        "no_depth": frame(np.zeros((240, 320), np.uint16)),  # the camera sends zeros
+        "saturated": frame(np.full((240, 320), 65535, np.uint16)),
+        "wrong_size": frame(np.full((120, 160), 2000, np.uint16)),
+        # the camera came back at another resolution: its frames are whole, but not the background's size
+        "resized": DepthFrame(np.full((120, 160), 2000, np.uint16), small, 0.0),
+    }
     statuses = {name: pipe.push(f).status for name, f in bad.items()}
-    assert statuses == {"no_depth": "no_depth", "saturated": "saturated", "wrong_size": "wrong_size",
-                        "resized": "wrong_size"}
+    assert statuses == {
+        "no_depth": "no_depth",
+        "saturated": "saturated",
+        "wrong_size": "wrong_size",
+        "resized": "wrong_size",
+    }
     np.testing.assert_array_equal(pipe.fitter.q, before[0])
     np.testing.assert_array_equal(pipe.fitter.root, before[1])
     assert pipe.push(frames[-1][0]).status == "tracking"

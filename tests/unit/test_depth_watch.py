@@ -19,8 +19,9 @@ def scripted(xs: list[float | None], fps: float = 10.0) -> list[tuple[int, str]]
     background = scene.background()
     watch = VisitWatch(fps=fps, background=background)
     positions = iter(xs)
-    watch.detector.detect = lambda _points: (np.zeros((0, 2)) if (x := next(positions)) is None
-                                             else np.array([[x, 3000.0]]))
+    watch.detector.detect = lambda _points: (
+        np.zeros((0, 2)) if (x := next(positions)) is None else np.array([[x, 3000.0]])
+    )
     seen = []
     for i in range(len(xs)):
         seen += [(i, e["event"]) for e in watch.push(DepthFrame(background, scene.intrinsics, i / fps, i))]
@@ -46,8 +47,12 @@ def test_bad_frames_change_nothing():
     scene = VisitScene(fps=5)
     watch = VisitWatch(fps=5, background=scene.background())
     k = scene.intrinsics
-    for depth in (np.zeros((k.height, k.width), np.uint16), np.zeros((3, 3), np.uint16),
-                  np.full((k.height, k.width), 60000, np.uint16), np.ones((k.height, k.width), np.float32)):
+    for depth in (
+        np.zeros((k.height, k.width), np.uint16),
+        np.zeros((3, 3), np.uint16),
+        np.full((k.height, k.width), 60000, np.uint16),
+        np.ones((k.height, k.width), np.float32),
+    ):
         assert watch.push(DepthFrame(depth, k, 0.0)) == [] and watch.last_problem is not None
     assert watch.in_view == 0
 
@@ -61,8 +66,14 @@ def test_the_reporter_keeps_events_while_the_server_is_away():
             raise httpx.ConnectError("refused", request=request)
         body = json.loads(request.content)
         answers.append(body)
-        return httpx.Response(200, json={"day": "2026-12-20", "visitors": sum(
-            e["event"] == "arrived" for e in body["events"]), "interested": 0})
+        return httpx.Response(
+            200,
+            json={
+                "day": "2026-12-20",
+                "visitors": sum(e["event"] == "arrived" for e in body["events"]),
+                "interested": 0,
+            },
+        )
 
     reporter = Reporter("http://centre", "t", client=httpx.Client(transport=httpx.MockTransport(server)))
     assert not reporter.send([{"event": "arrived", "person": 0}], 1, 0)

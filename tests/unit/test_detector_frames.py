@@ -34,9 +34,7 @@ def code_of(data) -> str:
     return exc.value.code
 
 
-@pytest.mark.parametrize(
-    "params", [{}, {"IMWRITE_JPEG_PROGRESSIVE": 1}, {"IMWRITE_JPEG_RST_INTERVAL": 4}]
-)
+@pytest.mark.parametrize("params", [{}, {"IMWRITE_JPEG_PROGRESSIVE": 1}, {"IMWRITE_JPEG_RST_INTERVAL": 4}])
 def test_header_size_matches_decoded_size(params):
     data = jpeg(123, 45, **params)
     assert jpeg_size(data) == (123, 45)

@@ -26,7 +26,7 @@ def follower(room, slot, now):
     track = getattr(room, "tracks", {}).get(slot)
     if track is None or room.phase is not Phase.PLAY:
         return REST
-    for gate in track.gates[:track.spawned]:
+    for gate in track.gates[: track.spawned]:
         to_arrival = (gate.arrive_beat - track.beat) * 60.0 / track.tempo
         if to_arrival >= -0.5:
             return gate.pose if to_arrival <= 1.6 else REST
@@ -144,8 +144,14 @@ def test_bad_input_is_reported_and_ignored():
     room.on_leave(42, t)
     sim.until(t)
     codes = [e.data["code"] for e in sim.kinds("input_rejected")]
-    assert codes == ["game.error.unknown_player", "game.error.pose_out_of_order", "game.error.pose_from_future",
-                     "game.error.bad_pose_event", "game.error.bad_clock", "game.error.unknown_player"]
+    assert codes == [
+        "game.error.unknown_player",
+        "game.error.pose_out_of_order",
+        "game.error.pose_from_future",
+        "game.error.bad_pose_event",
+        "game.error.bad_clock",
+        "game.error.unknown_player",
+    ]
     assert room.seats[0].rejected["bad_pose_event"] == 3 and room.unknown_inputs == 3
     assert room.seats[0].pose is None  # the broken event's pose and angles were not taken
     bots.run(t, 60.0)  # the game goes on for both
@@ -235,11 +241,13 @@ def test_registry_and_factories():
     live = ROOM_FACTORIES["whack_a_mole"](SimpleNamespace(id=3, seed=2, template=None))
     assert isinstance(live, GameRoom) and live.game == "whack_a_mole"
     assert ROOM_FACTORIES["rhythm"](SimpleNamespace(id=4, seed=0)).game == "rhythm"
-    for game, options, code in [("chess", None, "game.error.unknown_game"),
-                                ("rhythm", {"speed": 3}, "game.error.unknown_option"),
-                                ("rhythm", {"tempo_bpm": 1000}, "game.error.tempo"),
-                                ("whack_a_mole", {"tempo_bpm": 0}, "game.error.tempo"),
-                                ("whack_a_mole", {"holes": [(5, 5)], "moles": 1}, "game.error.holes")]:
+    for game, options, code in [
+        ("chess", None, "game.error.unknown_game"),
+        ("rhythm", {"speed": 3}, "game.error.unknown_option"),
+        ("rhythm", {"tempo_bpm": 1000}, "game.error.tempo"),
+        ("whack_a_mole", {"tempo_bpm": 0}, "game.error.tempo"),
+        ("whack_a_mole", {"holes": [(5, 5)], "moles": 1}, "game.error.holes"),
+    ]:
         with pytest.raises(GameConfigError) as err:
             make_room(game, 1, options=options)
         assert err.value.code == code

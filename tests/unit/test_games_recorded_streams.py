@@ -60,8 +60,9 @@ def test_recorded_arms_up_passes_arms_up_gates_only(pose, passes):
     bpm = 60.0
     first, second = ((a + b) / 2 for a, b in spans[:2])
     fall = (first - start) * bpm / 60.0
-    settings = RhythmSettings(tempo_bpm=bpm, gates=2, chart=(pose, pose), fall_beats=fall,
-                              beats_between=second - first, rounds=1)
+    settings = RhythmSettings(
+        tempo_bpm=bpm, gates=2, chart=(pose, pose), fall_beats=fall, beats_between=second - first, rounds=1
+    )
     room = RhythmRoom(settings)
     sim = Simulation(room)
     sim.join(0)
@@ -78,8 +79,9 @@ def test_recorded_arms_up_passes_arms_up_gates_only(pose, passes):
 def test_two_recorded_people_raising_their_arms_together_hit_the_top_middle_mole(hole, hits):
     # both raise both arms: column player -> middle column, row player -> top row
     streams = {0: list(events(0)), 1: list(events(1))}
-    room = WhackAMoleRoom(MoleSettings(moles=2, holes=(hole, hole), up_beats=6.0, min_up_beats=5.0,
-                                       gap_beats=1.0, rounds=1))
+    room = WhackAMoleRoom(
+        MoleSettings(moles=2, holes=(hole, hole), up_beats=6.0, min_up_beats=5.0, gap_beats=1.0, rounds=1)
+    )
     sim = Simulation(room)
     sim.join(0)
     sim.join(1)

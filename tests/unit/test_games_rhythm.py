@@ -20,7 +20,7 @@ def follower(lead_s: float = 1.6, tail_s: float = 0.5):
         track = room.tracks.get(slot)
         if track is None or room.phase is not Phase.PLAY:
             return REST
-        for gate in track.gates[:track.spawned]:
+        for gate in track.gates[: track.spawned]:
             to_arrival = (gate.arrive_beat - track.beat) * 60.0 / track.tempo
             if to_arrival >= -tail_s:
                 return gate.pose if to_arrival <= lead_s else REST
@@ -129,8 +129,7 @@ def test_a_bad_tempo_during_play_is_rejected_and_play_goes_on():
     assert sim.kinds("round_result", 0)[0].data["cleared"]
 
 
-@pytest.mark.parametrize("bad", [dict(gates=0), dict(rounds=0), dict(chart=("arms_up", "jump")),
-                                 dict(window_s=5.0)])
+@pytest.mark.parametrize("bad", [dict(gates=0), dict(rounds=0), dict(chart=("arms_up", "jump")), dict(window_s=5.0)])
 def test_other_bad_settings_are_documented_errors(bad):
     with pytest.raises(GameConfigError) as err:
         RhythmRoom(RhythmSettings(**bad))

@@ -10,8 +10,17 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 
 
-@pytest.mark.parametrize("path", ["taiso-tls/centre-ca-key.pem", "taiso-tls/server-key.pem", "taiso.db",
-                                  "taiso.db-wal", "taiso.db-shm", "data/other.db-wal"])
+@pytest.mark.parametrize(
+    "path",
+    [
+        "taiso-tls/centre-ca-key.pem",
+        "taiso-tls/server-key.pem",
+        "taiso.db",
+        "taiso.db-wal",
+        "taiso.db-shm",
+        "data/other.db-wal",
+    ],
+)
 def test_server_files_are_ignored_by_git(path: str) -> None:
     if not shutil.which("git") or not (ROOT / ".git").exists():
         pytest.skip("not a git checkout")

@@ -15,6 +15,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 SERVER = ROOT / "server"
 
+
 def layers() -> list[list[str]]:
     """The rows of the layers block, top first, each a list of module names (`server.db`, …)."""
     text = (ROOT / "docs" / "architecture.md").read_text(encoding="utf-8")

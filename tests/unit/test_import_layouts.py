@@ -24,8 +24,9 @@ def names(text: str) -> list[str]:
     return text.split()
 
 
-COCO17 = names("Nose LEye REye LEar REar LShoulder RShoulder LElbow RElbow LWrist RWrist LHip RHip LKnee RKnee "
-               "LAnkle RAnkle")
+COCO17 = names(
+    "Nose LEye REye LEar REar LShoulder RShoulder LElbow RElbow LWrist RWrist LHip RHip LKnee RKnee LAnkle RAnkle"
+)
 PUBLISHED = {
     "BODY_25": names("Nose Neck RShoulder RElbow RWrist LShoulder LElbow LWrist MidHip RHip RKnee RAnkle LHip LKnee "
                      "LAnkle REye LEye REar LEar LBigToe LSmallToe LHeel RBigToe RSmallToe RHeel"),
@@ -120,7 +121,8 @@ def test_a_25_point_layout_the_data_cannot_tell_asks_for_layout(tmp_path):
     flat = np.zeros((25, 3))
     flat[0] = (540, 400, 0.9)  # a nose alone: no neck, shoulders or eyes to tell BODY_25 from BODY_25B
     (folder / "cam_000000000000_keypoints.json").write_text(
-        json.dumps({"people": [{"pose_keypoints_2d": flat.ravel().tolist()}]}))
+        json.dumps({"people": [{"pose_keypoints_2d": flat.ravel().tolist()}]})
+    )
     with pytest.raises(OpenPoseError, match="BODY_25 or BODY_25B.*--layout"):
         import_openpose([folder], fps=30.0, size=(1088, 1920))
 
@@ -129,7 +131,8 @@ def test_an_unknown_keypoint_count_is_a_clear_error_not_an_empty_stream(tmp_path
     folder = tmp_path / "cam"
     folder.mkdir()
     (folder / "cam_000000000000_keypoints.json").write_text(
-        json.dumps({"people": [{"pose_keypoints_2d": [1.0] * 99}]}))  # 33 points: BlazePose, not OpenPose
+        json.dumps({"people": [{"pose_keypoints_2d": [1.0] * 99}]})
+    )  # 33 points: BlazePose, not OpenPose
     with pytest.raises(OpenPoseError, match="33 keypoints.*BODY_25.*COCO_133"):
         import_openpose([folder], fps=30.0, size=(1088, 1920))
 
@@ -143,8 +146,9 @@ def test_each_camera_has_its_own_layout_and_one_camera_must_not_mix_them(tmp_pat
     for camera in "abc":
         assert np.allclose(np.array(coco17_of(frames, camera)), np.array(truth))
     write_layout(tmp_path / "d", "HALPE_26")
-    (tmp_path / "d" / "d_000000000099_keypoints.json").write_text(json.dumps(
-        {"people": [{"pose_keypoints_2d": [500.0, 500.0, 0.9] * 133}]}))
+    (tmp_path / "d" / "d_000000000099_keypoints.json").write_text(
+        json.dumps({"people": [{"pose_keypoints_2d": [500.0, 500.0, 0.9] * 133}]})
+    )
     with pytest.raises(OpenPoseError, match="mix different layouts"):
         import_openpose([tmp_path / "d"], fps=30.0, size=(1088, 1920))
 

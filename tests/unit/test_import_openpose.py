@@ -69,8 +69,9 @@ def labelled(frames=3):
 def test_two_folders_become_one_two_camera_stream(tmp_path):
     write_frames(tmp_path / "front", "COCO_18", labelled())
     write_frames(tmp_path / "side_json", "COCO_18", labelled())  # Pose2Sim's folder name: camera "side"
-    header, frames, skipped, _ = import_openpose([tmp_path / "front", tmp_path / "side_json"], fps=25.0,
-                                                 size=(1280, 720))
+    header, frames, skipped, _ = import_openpose(
+        [tmp_path / "front", tmp_path / "side_json"], fps=25.0, size=(1280, 720)
+    )
     assert not skipped and [c.id for c in header.cameras] == ["front", "side"]
     assert [(f.camera, f.frame) for f in frames[:3]] == [("front", 0), ("side", 0), ("front", 1)]
     assert frames[2].t == pytest.approx(1 / 25)
@@ -140,8 +141,18 @@ def test_cli_falls_back_to_self_calibration_when_the_calibration_is_unusable(tmp
     bad = tmp_path / "calib.toml"
     bad.write_text("[cam_01]\nmatrix = 3")
     out = tmp_path / "s.jsonl"
-    argv = ["import", "openpose", str(tmp_path / "a"), str(tmp_path / "b"), "-o", str(out), "--fps", "30",
-            "--layout", "BODY_25"]
+    argv = [
+        "import",
+        "openpose",
+        str(tmp_path / "a"),
+        str(tmp_path / "b"),
+        "-o",
+        str(out),
+        "--fps",
+        "30",
+        "--layout",
+        "BODY_25",
+    ]
     assert run_cli([*argv, "--calibration", str(bad), "--size", "1280x720"]) == 0
     assert "calibration_unusable" in capsys.readouterr().err
     stream = read_stream(out)
@@ -227,8 +238,16 @@ def test_two_of_four_calibrated_cameras_match_by_name_and_fps_comes_from_the_vid
         tiny_video(tmp_path / "videos" / f"{cam}.mp4", 60, (1088, 1920) if cam == "cam01" else (544, 960))
         write_frames(tmp_path / "pose" / f"{cam}_json", "COCO_18", labelled())
     out = tmp_path / "s.jsonl"
-    argv = ["import", "openpose", str(tmp_path / "pose" / "cam03_json"), str(tmp_path / "pose" / "cam01_json"),
-            "-o", str(out), "--calibration", str(SHARED_CALIB)]
+    argv = [
+        "import",
+        "openpose",
+        str(tmp_path / "pose" / "cam03_json"),
+        str(tmp_path / "pose" / "cam01_json"),
+        "-o",
+        str(out),
+        "--calibration",
+        str(SHARED_CALIB),
+    ]
     assert run_cli(argv) == 0
     captured = capsys.readouterr()
     assert "size_mismatch: cam03.mp4 is 544x960 but the calibration's cam_03 is 1088x1920" in captured.err
@@ -261,8 +280,19 @@ def test_without_calibration_the_size_comes_from_the_video_and_a_missing_video_n
 def test_unmatched_calibration_names_fall_back_without_it(tmp_path, capsys):
     write_frames(tmp_path / "left", "COCO_18", labelled())
     out = tmp_path / "s.jsonl"
-    argv = ["import", "openpose", str(tmp_path / "left"), "-o", str(out), "--calibration", str(SHARED_CALIB),
-            "--fps", "30", "--size", "1088x1920"]
+    argv = [
+        "import",
+        "openpose",
+        str(tmp_path / "left"),
+        "-o",
+        str(out),
+        "--calibration",
+        str(SHARED_CALIB),
+        "--fps",
+        "30",
+        "--size",
+        "1088x1920",
+    ]
     assert run_cli(argv) == 0
     assert "calibration_mismatch: the folders (left) do not match" in capsys.readouterr().err
     assert read_stream(out).header.cameras[0].intrinsics is None

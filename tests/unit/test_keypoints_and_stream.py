@@ -50,7 +50,8 @@ def test_masked_joints_are_nan_not_zero():
 def test_example_streams_read_and_match_the_schema():
     schema = json_schema()
     assert json.loads((DOCS / "stream-format.schema.json").read_text()) == schema, (
-        "docs/stream-format.schema.json is stale: python -m server.protocol.stream > docs/stream-format.schema.json")
+        "docs/stream-format.schema.json is stale: python -m server.protocol.stream > docs/stream-format.schema.json"
+    )
     header_schema = {**schema, "$ref": "#/$defs/StreamHeader"}
     frame_schema = {**schema, "$ref": "#/$defs/FrameLine"}
     for path in sorted(STREAMS.glob("*.jsonl")):

@@ -84,9 +84,7 @@ def test_build_refuses_a_package_with_another_hash(empty_cache, tmp_path, monkey
     fake_npm.parent.mkdir()
     tarball = tmp_path / "payload.tgz"
     tarball.write_bytes(b"something else")
-    fake_npm.write_text(
-        f'#!/bin/sh\ncp {tarball} "$PWD/x.tgz"\necho \'[{{"filename": "x.tgz"}}]\'\n'
-    )
+    fake_npm.write_text(f'#!/bin/sh\ncp {tarball} "$PWD/x.tgz"\necho \'[{{"filename": "x.tgz"}}]\'\n')
     fake_npm.chmod(0o755)
     monkeypatch.setenv("PATH", f"{fake_npm.parent}:/usr/bin:/bin")
     monkeypatch.setattr(model_build, "build_venv", lambda log: shutil.which("python3"))

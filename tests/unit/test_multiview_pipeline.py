@@ -198,8 +198,9 @@ def _waving(intrinsics: bool):
     rendered = S.render(np.concatenate([S.tpose_lead_in(tpl[0]), tpl]), cams, noise_px=2.0, seed=0)
     header, lines = S.to_stream([rendered], cams)
     if not intrinsics:
-        header = header.model_copy(update={"cameras": [c.model_copy(update={"intrinsics": None})
-                                                       for c in header.cameras]})
+        header = header.model_copy(
+            update={"cameras": [c.model_copy(update={"intrinsics": None}) for c in header.cameras]}
+        )
     return Stream(header, lines, []), rendered
 
 

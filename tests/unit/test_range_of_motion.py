@@ -63,14 +63,15 @@ def test_game_moves_carry_their_range_of_motion_to_the_stored_outcome() -> None:
 
     def follower(room, slot, now):  # hold the next gate's pose as it arrives, else rest
         track = room.tracks.get(slot) if room.phase is Phase.PLAY else None
-        for gate in track.gates[:track.spawned] if track else []:
+        for gate in track.gates[: track.spawned] if track else []:
             to_arrival = (gate.arrive_beat - track.beat) * 60.0 / track.tempo
             if to_arrival >= -0.5:
                 return gate.pose if to_arrival <= 1.6 else REST
         return REST
 
-    live = make_room("rhythm", session_id=5, seed=1,
-                     options={"gates": 2, "chart": ("arms_up", "arms_side"), "rounds": 1})
+    live = make_room(
+        "rhythm", session_id=5, seed=1, options={"gates": 2, "chart": ("arms_up", "arms_side"), "rounds": 1}
+    )
     sim = Simulation(live, collect=False)
     live.on_join(PlayerInfo(0, 100, "Hana"), 0.0)
     bots = Bots(sim, {0: follower})
@@ -83,9 +84,14 @@ def test_game_moves_carry_their_range_of_motion_to_the_stored_outcome() -> None:
 
 
 def _result(session_id: int, day: int, dtw: float, theta3: tuple[float, float] | None, template: str = "arms_up"):
-    rom = None if theta3 is None else {
-        "left": {"theta2": [0.0, 1.0], "theta3": list(theta3), "theta4": None},
-        "right": {"theta2": [0.0, 2.0], "theta3": [-theta3[1], -theta3[0]], "theta4": None}}
+    rom = (
+        None
+        if theta3 is None
+        else {
+            "left": {"theta2": [0.0, 1.0], "theta3": list(theta3), "theta4": None},
+            "right": {"theta2": [0.0, 2.0], "theta3": [-theta3[1], -theta3[0]], "theta4": None},
+        }
+    )
     at = datetime(2026, 11, 1, 10, tzinfo=UTC) + timedelta(days=day)
     return stats.Result(session_id, template, dtw, 0.5, 3.0, 90, at - timedelta(seconds=3), at, rom)
 

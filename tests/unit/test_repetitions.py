@@ -45,9 +45,12 @@ def test_still_counts_nothing_and_replay_speeds_and_half_range_count_the_truth(n
     range within one of the 3 done (here, on the angles themselves, exactly 3)."""
     tpl = load_template(name)
     assert count(name, session(name, np.repeat(tpl.angles[:1], int(20 * FPS), axis=0), 1)) == []
-    for label, movement in (("replay", tpl.angles), ("fast", at_speed(tpl.angles, 0.5)),
-                            ("slow", at_speed(tpl.angles, 2.0)),
-                            ("half", synthetic.scaled_motion(tpl.angles, 0.5))):
+    for label, movement in (
+        ("replay", tpl.angles),
+        ("fast", at_speed(tpl.angles, 0.5)),
+        ("slow", at_speed(tpl.angles, 2.0)),
+        ("half", synthetic.scaled_motion(tpl.angles, 0.5)),
+    ):
         reps = count(name, session(name, movement, 3))
         assert len(reps) == 3, (name, label, len(reps))
         if label != "half":
@@ -86,7 +89,8 @@ def test_half_the_range_counts_with_a_lower_match_and_half_the_range_of_motion(n
     for rep in half:
         for side, angle in moved:
             assert reach_of(rep, start, side, angle) == pytest.approx(
-                0.5 * reach_of(full[0], start, side, angle), rel=0.05), (side, angle)
+                0.5 * reach_of(full[0], start, side, angle), rel=0.05
+            ), (side, angle)
 
 
 @pytest.mark.parametrize("name", ALL)
@@ -125,8 +129,9 @@ def estimated(name: str, angles: np.ndarray, seed: int = 1) -> list:
     """Count on what the real pipeline estimates from rendered, noisy keypoints."""
     cam = synthetic.Camera()
     rendered = synthetic.render(angles, [cam], noise_px=2.0, drop_rate=0.05, seed=seed)
-    pipe = PersonPipeline(PipelineConfig(ssga=REALTIME_SSGA, intrinsics=(cam.fx, cam.fy, cam.cx, cam.cy)),
-                          seed=seed, template=name)
+    pipe = PersonPipeline(
+        PipelineConfig(ssga=REALTIME_SSGA, intrinsics=(cam.fx, cam.fy, cam.cx, cam.cy)), seed=seed, template=name
+    )
     counter = RepetitionCounter(load_template(name))
     reps = []
     for i in range(len(angles)):

@@ -44,8 +44,7 @@ class _DyingServer:
                 ready.set()
                 await asyncio.Future()
 
-        self.thread = threading.Thread(target=self.loop.run_until_complete, args=(run(),),
-                                       daemon=True)
+        self.thread = threading.Thread(target=self.loop.run_until_complete, args=(run(),), daemon=True)
         self.thread.start()
         ready.wait(10)
 
@@ -61,9 +60,15 @@ def test_a_server_that_dies_is_a_clear_error(capsys) -> None:
 def test_join_codes_are_blanked_in_the_access_log() -> None:
     make_server(FastAPI(), Settings(), "127.0.0.1", 0)
     logger = logging.getLogger("uvicorn.access")
-    record = logger.makeRecord("uvicorn.access", logging.INFO, __file__, 1,
-                               '%s - "%s %s HTTP/%s" %d',
-                               ("10.0.0.7:5123", "GET", "/join?code=482913&x=1", "1.1", 307), None)
+    record = logger.makeRecord(
+        "uvicorn.access",
+        logging.INFO,
+        __file__,
+        1,
+        '%s - "%s %s HTTP/%s" %d',
+        ("10.0.0.7:5123", "GET", "/join?code=482913&x=1", "1.1", 307),
+        None,
+    )
     assert all(f.filter(record) for f in logger.filters)
     line = record.getMessage()
     assert "482913" not in line and "/join?code=…&x=1" in line

@@ -22,6 +22,7 @@ def test_writes_are_kept_in_order_while_the_database_is_down(monkeypatch) -> Non
                 down["failures"] -= 1
                 raise _unreachable()
             stored.append(name)
+
         return run
 
     async def main() -> int:

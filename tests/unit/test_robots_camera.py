@@ -26,7 +26,7 @@ def test_ball_is_a_bright_disc_of_the_right_size_on_a_dark_floor():
     img = SimulatedIRCamera(w).read().image
     assert img.shape == (480, 640) and img.dtype == np.uint8
     cx, cy = 320, 240
-    assert img[cy - 3:cy + 3, cx - 3:cx + 3].mean() > 150
+    assert img[cy - 3 : cy + 3, cx - 3 : cx + 3].mean() > 150
     assert np.median(img) < 60
     bright = (img > 100).sum()
     assert abs(bright - np.pi * 7.3**2) < 0.3 * np.pi * 7.3**2

@@ -42,11 +42,17 @@ def test_fuzzy_loop_stops_the_ball_within_5_cm_of_the_target():
     court, tracker = ready_court(seed=23)
     result = aim("ball0", court.step, tracker, court.driver)
     w = court.world
-    target = np.array([1.6, 1.2]) if np.linalg.norm(w.pos[0] - (1.6, 1.2)) > 0.4 else \
-        np.array([0.8, 0.8])
+    target = np.array([1.6, 1.2]) if np.linalg.norm(w.pos[0] - (1.6, 1.2)) > 0.4 else np.array([0.8, 0.8])
     w.heading_offset[0] += math.radians(15)  # the gyro drifted since aiming
-    r = drive_to(court.step, tracker, court.driver, "ball0", result.track_id,
-                 BallNavigator(result.heading_offset), w.geometry.to_px(target))
+    r = drive_to(
+        court.step,
+        tracker,
+        court.driver,
+        "ball0",
+        result.track_id,
+        BallNavigator(result.heading_offset),
+        w.geometry.to_px(target),
+    )
     assert r.reached and r.reason == "arrived"
     assert np.linalg.norm(w.pos[0] - target) < 0.05
     assert np.allclose(w.vel[0], 0.0, atol=0.01)
@@ -57,6 +63,5 @@ def test_drive_gives_up_when_the_ball_stops_answering():
     ball = court.world.geometry.to_px(court.world.pos[2])
     track = min(tracker.tracks(), key=lambda t: np.hypot(t.x - ball[0], t.y - ball[1]))
     court.driver.cut_link("ball2")
-    r = drive_to(court.step, tracker, court.driver, "ball2", track.id, BallNavigator(0.0),
-                 np.array([320.0, 240.0]))
+    r = drive_to(court.step, tracker, court.driver, "ball2", track.id, BallNavigator(0.0), np.array([320.0, 240.0]))
     assert not r.reached and r.reason == "robot_unresponsive"

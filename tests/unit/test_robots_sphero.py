@@ -59,8 +59,7 @@ def decoded(packet: bytes) -> tuple[int, int, list[int]]:
 @pytest.fixture
 def driver():
     FakeBleLink.instances.clear()
-    drv = SpheroDriver({"red": "AA:BB:CC:DD:EE:01"}, adapter_class=FakeBleLink,
-                       command_timeout=0.3)
+    drv = SpheroDriver({"red": "AA:BB:CC:DD:EE:01"}, adapter_class=FakeBleLink, command_timeout=0.3)
     yield drv
     drv.close()
 
@@ -97,8 +96,7 @@ def test_a_silent_ball_is_noticed_within_the_timeout(driver):
 
 def test_close_stops_the_ball_and_disconnects():
     FakeBleLink.instances.clear()
-    drv = SpheroDriver({"blue": "AA:BB:CC:DD:EE:02"}, adapter_class=FakeBleLink,
-                       command_timeout=0.3)
+    drv = SpheroDriver({"blue": "AA:BB:CC:DD:EE:02"}, adapter_class=FakeBleLink, command_timeout=0.3)
     drv.roll("blue", 0.4, 0.0)
     drv.close()
     assert decoded(FakeBleLink.instances[0].packets[-1]) == (0x02, 0x30, [0, 0, 0, 0, 0])

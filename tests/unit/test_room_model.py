@@ -32,7 +32,6 @@ def test_the_event_stream_numbers_every_kind_without_gaps_and_replays_from_a_cur
     for kind in ("player_joined", "phase_changed", "countdown", "round_started", "gate_passed"):
         stream.add(kind, 0, {})
     assert stream.seq == 5
-    assert [(e.seq, e.kind) for e in stream.since(2)] == [(3, "countdown"), (4, "round_started"),
-                                                          (5, "gate_passed")]
+    assert [(e.seq, e.kind) for e in stream.since(2)] == [(3, "countdown"), (4, "round_started"), (5, "gate_passed")]
     assert [e.seq for e in stream.since(0)] == [2, 3, 4, 5]  # only the last `size` are kept
     assert stream.cursor(None) == 5 and stream.cursor(3) == 3 and stream.cursor(99) == 5

@@ -51,8 +51,10 @@ def test_the_centre_ca_is_not_read_from_the_environment(env: pytest.MonkeyPatch)
     assert Settings.from_env().centre_ca is None
 
 
-@pytest.mark.parametrize(("name", "value"), [("TAISO_SNAPSHOT_HZ", "fast"), ("TAISO_EVENT_BUFFER", "2.5"),
-                                             ("TAISO_API_DOCS", "maybe"), ("TAISO_SEED", "0x10")])
+@pytest.mark.parametrize(
+    ("name", "value"),
+    [("TAISO_SNAPSHOT_HZ", "fast"), ("TAISO_EVENT_BUFFER", "2.5"), ("TAISO_API_DOCS", "maybe"), ("TAISO_SEED", "0x10")],
+)
 def test_a_bad_value_names_its_variable(env: pytest.MonkeyPatch, name: str, value: str) -> None:
     env.setenv(name, value)
     with pytest.raises(SettingsError, match=f"^{name}='{re.escape(value)}': "):
@@ -60,10 +62,14 @@ def test_a_bad_value_names_its_variable(env: pytest.MonkeyPatch, name: str, valu
 
 
 def test_taiso_serve_reports_a_bad_variable_without_a_traceback(tmp_path: Path) -> None:
-    run = subprocess.run([sys.executable, "-m", "server.cli", "serve", "--port", "0"], cwd=ROOT,
-                         env={"PATH": "/usr/bin:/bin", "TAISO_GRACE_S": "soon",
-                              "DATABASE_URL": f"sqlite:///{tmp_path}/t.db"},
-                         capture_output=True, text=True, timeout=120)
+    run = subprocess.run(
+        [sys.executable, "-m", "server.cli", "serve", "--port", "0"],
+        cwd=ROOT,
+        env={"PATH": "/usr/bin:/bin", "TAISO_GRACE_S": "soon", "DATABASE_URL": f"sqlite:///{tmp_path}/t.db"},
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert run.returncode == 2, run.stderr
     assert run.stderr.startswith("error: TAISO_GRACE_S='soon': "), run.stderr
     assert "Traceback" not in run.stderr

@@ -47,16 +47,19 @@ def _ws(origin: str | None, host: str = "192.168.1.5:8000", scheme: str = "wss")
     return SimpleNamespace(headers=headers, url=SimpleNamespace(scheme=scheme))
 
 
-@pytest.mark.parametrize(("origin", "ok"), [
-    (None, True),                                   # Godot, taiso replay: no browser
-    ("https://192.168.1.5:8000", True),             # the page this server served
-    ("https://192.168.1.5:8000/", True),
-    ("https://192.168.1.5", False),                 # another port is another origin
-    ("https://evil.example", False),
-    ("null", False),                                # sandboxed frames, file:// pages
-    ("https://taiso.example.org", True),            # configured
-    ("https://192.168.1.5:notaport", False),
-])
+@pytest.mark.parametrize(
+    ("origin", "ok"),
+    [
+        (None, True),  # Godot, taiso replay: no browser
+        ("https://192.168.1.5:8000", True),  # the page this server served
+        ("https://192.168.1.5:8000/", True),
+        ("https://192.168.1.5", False),  # another port is another origin
+        ("https://evil.example", False),
+        ("null", False),  # sandboxed frames, file:// pages
+        ("https://taiso.example.org", True),  # configured
+        ("https://192.168.1.5:notaport", False),
+    ],
+)
 def test_origin_rule(origin: str | None, ok: bool) -> None:
     refusal = origin_refusal(_ws(origin), ("https://taiso.example.org",))
     assert (refusal is None) == ok, refusal

@@ -17,10 +17,24 @@ from server.estimation.kinematics import full_body
 
 LENGTH_NAMES = ("l1", "l2", "head", "torso", "thigh", "shank")
 # joints in body.JOINTS order as (part, frame); center_torso (index 7) is the torso's midpoint
-_JOINT_FRAMES = (("torso", 0), ("left_arm", 0), ("right_arm", 0), ("left_arm", 3), ("left_arm", 4),
-                 ("right_arm", 3), ("right_arm", 4), ("torso", 0), ("torso", 3), ("left_leg", 0),
-                 ("left_leg", 3), ("left_leg", 4), ("right_leg", 0), ("right_leg", 3), ("right_leg", 4),
-                 ("head", 3))
+_JOINT_FRAMES = (
+    ("torso", 0),
+    ("left_arm", 0),
+    ("right_arm", 0),
+    ("left_arm", 3),
+    ("left_arm", 4),
+    ("right_arm", 3),
+    ("right_arm", 4),
+    ("torso", 0),
+    ("torso", 3),
+    ("left_leg", 0),
+    ("left_leg", 3),
+    ("left_leg", 4),
+    ("right_leg", 0),
+    ("right_leg", 3),
+    ("right_leg", 4),
+    ("head", 3),
+)
 
 
 @dataclass(frozen=True)
@@ -42,15 +56,29 @@ def build_table() -> BodyTable:
         for r in part.chain.rows:
             d_idx = LENGTH_NAMES.index(r.d) if isinstance(r.d, str) else -1
             a_idx = LENGTH_NAMES.index(r.a) if isinstance(r.a, str) else -1
-            rows.append([p, -1 if r.variable is None else r.variable, r.sign, r.offset, d_idx, a_idx,
-                         0.0 if d_idx >= 0 else float(r.d), 0.0 if a_idx >= 0 else float(r.a), r.alpha])
+            rows.append(
+                [
+                    p,
+                    -1 if r.variable is None else r.variable,
+                    r.sign,
+                    r.offset,
+                    d_idx,
+                    a_idx,
+                    0.0 if d_idx >= 0 else float(r.d),
+                    0.0 if a_idx >= 0 else float(r.a),
+                    r.alpha,
+                ]
+            )
         parent.append([-1, -1] if part.parent is None else [names.index(part.parent[0]), part.parent[1]])
     base0 = np.stack([zero[n].chain.base for n in names])
-    return BodyTable(np.array(rows, dtype=float), base0,
-                     np.stack([sw[n].chain.base for n in names]) - base0,
-                     np.stack([hw[n].chain.base for n in names]) - base0,
-                     np.array(parent, dtype=np.int64),
-                     np.array([[names.index(p), f] for p, f in _JOINT_FRAMES], dtype=np.int64))
+    return BodyTable(
+        np.array(rows, dtype=float),
+        base0,
+        np.stack([sw[n].chain.base for n in names]) - base0,
+        np.stack([hw[n].chain.base for n in names]) - base0,
+        np.array(parent, dtype=np.int64),
+        np.array([[names.index(p), f] for p, f in _JOINT_FRAMES], dtype=np.int64),
+    )
 
 
 TABLE = build_table()
@@ -68,8 +96,9 @@ def _mul4(a, b, out):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, fastmath=True)
-def body_joints_kernel(q, root, lengths, sw, hw, rows, base0, base_sw, base_hw, parent, joint_frames,
-                       out):  # pragma: no cover - compiled
+def body_joints_kernel(
+    q, root, lengths, sw, hw, rows, base0, base_sw, base_hw, parent, joint_frames, out
+):  # pragma: no cover - compiled
     """Joints (16, 3) of one body into `out`: q (20,), root (3,), lengths (6,)."""
     n_parts = base0.shape[0]
     frames = np.empty((n_parts, 5, 4, 4))

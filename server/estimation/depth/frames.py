@@ -31,7 +31,7 @@ class DepthIntrinsics:
 
     def rays(self) -> np.ndarray:
         """(H, W, 3) viewing directions with z = 1 (x right, y down, z away from the camera)."""
-        v, u = np.mgrid[0:self.height, 0:self.width].astype(float)
+        v, u = np.mgrid[0 : self.height, 0 : self.width].astype(float)
         return np.stack([(u - self.cx) / self.fx, (v - self.cy) / self.fy, np.ones_like(u)], axis=-1)
 
 

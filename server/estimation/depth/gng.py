@@ -33,8 +33,23 @@ class GNGConfig:
 
 
 @numba.njit(cache=True)
-def _gng_kernel(points, pos, err, util, alive, age, n_signals, eta1, eta2, max_age, insert_every, alpha,  # noqa: C901
-                beta, utility_k, seed):  # pragma: no cover - compiled
+def _gng_kernel(  # noqa: C901 - one compiled loop (the GNG-U algorithm); a call per stage would cost more
+    points,
+    pos,
+    err,
+    util,
+    alive,
+    age,
+    n_signals,
+    eta1,
+    eta2,
+    max_age,
+    insert_every,
+    alpha,
+    beta,
+    utility_k,
+    seed,
+):  # pragma: no cover - compiled
     np.random.seed(seed)
     cap = pos.shape[0]
     n_points = points.shape[0]
@@ -156,9 +171,23 @@ class GNGU:
             n = c.signals_first
         else:
             n = c.signals
-        _gng_kernel(np.ascontiguousarray(points, dtype=float), self.pos, self.err, self.util, self.alive,
-                    self.age, n, c.eta1, c.eta2, c.max_age, c.insert_every, c.alpha, c.beta, c.utility_k,
-                    int(self._rng.integers(0, 2**31 - 1)))
+        _gng_kernel(
+            np.ascontiguousarray(points, dtype=float),
+            self.pos,
+            self.err,
+            self.util,
+            self.alive,
+            self.age,
+            n,
+            c.eta1,
+            c.eta2,
+            c.max_age,
+            c.insert_every,
+            c.alpha,
+            c.beta,
+            c.utility_k,
+            int(self._rng.integers(0, 2**31 - 1)),
+        )
 
     def nodes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Live nodes' positions (M, 3), their weights (M,) = edge counts (eqs. 3.24-3.25), and

@@ -50,8 +50,14 @@ def holds_tpose(points: np.ndarray) -> bool:
 
 
 class DepthPersonPipeline:
-    def __init__(self, gng: GNGConfig | None = None, skeleton: SkeletonConfig | None = None,
-                 shape: BodyShape | None = None, seed: int = 0, foreground: Foreground | None = None):
+    def __init__(
+        self,
+        gng: GNGConfig | None = None,
+        skeleton: SkeletonConfig | None = None,
+        shape: BodyShape | None = None,
+        seed: int = 0,
+        foreground: Foreground | None = None,
+    ):
         self.foreground = foreground or Foreground()
         self.gng = GNGU(gng or GNGConfig(), seed=seed)
         self.fitter = SkeletonFitter(shape, skeleton or SkeletonConfig(), seed=seed + 1)

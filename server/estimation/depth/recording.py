@@ -36,17 +36,25 @@ class DepthRecorder:
         self.path.mkdir(parents=True, exist_ok=False)
         self.intrinsics = intrinsics
         k = intrinsics
-        header = {"format": FORMAT, "version": VERSION, "width": k.width, "height": k.height,
-                  "intrinsics": {"fx": k.fx, "fy": k.fy, "cx": k.cx, "cy": k.cy}, "fps": fps,
-                  "meta": meta or {}}
+        header = {
+            "format": FORMAT,
+            "version": VERSION,
+            "width": k.width,
+            "height": k.height,
+            "intrinsics": {"fx": k.fx, "fy": k.fy, "cx": k.cx, "cy": k.cy},
+            "fps": fps,
+            "meta": meta or {},
+        }
         (self.path / "header.json").write_text(json.dumps(header, indent=1), encoding="utf-8")
         self._index = open(self.path / "frames.jsonl", "w", encoding="utf-8")  # noqa: SIM115 - closed in close()
         self._count = 0
 
     def write(self, frame: DepthFrame) -> None:
         if frame.depth_mm.shape != (self.intrinsics.height, self.intrinsics.width):
-            raise ValueError(f"frame of size {frame.depth_mm.shape[::-1]}, recording is "
-                             f"{self.intrinsics.width}x{self.intrinsics.height}")
+            raise ValueError(
+                f"frame of size {frame.depth_mm.shape[::-1]}, recording is "
+                f"{self.intrinsics.width}x{self.intrinsics.height}"
+            )
         name = f"{self._count:06d}.png"
         if not cv2.imwrite(str(self.path / name), frame.depth_mm.astype(np.uint16)):
             raise OSError(f"cannot write {self.path / name}")
@@ -73,8 +81,9 @@ def read_header(path: Path | str) -> tuple[DepthIntrinsics, float, dict]:
         raise DepthRecordingError(f"{path}: not a {FORMAT} version {VERSION} recording")
     try:
         k = header["intrinsics"]
-        intrinsics = DepthIntrinsics(int(header["width"]), int(header["height"]),
-                                     float(k["fx"]), float(k["fy"]), float(k["cx"]), float(k["cy"]))
+        intrinsics = DepthIntrinsics(
+            int(header["width"]), int(header["height"]), float(k["fx"]), float(k["fy"]), float(k["cx"]), float(k["cy"])
+        )
         return intrinsics, float(header["fps"]), dict(header.get("meta", {}))
     except (KeyError, TypeError, ValueError) as exc:
         raise DepthRecordingError(f"{path}: header field missing or wrong: {exc}") from exc

@@ -90,9 +90,13 @@ def _raycast(rays, starts, ends, radii, wall_z, floor_y, max_range):  # pragma: 
     return depth, body
 
 
-def render_depth(intrinsics: DepthIntrinsics, bodies: list[tuple[BodyShape, np.ndarray, np.ndarray]],
-                 room: Room = Room(), faults: SensorFaults | None = SensorFaults(),
-                 rng: np.random.Generator | None = None) -> tuple[np.ndarray, np.ndarray]:
+def render_depth(
+    intrinsics: DepthIntrinsics,
+    bodies: list[tuple[BodyShape, np.ndarray, np.ndarray]],
+    room: Room = Room(),
+    faults: SensorFaults | None = SensorFaults(),
+    rng: np.random.Generator | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
     """A uint16 depth image (mm, 0 = no return) of the bodies (shape, q (20,), root (3,)) in the
     room, and the mask of pixels that show a body (before faults)."""
     starts, ends, radii = [np.zeros((0, 3))], [np.zeros((0, 3))], [np.zeros(0)]
@@ -101,8 +105,15 @@ def render_depth(intrinsics: DepthIntrinsics, bodies: list[tuple[BodyShape, np.n
         starts.append(s)
         ends.append(e)
         radii.append(r)
-    depth, body = _raycast(intrinsics.rays(), np.concatenate(starts), np.concatenate(ends), np.concatenate(radii),
-                           room.wall_z, room.floor_y, room.max_range)
+    depth, body = _raycast(
+        intrinsics.rays(),
+        np.concatenate(starts),
+        np.concatenate(ends),
+        np.concatenate(radii),
+        room.wall_z,
+        room.floor_y,
+        room.max_range,
+    )
     if faults is not None:
         rng = rng or np.random.default_rng(0)
         if faults.noise:

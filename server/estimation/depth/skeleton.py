@@ -98,7 +98,7 @@ def _fitness(j, nodes, weights, static, moving, links, radii, a, k, tau, coverag
                     pt[c] = (1 - u) * j[links[li, 0], c] + u * j[links[li, 1], c]
                 near = np.inf
                 for g in range(nodes.shape[0]):
-                    d = ((nodes[g, 0] - pt[0]) ** 2 + (nodes[g, 1] - pt[1]) ** 2 + (nodes[g, 2] - pt[2]) ** 2)
+                    d = (nodes[g, 0] - pt[0]) ** 2 + (nodes[g, 1] - pt[1]) ** 2 + (nodes[g, 2] - pt[2]) ** 2
                     near = min(near, d)
                 gap = max(0.0, np.sqrt(near) - radii[li] - a)
                 f += coverage * gap * gap / (2 * a * a)
@@ -118,8 +118,29 @@ def _unpack(vec, q, root, lengths, widths):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _pso(x, lo, hi, vec, active, scaled, nodes, weights, static, moving, links, radii, params, iterations, seed,
-         rows, base0, base_sw, base_hw, parent, joint_frames):  # pragma: no cover - compiled
+def _pso(
+    x,
+    lo,
+    hi,
+    vec,
+    active,
+    scaled,
+    nodes,
+    weights,
+    static,
+    moving,
+    links,
+    radii,
+    params,
+    iterations,
+    seed,
+    rows,
+    base0,
+    base_sw,
+    base_hw,
+    parent,
+    joint_frames,
+):  # pragma: no cover - compiled
     """Standard PSO (eqs. 3.20, 3.21); particles x (P, D). A particle is either the `active`
     entries of the body vector `vec` (31,) or, `scaled`, the T-pose calibration's 7 values
     (_apply_scales_kernel). Returns the best particle and its fitness."""
@@ -139,8 +160,11 @@ def _pso(x, lo, hi, vec, active, scaled, nodes, weights, static, moving, links, 
         for p in range(n):
             if it > 0:
                 for d in range(dim):
-                    v[p, d] = (inertia * v[p, d] + c1 * np.random.random() * (pbest[p, d] - x[p, d])
-                               + c2 * np.random.random() * (gbest[d] - x[p, d]))
+                    v[p, d] = (
+                        inertia * v[p, d]
+                        + c1 * np.random.random() * (pbest[p, d] - x[p, d])
+                        + c2 * np.random.random() * (gbest[d] - x[p, d])
+                    )
                     v[p, d] = min(vmax[d], max(-vmax[d], v[p, d]))
                     x[p, d] = min(hi[d], max(lo[d], x[p, d] + v[p, d]))
             if scaled:
@@ -149,8 +173,9 @@ def _pso(x, lo, hi, vec, active, scaled, nodes, weights, static, moving, links, 
                 for d in range(dim):
                     trial[active[d]] = x[p, d]
             _unpack(trial, q, root, lengths, widths)
-            body_joints_kernel(q, root, lengths, widths[0], widths[1], rows, base0, base_sw, base_hw, parent,
-                               joint_frames, j)
+            body_joints_kernel(
+                q, root, lengths, widths[0], widths[1], rows, base0, base_sw, base_hw, parent, joint_frames, j
+            )
             f = _fitness(j, nodes, weights, static, moving, links, radii, a, k, tau, coverage, surface > 0.5)
             if f < pbest_f[p]:
                 pbest_f[p] = f
@@ -183,26 +208,34 @@ CALIBRATION = np.arange(7)  # the T-pose fit's particle: root, arm scale, body s
 # The blocks a frame's fit searches in turn (indices into the body vector; links they move).
 # Searching a limb on its own is our choice, not the thesis's: one 23-dimensional swarm with the
 # same budget lost the bent elbows (bench/depth_skeleton.py measures both).
-BLOCKS = (("trunk", np.array([8, 9, 10, 11, 20, 21, 22]), ALL_LINKS),
-          ("left_arm", np.arange(0, 4), np.array([0, 1])),
-          ("right_arm", np.arange(4, 8), np.array([2, 3])),
-          ("legs", np.arange(12, 20), np.array([7, 8, 9, 10])))
+BLOCKS = (
+    ("trunk", np.array([8, 9, 10, 11, 20, 21, 22]), ALL_LINKS),
+    ("left_arm", np.arange(0, 4), np.array([0, 1])),
+    ("right_arm", np.arange(4, 8), np.array([2, 3])),
+    ("legs", np.arange(12, 20), np.array([7, 8, 9, 10])),
+)
 
 
 def _vector(shape: BodyShape, q: np.ndarray, root: np.ndarray) -> np.ndarray:
-    return np.concatenate([q, root, [shape.lengths()[n] for n in LENGTH_NAMES],
-                           [shape.shoulder_width, shape.hip_width]])
+    return np.concatenate(
+        [q, root, [shape.lengths()[n] for n in LENGTH_NAMES], [shape.shoulder_width, shape.hip_width]]
+    )
 
 
 def _shape_of(vec: np.ndarray, like: BodyShape) -> BodyShape:
     ln = dict(zip(LENGTH_NAMES, (float(v) for v in vec[23:29]), strict=True))
     factor = (ln["l1"] + ln["l2"]) / (like.l1 + like.l2)
-    return BodyShape(**ln, shoulder_width=float(vec[29]), hip_width=float(vec[30]),
-                     radii=tuple((k, r * factor) for k, r in like.radii))
+    return BodyShape(
+        **ln,
+        shoulder_width=float(vec[29]),
+        hip_width=float(vec[30]),
+        radii=tuple((k, r * factor) for k, r in like.radii),
+    )
 
 
-def _static_distances(vec: np.ndarray, shape: BodyShape, nodes: np.ndarray, moving: np.ndarray,
-                      surface: bool) -> np.ndarray:
+def _static_distances(
+    vec: np.ndarray, shape: BodyShape, nodes: np.ndarray, moving: np.ndarray, surface: bool
+) -> np.ndarray:
     """Each node's distance to the nearest link that a search over `moving` leaves in place."""
     still = np.setdiff1d(ALL_LINKS, moving)
     if len(still) == 0:
@@ -222,8 +255,20 @@ def body_joints(vec: np.ndarray, shape: BodyShape) -> np.ndarray:
     """Joints (16, 3) of a body vector (compiled kinematics; equal to body.joints)."""
     t = TABLE
     out = np.zeros((16, 3))
-    body_joints_kernel(vec[:20], vec[20:23], vec[23:29], vec[29], vec[30], t.rows, t.base0, t.base_sw, t.base_hw,
-                       t.parent, t.joint_frames, out)
+    body_joints_kernel(
+        vec[:20],
+        vec[20:23],
+        vec[23:29],
+        vec[29],
+        vec[30],
+        t.rows,
+        t.base0,
+        t.base_sw,
+        t.base_hw,
+        t.parent,
+        t.joint_frames,
+        out,
+    )
     return out
 
 
@@ -238,8 +283,7 @@ class SkeletonFitter:
         self.root: np.ndarray | None = None
         self.fitness = np.inf
 
-    def _search(self, vec, active, moving, nodes, weights, lo, hi, spread, particles, iterations,
-                explore=False):
+    def _search(self, vec, active, moving, nodes, weights, lo, hi, spread, particles, iterations, explore=False):
         c = self.config
         static = _static_distances(vec, self.shape, nodes, moving, c.surface)
         x = np.clip(vec[active] + self._rng.normal(size=(particles, len(active))) * spread, lo, hi)
@@ -255,13 +299,33 @@ class SkeletonFitter:
     def _swarm(self, x, lo, hi, vec, active, scaled, nodes, weights, static, moving, iterations):
         c, t = self.config, TABLE
         params = np.array([c.inertia, c.c1, c.c2, c.a, c.k, c.tau, c.coverage, float(c.surface)])
-        return _pso(x, lo, hi, vec, active, scaled, np.ascontiguousarray(nodes, dtype=float),
-                    np.ascontiguousarray(weights, dtype=float), static, moving, LINK_INDEX,
-                    self.shape.link_radii, params, iterations, int(self._rng.integers(0, 2**31 - 1)),
-                    t.rows, t.base0, t.base_sw, t.base_hw, t.parent, t.joint_frames)
+        return _pso(
+            x,
+            lo,
+            hi,
+            vec,
+            active,
+            scaled,
+            np.ascontiguousarray(nodes, dtype=float),
+            np.ascontiguousarray(weights, dtype=float),
+            static,
+            moving,
+            LINK_INDEX,
+            self.shape.link_radii,
+            params,
+            iterations,
+            int(self._rng.integers(0, 2**31 - 1)),
+            t.rows,
+            t.base0,
+            t.base_sw,
+            t.base_hw,
+            t.parent,
+            t.joint_frames,
+        )
 
-    def calibrate(self, nodes: np.ndarray, weights: np.ndarray, rounds: int = 3, particles: int = 60,
-                  iterations: int = 120) -> BodyShape:
+    def calibrate(
+        self, nodes: np.ndarray, weights: np.ndarray, rounds: int = 3, particles: int = 60, iterations: int = 120
+    ) -> BodyShape:
         """Lengths from the nodes of a T-pose (angles fixed at the T-pose, thesis §3.2.2).
 
         A straight limb's surface does not show where its middle joint is, so the search is over
@@ -279,8 +343,9 @@ class SkeletonFitter:
         for _ in range(rounds):
             x = np.clip(best + self._rng.normal(size=(particles, 7)) * 0.15 * (hi - lo), lo, hi)
             x[0] = best
-            cand, f = self._swarm(x, lo, hi, base, CALIBRATION, True, nodes, weights, np.full(len(nodes), np.inf),
-                                  ALL_LINKS, iterations)
+            cand, f = self._swarm(
+                x, lo, hi, base, CALIBRATION, True, nodes, weights, np.full(len(nodes), np.inf), ALL_LINKS, iterations
+            )
             if f < best_f:
                 best, best_f = cand, f
         vec = _apply_scales(base, best)
@@ -303,7 +368,18 @@ class SkeletonFitter:
             lo = np.where(is_root, vec[active] - 0.3, c.ranges[np.minimum(active, 19), 0])
             hi = np.where(is_root, vec[active] + 0.3, c.ranges[np.minimum(active, 19), 1])
             spread = np.where(is_root, c.root_spread, c.spread)
-            vec, f = self._search(vec, active, moving, nodes, weights, lo, hi, spread, c.particles, c.iterations,
-                                  explore=not is_root.any())
+            vec, f = self._search(
+                vec,
+                active,
+                moving,
+                nodes,
+                weights,
+                lo,
+                hi,
+                spread,
+                c.particles,
+                c.iterations,
+                explore=not is_root.any(),
+            )
         self.q, self.root, self.fitness = vec[:20].copy(), vec[20:23].copy(), f
         return self.q.copy(), self.root.copy()

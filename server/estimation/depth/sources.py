@@ -47,8 +47,13 @@ class RecordedDepth:
 class SimulatedDepth:
     """Frames drawn by a function of the frame index (e.g. the capsule renderer), at a fixed rate."""
 
-    def __init__(self, intrinsics: DepthIntrinsics, draw: Callable[[int], np.ndarray], fps: float = 30.0,
-                 frames: int | None = None):
+    def __init__(
+        self,
+        intrinsics: DepthIntrinsics,
+        draw: Callable[[int], np.ndarray],
+        fps: float = 30.0,
+        frames: int | None = None,
+    ):
         self.intrinsics, self._draw, self.fps, self._frames = intrinsics, draw, fps, frames
         self._index = 0
 

@@ -31,8 +31,9 @@ MOTIONS: dict[str, Callable[[float], np.ndarray]] = {
     "raise_forward": lambda p: _arms((0.0, 1.3 * 0.5 * (1 - np.cos(2 * np.pi * p)), 0.25, 0.1)),
     "elbow_bend": lambda p: _arms((0.0, 0.3, 0.4, 1.8 * 0.5 * (1 - np.cos(2 * np.pi * p)))),
     "wave": lambda p: _arms((0.6, 0.2, 1.9, 0.9 + 0.6 * np.sin(2 * np.pi * p))),
-    "swing": lambda p: _arms((0.0, 0.7 * np.sin(2 * np.pi * p), np.pi / 2 - 0.5 * np.sin(2 * np.pi * p),
-                              0.6 * (1 - np.cos(2 * np.pi * p)))),
+    "swing": lambda p: _arms(
+        (0.0, 0.7 * np.sin(2 * np.pi * p), np.pi / 2 - 0.5 * np.sin(2 * np.pi * p), 0.6 * (1 - np.cos(2 * np.pi * p)))
+    ),
 }
 
 

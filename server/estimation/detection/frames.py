@@ -16,9 +16,7 @@ MAX_PIXELS = 4096 * 4096  # ~16.8 MP: 4K UHD (8.3 MP) fits twice over; a 50 MP p
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 # Start-of-frame markers that carry the image size (baseline, progressive, lossless, arithmetic).
-SOF_MARKERS = frozenset(
-    {0xC0, 0xC1, 0xC2, 0xC3, 0xC5, 0xC6, 0xC7, 0xC9, 0xCA, 0xCB, 0xCD, 0xCE, 0xCF}
-)
+SOF_MARKERS = frozenset({0xC0, 0xC1, 0xC2, 0xC3, 0xC5, 0xC6, 0xC7, 0xC9, 0xCA, 0xCB, 0xCD, 0xCE, 0xCF})
 STANDALONE_MARKERS = frozenset({0x01, *range(0xD0, 0xD8)})  # TEM, RSTn: no length field
 SOS, EOI = 0xDA, b"\xff\xd9"
 
@@ -37,8 +35,7 @@ def check_size(width: int, height: int) -> None:
     if width > MAX_SIDE or height > MAX_SIDE or width * height > MAX_PIXELS:
         raise FrameError(
             "frame.too_large",
-            f"the frame is {width}x{height} pixels; the limit is {MAX_PIXELS:,} pixels "
-            f"and {MAX_SIDE} per side",
+            f"the frame is {width}x{height} pixels; the limit is {MAX_PIXELS:,} pixels and {MAX_SIDE} per side",
         )
 
 
@@ -47,9 +44,7 @@ def jpeg_size(data: bytes) -> tuple[int, int]:
     if data.startswith(PNG_MAGIC):
         raise FrameError("frame.png_as_jpeg", "the frame is a PNG image, not a JPEG")
     if not data.startswith(b"\xff\xd8"):
-        raise FrameError(
-            "frame.not_jpeg", "the frame is not a JPEG image (no start-of-image marker)"
-        )
+        raise FrameError("frame.not_jpeg", "the frame is not a JPEG image (no start-of-image marker)")
     pos, size = 2, None
     while pos + 4 <= len(data):
         if data[pos] != 0xFF:
@@ -63,29 +58,21 @@ def jpeg_size(data: bytes) -> tuple[int, int]:
             continue
         length = int.from_bytes(data[pos + 2 : pos + 4], "big")
         if length < 2:
-            raise FrameError(
-                "frame.corrupt_jpeg", f"corrupt JPEG: bad segment length at byte {pos}"
-            )
+            raise FrameError("frame.corrupt_jpeg", f"corrupt JPEG: bad segment length at byte {pos}")
         if marker in SOF_MARKERS and pos + 9 <= len(data):
             height = int.from_bytes(data[pos + 5 : pos + 7], "big")
             width = int.from_bytes(data[pos + 7 : pos + 9], "big")
             size = (width, height)
         if marker == SOS:
             if size is None:
-                raise FrameError(
-                    "frame.corrupt_jpeg", "corrupt JPEG: no frame header before the image data"
-                )
+                raise FrameError("frame.corrupt_jpeg", "corrupt JPEG: no frame header before the image data")
             # 0xFF 0xD9 cannot occur inside entropy-coded data (0xFF is stuffed), so its absence
             # after the scan header means the file was cut short.
             if data.find(EOI, pos) < 0:
-                raise FrameError(
-                    "frame.truncated_jpeg", "the JPEG is truncated (no end-of-image marker)"
-                )
+                raise FrameError("frame.truncated_jpeg", "the JPEG is truncated (no end-of-image marker)")
             return size
         pos += 2 + length
-    raise FrameError(
-        "frame.truncated_jpeg", "the JPEG is truncated (it ends before the image data)"
-    )
+    raise FrameError("frame.truncated_jpeg", "the JPEG is truncated (it ends before the image data)")
 
 
 def decode_jpeg(data: bytes) -> np.ndarray:
@@ -93,9 +80,7 @@ def decode_jpeg(data: bytes) -> np.ndarray:
     if not data:
         raise FrameError("frame.empty", "the frame is empty (0 bytes)")
     if len(data) > MAX_JPEG_BYTES:
-        raise FrameError(
-            "frame.too_large", f"the JPEG is {len(data):,} bytes; the limit is {MAX_JPEG_BYTES:,}"
-        )
+        raise FrameError("frame.too_large", f"the JPEG is {len(data):,} bytes; the limit is {MAX_JPEG_BYTES:,}")
     width, height = jpeg_size(data)
     check_size(width, height)
     image = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_COLOR)

@@ -123,5 +123,6 @@ def cameras_by_id(ids: list[str], calibrated: list[CalibratedCamera]) -> dict[st
         names = ", ".join(c.name for c in calibrated)
         raise CalibrationFileError(
             f"stream cameras {', '.join(ids)} do not match the calibrated cameras ({names}) by name, "
-            f"and there are {len(calibrated)} calibrated cameras for {len(ids)} stream cameras")
+            f"and there are {len(calibrated)} calibrated cameras for {len(ids)} stream cameras"
+        )
     return {i: c.camera for i, c in zip(ids, calibrated, strict=True)}

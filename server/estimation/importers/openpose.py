@@ -39,8 +39,9 @@ def _names(text: str) -> tuple[str, ...]:
     return tuple(text.split())
 
 
-COCO17_NAMES = _names("Nose LEye REye LEar REar LShoulder RShoulder LElbow RElbow LWrist RWrist LHip RHip "
-                      "LKnee RKnee LAnkle RAnkle")
+COCO17_NAMES = _names(
+    "Nose LEye REye LEar REar LShoulder RShoulder LElbow RElbow LWrist RWrist LHip RHip LKnee RKnee LAnkle RAnkle"
+)
 _FEET = _names("LBigToe LSmallToe LHeel RBigToe RSmallToe RHeel")
 # Keypoint names in each layout's order (OpenPose output docs and experimental-models README;
 # Pose2Sim's skeletons.py for HALPE_26 and COCO_133).
@@ -173,8 +174,10 @@ def choose_layout(people: list[np.ndarray], layout: str | None, others: Sequence
         return "BODY_25"  # nobody in any file: the layout does not matter
     unknown = [n for n in counts if n not in _BY_COUNT]
     if unknown:
-        raise OpenPoseError(f"the files have people with {unknown[0]} keypoints, a layout Taiso does not know "
-                            f"(it reads {_known_counts()})")
+        raise OpenPoseError(
+            f"the files have people with {unknown[0]} keypoints, a layout Taiso does not know "
+            f"(it reads {_known_counts()})"
+        )
     if len(counts) > 1:
         names = " and ".join("/".join(_BY_COUNT[n]) for n in counts)
         raise OpenPoseError(f"the files of one camera mix different layouts ({names})")
@@ -183,9 +186,11 @@ def choose_layout(people: list[np.ndarray], layout: str | None, others: Sequence
         return candidates[0]
     found = recognise_25(people) or recognise_25([p for p in others if len(p) == 25])
     if found is None:
-        raise OpenPoseError("25 keypoints per person could be BODY_25 or BODY_25B and the data does not tell "
-                            "(too few people with neck, shoulders, hips or eyes); give --layout BODY_25 or "
-                            "--layout BODY_25B")
+        raise OpenPoseError(
+            "25 keypoints per person could be BODY_25 or BODY_25B and the data does not tell "
+            "(too few people with neck, shoulders, hips or eyes); give --layout BODY_25 or "
+            "--layout BODY_25B"
+        )
     return found
 
 
@@ -305,8 +310,11 @@ def import_openpose(
             seen = [PersonKeypoints(keypoints=p) for p in kps]
             frames.append(FrameLine(camera=ids[c], t=number / rates[c], frame=number, people=seen))
     frames.sort(key=lambda f: (f.t, ids.index(f.camera)))
-    meta: dict = {"source": "openpose", "layouts": dict(zip(ids, layouts, strict=True)),
-                  "folders": [str(f) for f in folders]}
+    meta: dict = {
+        "source": "openpose",
+        "layouts": dict(zip(ids, layouts, strict=True)),
+        "folders": [str(f) for f in folders],
+    }
     if calibration:
         meta["calibration"] = {
             ids[c]: {
@@ -327,8 +335,10 @@ def _frame_rates(ids: list[str], folders: list[Path], videos: list[VideoInfo | N
     rates = [v.fps for v in videos if v is not None]
     if len(rates) < len(videos):
         missing = [str(f) for f, v in zip(folders, videos, strict=True) if v is None]
-        raise MissingInfo(f"OpenPose does not record the frame rate and there is no video next to {missing[0]} "
-                            "to read it from: give --fps")
+        raise MissingInfo(
+            f"OpenPose does not record the frame rate and there is no video next to {missing[0]} "
+            "to read it from: give --fps"
+        )
     return rates
 
 
@@ -337,16 +347,20 @@ def _camera_info(cid: str, calib: CalibratedCamera | None, video: VideoInfo | No
     if calib is not None:
         cam = calib.camera
         if video is not None and (video.width, video.height) != (cam.width, cam.height):
-            notes.append(f"size_mismatch: {video.path.name} is {video.width}x{video.height} but the calibration's "
-                         f"{calib.name} is {cam.width}x{cam.height}; its keypoints may not fit the calibration")
+            notes.append(
+                f"size_mismatch: {video.path.name} is {video.width}x{video.height} but the calibration's "
+                f"{calib.name} is {cam.width}x{cam.height}; its keypoints may not fit the calibration"
+            )
         K = cam.K
         return CameraInfo(id=cid, width=cam.width, height=cam.height,
                           intrinsics=Intrinsics(fx=K[0, 0], fy=K[1, 1], cx=K[0, 2], cy=K[1, 2]))  # fmt: skip
     if video is not None:
         return CameraInfo(id=cid, width=video.width, height=video.height)
     if size is None:
-        raise MissingInfo(f"OpenPose does not record the image size and there is no video next to camera {cid} "
-                            "to read it from: give --size WxH or --calibration")
+        raise MissingInfo(
+            f"OpenPose does not record the image size and there is no video next to camera {cid} "
+            "to read it from: give --size WxH or --calibration"
+        )
     return CameraInfo(id=cid, width=size[0], height=size[1])
 
 

@@ -81,8 +81,14 @@ def swapped_frames(
 
 
 def exchanged_frames(
-    F_a: np.ndarray, F_b: np.ndarray, ref: np.ndarray, own_a: np.ndarray, own_b: np.ndarray,
-    as_b: np.ndarray, as_a: np.ndarray, tau: float
+    F_a: np.ndarray,
+    F_b: np.ndarray,
+    ref: np.ndarray,
+    own_a: np.ndarray,
+    own_b: np.ndarray,
+    as_b: np.ndarray,
+    as_a: np.ndarray,
+    tau: float,
 ) -> np.ndarray:
     """(T,) True where two non-reference cameras a and b exchanged ids: a's points fit the
     reference-to-b geometry F_b far better than its own F_a, and b's fit F_a far better than F_b.

@@ -346,9 +346,16 @@ def polish(
     lo = np.r_[np.log(FOCAL_RANGE[0] * big), np.log(FOCAL_RANGE[0] * big), np.full(5, -np.inf)]
     hi = np.r_[np.log(FOCAL_RANGE[1] * big), np.log(FOCAL_RANGE[1] * big), np.full(5, np.inf)]
     x0 = np.clip(x0, lo + 1e-9, hi - 1e-9)
-    x = model(least_squares(
-        residuals, x0[free], bounds=(lo[free], hi[free]), loss="soft_l1", max_nfev=MAX_POLISH_EVALUATIONS, f_scale=scale
-    ).x)
+    x = model(
+        least_squares(
+            residuals,
+            x0[free],
+            bounds=(lo[free], hi[free]),
+            loss="soft_l1",
+            max_nfev=MAX_POLISH_EVALUATIONS,
+            f_scale=scale,
+        ).x
+    )
     return float(np.exp(x[0])), float(np.exp(x[1])), cv2.Rodrigues(x[2:5])[0], _unit(x[5], x[6])
 
 
@@ -486,9 +493,16 @@ def essac(
     # A body facing both phones is nearly planar: F is then ill-determined (and so are focal
     # lengths), but with the focal lengths known the body-plane homography and the limbs'
     # rigidity still give the pose (below). Only then is near-planar motion enough.
-    near_planar = (problem is not None and pp1 is not None and p1.ndim == 3 and bones is not None
-                   and len(bones) > 0 and known_focals is not None and None not in known_focals
-                   and spread_problem(f1s[inl], f2s[inl], min_ratio=0.0) is None)
+    near_planar = (
+        problem is not None
+        and pp1 is not None
+        and p1.ndim == 3
+        and bones is not None
+        and len(bones) > 0
+        and known_focals is not None
+        and None not in known_focals
+        and spread_problem(f1s[inl], f2s[inl], min_ratio=0.0) is None
+    )
     if problem is not None and not near_planar:
         raise DegenerateCorrespondences(problem)
     inliers = np.zeros(ok.shape, dtype=bool)

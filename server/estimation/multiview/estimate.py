@@ -188,8 +188,10 @@ def _scale_source(cfg) -> str:
     height = body.upper_arm / UPPER_ARM_PER_HEIGHT
     if body.source == "height":
         return f"the person's height, {height:.2f} m, by body proportions ({limbs})"
-    return (f"body-proportion priors of a {height:.2f} m adult ({limbs}), not this person's measures: "
-            "give their height (--height) for a closer scale")
+    return (
+        f"body-proportion priors of a {height:.2f} m adult ({limbs}), not this person's measures: "
+        "give their height (--height) for a closer scale"
+    )
 
 
 def _check_track(track: CameraTrack, width: int, height: int) -> Iterator[MultiviewIssue]:
@@ -370,8 +372,11 @@ def _plausible(result: EssacResult, refit, a: CameraTrack, b: CameraTrack, sizes
     3D). Each rejection is reported with what Taiso fell back to."""
     known = focals or (None, None)
     names = (a.camera, b.camera)
-    bad = [i for i, f in enumerate((result.f1, result.f2))
-           if known[i] is None and (f is None or not is_plausible(f, *sizes[i]))]
+    bad = [
+        i
+        for i, f in enumerate((result.f1, result.f2))
+        if known[i] is None and (f is None or not is_plausible(f, *sizes[i]))
+    ]
     if not bad:
         return result
     rejected = "; ".join(
@@ -397,8 +402,13 @@ def _plausible(result: EssacResult, refit, a: CameraTrack, b: CameraTrack, sizes
         return refit_result
     yield MultiviewIssue("focal_implausible", f"{rejected}: rejected, and {how} gave no plausible one either: "
                          f"camera {b.camera} corrects keypoints only (no 3D)", camera=b.camera)  # fmt: skip
-    return EssacResult(F=result.F, inliers=result.inliers, sigma=result.sigma, threshold=result.threshold,
-                       evaluations=result.evaluations)
+    return EssacResult(
+        F=result.F,
+        inliers=result.inliers,
+        sigma=result.sigma,
+        threshold=result.threshold,
+        evaluations=result.evaluations,
+    )
 
 
 def _pairs(p1: np.ndarray, p2: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -423,18 +433,31 @@ def _seen(points: np.ndarray) -> np.ndarray:
 def _unswap_others(pairs: list[_Pair], times: np.ndarray, p_ref: np.ndarray, raw: dict[int, np.ndarray]):
     """Find and undo id swaps between two non-reference cameras (each pair's F is against the
     reference, so such frames fit the other camera's F); raw is changed in place."""
+
     def matched(points: np.ndarray, F: np.ndarray) -> np.ndarray:
         return gather(points, associate(F, p_ref, points, gate=np.inf))
 
     for i, j in itertools.combinations(sorted(raw), 2):
         a, b = pairs[i], pairs[j]
         assert a.F is not None and b.F is not None  # raw holds the calibrated pairs only
-        swapped = checks.exchanged_frames(a.F, b.F, p_ref, matched(raw[i], a.F), matched(raw[j], b.F),
-                                          matched(raw[i], b.F), matched(raw[j], a.F), max(a.tau, b.tau))
+        swapped = checks.exchanged_frames(
+            a.F,
+            b.F,
+            p_ref,
+            matched(raw[i], a.F),
+            matched(raw[j], b.F),
+            matched(raw[i], b.F),
+            matched(raw[j], a.F),
+            max(a.tau, b.tau),
+        )
         for start, stop in checks.runs(swapped):
-            yield MultiviewIssue("cameras_swapped", f"frames {start}-{stop - 1} fit cameras {a.track.camera} and "
-                                 f"{b.track.camera} with their ids exchanged: swapped back",
-                                 float(times[start]), camera=b.track.camera)
+            yield MultiviewIssue(
+                "cameras_swapped",
+                f"frames {start}-{stop - 1} fit cameras {a.track.camera} and "
+                f"{b.track.camera} with their ids exchanged: swapped back",
+                float(times[start]),
+                camera=b.track.camera,
+            )
         if swapped.any():
             n = min(raw[i].shape[1], raw[j].shape[1])
             raw[i][swapped, :n], raw[j][swapped, :n] = raw[j][swapped, :n], raw[i][swapped, :n].copy()
@@ -510,13 +533,15 @@ def _paired(cfg: MultiviewConfig, ref: CameraTrack, pairs: list[_Pair], p_ref: n
         if rig is not None:
             spread = _bone_spread(rig, fixed.p1, fixed.p2)
             if not spread <= MAX_BONE_SPREAD:
-                issues.append(MultiviewIssue(
-                    "geometry_unreliable",
-                    f"limb lengths of the reconstruction from cameras {ref.camera} and {pair.track.camera} "
-                    f"vary by {spread:.0%} (more than {MAX_BONE_SPREAD:.0%}): the calibration is wrong; "
-                    f"camera {pair.track.camera} is left out",
-                    camera=pair.track.camera,
-                ))
+                issues.append(
+                    MultiviewIssue(
+                        "geometry_unreliable",
+                        f"limb lengths of the reconstruction from cameras {ref.camera} and {pair.track.camera} "
+                        f"vary by {spread:.0%} (more than {MAX_BONE_SPREAD:.0%}): the calibration is wrong; "
+                        f"camera {pair.track.camera} is left out",
+                        camera=pair.track.camera,
+                    )
+                )
                 pair.F, pair.how = None, "its calibration failed the limb-length check"
                 continue
         if rig is not None and not rig.metric:
@@ -537,7 +562,8 @@ def _scaled_rig(cfg: MultiviewConfig, pair: _Pair, rig: TwoViewGeometry, p1: np.
         both = _seen(p1) & _seen(p_cam)
         seen = np.where(both[..., None, None], rig.triangulate(p1, p2), np.nan)
         return rig.scaled(limb_scale(seen[:, subject], _limbs(cfg))), MultiviewIssue(
-            "scale", f"metric scale of the self-calibrated cameras from {_scale_source(cfg)}")
+            "scale", f"metric scale of the self-calibrated cameras from {_scale_source(cfg)}"
+        )
     except ValueError as exc:
         return None, MultiviewIssue("no_scale", f"{exc}; camera {pair.track.camera} corrects, no 3D",
                                     camera=pair.track.camera)  # fmt: skip
@@ -579,8 +605,9 @@ def _corrected(cfg: MultiviewConfig, ref: CameraTrack, used: _Used, p_ref: np.nd
     if refined is not None:
         cams, message = refined
         issues.append(MultiviewIssue("cameras_refined", message))
-        metric = [TwoViewGeometry(cams.K[0], cams.K[i], cams.R[i], cams.t[i], metric=True)
-                  for i in range(1, len(in_3d))]
+        metric = [
+            TwoViewGeometry(cams.K[0], cams.K[i], cams.R[i], cams.t[i], metric=True) for i in range(1, len(in_3d))
+        ]
         for i, v in enumerate(in_3d[1:], start=1):
             fundamentals[(0, v)] = cams.fundamental(0, i)
             for j, w in enumerate(in_3d[1:i], start=1):

@@ -39,8 +39,10 @@ class Region:
 
     def voxels(self, points_m: np.ndarray) -> np.ndarray:
         """Camera points (N, 3) in metres → ROI coordinates (K, 3) in mm of those inside (b_i = 1)."""
-        v = np.stack([points_m[:, 0] * 1000 + self.t_x / 2, (self.floor_y_m - points_m[:, 1]) * 1000,
-                      points_m[:, 2] * 1000], axis=1)
+        v = np.stack(
+            [points_m[:, 0] * 1000 + self.t_x / 2, (self.floor_y_m - points_m[:, 1]) * 1000, points_m[:, 2] * 1000],
+            axis=1,
+        )
         inside = ((v >= 0) & (v < [self.t_x, self.t_y, self.t_z])).all(axis=1)
         return v[inside]
 
@@ -147,8 +149,9 @@ class PeopleDetector:
         # units spread evenly over the region with a little random shift (§5.3.2.3)
         side = int(np.ceil(c.units ** (1 / 3)))
         grid = (np.stack(np.meshgrid(*[np.arange(side)] * 3, indexing="ij"), -1).reshape(-1, 3) + 0.5) * m / side
-        units = np.clip((grid[: c.units] + rng.uniform(-1, 1, (min(c.units, len(grid)), 3)) * m / side / 2)
-                        .astype(int), 0, m - 1)
+        units = np.clip(
+            (grid[: c.units] + rng.uniform(-1, 1, (min(c.units, len(grid)), 3)) * m / side / 2).astype(int), 0, m - 1
+        )
 
         def fitness(u: np.ndarray) -> np.ndarray:
             return c.lambda1 * f1[u[:, 0], u[:, 1]] + c.lambda2 * f2[u[:, 0], u[:, 2]]
@@ -168,10 +171,14 @@ class PeopleDetector:
         best = fit.max()
         keep = (fit >= c.threshold * best) & (fit >= c.min_fitness)
         # f2 is (x, z): OpenCV's sigmaX runs along z (columns), sigmaY along x (rows)
-        density = cv2.GaussianBlur(f2, (0, 0), sigmaX=c.peak_sigma_mm / r.t_z * m, sigmaY=c.peak_sigma_mm / r.t_x * m,
-                                   borderType=cv2.BORDER_CONSTANT)
+        density = cv2.GaussianBlur(
+            f2,
+            (0, 0),
+            sigmaX=c.peak_sigma_mm / r.t_z * m,
+            sigmaY=c.peak_sigma_mm / r.t_x * m,
+            borderType=cv2.BORDER_CONSTANT,
+        )
         peaks = climb(density, units[keep][:, [0, 2]])
         cells = np.concatenate([peaks[:, :1], np.zeros((len(peaks), 1), int), peaks[:, 1:]], axis=1)
         floor = r.centre_mm(cells)[:, [0, 2]]
-        return np.array([floor[idx].mean(axis=0) for idx in cluster(floor, c.radius_mm, c.min_members)]
-                        ).reshape(-1, 2)
+        return np.array([floor[idx].mean(axis=0) for idx in cluster(floor, c.radius_mm, c.min_members)]).reshape(-1, 2)

@@ -37,8 +37,13 @@ class AimingParams:
     min_move_px: float = 15.0
 
 
-def aim(robot: str, next_frame: Callable[[], Frame], tracker: BallTracker,
-        driver: RobotDriver, params: AimingParams | None = None) -> AimResult:
+def aim(
+    robot: str,
+    next_frame: Callable[[], Frame],
+    tracker: BallTracker,
+    driver: RobotDriver,
+    params: AimingParams | None = None,
+) -> AimResult:
     """Roll `robot` briefly and find which track moved and in which court direction."""
     p = params or AimingParams()
     _run(next_frame, tracker, p.settle_s)
@@ -63,8 +68,7 @@ def aim(robot: str, next_frame: Callable[[], Frame], tracker: BallTracker,
     return AimResult(robot, True, k, math.atan2(d[1], d[0]))
 
 
-def _run(next_frame: Callable[[], Frame], tracker: BallTracker,
-         seconds: float) -> list[dict[int, np.ndarray]]:
+def _run(next_frame: Callable[[], Frame], tracker: BallTracker, seconds: float) -> list[dict[int, np.ndarray]]:
     """Feed frames for `seconds`; per frame, the positions of the tracks seen."""
     history: list[dict[int, np.ndarray]] = []
     start: float | None = None

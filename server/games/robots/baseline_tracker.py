@@ -83,6 +83,5 @@ class BaselineTracker:
             if merged[b]:
                 events.append(TrackEvent("merged", (track_id,)))
         r = self.params.radius_px
-        tracks = [Track(i, float(p[0]), float(p[1]), r, 0.0, 0.0, i in seen)
-                  for i, (p, _) in self._tracks.items()]
+        tracks = [Track(i, float(p[0]), float(p[1]), r, 0.0, 0.0, i in seen) for i, (p, _) in self._tracks.items()]
         return tracks, events

@@ -146,8 +146,7 @@ class SimulatedIRCamera:
     def _draw_occluder(self, img: np.ndarray, occ: Occluder) -> None:
         geo = self.world.geometry
         c = geo.to_px(occ.center)
-        axes = (max(1, round(occ.half_axes[0] * geo.px_per_m)),
-                max(1, round(occ.half_axes[1] * geo.px_per_m)))
+        axes = (max(1, round(occ.half_axes[0] * geo.px_per_m)), max(1, round(occ.half_axes[1] * geo.px_per_m)))
         mask = np.zeros(img.shape, np.uint8)
         cv2.ellipse(mask, (round(c[0]), round(c[1])), axes, np.degrees(occ.angle), 0, 360, 255, -1)
         img[mask > 0] = occ.intensity
@@ -167,8 +166,7 @@ class FrameHealth:
         if frame is None:
             return CameraFault.FROZEN
         image = frame.image
-        if self._last is not None and self._last.shape == image.shape and np.array_equal(
-                self._last, image):
+        if self._last is not None and self._last.shape == image.shape and np.array_equal(self._last, image):
             self._same += 1
         else:
             self._same = 0

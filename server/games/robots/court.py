@@ -95,8 +95,7 @@ class RobotCourt:
         self._nav = self.navigator_params or NavigatorParams(px_per_m=self.geometry.px_per_m)
 
     # --- set-up -----------------------------------------------------------------------------
-    def calibrate(self, robots: list[str] | None = None,
-                  params: AimingParams | None = None) -> list[AimResult]:
+    def calibrate(self, robots: list[str] | None = None, params: AimingParams | None = None) -> list[AimResult]:
         """Aim each robot in turn (balls must be at rest and apart); binds robot -> track."""
         results = []
         for name in robots or list(self.robots):
@@ -110,8 +109,7 @@ class RobotCourt:
         return results
 
     # --- commands ---------------------------------------------------------------------------
-    def send_to(self, robot: str, target_m: tuple[float, float],
-                max_speed: float | None = None) -> None:
+    def send_to(self, robot: str, target_m: tuple[float, float], max_speed: float | None = None) -> None:
         """Drive `robot`'s ball to a court point (a throw: `RollCommand.target`, `.speed`);
         progress shows up in the snapshots (`ball_arrived`, `goal_failed`)."""
         r = self._robot(robot)
@@ -182,11 +180,9 @@ class RobotCourt:
         for e in tracker_events:
             names = tuple(self._name(i) for i in e.ids)
             if e.kind == "merged":
-                events.append(CourtEvent("balls_merged", names,
-                                         f"Balls {' and '.join(names)} touch."))
+                events.append(CourtEvent("balls_merged", names, f"Balls {' and '.join(names)} touch."))
             elif e.kind == "separated":
-                events.append(CourtEvent("balls_separated", names,
-                                         f"Balls {' and '.join(names)} are apart again."))
+                events.append(CourtEvent("balls_separated", names, f"Balls {' and '.join(names)} are apart again."))
 
     def _refind(self, r: _Robot, bound: set[int], lost: int) -> int | None:
         """A free track near where the ball vanished, or the only free one if only it is lost."""
@@ -202,16 +198,14 @@ class RobotCourt:
 
     def _bindings(self, events: list[CourtEvent]) -> None:
         bound = {r.track_id for r in self.robots.values() if r.track_id is not None}
-        lost = sum(1 for r in self.robots.values()
-                   if r.navigator is not None and r.track_id not in self._tracks)
+        lost = sum(1 for r in self.robots.values() if r.navigator is not None and r.track_id not in self._tracks)
         for r in self.robots.values():
             if r.navigator is None:
                 continue
             track = self._tracks.get(r.track_id) if r.track_id is not None else None
             if track is None:
                 if r.track_id is not None:  # just lost: remember where, wait for a re-find
-                    events.append(CourtEvent("ball_lost", (r.name,),
-                                             f"Ball {r.name} is out of sight."))
+                    events.append(CourtEvent("ball_lost", (r.name,), f"Ball {r.name} is out of sight."))
                     r.track_id = None
                     if r.goal is not None:
                         self.driver.stop(r.name)
@@ -219,15 +213,13 @@ class RobotCourt:
                 if found is not None:
                     r.track_id = found
                     bound.add(found)
-                    events.append(CourtEvent("ball_found", (r.name,),
-                                             f"Ball {r.name} is back in sight."))
+                    events.append(CourtEvent("ball_found", (r.name,), f"Ball {r.name} is back in sight."))
                 continue
             r.last_px = np.array([track.x, track.y])
             off = not bool(self.geometry.on_court(self.geometry.to_m(r.last_px))[0])
             if off != r.off_court:
                 r.off_court = off
-                code, text = ("ball_off_court", "left the court") if off else (
-                    "ball_on_court", "is back on the court")
+                code, text = ("ball_off_court", "left the court") if off else ("ball_on_court", "is back on the court")
                 events.append(CourtEvent(code, (r.name,), f"Ball {r.name} {text}."))
 
     def _control(self, events: list[CourtEvent]) -> None:
@@ -241,16 +233,13 @@ class RobotCourt:
                 continue  # lost: wait (stopped) for a re-find or the timeout
             if self._time - r.goal_started > self.goal_timeout_s:
                 self.halt(r.name)
-                events.append(CourtEvent("goal_failed", (r.name,),
-                                         f"Ball {r.name} did not reach its goal in time."))
+                events.append(CourtEvent("goal_failed", (r.name,), f"Ball {r.name} did not reach its goal in time."))
                 continue
-            cmd = r.navigator.step(np.array([track.x, track.y]), np.array([track.vx, track.vy]),
-                                   r.goal)
+            cmd = r.navigator.step(np.array([track.x, track.y]), np.array([track.vx, track.vy]), r.goal)
             if cmd.arrived:
                 self.driver.stop(r.name)
                 r.goal = None
-                events.append(CourtEvent("ball_arrived", (r.name,),
-                                         f"Ball {r.name} reached its goal."))
+                events.append(CourtEvent("ball_arrived", (r.name,), f"Ball {r.name} reached its goal."))
             else:
                 self.driver.roll(r.name, cmd.speed, cmd.heading)
 
@@ -273,18 +262,25 @@ class RobotCourt:
             if track is not None:
                 bound.add(track.id)
             out.append(self._state(r.name, track, self.driver.link(r.name), r.goal))
-        out += [self._state(None, t, None, None) for i, t in self._tracks.items()
-                if i not in bound]
+        out += [self._state(None, t, None, None) for i, t in self._tracks.items() if i not in bound]
         return out
 
-    def _state(self, robot: str | None, track: Track | None, link: LinkState | None,
-               goal_px: np.ndarray | None) -> BallState:
+    def _state(
+        self, robot: str | None, track: Track | None, link: LinkState | None, goal_px: np.ndarray | None
+    ) -> BallState:
         g = self.geometry
         goal = tuple(g.to_m(goal_px)) if goal_px is not None else None
         if track is None:
             return BallState(robot, None, None, (0.0, 0.0), False, False, link, goal)
         pos = g.to_m(np.array([track.x, track.y]))
         vel = g.to_m(np.array([track.vx, track.vy]))
-        return BallState(robot, track.id, (float(pos[0]), float(pos[1])),
-                         (float(vel[0]), float(vel[1])), track.seen,
-                         bool(g.on_court(pos)[0]), link, goal)
+        return BallState(
+            robot,
+            track.id,
+            (float(pos[0]), float(pos[1])),
+            (float(vel[0]), float(vel[1])),
+            track.seen,
+            bool(g.on_court(pos)[0]),
+            link,
+            goal,
+        )

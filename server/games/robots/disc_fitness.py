@@ -21,18 +21,19 @@ def row_prefix(image: np.ndarray) -> np.ndarray:
     return np.diff(cv2.integral(image), axis=0)
 
 
-def disc_fitness(prefix: np.ndarray, x: np.ndarray, y: np.ndarray, r: np.ndarray,
-                 lambda1: float, lambda2: float) -> np.ndarray:
+def disc_fitness(
+    prefix: np.ndarray, x: np.ndarray, y: np.ndarray, r: np.ndarray, lambda1: float, lambda2: float
+) -> np.ndarray:
     """Eq. 5.1 for discs with centres (x, y) and radii r (arrays of one shape)."""
-    x, y, r = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float),
-                                  np.asarray(r, float))
+    x, y, r = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float), np.asarray(r, float))
     out = _disc_sums(prefix, x.ravel(), y.ravel(), r.ravel(), float(lambda1), float(lambda2))
     return out.reshape(x.shape)
 
 
 @numba.njit(cache=True, nogil=True)
-def _disc_sums(prefix: np.ndarray, x: np.ndarray, y: np.ndarray, r: np.ndarray,
-               lambda1: float, lambda2: float) -> np.ndarray:
+def _disc_sums(
+    prefix: np.ndarray, x: np.ndarray, y: np.ndarray, r: np.ndarray, lambda1: float, lambda2: float
+) -> np.ndarray:
     h, w1 = prefix.shape
     out = np.empty(x.size)
     for k in range(x.size):

@@ -84,9 +84,9 @@ class RobotDriver(ABC):
         if before != now:
             self._links[robot] = now
             if now == LinkState.UNRESPONSIVE:
-                self._events.append(DriverEvent("robot_unresponsive", robot,
-                                                f"Ball {robot} stopped answering over Bluetooth."))
+                self._events.append(
+                    DriverEvent("robot_unresponsive", robot, f"Ball {robot} stopped answering over Bluetooth.")
+                )
             else:
-                self._events.append(DriverEvent("robot_recovered", robot,
-                                                f"Ball {robot} answers again."))
+                self._events.append(DriverEvent("robot_recovered", robot, f"Ball {robot} answers again."))
         return acked

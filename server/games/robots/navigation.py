@@ -55,8 +55,7 @@ class BallNavigator:
     _command: float | None = None
     _theta: float | None = None
 
-    def step(self, position_px: np.ndarray, velocity_px_s: np.ndarray,
-             target_px: np.ndarray) -> NavCommand:
+    def step(self, position_px: np.ndarray, velocity_px_s: np.ndarray, target_px: np.ndarray) -> NavCommand:
         p = self.params
         delta = (np.asarray(target_px, float) - np.asarray(position_px, float)) / p.px_per_m
         distance = float(np.hypot(*delta))
@@ -93,10 +92,18 @@ class DriveResult:
     reason: str  # arrived | timeout | robot_unresponsive | ball_lost
 
 
-def drive_to(next_frame: Callable[[], Frame], tracker: BallTracker, driver: RobotDriver,
-             robot: str, track_id: int, navigator: BallNavigator, target_px: np.ndarray,
-             timeout_s: float = 15.0, control_every: int = 2, settle_s: float = 0.6
-             ) -> DriveResult:
+def drive_to(
+    next_frame: Callable[[], Frame],
+    tracker: BallTracker,
+    driver: RobotDriver,
+    robot: str,
+    track_id: int,
+    navigator: BallNavigator,
+    target_px: np.ndarray,
+    timeout_s: float = 15.0,
+    control_every: int = 2,
+    settle_s: float = 0.6,
+) -> DriveResult:
     """Closed loop until the ball stops at the target (or fails); frames drive the clock."""
     start: float | None = None
     arrived_at: float | None = None
@@ -120,8 +127,7 @@ def drive_to(next_frame: Callable[[], Frame], tracker: BallTracker, driver: Robo
             frame_index += 1
             continue
         if frame_index % control_every == 0:
-            cmd = navigator.step(np.array([track.x, track.y]), np.array([track.vx, track.vy]),
-                                 target_px)
+            cmd = navigator.step(np.array([track.x, track.y]), np.array([track.vx, track.vy]), target_px)
             if cmd.arrived:
                 driver.stop(robot)
                 arrived_at = frame.timestamp

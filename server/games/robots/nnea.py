@@ -58,11 +58,18 @@ class AttentionRegions:
 class NNEASearch:
     """Persistent NNEA population over a frame sequence."""
 
-    def __init__(self, image_size: tuple[int, int], radius_px: float, lambda1: float,
-                 lambda2: float, params: NNEAParams | None = None, seed: int = 0) -> None:
+    def __init__(
+        self,
+        image_size: tuple[int, int],
+        radius_px: float,
+        lambda1: float,
+        lambda2: float,
+        params: NNEAParams | None = None,
+        seed: int = 0,
+    ) -> None:
         self.params = params or NNEAParams()
         self.rng = np.random.default_rng(seed)
-        self.scale = 2 ** self.params.level
+        self.scale = 2**self.params.level
         self.size = (image_size[0] / self.scale, image_size[1] / self.scale)
         self.radius = radius_px / self.scale
         self.r_bounds = (0.6 * self.radius, 1.3 * self.radius)
@@ -137,7 +144,7 @@ class NNEASearch:
             free &= ~members
             leaders.append(int(cand[i]))
             idx = cand[members]  # fittest first
-            crowded.append(idx[self.params.niche_capacity:])
+            crowded.append(idx[self.params.niche_capacity :])
             m = pop[idx]
             lo = (m[:, :2] - m[:, 2:3]).min(axis=0)
             hi = (m[:, :2] + m[:, 2:3]).max(axis=0)
@@ -148,5 +155,4 @@ class NNEASearch:
             return empty, surplus
         s = self.scale
         lead = pop[leaders]
-        return AttentionRegions(lead[:, :2] * s, lead[:, 2] * s, np.array(boxes),
-                                fit[leaders]), surplus
+        return AttentionRegions(lead[:, :2] * s, lead[:, 2] * s, np.array(boxes), fit[leaders]), surplus

@@ -23,8 +23,9 @@ class TruthFrame:
     visible: np.ndarray  # (n,) in view and less than half hidden
 
 
-def simulated_sequence(n_balls: int, n_frames: int, seed: int = 0, fps: float = 30.0,
-                       max_speed: float = 0.8, legs: bool = True) -> Iterator[TruthFrame]:
+def simulated_sequence(
+    n_balls: int, n_frames: int, seed: int = 0, fps: float = 30.0, max_speed: float = 0.8, legs: bool = True
+) -> Iterator[TruthFrame]:
     """Yield rendered frames with the true ball centres in pixels."""
     world = CourtWorld(n_balls, seed=seed)
     world.scatter()
@@ -44,19 +45,22 @@ def simulated_sequence(n_balls: int, n_frames: int, seed: int = 0, fps: float = 
             world.command(int(i), speed, heading - world.heading_offset[i])
             next_change[i] = world.time + rng.uniform(1.0, 3.0)
         near_edge = ~geo.on_court(world.pos) | (
-            np.minimum(world.pos - (x0, y0), (x1, y1) - world.pos).min(axis=1) < 0.3)
+            np.minimum(world.pos - (x0, y0), (x1, y1) - world.pos).min(axis=1) < 0.3
+        )
         for i in np.nonzero(near_edge)[0]:
             back = np.arctan2(*(centre - world.pos[i])[::-1])
             world.command(int(i), 0.4, back - world.heading_offset[i])
         if legs:
             leg_velocity = _walk_leg(world, leg, leg_velocity, rng, dt)
-        yield TruthFrame(camera.read(), geo.to_px(world.pos),
-                         geo.in_view(world.pos) & (world.occluded_fraction() < 0.5))
+        yield TruthFrame(
+            camera.read(), geo.to_px(world.pos), geo.in_view(world.pos) & (world.occluded_fraction() < 0.5)
+        )
         world.step(dt)
 
 
-def _walk_leg(world: CourtWorld, leg: Occluder, velocity: np.ndarray,
-              rng: np.random.Generator, dt: float) -> np.ndarray:
+def _walk_leg(
+    world: CourtWorld, leg: Occluder, velocity: np.ndarray, rng: np.random.Generator, dt: float
+) -> np.ndarray:
     """A leg steps onto a random ball, stands there a while, then leaves the view."""
     if not world.occluders:
         if rng.random() < 0.01:

@@ -18,8 +18,7 @@ from server.games.robots.world import CourtWorld
 class SimulatedDriver(RobotDriver):
     """Robot i of the world is named `names[i]` (default "ball0", "ball1", ...)."""
 
-    def __init__(self, world: CourtWorld, names: list[str] | None = None,
-                 motion_timeout: float = 2.0) -> None:
+    def __init__(self, world: CourtWorld, names: list[str] | None = None, motion_timeout: float = 2.0) -> None:
         super().__init__(names or [f"ball{i}" for i in range(world.n_balls)])
         if len(self.robots) != world.n_balls:
             raise ValueError("one name per ball of the world")

@@ -42,8 +42,9 @@ def heading_degrees(heading: float) -> int:
 class SpheroDriver(RobotDriver):
     """Connects to each address (name -> BLE address) on construction; `close()` releases them."""
 
-    def __init__(self, addresses: dict[str, str], toy_class: Any = None,
-                 adapter_class: Any = None, command_timeout: float = 0.5) -> None:
+    def __init__(
+        self, addresses: dict[str, str], toy_class: Any = None, adapter_class: Any = None, command_timeout: float = 0.5
+    ) -> None:
         super().__init__(list(addresses))
         from spherov2.commands.sphero import ReverseFlags, RollModes
 
@@ -76,12 +77,12 @@ class SpheroDriver(RobotDriver):
             return False  # still waiting for the last command: the link is stalled
         toy = self._toys[robot]
         if op == "roll":
-            args = (speed_byte(speed, self.max_speed), heading_degrees(heading),
-                    self._modes.GO, self._reverse.OFF)
+            args = (speed_byte(speed, self.max_speed), heading_degrees(heading), self._modes.GO, self._reverse.OFF)
             future = self._workers[robot].submit(toy.roll, *args)
         elif op == "stop":
-            future = self._workers[robot].submit(toy.roll, 0, heading_degrees(heading),
-                                                 self._modes.STOP, self._reverse.OFF)
+            future = self._workers[robot].submit(
+                toy.roll, 0, heading_degrees(heading), self._modes.STOP, self._reverse.OFF
+            )
         else:  # spherov2's ping only builds its packet; the power state is a real round trip
             future = self._workers[robot].submit(toy.get_power_state)
         self._pending[robot] = future
@@ -99,8 +100,9 @@ class SpheroDriver(RobotDriver):
             pending = self._pending.get(name)
             if pending is None or pending.done():
                 with contextlib.suppress(Exception):
-                    self._workers[name].submit(toy.roll, 0, 0, self._modes.STOP,
-                                               self._reverse.OFF).result(self.command_timeout)
+                    self._workers[name].submit(toy.roll, 0, 0, self._modes.STOP, self._reverse.OFF).result(
+                        self.command_timeout
+                    )
             self._workers[name].shutdown(wait=False, cancel_futures=True)
             with contextlib.suppress(Exception):
                 toy.__exit__(None, None, None)

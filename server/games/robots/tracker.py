@@ -99,8 +99,9 @@ class TrackerOutput:
 class BallTracker:
     """Two-level NNEA + SSGA multi-ball tracker with stable identities."""
 
-    def __init__(self, image_size: tuple[int, int] = (640, 480),
-                 params: TrackerParams | None = None, seed: int = 0) -> None:
+    def __init__(
+        self, image_size: tuple[int, int] = (640, 480), params: TrackerParams | None = None, seed: int = 0
+    ) -> None:
         self.params = p = params or TrackerParams()
         self.image_size = image_size
         self.rng = np.random.default_rng(seed)
@@ -140,8 +141,9 @@ class BallTracker:
         partial = seen & self._partial(prefix, pred, raw)
         self._apply(pred, best, seen, partial, dt)
         whole = seen & ~partial
-        self.full_f[whole] = np.where(raw[whole] > self.full_f[whole], raw[whole],
-                                      0.8 * self.full_f[whole] + 0.2 * raw[whole])
+        self.full_f[whole] = np.where(
+            raw[whole] > self.full_f[whole], raw[whole], 0.8 * self.full_f[whole] + 0.2 * raw[whole]
+        )
         self.last_seen[seen] = self.state[seen, :2]
         self.seen_now = seen
         # eq. 5.5: not found by its SSGA, and its prediction in no attention region -> missing;
@@ -163,23 +165,28 @@ class BallTracker:
         out = []
         for k in np.nonzero(self.confirmed)[0]:
             x, y, vx, vy, r = self.state[k]
-            out.append(Track(int(self.ids[k]), float(x), float(y), float(r), float(vx),
-                             float(vy), bool(self.seen_now[k])))
+            out.append(
+                Track(int(self.ids[k]), float(x), float(y), float(r), float(vx), float(vy), bool(self.seen_now[k]))
+            )
         return out
 
-    def _ssga(self, prefix: np.ndarray, pred: np.ndarray, dt: float,
-              regions: AttentionRegions) -> tuple[np.ndarray, np.ndarray]:
+    def _ssga(
+        self, prefix: np.ndarray, pred: np.ndarray, dt: float, regions: AttentionRegions
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Algorithm 4 for every target at once; returns best (x, y, r) and its raw eq. 5.1 f."""
         s = self.params.ssga
         t = len(pred)
         if t == 0:
             return np.zeros((0, 3)), np.zeros(0)
         moved = np.linalg.norm(pred[:, 2:4], axis=1) * dt
-        sigma = (s.sigma_px + s.sigma_per_px_moved * moved + s.sigma_per_missed * self.missed)
+        sigma = s.sigma_px + s.sigma_per_px_moved * moved + s.sigma_per_missed * self.missed
         sigma = sigma[:, None]
         centre = np.concatenate([pred[:, :2], pred[:, 4:5]], axis=1)  # predicted (x, y, r)
-        pop = centre[:, None, :] + self.rng.normal(0.0, 1.0, (t, s.population, 3)) * np.stack(
-            [s.init_px + 0.5 * moved, s.init_px + 0.5 * moved, np.full(t, 0.5)], axis=1)[:, None]
+        pop = (
+            centre[:, None, :]
+            + self.rng.normal(0.0, 1.0, (t, s.population, 3))
+            * np.stack([s.init_px + 0.5 * moved, s.init_px + 0.5 * moved, np.full(t, 0.5)], axis=1)[:, None]
+        )
         pop[:, 0] = centre
         if len(regions.centers):  # seed with the nearest attention region's centre
             d = np.linalg.norm(regions.centers[None] - pred[:, None, :2], axis=2)
@@ -220,8 +227,9 @@ class BallTracker:
         at_pred = disc_fitness(prefix, pred[:, 0], pred[:, 1], pred[:, 4], p.lambda1, p.lambda2)
         return (raw < s.partial_fill * self.full_f) & (raw - at_pred < s.partial_gain * self.full_f)
 
-    def _gated(self, prefix: np.ndarray, g: np.ndarray, pred: np.ndarray,
-               sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _gated(
+        self, prefix: np.ndarray, g: np.ndarray, pred: np.ndarray, sigma: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Eq. 5.7: the eq. 5.1 fitness weighted by closeness to the prediction, gated by tau."""
         p = self.params
         raw = disc_fitness(prefix, g[..., 0], g[..., 1], g[..., 2], p.lambda1, p.lambda2)
@@ -248,8 +256,7 @@ class BallTracker:
         d = np.linalg.norm(best[:, None, :2] - best[None, :, :2], axis=2)
         err = np.linalg.norm(best[:, :2] - pred[:, :2], axis=1)
         coasting = self.missed > 0
-        err[coasting] = np.minimum(err[coasting],
-                                   np.linalg.norm(best[coasting, :2] - self.last_seen[coasting], axis=1))
+        err[coasting] = np.minimum(err[coasting], np.linalg.norm(best[coasting, :2] - self.last_seen[coasting], axis=1))
         clash = np.triu(d < self.params.radius_px, k=1)
         for i, j in zip(*np.nonzero(clash), strict=True):
             ok[i if err[i] > err[j] else j] = False
@@ -267,15 +274,14 @@ class BallTracker:
         patch = image[ys[:, :, None], xs[:, None, :]].astype(np.float32) - self.params.lambda2
         px = xs[:, None, :] + 0.5
         py = ys[:, :, None] + 0.5
-        inside = ((px - (cx[:, None, None] + 0.5)) ** 2 + (py - (cy[:, None, None] + 0.5)) ** 2
-                  <= (best[:, 2, None, None] + 1) ** 2)
+        inside = (px - (cx[:, None, None] + 0.5)) ** 2 + (py - (cy[:, None, None] + 0.5)) ** 2 <= (
+            best[:, 2, None, None] + 1
+        ) ** 2
         wgt = np.where(inside, np.maximum(patch, 0), 0)
         total = np.maximum(wgt.sum(axis=(1, 2)), 1e-6)
-        return np.stack([(wgt * px).sum(axis=(1, 2)) / total,
-                         (wgt * py).sum(axis=(1, 2)) / total], axis=1)
+        return np.stack([(wgt * px).sum(axis=(1, 2)) / total, (wgt * py).sum(axis=(1, 2)) / total], axis=1)
 
-    def _apply(self, pred: np.ndarray, best: np.ndarray, seen: np.ndarray, partial: np.ndarray,
-               dt: float) -> None:
+    def _apply(self, pred: np.ndarray, best: np.ndarray, seen: np.ndarray, partial: np.ndarray, dt: float) -> None:
         """Move seen targets to their find; velocity samples only from whole, consecutive finds
         (a partly hidden ball's centroid jumps to its visible part by up to half a radius)."""
         g = self.params.velocity_gain
@@ -342,11 +348,11 @@ class BallTracker:
         coasting = np.nonzero(self.confirmed & (self.missed > 0))[0]
         if not len(coasting) or not len(centres):
             return centres
-        reach = np.minimum(2 * p.radius_px + p.reacquire_px_per_missed * self.missed[coasting],
-                           p.reacquire_max_px)
+        reach = np.minimum(2 * p.radius_px + p.reacquire_px_per_missed * self.missed[coasting], p.reacquire_max_px)
         d = np.minimum(  # from the prediction, or from where it was last seen (it may have stopped)
             np.linalg.norm(centres[:, None] - self.state[coasting][None, :, :2], axis=2),
-            np.linalg.norm(centres[:, None] - self.last_seen[coasting][None], axis=2))
+            np.linalg.norm(centres[:, None] - self.last_seen[coasting][None], axis=2),
+        )
         d = np.where(d < reach[None], d, np.inf)
         taken = np.zeros(len(centres), dtype=bool)
         while np.isfinite(d).any():
@@ -364,9 +370,12 @@ class BallTracker:
         ids = self.ids[confirmed]
         pos = self.state[confirmed, :2]
         d = np.linalg.norm(pos[:, None] - pos[None], axis=2)
-        pairs = {(int(ids[i]), int(ids[j]))
-                 for i, j in zip(*np.nonzero(np.triu(d < self.params.merge_factor
-                                                     * self.params.radius_px, k=1)), strict=True)}
+        pairs = {
+            (int(ids[i]), int(ids[j]))
+            for i, j in zip(
+                *np.nonzero(np.triu(d < self.params.merge_factor * self.params.radius_px, k=1)), strict=True
+            )
+        }
         pairs = {(p, q) if p < q else (q, p) for p, q in pairs}
         alive = set(int(i) for i in self.ids)
         for pair in sorted(pairs - self._merged):

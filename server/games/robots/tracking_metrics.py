@@ -22,8 +22,7 @@ class TrackingScore:
     frames: int = 0
     _last_id: dict[int, int] = field(default_factory=dict)
 
-    def add(self, truth_px: np.ndarray, visible: np.ndarray, ids: np.ndarray,
-            positions: np.ndarray) -> None:
+    def add(self, truth_px: np.ndarray, visible: np.ndarray, ids: np.ndarray, positions: np.ndarray) -> None:
         self.frames += 1
         vis = np.nonzero(visible)[0]
         self.visible += len(vis)

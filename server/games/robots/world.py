@@ -59,10 +59,7 @@ class CourtGeometry:
     def in_view(self, xy_m: np.ndarray) -> np.ndarray:
         p = np.atleast_2d(xy_m)
         r = self.ball_radius_m
-        return (
-            (p[:, 0] >= -r) & (p[:, 0] <= self.view_m[0] + r)
-            & (p[:, 1] >= -r) & (p[:, 1] <= self.view_m[1] + r)
-        )
+        return (p[:, 0] >= -r) & (p[:, 0] <= self.view_m[0] + r) & (p[:, 1] >= -r) & (p[:, 1] <= self.view_m[1] + r)
 
 
 @dataclass
@@ -134,8 +131,7 @@ class CourtWorld:
         placed: list[np.ndarray] = []
         while len(placed) < self.n_balls:
             p = self.rng.uniform((x0 + m, y0 + m), (x1 - m, y1 - m))
-            if all(np.linalg.norm(p - q) > 2 * self.geometry.ball_radius_m + min_gap
-                   for q in placed):
+            if all(np.linalg.norm(p - q) > 2 * self.geometry.ball_radius_m + min_gap for q in placed):
                 placed.append(p)
         self.pos[:] = placed
         self.vel[:] = 0.0

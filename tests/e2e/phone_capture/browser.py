@@ -16,28 +16,40 @@ CHROMIUM = os.environ.get("TAISO_CHROMIUM") or shutil.which("chromium") or "/usr
 PHONE = {"width": 390, "height": 844}
 SCREENSHOTS = Path(__file__).resolve().parents[3] / "docs" / "screenshots"
 # No network but loopback: nothing may phone home, and nothing is fetched from the internet.
-QUIET_FLAGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-               "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+QUIET_FLAGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
 
 
 def camera_flags(video: Path) -> list[str]:
-    return ["--use-fake-device-for-media-stream", "--use-fake-ui-for-media-stream",
-            f"--use-file-for-fake-video-capture={video}"]
+    return [
+        "--use-fake-device-for-media-stream",
+        "--use-fake-ui-for-media-stream",
+        f"--use-file-for-fake-video-capture={video}",
+    ]
 
 
 def launch(playwright, extra: list[str] | None = None, env: dict | None = None):
     """`env` e.g. a HOME whose NSS database (~/.pki/nssdb) trusts a certificate authority."""
     if not Path(CHROMIUM).is_file():
         pytest.fail(f"Chromium is not installed at {CHROMIUM}: run scripts/setup")
-    return playwright.chromium.launch(executable_path=CHROMIUM, headless=True,
-                                      args=QUIET_FLAGS + (extra or []), env=env)
+    return playwright.chromium.launch(
+        executable_path=CHROMIUM, headless=True, args=QUIET_FLAGS + (extra or []), env=env
+    )
 
 
 def phone_page(browser, locale: str = "en-GB", scale: float = 1):
     """A new phone-sized page in its own context (fresh storage), English unless told; `scale`:
     device pixels per CSS pixel (3 on the 390x844 phones of issue 18)."""
-    context = browser.new_context(viewport=PHONE, device_scale_factor=scale, locale=locale,
-                                  is_mobile=True, has_touch=True)
+    context = browser.new_context(
+        viewport=PHONE, device_scale_factor=scale, locale=locale, is_mobile=True, has_touch=True
+    )
     page = context.new_page()
     page.set_default_timeout(30_000)
     return page

@@ -47,7 +47,9 @@ def live(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Deployment]:
 @pytest.fixture
 def new_session(live: Deployment):  # a session maker
     """new_session(name) -> a one-player exercise session created by the admin (with its codes)."""
+
     def make(name: str) -> dict:
         person = live.ada.participant(name)
         return live.ada.session([person["id"]])
+
     return make

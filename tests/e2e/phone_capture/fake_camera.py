@@ -13,8 +13,10 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-DEMO_VIDEO = Path(os.environ.get("TAISO_DEMO_VIDEO") or
-                  Path(__file__).resolve().parents[4] / "shared" / "data" / "sports2d" / "demo.mp4")
+DEMO_VIDEO = Path(
+    os.environ.get("TAISO_DEMO_VIDEO")
+    or Path(__file__).resolve().parents[4] / "shared" / "data" / "sports2d" / "demo.mp4"
+)
 WIDTH, HEIGHT, FPS = 640, 360, 15
 
 
@@ -32,7 +34,7 @@ def portrait(bgr: np.ndarray) -> np.ndarray:
     """The middle of a landscape picture, 3:4 upright: what a phone held upright films."""
     h, w = bgr.shape[:2]
     crop = (w - h * 3 // 4) // 2
-    return bgr[:, crop:w - crop]
+    return bgr[:, crop : w - crop]
 
 
 def demo_y4m(upright: bool = False) -> Path:

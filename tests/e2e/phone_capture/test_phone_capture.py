@@ -19,10 +19,19 @@ SEEN = "['calibrating', 'tracking'].includes(document.body.dataset.status)"
 def phone_seen(display: DisplayRecorder, camera: str = "main") -> dict:
     """The display's first snapshot in which the server has estimated the phone's player: its
     frames reach the estimator and the display gets the player's skeleton (shoulders seen)."""
-    return display.wait_snapshot(lambda s: any(
-        p["connected"] and p["status"] in ("calibrating", "tracking") and p["last_frame"]
-        and p["last_frame"]["camera"] == camera and p.get("keypoints")
-        and p["keypoints"][5] is not None and p["keypoints"][6] is not None for p in s["players"]), timeout=60)
+    return display.wait_snapshot(
+        lambda s: any(
+            p["connected"]
+            and p["status"] in ("calibrating", "tracking")
+            and p["last_frame"]
+            and p["last_frame"]["camera"] == camera
+            and p.get("keypoints")
+            and p["keypoints"][5] is not None
+            and p["keypoints"][6] is not None
+            for p in s["players"]
+        ),
+        timeout=60,
+    )
 
 
 class SentMessages:
@@ -123,9 +132,12 @@ def test_dropped_connection_resumes_within_the_grace_period(live, phone_browser,
         assert relay.drop_all() >= 1  # the Wi-Fi drops: every socket dies without a close
         page.wait_for_selector("body[data-link=resumed]", timeout=30_000)
         display.wait_for(lambda e: e["kind"] == "player_reconnected", timeout=30)
-        after = display.wait_snapshot(lambda s: any(
-            p["connected"] and p["last_frame"] and p["last_frame"]["frame"] > before + 3 for p in s["players"]),
-            timeout=60)
+        after = display.wait_snapshot(
+            lambda s: any(
+                p["connected"] and p["last_frame"] and p["last_frame"]["frame"] > before + 3 for p in s["players"]
+            ),
+            timeout=60,
+        )
         # frames are estimated again (one frame may show nobody to the detector on a loaded machine)
         assert after["players"][0]["status"] in ("calibrating", "tracking", "no_person")
         assert [e["kind"] for e in display.events()].count("player_joined") == 1
@@ -182,7 +194,8 @@ def test_second_phone_becomes_the_second_camera(live, phone_browser, new_session
         assert first.inner_text("#mode-why") in {
             "This phone is quick enough, so no picture leaves the phone.",
             "This phone is too slow to find the body by itself, so the server does it.",
-            "This phone cannot find the body by itself, so the server does it."}
+            "This phone cannot find the body by itself, so the server does it.",
+        }
     finally:
         first.context.close()
         second.context.close()

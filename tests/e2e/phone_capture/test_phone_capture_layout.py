@@ -50,9 +50,11 @@ def longest_texts(lang: str) -> dict[str, str]:
     c = catalogue(lang)
     placement = [c["placement"][k] for k in ("waiting", "no_person", "step_back", "come_closer", "good")]
     count = c["result"]["count"].replace("{n}", "12").replace("{match}", "100")
-    return {"placement": max(placement, key=len),
-            "calibration": max([c["calibration"]["t_pose"], *placement], key=len),
-            "ready": max(f"{c['ready']['text']} {count}", f"{c['placement']['no_person']} {count}", key=len)}
+    return {
+        "placement": max(placement, key=len),
+        "calibration": max([c["calibration"]["t_pose"], *placement], key=len),
+        "ready": max(f"{c['ready']['text']} {count}", f"{c['placement']['no_person']} {count}", key=len),
+    }
 
 
 class HeldPhase:
@@ -86,8 +88,9 @@ def fits(page, where: str, ids: list[str], text: str | None = None, notice: str 
     assert seen["scroll"] == 0, f"{where}: the page is scrolled"
     for id_, box in seen["boxes"].items():
         assert box is not None, f"{where}: #{id_} is not shown"
-        inside = box["top"] >= 0 and box["bottom"] <= PHONE["height"] and box["left"] >= 0 \
-            and box["right"] <= PHONE["width"]
+        inside = (
+            box["top"] >= 0 and box["bottom"] <= PHONE["height"] and box["left"] >= 0 and box["right"] <= PHONE["width"]
+        )
         assert inside, f"{where}: #{id_} is not inside the first {PHONE['height']} px: {box}"
     return seen
 
@@ -112,8 +115,7 @@ def upright_browser(playwright_driver) -> object:
 
 
 @pytest.mark.parametrize("locale", ["en-GB", "ja-JP"])
-def test_first_screen_holds_the_instruction_and_the_button(live: Deployment, upright_browser, new_session,
-                                                           locale: str):
+def test_first_screen_holds_the_instruction_and_the_button(live: Deployment, upright_browser, new_session, locale: str):
     lang = locale[:2]
     longest = longest_texts(lang)
     session = new_session(f"Fold {lang}")
@@ -158,8 +160,13 @@ def test_first_screen_holds_the_instruction_and_the_button(live: Deployment, upr
         fits(page, "ready, longest instruction", ids, longest["ready"])
         # with the longest banner as well (the slow phone, the lost connection): beside, not over
         notices = catalogue(lang)["notice"]
-        seen = fits(page, "ready, longest instruction and banner", [*ids, "notice"], longest["ready"],
-                    max(notices.values(), key=len))
+        seen = fits(
+            page,
+            "ready, longest instruction and banner",
+            [*ids, "notice"],
+            longest["ready"],
+            max(notices.values(), key=len),
+        )
         for id_ in ids:
             a, b = seen["boxes"]["notice"], seen["boxes"][id_]
             assert a["bottom"] <= b["top"] or b["bottom"] <= a["top"], f"the banner covers #{id_}: {seen}"

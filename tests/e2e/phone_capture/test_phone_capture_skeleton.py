@@ -34,7 +34,7 @@ def sent_pictures(page) -> dict[int, bytes]:
     def framesent(payload: str | bytes) -> None:
         if isinstance(payload, bytes):
             n = int.from_bytes(payload[:4], "big")
-            jpegs[json.loads(payload[4:4 + n])["frame"]] = payload[4 + n:]
+            jpegs[json.loads(payload[4 : 4 + n])["frame"]] = payload[4 + n :]
 
     page.on("websocket", lambda ws: ws.on("framesent", framesent))
     return jpegs
@@ -83,8 +83,7 @@ def test_server_skeleton_is_drawn_on_its_own_picture(live: Deployment, phone_bro
         screenshot(page, "390x844-skeleton")
 
         relay.delay_s = 6.0  # the server goes quiet for longer than the preview waits
-        page.wait_for_function("document.getElementById('preview').dataset.pictureFrame === 'live'",
-                               timeout=20_000)
+        page.wait_for_function("document.getElementById('preview').dataset.pictureFrame === 'live'", timeout=20_000)
         assert page.evaluate(PREVIEW, False)["skeleton"] == ""  # no old skeleton over the live camera
         assert page.is_hidden("#seen-by")
     finally:

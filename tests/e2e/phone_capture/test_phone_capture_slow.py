@@ -43,8 +43,7 @@ def overlap(a: dict, b: dict) -> bool:
     return a["top"] < b["bottom"] and b["top"] < a["bottom"] and a["left"] < b["right"] and b["left"] < a["right"]
 
 
-def test_slow_banner_only_after_sustained_slowness_and_in_the_flow(live: Deployment, phone_browser,
-                                                                   new_session):
+def test_slow_banner_only_after_sustained_slowness_and_in_the_flow(live: Deployment, phone_browser, new_session):
     session = new_session("Slow")
     relay = TcpRelay(live.server.port)
     page = phone_page(phone_browser, scale=3)
@@ -69,8 +68,7 @@ def test_slow_banner_only_after_sustained_slowness_and_in_the_flow(live: Deploym
         assert shown_at == [], f"the slow banner came during the warm-up (at {shown_at} s)"
 
         relay.delay_s = 1.0  # a phone slow for good
-        page.wait_for_function(f"document.getElementById('notice').innerText.includes('{SLOW_TEXT}')",
-                               timeout=60_000)
+        page.wait_for_function(f"document.getElementById('notice').innerText.includes('{SLOW_TEXT}')", timeout=60_000)
         boxes = page.evaluate(BOXES, ["notice", "phase-title", "phase-text", "next"])
         for id_ in ("phase-title", "phase-text", "next"):
             assert not overlap(boxes["notice"], boxes[id_]), f"the banner covers #{id_}: {boxes}"
