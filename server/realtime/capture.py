@@ -31,7 +31,7 @@ from server.protocol.messages import (
     decode_frame,
     parse_capture,
 )
-from server.protocol.stream import keypoint_array, keypoint_problem
+from server.protocol.stream import keypoint_array, keypoint_problem, world_array
 from server.realtime.admission import MessageRate, client_address, refuse_at_the_door, size_problem
 from server.realtime.connection import Connection
 from server.realtime.feeds import CameraFeed, CaptureInput, choose_person
@@ -155,10 +155,13 @@ def _keypoints_input(feed: CameraFeed, msg: KeypointsMessage, conn: Connection) 
             ).to_message()
         )
     t = feed.clock.session_time(msg.t, time.monotonic())
+    player = choose_person(arrays)
+    world = next((world_array(p) for p, a in zip(msg.people, arrays, strict=True) if a is player), None)
     return CaptureInput(
         ref=msg.id,
         frame=FrameRef(camera=msg.camera, frame=msg.frame, t=t, width=feed.camera.width, height=feed.camera.height),
-        keypoints=choose_person(arrays),
+        keypoints=player,
+        world=world,
     )
 
 

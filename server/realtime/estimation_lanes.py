@@ -73,7 +73,10 @@ class EstimationLanes:
         if ready and isinstance(batch[ready[0][0]][0].pipeline, RemotePipeline):
             try:
                 events = EstimationPool.push_group(
-                    [(cast(RemotePipeline, batch[i][0].pipeline), kp, batch[i][1].frame.t) for i, kp in ready]
+                    [
+                        (cast(RemotePipeline, batch[i][0].pipeline), kp, batch[i][1].frame.t, batch[i][1].world)
+                        for i, kp in ready
+                    ]
                 )
             except Exception as exc:
                 events = [exc] * len(ready)
@@ -83,7 +86,7 @@ class EstimationLanes:
         for i, kp in ready:
             feed, item = batch[i]
             try:
-                out[i] = feed.pipeline.push(kp, item.frame.t)
+                out[i] = feed.pipeline.push(kp, item.frame.t, item.world)
             except Exception as exc:
                 log.exception("estimation failed for session %s slot %s", self.session_id, feed.slot)
                 out[i] = exc

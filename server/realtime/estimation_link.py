@@ -28,7 +28,9 @@ class Pipeline(Protocol):
     @property
     def measured(self) -> Any: ...  # (BodyCalibration, "tpose" | "stream") worth storing, or None
 
-    def push(self, keypoints: np.ndarray, t: float) -> Any: ...
+    def push(
+        self, keypoints: np.ndarray, t: float, world: np.ndarray | None = None
+    ) -> Any: ...  # world: (17, 3) pose-model 3D landmarks
     def recalibrate(self) -> None: ...
     def use_measures(self, measures: BodyMeasures) -> None: ...
 

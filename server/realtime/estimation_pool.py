@@ -39,9 +39,9 @@ def _serve(conn: Connection, factory: PipelineFactory) -> None:
                 value: Any = None
             elif op == "push_many":
                 value = []
-                for key, keypoints, t in args:
+                for key, keypoints, t, world in args:
                     try:
-                        value.append(pipelines[key].push(keypoints, t))
+                        value.append(pipelines[key].push(keypoints, t, world))
                     except Exception as exc:  # one bad frame must not fail the others
                         value.append(exc)
             elif op == "recalibrate":
@@ -87,8 +87,8 @@ class RemotePipeline:
         self.worker = worker
         self.key = key
 
-    def push(self, keypoints: np.ndarray, t: float) -> Any:
-        return self.worker.call("push_many", [(self.key, keypoints, t)])[0]
+    def push(self, keypoints: np.ndarray, t: float, world: np.ndarray | None = None) -> Any:
+        return self.worker.call("push_many", [(self.key, keypoints, t, world)])[0]
 
     def recalibrate(self) -> None:
         self.worker.call("recalibrate", self.key)
@@ -124,11 +124,11 @@ class EstimationPool:
         return RemotePipeline(worker, key)
 
     @staticmethod
-    def push_group(items: list[tuple[RemotePipeline, np.ndarray, float]]) -> list[Any]:
-        """Push frames that all live on one worker, in one round trip."""
+    def push_group(items: list[tuple[RemotePipeline, np.ndarray, float, np.ndarray | None]]) -> list[Any]:
+        """Push frames (pipeline, keypoints, t, world landmarks) that all live on one worker, in one round trip."""
         if not items:
             return []
-        return items[0][0].worker.call("push_many", [(p.key, kp, t) for p, kp, t in items])
+        return items[0][0].worker.call("push_many", [(p.key, kp, t, w) for p, kp, t, w in items])
 
     def close(self) -> None:
         for w in self.workers:

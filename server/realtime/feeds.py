@@ -34,6 +34,7 @@ class CaptureInput:
     ref: str | None
     frame: FrameRef
     keypoints: np.ndarray | None = None  # (17, 3), or None when `jpeg` is to be detected first
+    world: np.ndarray | None = None  # (17, 3) the phone pose model's 3D landmarks, when it sent them
     jpeg: bytes | None = None
 
 

@@ -116,9 +116,9 @@ def test_newest_only_when_the_server_falls_behind(deployment: Deployment, stream
         real = realtime_pipeline(template, seed, camera)
 
         class Slow:
-            def push(self, keypoints, t):
+            def push(self, keypoints, t, world=None):
                 time.sleep(0.02)  # an estimator slower than the phone's frame rate
-                return real.push(keypoints, t)
+                return real.push(keypoints, t, world)
 
             def recalibrate(self) -> None:
                 real.recalibrate()
@@ -144,6 +144,46 @@ def test_newest_only_when_the_server_falls_behind(deployment: Deployment, stream
         ws.close()
     finally:
         server.stop()
+
+
+def test_a_phones_world_landmarks_reach_its_estimator(deployment: Deployment, stream: tuple) -> None:
+    """On-phone mode sends the pose model's 3D landmarks (`world`); the live estimator gets them
+    (its depth prior, issue 15) for the player it estimates, and nothing for a phone without them."""
+    seen: list = []
+
+    def recording_pipeline(template, seed, camera):
+        real = realtime_pipeline(template, seed, camera)
+
+        class Recording:
+            def push(self, keypoints, t, world=None):
+                seen.append(world)
+                return real.push(keypoints, t, world)
+
+            def recalibrate(self) -> None:
+                real.recalibrate()
+
+            @property
+            def measured(self):
+                return real.measured
+
+        return Recording()
+
+    server = deployment.fresh_server(pipeline_factory=recording_pipeline)
+    try:
+        game = deployment.ada.session([deployment.ada.participant("On-phone player")["id"]])
+        ws, _ = join(server, game["players"][0]["join_code"])
+        world = [[0.01 * j, -0.02 * j, 0.1] for j in range(17)]
+        lines = stream[1][:4]
+        with_world = [ln.model_copy(update={"people": [p.model_copy(update={"world": world}) for p in ln.people]})
+                      for ln in lines[2:]]  # fmt: skip
+        _play(ws, [*lines[:2], *with_world])  # the first two without world landmarks
+        ws.close()
+    finally:
+        server.stop()
+    mine = seen[-4:]  # the server warms each pipeline up first with frames of its own
+    assert mine[:2] == [None, None]
+    assert all(w is not None and w.shape == (17, 3) for w in mine[2:])
+    assert mine[2][5].tolist() == world[5]
 
 
 def test_phone_resumes_within_the_grace_period(deployment: Deployment, stream: tuple) -> None:
