@@ -145,6 +145,8 @@ def recorded_matrices(ssga: SSGAConfig) -> tuple[dict, dict]:
     for path in sorted(glob.glob("tests/data/streams/*.jsonl")):
         stream = read_stream(path)
         meta, info = stream.header.meta, stream.header.cameras[0]
+        if "template" not in meta:  # e.g. the boccia throwers: no exercise to score poses against
+            continue
         tpl = load_template(meta["template"]).angles
         frames = [f for f in stream.frames if f.camera == info.id]
         lead = int(round(float(meta.get("tpose_seconds", 2.0)) * stream.header.fps))
