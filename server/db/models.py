@@ -6,7 +6,7 @@ Every row that holds personal data hangs off a centre, so that access checks are
 from __future__ import annotations
 
 import hashlib
-from datetime import UTC, date, datetime
+from datetime import date, datetime
 
 from sqlalchemy import (
     JSON,
@@ -22,9 +22,7 @@ from sqlalchemy import (
 )
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 
-
-def utcnow() -> datetime:
-    return datetime.now(UTC)
+from server.protocol.records import utcnow  # the stamp of every row's time (re-exported for db callers)
 
 
 def token_digest(token: str) -> str:

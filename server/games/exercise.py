@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from datetime import UTC, datetime, timedelta
+from datetime import timedelta
 from typing import Any
 
 import numpy as np
@@ -24,7 +24,7 @@ from server.estimation.repetitions import Repetition, RepetitionCounter, core_mo
 from server.estimation.templates import Template
 from server.games.room import Event, PlayerInfo, PoseInput, Room, RoomOutput
 from server.protocol.messages import FrameRef, PlayerState, PlayerStatus, Skeleton, skeleton
-from server.protocol.records import ExerciseOutcome
+from server.protocol.records import ExerciseOutcome, utcnow
 
 
 def _angles(values: np.ndarray | None) -> list[list[float | None]] | None:
@@ -118,7 +118,7 @@ class ExerciseRoom(Room):
         poses = [classify(a)[0] for a in rep.angles]
         accuracy = sum(p == self._expected[j] for p, j in zip(poses, rep.match.aligned, strict=True)) / frames
         match = round(rep.match.score, 1)
-        ended = datetime.now(UTC)
+        ended = utcnow()
         player.score = match
         player.exercises_done += 1
         self._out.outcomes.append(

@@ -6,7 +6,13 @@ never imports the database to report what happened (docs/architecture.md, "Layer
 from __future__ import annotations
 
 from dataclasses import dataclass
-from datetime import datetime
+from datetime import UTC, datetime
+
+
+def utcnow() -> datetime:
+    """The time a record is stamped with (timezone-aware UTC); one function, so that tests can
+    backdate what a room records (tests/e2e/dashboard_seed.py)."""
+    return datetime.now(UTC)
 
 
 @dataclass(frozen=True)
