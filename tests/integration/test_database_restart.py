@@ -38,10 +38,14 @@ def _stored(engine: Engine, session_id: int) -> int:
 
 
 def _play(ws, frames: list) -> None:
+    """Lockstep, at most 80 frames a second: a phone sends 30, and the server closes a socket that
+    sends more than 100 messages a second for long (issue 17); an idle machine acks within a few ms."""
     for line in frames:
+        sent = time.monotonic()
         send(ws, keypoints_message(line))
         while recv(ws)["type"] != "ack":
             pass
+        time.sleep(max(0.0, 0.0125 - (time.monotonic() - sent)))
 
 
 def test_results_finished_while_the_database_restarts_are_written_when_it_is_back() -> None:
