@@ -60,7 +60,10 @@ def _dummy_hash() -> str:
 
 def authenticate(db: Session, username: str, password: str) -> Staff | None:
     """The account with this name whose password this is (the oldest, should two centres' share both)."""
-    candidates = list(db.scalars(select(Staff).where(Staff.username == username).order_by(Staff.id)))
+    # A NUL is in no account's name (names are letters, digits and _.@-) and PostgreSQL's text
+    # cannot even compare one: such a name finds nobody, at the same cost as a wrong password.
+    query = select(Staff).where(Staff.username == username).order_by(Staff.id)
+    candidates = [] if "\x00" in username else list(db.scalars(query))
     found = None
     for staff in candidates:
         if verify_password(staff.password_hash, password) and found is None:

@@ -198,6 +198,14 @@ def test_the_password_never_comes_back_in_an_error(deployment: Deployment) -> No
     assert r.status_code == 422 and "ada" not in r.text
 
 
+def test_a_user_name_no_account_can_have_is_refused_not_a_server_error(deployment: Deployment) -> None:
+    """The REST fuzzer's find: a NUL in the user name was a 500 on PostgreSQL (its text cannot hold one)."""
+    with httpx.Client(base_url=deployment.server.http) as client:
+        for name in ("w7\x13\x04\x00h", "ada\x00", "\x00"):
+            r = client.post("/api/auth/token", data={"username": name, "password": PASSWORD})
+            assert r.status_code == 401 and r.json()["detail"]["code"] == "login_failed", (name, r.text)
+
+
 @pytest.mark.parametrize("password", ["12345678", "passw0rd", "Password1", "qwertyuiop", "short"])
 def test_common_and_short_passwords_are_refused(deployment: Deployment, password: str) -> None:
     r = deployment.ada.post(
