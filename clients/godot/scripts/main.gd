@@ -160,10 +160,10 @@ func _on_connection_state(state: String) -> void:
 		"refused":
 			_show("message", {"title": "MSG_REFUSED", "body": "MSG_REFUSED_BODY"})
 		"ended":
-			_show(
-				"results" if not session.players.is_empty() else "message",
-				{"title": "MSG_ENDED", "body": "MSG_ENDED_BODY"}
-			)
+			if session.players.is_empty():
+				_show("message", {"title": "MSG_ENDED", "body": "MSG_ENDED_BODY"})
+			else:
+				_show("results")  # the screen the session's end event shows too: not made twice
 		"failed":
 			_show("message", {"title": "MSG_GAME_FAILED", "body": "MSG_GAME_FAILED_BODY"})
 
