@@ -33,6 +33,7 @@ def test_a_kiosk_display_pairs_and_is_moved_to_the_next_session(deployment: Depl
     display.wait_screen("lobby")
     ada.post(f"/api/sessions/{sessions[1]['id']}/displays", json={"code": code})  # the next class
     wait_record(display, lambda r: r.get("paired_session") == sessions[1]["id"] and r["connection"].count("live") == 2)
+    wait_record(display, lambda r: "Kenji" in r.get("shown", {}).get("names", []))  # its lobby is drawn
     assert ada.post(f"/api/sessions/{sessions[1]['id']}/end").status_code in (200, 204)
     status, record = display.wait(timeout_s=60)
     assert status == 0 and not display.errors(), (record, display.errors())

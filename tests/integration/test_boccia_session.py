@@ -9,12 +9,11 @@ import sys
 import threading
 
 from sqlalchemy import select
-from websockets.exceptions import ConnectionClosed
 
 from integration.serverkit import Deployment, DisplayRecorder
 from server.db.engine import make_engine, session_factory
 from server.db.models import BocciaEnd, BocciaThrow
-from server.realtime.phone_client import replay
+from server.realtime.phone_client import ReplayError, replay
 
 
 def _game(snapshot: dict) -> dict:
@@ -58,12 +57,12 @@ def test_boccia_match_runs_live_and_is_stored(deployment: Deployment, tmp_path) 
     assert r.status_code == 201, r.text
     game = r.json()
     display = DisplayRecorder(deployment.server, game)
-    cut_off: list[Exception] = []
+    cut_off: list[ReplayError] = []
 
     def phone(path, slot: int) -> None:  # streams outlast the match: ending the session closes the phones
         try:
             asyncio.run(replay(path, deployment.server.ws + "/ws/capture", game["players"][slot]["join_code"]))
-        except ConnectionClosed as exc:
+        except ReplayError as exc:
             cut_off.append(exc)
 
     phones = [threading.Thread(target=phone, args=(p, s)) for s, p in enumerate(streams)]
@@ -85,6 +84,7 @@ def test_boccia_match_runs_live_and_is_stored(deployment: Deployment, tmp_path) 
     for thread in phones:
         thread.join(timeout=120)
     assert not any(t.is_alive() for t in phones)
+    assert all(exc.code == "connection_closed" for exc in cut_off), cut_off
     with session_factory(make_engine(deployment.database_url))() as db:
         throws = list(
             db.scalars(select(BocciaThrow).where(BocciaThrow.session_id == game["id"]).order_by(BocciaThrow.throw_no))

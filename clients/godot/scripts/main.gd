@@ -101,6 +101,7 @@ func _on_paired(code: String, session_id: int) -> void:
 	if session_id <= 0:
 		_show("pairing", {"code": code})
 		return
+	screen = ""  # a new lobby: the last session's cards carry its join codes
 	_show("lobby")
 	connection.start(str(settings["server"]), session_id, pairing.key)
 

@@ -21,7 +21,7 @@ func _ready() -> void:
 	_main.connection.state_changed.connect(_on_connection)
 	_main.connection.ignored.connect(func(reason): record["ignored"].append(reason))
 	_main.connection.subscribed.connect(func(message): record["replayed"].append(message.get("replayed")))
-	_main.session.changed.connect(_on_session)
+	_main.session.changed.connect(_on_session, CONNECT_DEFERRED)  # after the screen has redrawn
 	get_tree().node_added.connect(_on_node_added)
 	get_tree().create_timer(float(_settings.get("timeout", 120))).timeout.connect(_finish.bind(1))
 	record["locale"] = TranslationServer.get_locale()
@@ -65,6 +65,7 @@ func _on_session() -> void:
 			var seen: Array = record.get_or_add("shown", {}).get_or_add(key, [])
 			if not current.shown[key] in seen:
 				seen.append(current.shown[key])
+				_save()  # a test may wait for what a screen says, not only for the screen
 
 
 func _shoot_later(shot: String) -> void:
@@ -93,7 +94,8 @@ func _finish(status: int) -> void:
 	get_tree().quit(status)
 
 
-## Written at every screen and connection change too, so a test can wait for a screen.
+## Written at every screen and connection change and each new thing a screen says too, so a test
+## can wait for them.
 func _save() -> void:
 	if _main.pairing != null:
 		record["pairing_code"] = _main.pairing.code

@@ -39,6 +39,7 @@ func reset() -> void:
 func apply_subscribed(message: Dictionary) -> void:
 	join_codes = _list(message.get("join_codes"))
 	player_names = _list(message.get("player_names")).map(func(n): return short_name(str(n)))
+	changed.emit()  # the lobby names and codes its players before any of them joins
 
 
 func apply_snapshot(message: Dictionary) -> void:
