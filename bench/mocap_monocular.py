@@ -22,7 +22,9 @@ Scored on every frame where the estimator gives angles, in the camera frame, abo
 elbow and wrist error as % of the arm length (upper arm + forearm), median, p95 and worst; elbow
 flexion and upper-arm elevation (from the trunk's downward axis, the mocap's, for every method)
 MAE in degrees. "flat": elbow and wrist back-projected at the shoulder's true depth (a dropped
-joint keeps its last position). Ratios are estimate / flat on the same frames.
+joint keeps its last position). Ratios are estimate / flat on the same frames. "upper arm / true",
+"forearm / true": median length of the estimate's segments over the mocap's (the stream's own limb
+lengths; a short limb cannot reach the depth the arm has).
 """
 
 from __future__ import annotations
@@ -188,13 +190,16 @@ def score(est: dict, fl: np.ndarray, Xc: np.ndarray, arm_len: float) -> dict[str
                     a["wrist"].append(100 * np.linalg.norm(v[w] - truth[w]) / arm_len)
                     a["flex"].append(abs(_angle(v[e], v[w] - v[e]) - _angle(truth[e], truth[w] - truth[e])))
                     a["elev"].append(abs(_angle(v[e], down[f]) - _angle(truth[e], down[f])))
+                    a["upper"].append(np.linalg.norm(v[e]) / np.linalg.norm(truth[e]))
+                    a["fore"].append(np.linalg.norm(v[w] - v[e]) / np.linalg.norm(truth[w] - truth[e]))
     return acc
 
 
 def summary(a: dict) -> list[float]:
     e, w = np.asarray(a["elbow"]), np.asarray(a["wrist"])
     return [float(np.median(e)), float(np.percentile(e, 95)), float(np.median(w)), float(np.percentile(w, 95)),
-            float(w.max()), float(np.mean(a["flex"])), float(np.mean(a["elev"]))]  # fmt: skip
+            float(w.max()), float(np.mean(a["flex"])), float(np.mean(a["elev"])), float(np.median(a["upper"])),
+            float(np.median(a["fore"]))]  # fmt: skip
 
 
 VARIANTS = {  # cue -> (options, fresh every frame)
@@ -232,9 +237,9 @@ def main() -> None:
                 if v == "default (taiso estimate)":
                     cpu, frames = cpu + secs, frames + len(kp)
                     se, sf = summary(acc["estimate"]), summary(acc["flat"])
-                    rows.append([f"{clip.name} @{a / clip.fps:.0f}s", f"{100 * len(est) / len(kp):.0f}", *se,
+                    rows.append([f"{clip.name} @{a / clip.fps:.0f}s", f"{100 * len(est) / len(kp):.0f}", *se[:7],
                                  sf[2], sf[3], sf[5], sf[6], se[2] / sf[2], se[3] / sf[3], se[5] / sf[5],
-                                 se[6] / sf[6]])  # fmt: skip
+                                 se[6] / sf[6], se[7], se[8]])  # fmt: skip
                     for m in pooled:
                         for k2, vals in acc[m].items():
                             pooled[m][k2].extend(vals)
@@ -242,13 +247,14 @@ def main() -> None:
                     ablation[v][k2].extend(vals)
                 per_clip_wrist[v].append(float(np.median(acc["estimate"]["wrist"])))
     pe, pf = summary(pooled["estimate"]), summary(pooled["flat"])
-    rows.append(["all windows pooled", "", *pe, pf[2], pf[3], pf[5], pf[6], pe[2] / pf[2], pe[3] / pf[3],
-                 pe[5] / pf[5], pe[6] / pf[6]])  # fmt: skip
+    rows.append(["all windows pooled", "", *pe[:7], pf[2], pf[3], pf[5], pf[6], pe[2] / pf[2], pe[3] / pf[3],
+                 pe[5] / pf[5], pe[6] / pf[6], pe[7], pe[8]])  # fmt: skip
     print(f"## Real people's mocap rendered to one phone camera ({args.seconds:.0f} s windows; sigma {NOISE} px, "
           f"{DROP:.0%} dropped, {OUTLIERS:.0%} outliers); errors % of arm length, angles in degrees")  # fmt: skip
     print(table(rows, ["clip @window", "tracked %", "elbow med", "elbow p95", "wrist med", "wrist p95", "wrist worst",
                        "flex MAE", "elev MAE", "flat wrist med", "flat wrist p95", "flat flex MAE", "flat elev MAE",
-                       "x flat wrist med", "x flat wrist p95", "x flat flex", "x flat elev"]))  # fmt: skip
+                       "x flat wrist med", "x flat wrist p95", "x flat flex", "x flat elev",
+                       "upper arm / true", "forearm / true"]))  # fmt: skip
     ok = [r for r in rows[:-1] if r[4] <= 5 and r[5] <= 20 and r[13] <= 0.6 and r[14] <= 0.6]
     print(f"targets (wrist med <= 5 %, p95 <= 20 %, both <= 0.6x flat) met on {len(ok)} of {len(rows) - 1} windows; "
           f"estimate CPU {1000 * cpu / max(frames, 1):.1f} ms per person-frame (both arms)")  # fmt: skip
