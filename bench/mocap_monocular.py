@@ -8,8 +8,12 @@ Data: five clips of real people's motion capture shipped by PyPI packages (bench
 a CMU take, three bvhtools samples, a mocapbank take; at least four people). They are NOT
 calisthenics: people walk, turn, talk with their hands, pick things up. From each clip the bench
 takes the `--windows` windows of `--seconds` in which the person turns least (heading within
-+-45 deg of the window's mean) and the upper arms move most (elevation + flexion spread), chosen
-from the motion alone, never from an error.
++-45 deg of the window's mean) and the upper arms move most (elevation + flexion spread), among
+the windows where they stay in place (shoulders within 0.5 m of their mean: "travel m") when the
+clip has any, chosen from the motion alone, never from an error. The CMU-format take (walking)
+and bvhtools test (in place only while turning round) have none: their windows walk (2.3-2.5 m),
+which a fixed-distance phone set-up does not expect (the stream's limb lengths in pixels are
+those of a 10 s window, the person's distance changes within it).
 
 Camera: a fixed pinhole phone camera (1080 x 1920 portrait, f = 1400 px), 3 m in front of the
 person's mean position in the window, facing their mean heading, 0.3 m below their shoulders.
@@ -44,6 +48,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from common import table
 from mocap_data import COCO, Clip, clips
 
+from server.estimation.calibration import BodyCalibration
 from server.estimation.pipeline import REALTIME_SSGA
 from server.estimation.stream_estimation import EstimationOptions, StreamEstimator
 from server.protocol.stream import (
@@ -60,6 +65,7 @@ W, H, F = 1080, 1920, 1400.0
 DISTANCE, BELOW = 3.0, 0.3
 NOISE, DROP, OUTLIERS, OUTLIER_PX = 2.0, 0.05, 0.02, 40.0
 ARM = {"left": (5, 7, 9), "right": (6, 8, 10)}
+IN_PLACE_M = 0.5  # a window is "in place" when the shoulders stay within this of their mean
 UNSEEN = [COCO.index(n) for n in ("left_eye", "right_eye", "left_ear", "right_ear")]
 UP = np.array([0.0, 1.0, 0.0])
 
@@ -76,9 +82,16 @@ def _angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.degrees(np.arccos(np.clip(cos, -1, 1)))
 
 
+def travel(j: np.ndarray) -> float:
+    """Farthest the shoulder midpoint gets from its mean position, horizontally (metres)."""
+    mid = ((j[:, 5] + j[:, 6]) / 2)[:, [0, 2]]
+    return float(np.linalg.norm(mid - mid.mean(0), axis=-1).max())
+
+
 def windows(clip: Clip, seconds: float, count: int) -> list[int]:
     """Start frames of the `count` non-overlapping windows where the person turns least (within
-    +-45 deg) and the arms move most."""
+    +-45 deg) and the arms move most, among those where they stay in place (`IN_PLACE_M`) when
+    the clip has any (people exercise in front of a phone standing or sitting)."""
     n = int(round(seconds * clip.fps))
     j = clip.joints
     if len(j) <= n:
@@ -94,9 +107,9 @@ def windows(clip: Clip, seconds: float, count: int) -> list[int]:
         mean /= np.linalg.norm(mean)
         turn = np.degrees(np.arccos(np.clip(fwd[a : a + n] @ mean, -1, 1))).max()
         if turn <= 45.0:
-            scored.append((float(np.std(motion[a : a + n])), a))
+            scored.append((travel(j[a : a + n]) <= IN_PLACE_M, float(np.std(motion[a : a + n])), a))
     chosen: list[int] = []
-    for _, a in sorted(scored, reverse=True):
+    for _, _, a in sorted(scored, reverse=True):
         if all(abs(a - b) >= n for b in chosen):
             chosen.append(a)
         if len(chosen) == count:
@@ -137,11 +150,15 @@ def render(j: np.ndarray, seed: int) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate([uv, conf[..., None]], -1), Xc
 
 
-def estimate(kp: np.ndarray, fps: float, options: EstimationOptions, fresh: bool = False) -> tuple[dict, float]:
+def estimate(kp: np.ndarray, fps: float, options: EstimationOptions, fresh: bool = False,
+             lengths: BodyCalibration | None = None) -> tuple[dict, float]:  # fmt: skip
     """frame -> {joint index: xyz (pixels)} of `tracking` records, and CPU seconds. `fresh`:
-    every frame searched from scratch (no temporal tracking; ablation)."""
+    every frame searched from scratch (no temporal tracking; ablation); `lengths`: limb lengths
+    given (pixels) as a T-pose calibration would give them, instead of the stream's own."""
     cam = CameraInfo(id="phone", width=W, height=H, intrinsics=Intrinsics(fx=F, fy=F, cx=W / 2, cy=H / 2))
     est = StreamEstimator(StreamHeader(format=FORMAT_NAME, version=FORMAT_VERSION, fps=fps, cameras=[cam]), options)
+    if lengths is not None:
+        est.pipeline("phone", 0).calibrate_with(lengths)
     names = {i: COCO[i] for s in ARM.values() for i in s}
     out = {}
     start = time.process_time()
@@ -157,6 +174,14 @@ def estimate(kp: np.ndarray, fps: float, options: EstimationOptions, fresh: bool
                 j = rec["joints3d"]
                 out[i] = {n: np.array(j[name], float) for n, name in names.items() if j.get(name)}
     return out, time.process_time() - start
+
+
+def true_lengths(j: np.ndarray, Xc: np.ndarray) -> BodyCalibration:
+    """The mocap's own limb lengths and shoulder width in pixels at the shoulders' median depth."""
+    px = F / float(np.median(Xc[:, 5:7, 2]))
+    med = [float(np.median(np.linalg.norm(j[:, b] - j[:, a], axis=-1))) * px for a, b in ((5, 7), (7, 9), (5, 6))]
+    return BodyCalibration(upper_arm=np.array([med[0]] * 2), forearm=np.array([med[1]] * 2),
+                           shoulder_width=med[2], frames=len(j))  # fmt: skip
 
 
 def flat(kp: np.ndarray, Xc: np.ndarray) -> np.ndarray:
@@ -202,8 +227,9 @@ def summary(a: dict) -> list[float]:
             float(np.median(a["fore"]))]  # fmt: skip
 
 
-VARIANTS = {  # cue -> (options, fresh every frame)
+VARIANTS = {  # cue -> (options, fresh every frame); "oracle" = the mocap's limb lengths given
     "default (taiso estimate)": (EstimationOptions(), False),
+    "oracle: the mocap's limb lengths given": (EstimationOptions(), "oracle"),
     "no least-depth prior": (EstimationOptions(ssga=replace(REALTIME_SSGA, prior_frontal=0.0)), False),
     "no behind-the-body prior": (EstimationOptions(ssga=replace(REALTIME_SSGA, prior_behind=0.0)), False),
     "no shoulder limits per direction": (EstimationOptions(ssga=replace(REALTIME_SSGA, shoulder_limits=0.0)), False),
@@ -232,12 +258,14 @@ def main() -> None:
             arm_len = float(np.median(bones))
             fl = flat(kp, Xc)
             for v, (options, fresh) in variants.items():
-                est, secs = estimate(kp, clip.fps, options, fresh)
+                given = true_lengths(j, Xc) if fresh == "oracle" else None
+                est, secs = estimate(kp, clip.fps, options, fresh is True, given)
                 acc = score(est, fl, Xc, arm_len)
                 if v == "default (taiso estimate)":
                     cpu, frames = cpu + secs, frames + len(kp)
                     se, sf = summary(acc["estimate"]), summary(acc["flat"])
-                    rows.append([f"{clip.name} @{a / clip.fps:.0f}s", f"{100 * len(est) / len(kp):.0f}", *se[:7],
+                    rows.append([f"{clip.name} @{a / clip.fps:.0f}s", f"{travel(j):.2f}",
+                                 f"{100 * len(est) / len(kp):.0f}", *se[:7],
                                  sf[2], sf[3], sf[5], sf[6], se[2] / sf[2], se[3] / sf[3], se[5] / sf[5],
                                  se[6] / sf[6], se[7], se[8]])  # fmt: skip
                     for m in pooled:
@@ -247,20 +275,25 @@ def main() -> None:
                     ablation[v][k2].extend(vals)
                 per_clip_wrist[v].append(float(np.median(acc["estimate"]["wrist"])))
     pe, pf = summary(pooled["estimate"]), summary(pooled["flat"])
-    rows.append(["all windows pooled", "", *pe[:7], pf[2], pf[3], pf[5], pf[6], pe[2] / pf[2], pe[3] / pf[3],
+    rows.append(["all windows pooled", "", "", *pe[:7], pf[2], pf[3], pf[5], pf[6], pe[2] / pf[2], pe[3] / pf[3],
                  pe[5] / pf[5], pe[6] / pf[6], pe[7], pe[8]])  # fmt: skip
     print(f"## Real people's mocap rendered to one phone camera ({args.seconds:.0f} s windows; sigma {NOISE} px, "
           f"{DROP:.0%} dropped, {OUTLIERS:.0%} outliers); errors % of arm length, angles in degrees")  # fmt: skip
-    print(table(rows, ["clip @window", "tracked %", "elbow med", "elbow p95", "wrist med", "wrist p95", "wrist worst",
+    print(table(rows, ["clip @window", "travel m", "tracked %", "elbow med", "elbow p95", "wrist med", "wrist p95",
+                       "wrist worst",
                        "flex MAE", "elev MAE", "flat wrist med", "flat wrist p95", "flat flex MAE", "flat elev MAE",
                        "x flat wrist med", "x flat wrist p95", "x flat flex", "x flat elev",
                        "upper arm / true", "forearm / true"]))  # fmt: skip
-    ok = [r for r in rows[:-1] if r[4] <= 5 and r[5] <= 20 and r[13] <= 0.6 and r[14] <= 0.6]
-    print(f"targets (wrist med <= 5 %, p95 <= 20 %, both <= 0.6x flat) met on {len(ok)} of {len(rows) - 1} windows; "
+    ok = [r for r in rows[:-1] if r[5] <= 5 and r[6] <= 20 and r[14] <= 0.6 and r[15] <= 0.6]
+    still = [r for r in rows[:-1] if float(r[1]) <= IN_PLACE_M]
+    print(f"targets (wrist med <= 5 %, p95 <= 20 %, both <= 0.6x flat) met on {len(ok)} of {len(rows) - 1} windows "
+          f"({len(still)} in place, <= {IN_PLACE_M} m; wrist median there "
+          f"{', '.join(f'{r[5]:.1f}' for r in still) or 'n/a'} %); "
           f"estimate CPU {1000 * cpu / max(frames, 1):.1f} ms per person-frame (both arms)")  # fmt: skip
     if len(variants) > 1:
         print()
         print("## Ablation (each cue off in turn, every window pooled; the worst window by wrist median)")
+        print("(the oracle row is no cue: it tells how much of the error the stream's own limb lengths explain)")
         out = []
         for v, a in ablation.items():
             s = summary(a)
