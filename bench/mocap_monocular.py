@@ -297,9 +297,10 @@ def main() -> None:
         out = []
         for v, a in ablation.items():
             s = summary(a)
-            out.append([v, s[0], s[2], s[3], s[4], s[5], s[6], max(per_clip_wrist[v])])
+            each = " ".join(f"{x:.1f}" for x in per_clip_wrist[v])
+            out.append([v, s[0], s[2], s[3], s[4], s[5], s[6], max(per_clip_wrist[v]), each])
         print(table(out, ["variant", "elbow med", "wrist med", "wrist p95", "wrist worst", "flex MAE", "elev MAE",
-                          "worst window wrist med"]))  # fmt: skip
+                          "worst window wrist med", "wrist med per window"]))  # fmt: skip
 
 
 if __name__ == "__main__":
