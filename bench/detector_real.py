@@ -13,11 +13,16 @@ Side by side on the same frames (../shared/data, read in place):
     least median distance, gate 40 px) and every COCO-17 joint confident (>= 0.5) in both, the mean
     of the two point-to-epipolar-line distances (points undistorted with the file's K and
     distortion); median, p95, worst;
+  * Taiso's full-model detections with the left/right labels repaired across the four cameras
+    (server/estimation/multiview/sides.py, as `taiso detect --calibration` does);
   * left/right swaps: in a pair of views, a person's labels agree when the joints as labelled lie
     closer to the other view's epipolar lines than with one view's left and right exchanged
     (shoulders, elbows, wrists, hips, knees, ankles; undecided when the two differ by < 2 px). A
     person-frame of one camera is swapped when most of the (at least two) views it is matched in
-    disagree with it. Share of person-frames swapped, per camera;
+    disagree with it. Share of person-frames swapped, per camera. The cross-camera repair uses
+    the same kind of evidence, so it is also judged by leaving one camera out: repaired with the
+    other three cameras, how often their people disagree with the held-out camera's (which the
+    repair never saw), before and after;
 - sports2d/demo.mp4 (two people: a man on a roof who later jumps down, a woman who walks through):
   track ids, tracks shorter than 5 frames, frames in which two output tracks are one person.
 - speed: CPU ms per frame (process time, one onnxruntime thread) tracking the one person of the
@@ -48,6 +53,8 @@ from common import table  # bench/common.py
 
 from server.estimation import detector as detector_module
 from server.estimation.detector import Detector
+from server.estimation.multiview.rig import Camera
+from server.estimation.multiview.sides import SideRepair
 
 # ../shared/data next to the repository, or TAISO_SHARED_DATA (a worktree elsewhere)
 DATA = Path(os.environ.get("TAISO_SHARED_DATA") or Path(__file__).resolve().parents[2] / "shared" / "data")
@@ -187,9 +194,62 @@ def same_person_as(people: list[np.ndarray], ref: list[np.ndarray]) -> list[np.n
     return [best] if np.linalg.norm(best[11:13, :2].mean(0) - hip) < 100 else []
 
 
-def run_taiso(frames: list[np.ndarray], **kwargs) -> tuple[list[list], Detector]:
+def run_taiso(frames: list[np.ndarray], **kwargs) -> tuple[list[list], list[list]]:
+    """Each frame's keypoints and track ids."""
     det = Detector(threads=1, **kwargs)
-    return [[p.keypoints for p in det.detect(f)] for f in frames], det
+    found = [det.detect(f) for f in frames]
+    return [[p.keypoints for p in ps] for ps in found], [[p.id for p in ps] for ps in found]
+
+
+def cross_camera(per_cam: dict[str, list[list]], ids: dict[str, list[list]], cams: dict,
+                 use: tuple[str, ...]) -> dict[str, list[list]]:  # fmt: skip
+    """`per_cam` with the left/right labels of the cameras in `use` repaired by
+    multiview.sides.SideRepair from those cameras alone (the others as they were)."""
+    repair = SideRepair({c: Camera(K=cams[c]["K"], width=0, height=0, R=cams[c]["R"], t=cams[c]["t"]) for c in use})
+    out: dict[str, list[list]] = {c: [] for c in per_cam}
+    for f in range(min(len(v) for v in per_cam.values())):
+        frame = {c: [(i, undistort(k, cams[c])) for i, k in zip(ids[c][f], per_cam[c][f], strict=True)] for c in use}
+        flips = repair.repair(frame)
+        for c in per_cam:
+            flip = flips.get(c, [False] * len(per_cam[c][f]))
+            out[c].append([k[COCO_MIRROR] if x else k for k, x in zip(per_cam[c][f], flip, strict=True)])
+    return out
+
+
+def pair_disagreement(per_cam: dict[str, list[list]], cams: dict, a: str, b: str,
+                      clear: float = 1.0) -> tuple[int, int]:  # fmt: skip
+    """(disagreeing, decided) person-frames of the matched people of views a and b, by the swap
+    criterion of `score` restricted to that one pair; with `clear` > 1, decided only when one
+    labelling's distance is at least `clear` times the other's."""
+    F = fundamental(cams[a], cams[b])
+    bad = n = 0
+    for fa, fb in zip(per_cam[a], per_cam[b], strict=False):
+        pa, pb = [undistort(k, cams[a]) for k in fa], [undistort(k, cams[b]) for k in fb]
+        for i, j, d in match(F, pa, pb):
+            dm = joint_dists(F, pa[i], pb[j], mirror_a=True)[SIDE_JOINTS]
+            if not (np.isfinite(d[SIDE_JOINTS]).any() and np.isfinite(dm).any()):
+                continue
+            same, mirrored = np.nanmedian(d[SIDE_JOINTS]), np.nanmedian(dm)
+            if abs(same - mirrored) >= UNDECIDED_PX and max(same, mirrored) >= clear * min(same, mirrored):
+                n += 1
+                bad += int(same > mirrored)
+    return bad, n
+
+
+def held_out(per_cam: dict[str, list[list]], ids: dict[str, list[list]], cams: dict) -> list[list]:
+    """Leave one camera out: repair with the other three, then count how often each of them
+    disagrees with the held-out camera (which the repair never saw), before and after; by the
+    2 px margin of `score`, and counting only clear pairs (one labelling 2x closer). The held-out
+    camera's own swaps and mismatches set the floor."""
+    rows, totals = [], np.zeros((4, 2), int)
+    for h in CAMERAS:
+        use = tuple(c for c in CAMERAS if c != h)
+        fixed = cross_camera(per_cam, ids, cams, use)
+        counts = np.array([np.sum([pair_disagreement(kp, cams, c, h, clear) for c in use], axis=0)
+                           for clear in (1.0, 2.0) for kp in (per_cam, fixed)])  # fmt: skip
+        totals += counts
+        rows.append([h, *(f"{100 * s / max(n, 1):.1f} % ({s}/{n})" for s, n in counts)])
+    return [*rows, ["all", *(f"{100 * s / max(n, 1):.1f} % ({s}/{n})" for s, n in totals)]]
 
 
 def run_mediapipe(python: str, video: Path) -> list[list[np.ndarray]]:
@@ -238,9 +298,12 @@ def main() -> None:
         "taiso full, heatmap refinement": {"refine_landmarks": True},
         "taiso heavy": {"model": "heavy"},
     }
-    results = {}
+    results, ids = {}, {}
     for name, kw in variants.items():
-        results[name] = {c: run_taiso(v, **kw)[0] for c, v in videos.items()}
+        runs = {c: run_taiso(v, **kw) for c, v in videos.items()}
+        results[name], ids[name] = {c: r[0] for c, r in runs.items()}, {c: r[1] for c, r in runs.items()}
+    # the same detections with the left/right labels repaired across the four cameras
+    results["taiso full + cross-camera repair"] = cross_camera(results["taiso full"], ids["taiso full"], cams, CAMERAS)
     if args.mediapipe_python:
         results["mediapipe 0.10.14 full (1 person)"] = {
             c: run_mediapipe(args.mediapipe_python, MULTI / "videos" / f"{c}.mp4") for c in CAMERAS
@@ -268,6 +331,11 @@ def main() -> None:
     print("left/right swapped person-frames per camera (against the other views' epipolar lines)")
     print(table(swap_rows, ["detector", *CAMERAS, "worst camera %"]))
     print()
+    print("independent check (leave one camera out): 'taiso full' repaired with the other three cameras; "
+          "share of their matched person-frames whose labels disagree with the held-out camera")  # fmt: skip
+    print(table(held_out(results["taiso full"], ids["taiso full"], cams),
+                ["held-out camera", "before repair", "after repair", "clear pairs: before", "after"]))  # fmt: skip
+    print()
     demo = read(DEMO)
     track_rows = [["taiso full", *tracks_report(demo)],
                   ["taiso full, no confirmation", *tracks_report(demo, confirm_frames=1)]]  # fmt: skip
@@ -281,7 +349,7 @@ def main() -> None:
           f"{TARGET_FPS:.0f} frames/s target")  # fmt: skip
     # Like for like: MediaPipe follows one person per camera, so it is compared with Taiso's
     # detections of that same person; Taiso's other models on all people.
-    pairs = [("taiso full", "taiso heavy")]
+    pairs = [("taiso full", "taiso heavy"), ("taiso full + cross-camera repair", "taiso heavy")]
     if mp_name in medians:
         pairs.append(("taiso full, MediaPipe's person only", mp_name))
     for mine, other in pairs:

@@ -6,8 +6,11 @@ detector (with tracking across frames) per camera and writes one `taiso-keypoint
 the `--camera` names, else the file or folder names; with `--calibration` they are matched to the
 file's cameras by name (`cam01.mp4` = `cam_01`), the header carries each camera's K and the
 keypoints are undistorted, so that `taiso estimate STREAM --calibration FILE` is the next step.
+With three or more calibrated cameras, a person whose left and right labels the other cameras'
+epipolar geometry contradicts (the pose model swapped them in that view) has them exchanged
+(server/estimation/multiview/sides.py; `--keep-sides` turns this off).
 
-Each frame line is written (and flushed) as soon as it is done: Ctrl-C stops with what was
+Frame i's lines (one per camera) are written (and flushed) as soon as they are done: Ctrl-C stops with what was
 written, a valid stream. `-o` is checked before any work. Coordinates are rounded to what the
 model resolves (0.1 px, confidence to 3 digits, `world` to 1 mm). Unusable images are reported and
 written as frames with no people, so frame numbers stay aligned with the source.
@@ -33,6 +36,7 @@ if TYPE_CHECKING:  # OpenCV, numpy and onnxruntime load when a detection runs, n
     from server.estimation.detection.frames import FrameError
     from server.estimation.detector import DetectedPerson, Detector
     from server.estimation.importers.calibration_toml import CalibratedCamera
+    from server.estimation.multiview.sides import SideRepair
     from server.protocol.stream import PersonKeypoints, StreamHeader
 
 MODELS = tuple(LANDMARK_FILES)
@@ -97,6 +101,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="OUT.mp4",
         help="also write a video with the skeletons (OUT_<camera>.mp4 with several cameras)",
     )
+    p.add_argument("--keep-sides", action="store_true",
+                   help="with --calibration: keep each camera's own left/right labels (by default a person's "
+                        "labels are exchanged where three or more calibrated cameras show them swapped)")  # fmt: skip
     p.add_argument("--model", choices=MODELS, default="full", help="landmark model (default: full)")
     p.add_argument("--threads", type=int, default=1, help="onnxruntime threads (default: 1)")
     p.add_argument("--max-people", type=int, default=4, help="people tracked at most per camera (default: 4)")
@@ -304,14 +311,17 @@ def _detect(args: argparse.Namespace) -> int:
     if problem is not None:
         print(f"taiso detect: {problem}", file=sys.stderr)
         return 1
+    cams = Cameras(sources, ids, calibrated, detectors, writers, _side_repair(args, calibrated))
     header = _header(args, ids, sources, calibrated)
+    if cams.sides is not None:
+        header.meta["left_right"] = "repaired across the calibrated cameras (multiview.sides)"
     try:
         out = open(args.output, "w", encoding="utf-8")  # noqa: SIM115 - closed in the finally below
     except OSError as exc:
         print(f"taiso detect: cannot write {args.output}: {exc.strerror or exc}", file=sys.stderr)
         return 1
     try:
-        tally, interrupted = _written(args, Cameras(sources, ids, calibrated, detectors, writers), header, out)
+        tally, interrupted = _written(args, cams, header, out)
     finally:
         out.close()
         for writer in writers:
@@ -321,11 +331,23 @@ def _detect(args: argparse.Namespace) -> int:
     plural = "s" if len(sources) > 1 else ""
     what = (f"{tally.lines} frame{'s' if tally.lines != 1 else ''} from {len(sources)} camera{plural}, "
             f"{tally.people} person detections, {tally.bad} unusable frames -> {args.output}")  # fmt: skip
+    if cams.sides is not None:
+        what += f"; left/right labels exchanged in {cams.sides.repaired} person-frames to agree with the other cameras"
     if interrupted:
         print(f"taiso detect: interrupted; kept {what}", file=sys.stderr)
         return 130
     print(what)
     return 0
+
+
+def _side_repair(args: argparse.Namespace, calibrated: dict[str, CalibratedCamera]) -> SideRepair | None:
+    """The cross-camera left/right repair, with three or more calibrated cameras (two that
+    disagree cannot say which one is wrong) unless --keep-sides."""
+    from server.estimation.multiview.sides import SideRepair
+
+    if args.keep_sides or len(calibrated) < 3:
+        return None
+    return SideRepair({cid: cal.camera for cid, cal in calibrated.items()})
 
 
 def _opened(args: argparse.Namespace, ids: list[str],
@@ -383,6 +405,7 @@ class Cameras:
     calibrated: dict[str, CalibratedCamera]
     detectors: list[Detector]
     writers: list[Any]
+    sides: SideRepair | None = None  # cross-camera left/right repair (3+ calibrated cameras)
 
 
 @dataclass
@@ -407,12 +430,17 @@ def _written(args: argparse.Namespace, cams: Cameras, header: StreamHeader, out:
         active = list(range(len(cams.sources)))
         i = 0
         while active:
+            done = []
             for c in list(active):
                 frame = next(iters[c], None)
                 if frame is None:
                     active.remove(c)
                     continue
-                _write_frame(args, cams, c, i, frame, out, tally)
+                done.append((c, frame, *_detected(cams, c, i, frame, tally)))
+            if cams.sides is not None:
+                _repair_sides(cams, done)
+            for c, frame, found, seen in done:
+                _write_line(args, cams, c, i, frame, found, seen, out, tally)
                 if tty and (time.perf_counter() - shown > 0.25 or tally.lines == total):
                     progress(tally.lines, total, started)
                     shown = time.perf_counter()
@@ -422,15 +450,11 @@ def _written(args: argparse.Namespace, cams: Cameras, header: StreamHeader, out:
     return tally, False
 
 
-def _write_frame(args: argparse.Namespace, cams: Cameras, c: int, i: int, frame: Any, out: TextIO,
-                 tally: Tally) -> None:  # fmt: skip
+def _detected(cams: Cameras, c: int, i: int, frame: Any,
+              tally: Tally) -> tuple[list[DetectedPerson], list[PersonKeypoints]]:  # fmt: skip
     """Frame i of camera c: its people (none, and a message, for a frame the detector cannot use),
-    undistorted when calibrated, as one stream line; drawn into the preview if there is one."""
-    import cv2
-    import numpy as np
-
+    and the same as stream records, undistorted when calibrated."""
     from server.estimation.detector import FrameError
-    from server.protocol.stream import FrameLine, frame_to_json
 
     source, cid = cams.sources[c], cams.ids[c]
     try:
@@ -445,6 +469,38 @@ def _write_frame(args: argparse.Namespace, cams: Cameras, c: int, i: int, frame:
     seen = [p.to_protocol() for p in found]
     if cid in cams.calibrated:
         seen = [_undistorted(p, cams.calibrated[cid]) for p in seen]
+    return found, seen
+
+
+def _repair_sides(cams: Cameras, done: list[tuple[int, Any, list[DetectedPerson], list[PersonKeypoints]]]) -> None:
+    """Exchange left and right, in place, of the people whose labels the other calibrated
+    cameras contradict (multiview.sides)."""
+    import numpy as np
+
+    from server.estimation.multiview.sides import COCO_MIRROR
+
+    assert cams.sides is not None
+    frame = {cams.ids[c]: [(p.id, np.array(p.keypoints, dtype=float)) for p in seen]
+             for c, _, _, seen in done if cams.ids[c] in cams.calibrated}  # fmt: skip
+    flips = cams.sides.repair(frame)
+    for c, _, _, seen in done:
+        for k, flip in enumerate(flips.get(cams.ids[c], [])):
+            if flip:
+                p = seen[k]
+                world = None if p.world is None else [p.world[j] for j in COCO_MIRROR]
+                seen[k] = p.model_copy(update={"keypoints": [p.keypoints[j] for j in COCO_MIRROR], "world": world})
+
+
+def _write_line(args: argparse.Namespace, cams: Cameras, c: int, i: int, frame: Any, found: list[DetectedPerson],
+                seen: list[PersonKeypoints], out: TextIO, tally: Tally) -> None:  # fmt: skip
+    """Frame i of camera c as one stream line; drawn into the preview if there is one."""
+    import cv2
+    import numpy as np
+
+    from server.estimation.detector import FrameError
+    from server.protocol.stream import FrameLine, frame_to_json
+
+    source, cid = cams.sources[c], cams.ids[c]
     line = FrameLine(camera=cid, t=round(i / source.fps, 6), frame=i, people=[rounded(p) for p in seen])
     out.write(frame_to_json(line) + "\n")
     out.flush()
