@@ -13,8 +13,9 @@ Side by side on the same frames (../shared/data, read in place):
     least median distance, gate 40 px) and every COCO-17 joint confident (>= 0.5) in both, the mean
     of the two point-to-epipolar-line distances (points undistorted with the file's K and
     distortion); median, p95, worst;
-  * Taiso's full-model detections with the left/right labels repaired across the four cameras
-    (server/estimation/multiview/sides.py, as `taiso detect --calibration` does);
+  * Taiso's full-model detections (and those with heatmap refinement) with the left/right labels
+    repaired across the four cameras (server/estimation/multiview/sides.py, as
+    `taiso detect --calibration` does);
   * left/right swaps: in a pair of views, a person's labels agree when the joints as labelled lie
     closer to the other view's epipolar lines than with one view's left and right exchanged
     (shoulders, elbows, wrists, hips, knees, ankles; undecided when the two differ by < 2 px). A
@@ -303,7 +304,8 @@ def main() -> None:
         runs = {c: run_taiso(v, **kw) for c, v in videos.items()}
         results[name], ids[name] = {c: r[0] for c, r in runs.items()}, {c: r[1] for c, r in runs.items()}
     # the same detections with the left/right labels repaired across the four cameras
-    results["taiso full + cross-camera repair"] = cross_camera(results["taiso full"], ids["taiso full"], cams, CAMERAS)
+    for name in ("taiso full", "taiso full, heatmap refinement"):
+        results[f"{name} + cross-camera repair"] = cross_camera(results[name], ids[name], cams, CAMERAS)
     if args.mediapipe_python:
         results["mediapipe 0.10.14 full (1 person)"] = {
             c: run_mediapipe(args.mediapipe_python, MULTI / "videos" / f"{c}.mp4") for c in CAMERAS
@@ -349,7 +351,11 @@ def main() -> None:
           f"{TARGET_FPS:.0f} frames/s target")  # fmt: skip
     # Like for like: MediaPipe follows one person per camera, so it is compared with Taiso's
     # detections of that same person; Taiso's other models on all people.
-    pairs = [("taiso full", "taiso heavy"), ("taiso full + cross-camera repair", "taiso heavy")]
+    pairs = [
+        ("taiso full", "taiso heavy"),
+        ("taiso full + cross-camera repair", "taiso heavy"),
+        ("taiso full, heatmap refinement + cross-camera repair", "taiso heavy"),
+    ]
     if mp_name in medians:
         pairs.append(("taiso full, MediaPipe's person only", mp_name))
     for mine, other in pairs:

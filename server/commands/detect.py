@@ -68,8 +68,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "detect", help="2D keypoints from videos or image folders (one per camera)",
         description="Detect people's 2D keypoints in one or more videos or image folders (one per camera) "
                     "and write one keypoint stream. Frame lines are written as they are done; Ctrl-C keeps "
-                    "them. With --calibration, the cameras are matched to the file's by name and the next "
-                    "step is `taiso estimate STREAM --calibration FILE`.",
+                    "them. With --calibration, the cameras are matched to the file's by name, a person's "
+                    "left/right labels are repaired where three or more calibrated cameras show them swapped, "
+                    "and the next step is `taiso estimate STREAM --calibration FILE`.",
         epilog="example (four cameras of one recording):\n"
                "  taiso detect videos/cam01.mp4 videos/cam02.mp4 videos/cam03.mp4 videos/cam04.mp4 \\\n"
                "      --calibration calibration/Calib.toml -o recording.jsonl\n"
