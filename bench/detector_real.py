@@ -23,7 +23,8 @@ Side by side on the same frames (../shared/data, read in place):
     disagree with it. Share of person-frames swapped, per camera. The cross-camera repair uses
     the same kind of evidence, so it is also judged by leaving one camera out: repaired with the
     other three cameras, how often their people disagree with the held-out camera's (which the
-    repair never saw), before and after;
+    repair never saw), before and after; and by the handedness of the body triangulated from all
+    the views (what no epipolar test sees: every view swapped alike);
 - sports2d/demo.mp4 (two people: a man on a roof who later jumps down, a woman who walks through):
   track ids, tracks shorter than 5 frames, frames in which two output tracks are one person.
 - speed: CPU ms per frame (process time, one onnxruntime thread) tracking the one person of the
@@ -56,6 +57,7 @@ from server.estimation import detector as detector_module
 from server.estimation.detector import Detector
 from server.estimation.multiview.rig import Camera
 from server.estimation.multiview.sides import SideRepair
+from server.estimation.multiview.triangulation import triangulate_views
 
 # ../shared/data next to the repository, or TAISO_SHARED_DATA (a worktree elsewhere)
 DATA = Path(os.environ.get("TAISO_SHARED_DATA") or Path(__file__).resolve().parents[2] / "shared" / "data")
@@ -237,6 +239,40 @@ def pair_disagreement(per_cam: dict[str, list[list]], cams: dict, a: str, b: str
     return bad, n
 
 
+def mirror_handed(per_cam: dict[str, list[list]], cams: dict) -> tuple[int, int]:
+    """(mirror-handed, judged) 3D bodies: each person of the camera seeing the most people,
+    with the people matched to it in the other views, triangulated from all of them (>= 3 views
+    for each of nose, ears, shoulders, hips); judged when the nose is ahead of the ears by 2 cm
+    and the shoulders are 15 cm apart, mirror-handed when the labelled left shoulder and hip lie
+    on the right of up x forward (world z up, right-handed). Not epipolar: this is what the
+    views' majority cannot see (every view swapped)."""
+    joints = [0, 3, 4, 5, 6, 11, 12]
+    P = {c: cams[c]["K"] @ np.hstack([cams[c]["R"], cams[c]["t"][:, None]]) for c in per_cam}
+    bad = n = 0
+    for f in range(min(len(v) for v in per_cam.values())):
+        people = {c: [undistort(k, cams[c]) for k in per_cam[c][f]] for c in per_cam}
+        ref = max(people, key=lambda c: len(people[c]))
+        seen: dict[int, dict[str, np.ndarray]] = {i: {ref: k} for i, k in enumerate(people[ref])}
+        for c in people:
+            if c != ref:
+                for i, j, _ in match(fundamental(cams[ref], cams[c]), people[ref], people[c]):
+                    seen[i][c] = people[c][j]
+        for views in seen.values():
+            names = list(views)
+            x = np.stack([np.where((views[c][joints, 2:3] >= MIN_CONF), views[c][joints, :2], np.nan) for c in names])
+            if (np.isfinite(x[..., 0]).sum(0) < 3).any():
+                continue
+            X = dict(zip(joints, triangulate_views(np.stack([P[c] for c in names]), x), strict=True))
+            up = (X[5] + X[6] - X[11] - X[12]) / 2
+            forward = X[0] - (X[3] + X[4]) / 2
+            forward -= up * (forward @ up) / (up @ up)
+            if np.linalg.norm(forward) < 0.02 or np.linalg.norm(X[5] - X[6]) < 0.15:
+                continue
+            n += 1
+            bad += int((X[5] - X[6] + X[11] - X[12]) @ np.cross(up, forward) < 0)
+    return bad, n
+
+
 def held_out(per_cam: dict[str, list[list]], ids: dict[str, list[list]], cams: dict) -> list[list]:
     """Leave one camera out: repair with the other three, then count how often each of them
     disagrees with the held-out camera (which the repair never saw), before and after; by the
@@ -337,6 +373,14 @@ def main() -> None:
           "share of their matched person-frames whose labels disagree with the held-out camera")  # fmt: skip
     print(table(held_out(results["taiso full"], ids["taiso full"], cams),
                 ["held-out camera", "before repair", "after repair", "clear pairs: before", "after"]))  # fmt: skip
+    print()
+    print("independent check (3D handedness): bodies triangulated from all the views they are matched in "
+          "whose labelled left lies on their right (nose ahead of the ears gives forward)")  # fmt: skip
+    hand_rows = [[name, *mirror_handed(per_cam, cams)] for name, per_cam in results.items()]
+    everything_mirrored = {c: [[k[COCO_MIRROR] for k in f] for f in v] for c, v in results["taiso full"].items()}
+    hand_rows.append(["taiso full, every view mirrored (sanity)", *mirror_handed(everything_mirrored, cams)])
+    print(table([[r[0], r[1], r[2], f"{100 * r[1] / max(r[2], 1):.1f} %"] for r in hand_rows],
+                ["detector", "mirror-handed", "bodies judged", "share"]))  # fmt: skip
     print()
     demo = read(DEMO)
     track_rows = [["taiso full", *tracks_report(demo)],

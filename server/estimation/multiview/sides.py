@@ -122,15 +122,20 @@ def _matches(costs: np.ndarray) -> list[tuple[int, int]]:
 Node = tuple[str, int]  # (camera, index of the person in that camera's frame)
 
 
-def cross_view_flips(cameras: dict[str, Camera], people: dict[str, list[np.ndarray]]) -> dict[Node, bool | None]:
+def cross_view_flips(
+    cameras: dict[str, Camera],
+    people: dict[str, list[np.ndarray]],
+    fundamentals: dict[tuple[str, str], np.ndarray] | None = None,
+) -> dict[Node, bool | None]:
     """Per person of each view: True to exchange its labels, False to keep them (the views
-    decided), None when fewer than two views voted on it."""
+    decided), None when fewer than two views voted on it. `fundamentals`: F of camera pairs
+    (a, b) already computed."""
     names = [c for c in people if c in cameras]
     edges: list[tuple[Node, Node, bool]] = []
     for a, b in itertools.combinations(names, 2):
         if not people[a] or not people[b]:
             continue
-        F = fundamental(cameras[a], cameras[b])
+        F = fundamentals[a, b] if fundamentals and (a, b) in fundamentals else fundamental(cameras[a], cameras[b])
         votes = [[pair_vote(F, ka, kb) for kb in people[b]] for ka in people[a]]
         costs = np.array([[cost for cost, _ in row] for row in votes])
         for i, j in _matches(costs):
@@ -192,12 +197,13 @@ class SideRepair:
 
     def __init__(self, cameras: dict[str, Camera]):
         self.cameras = cameras
+        self._fundamentals = {(a, b): fundamental(cameras[a], cameras[b]) for a in cameras for b in cameras if a != b}
         self._tracks: dict[tuple[str, int], _Track] = {}
         self.repaired = 0
 
     def repair(self, frame: dict[str, list[tuple[int | None, np.ndarray]]]) -> dict[str, list[bool]]:
         people = {c: [np.asarray(kp, float) for _, kp in ps] for c, ps in frame.items()}
-        decided = cross_view_flips(self.cameras, people)
+        decided = cross_view_flips(self.cameras, people, self._fundamentals)
         out: dict[str, list[bool]] = {}
         for cam, persons in frame.items():
             flips = []
