@@ -130,3 +130,16 @@ def test_one_mislabelled_joint_pair_does_not_flip_a_view():
     people = {c: [seen(cam, BODY, rng)] for c, cam in FRONT.items()}
     people["cam1"][0][[9, 10]] = people["cam1"][0][[10, 9]]
     assert cross_view_flips(FRONT, people) == {(c, 0): False for c in FRONT}
+
+
+def test_eight_people_a_view_are_matched_without_trying_every_assignment():
+    """A room of eight (the old exhaustive matching tried 8!² assignments per camera pair); the
+    one swapped person of one view is the one flipped."""
+    rng = np.random.default_rng(7)
+    spots = [(x, z) for x in (-1.5, -0.5, 0.5, 1.5) for z in (-0.6, 0.9)]
+    bodies = [BODY + [x, 0, z] for x, z in spots]
+    people = {c: [seen(cam, b, rng) for b in bodies] for c, cam in FRONT.items()}
+    people["cam3"] = people["cam3"][::-1]
+    people["cam3"][2] = mirrored(people["cam3"][2])
+    flips = cross_view_flips(FRONT, people)
+    assert {n for n, f in flips.items() if f} == {("cam3", 2)}

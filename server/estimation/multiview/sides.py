@@ -36,6 +36,7 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import linear_sum_assignment
 
 from .focal import skew
 from .rig import Camera
@@ -45,6 +46,7 @@ SIDE_JOINTS = np.arange(5, 17)  # shoulders, elbows, wrists, hips, knees, ankles
 MIN_CONF = 0.5
 MIN_SIDE_JOINTS = 4
 MATCH_GATE_PX = 40.0
+OUTSIDE_GATE = 1e9
 MARGIN_PX = 2.0
 # Temporal continuation: the side joints must have moved more than this (share of the torso) as
 # labelled, and the mirror image must be at most CONTINUE_GAIN of that, to count as exchanged.
@@ -105,18 +107,11 @@ def pair_vote(F: np.ndarray, ka: np.ndarray, kb: np.ndarray) -> tuple[float, boo
 
 
 def _matches(costs: np.ndarray) -> list[tuple[int, int]]:
-    """The assignment of most pairs within the gate, then least summed cost (few people: exact)."""
-    n_a, n_b = costs.shape
-    n = min(n_a, n_b)
-    best: list[tuple[int, int]] = []
-    best_key = (0, np.inf)
-    for rows in itertools.permutations(range(n_a), n):
-        for cols in itertools.permutations(range(n_b), n):
-            pairs = [(r, c) for r, c in zip(rows, cols, strict=True) if costs[r, c] < MATCH_GATE_PX]
-            key = (-len(pairs), sum(costs[r, c] for r, c in pairs))
-            if key < best_key:
-                best, best_key = pairs, key
-    return best
+    """The assignment of most pairs within the gate, then least summed cost (a pair outside the
+    gate costs more than all pairs inside together)."""
+    gated = np.where(costs < MATCH_GATE_PX, costs, OUTSIDE_GATE)
+    rows, cols = linear_sum_assignment(gated)
+    return [(int(r), int(c)) for r, c in zip(rows, cols, strict=True) if costs[r, c] < MATCH_GATE_PX]
 
 
 Node = tuple[str, int]  # (camera, index of the person in that camera's frame)
