@@ -20,8 +20,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import cv2
+import numba
 import numpy as np
-from scipy.spatial import cKDTree
 
 from server.games.robots.disc_fitness import disc_fitness, row_prefix
 
@@ -53,6 +53,22 @@ class AttentionRegions:
         lo = self.boxes[None, :, :2]
         hi = lo + self.boxes[None, :, 2:]
         return np.all((p >= lo) & (p <= hi), axis=2)
+
+
+@numba.njit(cache=True, nogil=True)
+def nearest_other(xy: np.ndarray) -> np.ndarray:
+    """Index of each point's nearest other point (first on ties). Brute force: for the few hundred
+    individuals it is several times faster than building a k-d tree every iteration."""
+    n = xy.shape[0]
+    out = np.zeros(n, np.int64)
+    for i in range(n):
+        best = np.inf
+        for j in range(n):
+            if j != i:
+                d = (xy[i, 0] - xy[j, 0]) ** 2 + (xy[i, 1] - xy[j, 1]) ** 2
+                if d < best:
+                    best, out[i] = d, j
+    return out
 
 
 class NNEASearch:
@@ -107,8 +123,7 @@ class NNEASearch:
             pop[worst] = self._random(n_seed)
             fit[worst] = self._fitness(prefix, pop[worst])
         for _ in range(p.iterations):
-            _, nearest = cKDTree(pop[:, :2]).query(pop[:, :2], k=2)
-            mate = pop[np.asarray(nearest)[:, 1]]
+            mate = pop[nearest_other(pop[:, :2])]
             child = pop.copy()
             cross = self.rng.random(n) < p.p_crossover
             u = self.rng.random((n, 1))

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
 SPHERO_RADIUS_M = 0.0365  # Sphero SPRK+: 73 mm diameter
@@ -148,54 +149,15 @@ class CourtWorld:
     def step(self, dt: float) -> None:
         n_sub = max(1, round(dt / self.physics.substep))
         h = dt / n_sub
-        for _ in range(n_sub):
-            self._substep(h)
-        self.time += dt
-
-    def _substep(self, h: float) -> None:
         ph = self.physics
-        self.heading_offset += self.rng.normal(0.0, ph.heading_drift * np.sqrt(h), self.n_balls)
-        target_heading = self.cmd_heading + self.heading_offset
-        turn = np.angle(np.exp(1j * (target_heading - self.heading)))
-        self.heading += np.clip(turn, -ph.turn_rate * h, ph.turn_rate * h)
-        drive_dir = np.stack([np.cos(self.heading), np.sin(self.heading)], axis=1)
-        desired = drive_dir * (self.cmd_speed * self.speed_gain)[:, None]
-        speed = np.linalg.norm(self.vel, axis=1)
-        driving = self.powered & (self.cmd_speed > ph.deadband)
-        braking = self.powered & ~driving
-        accel = np.zeros_like(self.vel)
-        dv = desired - self.vel
-        a = dv / ph.speed_tau
-        a_norm = np.linalg.norm(a, axis=1, keepdims=True)
-        a = np.where(a_norm > ph.max_accel, a * ph.max_accel / np.maximum(a_norm, 1e-12), a)
-        accel[driving] = a[driving]
-        decel = np.where(braking, ph.brake_decel, ph.rolling_decel)
-        free = ~driving
-        unit = self.vel / np.maximum(speed, 1e-12)[:, None]
-        stop_now = free & (speed <= decel * h)
-        accel[free] = -unit[free] * decel[free, None]
-        self.vel += accel * h
-        self.vel[stop_now] = 0.0
-        self.pos += self.vel * h
-        self._collide()
-
-    def _collide(self) -> None:
-        r2 = 2 * self.geometry.ball_radius_m
-        d = self.pos[:, None, :] - self.pos[None, :, :]
-        dist = np.linalg.norm(d, axis=2)
-        i_idx, j_idx = np.nonzero(np.triu(dist < r2, k=1))
-        e = self.physics.restitution
-        for i, j in zip(i_idx, j_idx, strict=True):
-            dij = max(dist[i, j], 1e-9)
-            nrm = d[i, j] / dij
-            rel = float(np.dot(self.vel[i] - self.vel[j], nrm))
-            if rel < 0:  # approaching: equal masses exchange the normal component
-                impulse = -(1 + e) / 2 * rel
-                self.vel[i] += impulse * nrm
-                self.vel[j] -= impulse * nrm
-            overlap = r2 - dij
-            self.pos[i] += nrm * overlap / 2
-            self.pos[j] -= nrm * overlap / 2
+        drift = self.rng.normal(0.0, ph.heading_drift * np.sqrt(h), (n_sub, self.n_balls))
+        _integrate(
+            self.pos, self.vel, self.heading, self.heading_offset, drift,
+            self.cmd_heading, self.cmd_speed * self.speed_gain, self.powered & (self.cmd_speed > ph.deadband),
+            self.powered, h, ph.turn_rate, ph.speed_tau, ph.max_accel, ph.brake_decel, ph.rolling_decel,
+            2 * self.geometry.ball_radius_m, ph.restitution,
+        )  # fmt: skip
+        self.time += dt
 
     def occluded_fraction(self) -> np.ndarray:
         """Share of each ball's disc hidden by an occluder (ground truth for the benchmark)."""
@@ -210,3 +172,66 @@ class CourtWorld:
         for occ in self.occluders:
             hidden |= occ.covers(pts.reshape(-1, 2)).reshape(pts.shape[:2])
         return hidden.mean(axis=1)
+
+
+@numba.njit(cache=True, nogil=True)
+def _integrate(
+    pos, vel, heading, offset, drift, cmd_heading, desired_speed, driving, powered,
+    h, turn_rate, speed_tau, max_accel, brake_decel, rolling_decel, contact, restitution,
+):  # fmt: skip
+    """`len(drift)` substeps of `h` seconds: heading, drive or brake, then collisions. Compiled:
+    numpy spent tens of calls per substep on arrays of a few balls (most of a simulated frame)."""
+    n = pos.shape[0]
+    for s in range(drift.shape[0]):
+        for i in range(n):
+            offset[i] += drift[s, i]
+            d = cmd_heading[i] + offset[i] - heading[i]
+            turn = np.arctan2(np.sin(d), np.cos(d))
+            heading[i] += min(max(turn, -turn_rate * h), turn_rate * h)
+            speed = np.sqrt(vel[i, 0] ** 2 + vel[i, 1] ** 2)
+            if driving[i]:
+                ax = (np.cos(heading[i]) * desired_speed[i] - vel[i, 0]) / speed_tau
+                ay = (np.sin(heading[i]) * desired_speed[i] - vel[i, 1]) / speed_tau
+                a_norm = np.sqrt(ax * ax + ay * ay)
+                if a_norm > max_accel:
+                    ax, ay = ax * max_accel / a_norm, ay * max_accel / a_norm
+                vel[i, 0] += ax * h
+                vel[i, 1] += ay * h
+            else:  # braking (powered) or rolling freely (motors off)
+                decel = brake_decel if powered[i] else rolling_decel
+                if speed <= decel * h:
+                    vel[i, 0] = vel[i, 1] = 0.0
+                else:
+                    vel[i, 0] -= vel[i, 0] / speed * decel * h
+                    vel[i, 1] -= vel[i, 1] / speed * decel * h
+            pos[i, 0] += vel[i, 0] * h
+            pos[i, 1] += vel[i, 1] * h
+        _collide(pos, vel, contact, restitution)
+
+
+@numba.njit(cache=True, nogil=True)
+def _collide(pos, vel, contact, restitution):
+    """Touching pairs (found before any is moved) exchange the approaching normal velocity
+    (equal masses, restitution) and are pushed apart to touching."""
+    n = pos.shape[0]
+    before = pos.copy()
+    for i in range(n):
+        for j in range(i + 1, n):
+            dx, dy = before[i, 0] - before[j, 0], before[i, 1] - before[j, 1]
+            dist = np.sqrt(dx * dx + dy * dy)
+            if dist >= contact:
+                continue
+            dij = max(dist, 1e-9)
+            nx, ny = dx / dij, dy / dij
+            rel = (vel[i, 0] - vel[j, 0]) * nx + (vel[i, 1] - vel[j, 1]) * ny
+            if rel < 0:  # approaching
+                impulse = -(1 + restitution) / 2 * rel
+                vel[i, 0] += impulse * nx
+                vel[i, 1] += impulse * ny
+                vel[j, 0] -= impulse * nx
+                vel[j, 1] -= impulse * ny
+            push = (contact - dij) / 2
+            pos[i, 0] += nx * push
+            pos[i, 1] += ny * push
+            pos[j, 0] -= nx * push
+            pos[j, 1] -= ny * push
