@@ -18,11 +18,14 @@ from pathlib import Path
 
 import httpx
 import pytest
+from sqlalchemy import select
 from websockets.sync.client import ClientConnection, connect
 
 from server.app import create_app
 from server.commands import admin as admin_command
 from server.commands.serve import make_server
+from server.db.engine import make_engine, session_factory
+from server.db.models import ExerciseResult
 from server.realtime.estimation_link import PipelineFactory, realtime_pipeline
 from server.settings import Settings
 
@@ -211,6 +214,22 @@ def deployment(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPath
 
 # ---- WebSocket helpers ----------------------------------------------------------------------
 CAMERA = {"id": "front", "width": 1204, "height": 1204}
+
+
+def stored_results(dep: Deployment, session_id: int, at_least: int = 0, timeout: float = 20.0) -> list[ExerciseResult]:
+    """The session's stored exercise results, waiting (up to `timeout` s) for `at_least` of them:
+    the session's writer stores a result just after the room reports it, on its own thread."""
+    engine = make_engine(dep.database_url)
+    deadline = time.monotonic() + timeout
+    try:
+        while True:
+            with session_factory(engine)() as db:
+                rows = list(db.scalars(select(ExerciseResult).where(ExerciseResult.session_id == session_id)))
+            if len(rows) >= at_least or time.monotonic() > deadline:
+                return rows
+            time.sleep(0.05)
+    finally:
+        engine.dispose()
 
 
 def ws_connect(server: LiveServer, path: str) -> ClientConnection:

@@ -6,17 +6,13 @@ only: the results' path is the phones' (tested on both databases); the skeleton 
 from __future__ import annotations
 
 import asyncio
-import time
 from collections.abc import Iterator
 
 import pytest
-from sqlalchemy import select
 
-from integration.serverkit import Deployment, deploy, fresh_database
+from integration.serverkit import Deployment, deploy, fresh_database, stored_results
 from server.cli import main
 from server.commands.depth import EMPTY_FRAMES, frames_of, simulated_source
-from server.db.engine import make_engine, session_factory
-from server.db.models import ExerciseResult
 from server.realtime.depth_player import play
 
 FPS = 6.0  # the skeleton fit manages a few frames a second here; a slow camera is what it can follow
@@ -30,20 +26,6 @@ def deployment(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Deployment]
             yield dep
         finally:
             dep.server.stop()
-
-
-def stored(dep: Deployment, session_id: int, at_least: int) -> list[ExerciseResult]:
-    engine = make_engine(dep.database_url)
-    deadline = time.monotonic() + 10
-    try:
-        while True:
-            with session_factory(engine)() as db:
-                rows = list(db.scalars(select(ExerciseResult).where(ExerciseResult.session_id == session_id)))
-            if len(rows) >= at_least or time.monotonic() > deadline:
-                return rows
-            time.sleep(0.1)
-    finally:
-        engine.dispose()
 
 
 def test_a_depth_player_exercises_in_a_session_and_the_results_are_stored(deployment: Deployment) -> None:
@@ -63,7 +45,7 @@ def test_a_depth_player_exercises_in_a_session_and_the_results_are_stored(deploy
     assert report.statuses.get("learning_background") == EMPTY_FRAMES  # the empty room first
     assert report.statuses.get("tracking", 0) >= 3 * 3.0 * FPS
     assert report.replay.statuses.get("tracking", 0) >= 3 * 3.0 * FPS  # the server tracked the keypoints
-    rows = stored(deployment, game["id"], at_least=1)
+    rows = stored_results(deployment, game["id"], at_least=1)
     assert rows and all(r.participant_id == person["id"] and r.template == "pose2" for r in rows)
     assert len(rows) <= 3  # three swings: at most three repetitions
     progress = ada.get(f"/api/participants/{person['id']}/progress").json()

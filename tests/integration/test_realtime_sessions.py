@@ -7,7 +7,6 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 
 import pytest
-from sqlalchemy import select
 
 from integration.serverkit import (
     CAMERA,
@@ -19,10 +18,11 @@ from integration.serverkit import (
     recv,
     recv_until,
     send,
+    stored_results,
     synthetic_stream,
 )
 from server.db.engine import make_engine, session_factory
-from server.db.models import ExerciseResult, SessionSummary
+from server.db.models import SessionSummary
 from server.protocol.errors import CloseCode
 from server.protocol.stream import read_stream
 from server.realtime.estimation_link import realtime_pipeline
@@ -31,22 +31,6 @@ from server.realtime.estimation_link import realtime_pipeline
 @pytest.fixture(scope="module")
 def stream() -> tuple:
     return synthetic_stream("pose1")
-
-
-def _results(dep: Deployment, session_id: int, at_least: int = 0) -> list[ExerciseResult]:
-    """The session's stored results, waiting (a few seconds at most) for `at_least` of them:
-    the session's writer stores a result just after the room reports it."""
-    deadline = time.monotonic() + 5
-    engine = make_engine(dep.database_url)
-    try:
-        while True:
-            with session_factory(engine)() as db:
-                rows = list(db.scalars(select(ExerciseResult).where(ExerciseResult.session_id == session_id)))
-            if len(rows) >= at_least or time.monotonic() > deadline:
-                return rows
-            time.sleep(0.05)
-    finally:
-        engine.dispose()
 
 
 def _play(ws, frames: list) -> list[dict]:
@@ -85,7 +69,7 @@ def test_phone_to_display_with_results_written_as_they_happen(deployment: Deploy
     assert len(stored["upper_arm"]) == 2 and all(v > 0 for v in stored["upper_arm"])
     result = display.wait_for(lambda e: e["kind"] == "exercise_result")
     # The repetition ended (the movement came back to its start posture) while the phone is connected:
-    rows = _results(deployment, game["id"], at_least=1)
+    rows = stored_results(deployment, game["id"], at_least=1)
     assert len(rows) == 1 and rows[0].participant_id == person["id"]
     assert rows[0].dtw_score == pytest.approx(result["data"]["dtw_score"])
     assert 0.0 <= rows[0].pose_accuracy <= 1.0 and rows[0].frames == result["data"]["frames"]
@@ -204,7 +188,7 @@ def test_phone_resumes_within_the_grace_period(deployment: Deployment, stream: t
     # Past the grace period (1 s in the tests) the player is gone; they never moved after the
     # T-pose, so nothing was a repetition and nothing is stored.
     display.wait_for(lambda e: e["kind"] == "player_left", timeout=10)
-    assert _results(deployment, game["id"]) == []
+    assert stored_results(deployment, game["id"]) == []
     display.close()
 
 
@@ -238,7 +222,7 @@ def test_ending_a_session_closes_sockets_and_writes_the_summary(deployment: Depl
     display.wait_for(lambda e: e["kind"] == "session_ended")
     display._thread.join(timeout=10)
     assert display.close_code == CloseCode.SESSION_ENDED
-    rows = _results(deployment, game["id"])
+    rows = stored_results(deployment, game["id"])
     assert len(rows) == 1 and rows[0].frames > 0  # the repetition, stored when it ended
     summary = deployment.ada.get(f"/api/sessions/{game['id']}/summary").json()
     assert summary["exercises"] == 1 and summary["players"] == 1
@@ -255,7 +239,7 @@ def test_ping_and_leave(deployment: Deployment, stream: tuple) -> None:
     _play(ws, stream[1])
     send(ws, {"type": "leave", "v": 1})
     assert close_code(ws) == CloseCode.NORMAL
-    assert len(_results(deployment, game["id"], at_least=1)) == 1  # stored at once, session still open
+    assert len(stored_results(deployment, game["id"], at_least=1)) == 1  # stored at once, session still open
     assert deployment.ada.get(f"/api/sessions/{game['id']}").json()["status"] == "open"
 
 
@@ -273,7 +257,7 @@ def test_clean_shutdown_keeps_the_results_summary_and_recording(
     for ws in phones:
         assert recv_until(ws, "error")["code"] == "server_shutdown"
         assert close_code(ws) == CloseCode.GOING_AWAY
-    assert len(_results(deployment, game["id"])) == 2
+    assert len(stored_results(deployment, game["id"])) == 2
     with session_factory(make_engine(deployment.database_url))() as db:
         assert db.get(SessionSummary, game["id"]) is not None
     files = sorted(tmp_path.glob("*.jsonl"))

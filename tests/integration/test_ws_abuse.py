@@ -14,7 +14,6 @@ from collections.abc import Iterator
 
 import pytest
 import websockets
-from sqlalchemy import select
 from websockets.asyncio.client import connect as aconnect
 from websockets.exceptions import ConnectionClosed, InvalidStatus
 
@@ -29,12 +28,13 @@ from integration.serverkit import (
     recv,
     recv_until,
     send,
+    stored_results,
     synthetic_stream,
     ws_connect,
 )
 from server.db import sessions as sessions_db
 from server.db.engine import make_engine, session_factory
-from server.db.models import ExerciseResult, GameSession
+from server.db.models import GameSession
 from server.estimation.templates import load_template
 from server.games.exercise import ExerciseRoom
 from server.protocol.errors import CloseCode
@@ -299,20 +299,6 @@ def test_hostile_json_is_bad_json_before_and_after_joining(deployment: Deploymen
     display.close()
 
 
-def _results(dep: Deployment, session_id: int, at_least: int) -> list[ExerciseResult]:
-    engine = make_engine(dep.database_url)
-    deadline = time.monotonic() + 20
-    try:
-        while True:
-            with session_factory(engine)() as db:
-                rows = list(db.scalars(select(ExerciseResult).where(ExerciseResult.session_id == session_id)))
-            if len(rows) >= at_least or time.monotonic() > deadline:
-                return rows
-            time.sleep(0.05)
-    finally:
-        engine.dispose()
-
-
 def _play(ws, frames: list) -> list[dict]:
     """Lockstep (each frame after the previous one's ack); every message received, until the
     stream ends or the server closes."""
@@ -332,7 +318,7 @@ def test_a_phone_clock_jump_is_not_a_duration(deployment: Deployment, frames: li
     jumped = [f if i < len(frames) // 2 else f.model_copy(update={"t": f.t + 1e12}) for i, f in enumerate(frames)]
     _play(ws, jumped)
     ws.close()
-    rows = _results(deployment, game["id"], at_least=1)
+    rows = stored_results(deployment, game["id"], at_least=1)
     assert rows, "no repetition stored"
     limit = load_template("pose1").duration + JUMP_S
     assert all(0 <= r.duration_s <= limit for r in rows), [r.duration_s for r in rows]
@@ -383,7 +369,7 @@ def test_a_failing_room_ends_its_game_cleanly_and_no_other(
         assert any(f"session {broken['id']}" in r.getMessage() and r.exc_info for r in caplog.records), [
             r.getMessage() for r in caplog.records
         ]
-        assert len(_results(deployment, broken["id"], at_least=1)) == 1  # the repetition before
+        assert len(stored_results(deployment, broken["id"], at_least=1)) == 1  # the repetition before
         engine, status = make_engine(deployment.database_url), None
         deadline = time.monotonic() + 10
         while status != "ended" and time.monotonic() < deadline:  # the close's last step
