@@ -7,6 +7,7 @@ import json
 import os
 import signal
 import subprocess
+import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -103,3 +104,16 @@ class Display:
             for png in self.out.glob("display-*.png"):
                 if not only or png.stem.removeprefix("display-") in only:
                     (SCREENSHOTS / f"{png.stem}{suffix}.png").write_bytes(png.read_bytes())
+
+
+def replay_phone(deployment: Deployment, stream: Path, code: str, stay: bool = True) -> subprocess.Popen:
+    """A phone replaying `stream` into the session of join code `code` (`taiso replay`); with
+    `stay` it stays connected after the stream's end, as a player who stands still."""
+    return subprocess.Popen(
+        [sys.executable, "-m", "server.cli", "replay", str(stream), "--url", deployment.server.ws + "/ws/capture",
+         "--code", code, *(["--stay"] if stay else [])],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )  # fmt: skip

@@ -19,8 +19,6 @@ from __future__ import annotations
 import csv
 import json
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -28,7 +26,7 @@ import pytest
 from integration.serverkit import Deployment, DisplayRecorder
 
 from e2e.display_feed import FeedServer, paced, subscribed
-from e2e.godotkit import ROOT, Display, require_godot
+from e2e.godotkit import ROOT, Display, replay_phone, require_godot
 from server.estimation.pipeline import PoseEvent
 from server.estimation.poses import REST_ANGLES
 from server.estimation.synthetic import Camera, render, throw_swing, to_stream, tpose_lead_in
@@ -58,27 +56,6 @@ def thrower_stream(path: Path, strength: float, aim_deg: float, seconds: float, 
     camera = Camera()
     header, frames = to_stream([render(np.concatenate(angles), [camera], noise_px=0.5, seed=seed)], [camera])
     write_stream(path, header, frames)
-
-
-def replay(deployment: Deployment, stream: Path, code: str) -> subprocess.Popen:
-    return subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "server.cli",
-            "replay",
-            str(stream),
-            "--url",
-            deployment.server.ws + "/ws/capture",
-            "--code",
-            code,
-            "--stay",
-        ],
-        cwd=ROOT,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-    )
 
 
 def test_the_display_follows_a_live_boccia_match(deployment: Deployment, tmp_path: Path) -> None:
@@ -114,7 +91,8 @@ def test_the_display_follows_a_live_boccia_match(deployment: Deployment, tmp_pat
         # the phones start once the balls are aimed, so the streams' throws fall into the match
         watcher.wait_snapshot(lambda s: s["game_state"].get("court_status") == "ready", timeout=120)
         phones = [
-            replay(deployment, stream, p["join_code"]) for stream, p in zip(streams, session["players"], strict=True)
+            replay_phone(deployment, stream, p["join_code"])
+            for stream, p in zip(streams, session["players"], strict=True)
         ]
         status, record = display.wait(timeout_s=300)
         last = watcher.wait_snapshot(lambda s: s["game_state"].get("phase") in ("results", "finished"), timeout=30)

@@ -4,15 +4,13 @@ model — beside the player's own figure, with the exercise's title in the displ
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import httpx
 import pytest
 from integration.serverkit import Deployment
 
-from e2e.godotkit import ROOT, Display
+from e2e.godotkit import ROOT, Display, replay_phone
 
 STREAM = ROOT / "tests" / "data" / "streams" / "pose2_forward.jsonl"
 
@@ -42,24 +40,7 @@ def test_a_coach_figure_performs_the_template(deployment: Deployment, tmp_path: 
         "--shot-delay=exercise:1.3",
     )
     display.wait_screen("lobby")
-    phone = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "server.cli",
-            "replay",
-            str(STREAM),
-            "--url",
-            deployment.server.ws + "/ws/capture",
-            "--code",
-            session["players"][0]["join_code"],
-            "--stay",
-        ],
-        cwd=ROOT,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-    )
+    phone = replay_phone(deployment, STREAM, session["players"][0]["join_code"])
     try:
         status, record = display.wait(timeout_s=150)
     finally:

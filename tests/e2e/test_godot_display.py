@@ -15,32 +15,11 @@ import cv2
 import pytest
 from integration.serverkit import Deployment, DisplayRecorder
 
-from e2e.godotkit import ROOT, Display
+from e2e.godotkit import ROOT, Display, replay_phone
 from e2e.phone_capture.tcp_relay import TcpRelay
 
 STREAM = ROOT / "tests" / "data" / "streams" / "pose2_forward.jsonl"
 HUGE_NAME = "Grandmother of the whole neighbourhood " * 5
-
-
-def replay(deployment: Deployment, code: str, stay: bool = True) -> subprocess.Popen:
-    return subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "server.cli",
-            "replay",
-            str(STREAM),
-            "--url",
-            deployment.server.ws + "/ws/capture",
-            "--code",
-            code,
-            *(["--stay"] if stay else []),
-        ],
-        cwd=ROOT,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-    )
 
 
 def test_the_display_follows_a_live_session_from_lobby_to_results(deployment: Deployment, tmp_path: Path) -> None:
@@ -57,7 +36,8 @@ def test_the_display_follows_a_live_session_from_lobby_to_results(deployment: De
     )
     watcher = DisplayRecorder(deployment.server, session)  # what the server sent, to compare with
     display.wait_screen("lobby")
-    phones = [replay(deployment, code, stay=False) for code in codes]  # they leave: the last repetition is scored
+    # they leave: the last repetition is scored
+    phones = [replay_phone(deployment, STREAM, code, stay=False) for code in codes]
     for phone in phones:
         out, _ = phone.communicate(timeout=120)
         assert phone.returncode == 0, out
@@ -117,7 +97,8 @@ def test_the_display_reconnects_and_resumes_when_the_network_drops(deployment: D
     watcher = DisplayRecorder(deployment.server, session)
     try:
         display.wait_screen("lobby")
-        phone = replay(deployment, code, stay=False)  # leaves at the end: its last repetition is scored then
+        # leaves at the end: its last repetition is scored then
+        phone = replay_phone(deployment, STREAM, code, stay=False)
         display.wait_screen("exercise")
         assert relay.drop_all() >= 1  # the WebSocket, and the coach's motion request if still open
         out, _ = phone.communicate(timeout=120)
@@ -172,23 +153,7 @@ def test_the_display_follows_a_live_rhythm_game(deployment: Deployment, tmp_path
     watcher = DisplayRecorder(deployment.server, session)
     try:
         display.wait_screen("lobby")
-        phone = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "server.cli",
-                "replay",
-                str(stream),
-                "--url",
-                deployment.server.ws + "/ws/capture",
-                "--code",
-                code,
-            ],
-            cwd=ROOT,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
-        )
+        phone = replay_phone(deployment, stream, code, stay=False)
         status, record = display.wait(timeout_s=150)
         phone.kill()
         phone.communicate()
