@@ -6,6 +6,7 @@ targets are offsets from the jack as the room measured it, far enough apart that
 checked by hand.
 """
 
+import copy
 import json
 import math
 import re
@@ -41,14 +42,25 @@ def throw_to(plan):
     return aim
 
 
+_CALIBRATED: dict[tuple, tuple] = {}
+
+
 def setup(players=2, ends=1, balls=1, seed=3, plan=None, **settings):
+    """A room with its players joined and calibrated and its court aimed (a fifth of a test's time).
+    The seeded simulation makes that state the same for the same settings, so it is built once and
+    every test gets its own deep copy: exactly the state it would have built, shared with no one."""
     settings.setdefault("end_result_s", 1.0)
-    room = BocciaRoom(BocciaSettings(ends=ends, balls_per_side=balls, **settings), seed=seed, court_thread=False)
-    sim = Simulation(room)
-    for slot in range(players):
-        sim.join(slot, name=f"P{slot}")
-    throwers = Throwers(sim, {slot: throw_to(plan or {}) for slot in range(players)}, noise_rad=0.002, seed=seed)
-    return room, sim, throwers, throwers.calibrate(0.0)
+    key = (players, ends, balls, seed, tuple(sorted(settings.items())))
+    if key not in _CALIBRATED:
+        room = BocciaRoom(BocciaSettings(ends=ends, balls_per_side=balls, **settings), seed=seed, court_thread=False)
+        sim = Simulation(room)
+        for slot in range(players):
+            sim.join(slot, name=f"P{slot}")
+        throwers = Throwers(sim, dict.fromkeys(range(players)), noise_rad=0.002, seed=seed)  # no throw yet
+        _CALIBRATED[key] = room, sim, throwers, throwers.calibrate(0.0)
+    room, sim, throwers, t = copy.deepcopy(_CALIBRATED[key])
+    throwers.aims = {slot: throw_to(plan or {}) for slot in range(players)}
+    return room, sim, throwers, t
 
 
 def kinds(sim, kind):
