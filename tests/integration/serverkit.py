@@ -256,7 +256,7 @@ def recv_until(ws: ClientConnection, kind: str, timeout: float = 20.0) -> dict:
 def join(server: LiveServer, code: str, camera: dict | None = None, **extra: object) -> tuple[ClientConnection, dict]:
     ws = ws_connect(server, "/ws/capture")
     send(ws, {"type": "join", "v": 1, "id": "j1", "code": code, "camera": camera or CAMERA, **extra})
-    return ws, recv(ws)
+    return ws, recv(ws, timeout=30.0)  # a worker-pool server may still be starting its processes
 
 
 def close_code(ws: ClientConnection, timeout: float = 10.0) -> int | None:
