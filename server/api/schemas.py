@@ -6,9 +6,10 @@ from datetime import UTC, datetime
 from typing import Annotated, Any, Literal
 
 from fastapi import Path
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, computed_field
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, computed_field, create_model
 
 from server.api.passwords import acceptable_password
+from server.protocol.records import BocciaEndOutcome, BocciaThrowOutcome, ExerciseOutcome, record_fields
 
 # Ids, offsets and seeds go to the database's Integer columns, 32-bit on PostgreSQL (SQLite's are
 # 64-bit): anything bigger is refused (422), never an overflow or "integer out of range" (500).
@@ -56,6 +57,20 @@ class _In(BaseModel):
 
 class _Out(BaseModel):
     model_config = ConfigDict(from_attributes=True)
+
+
+def record_schema(record: type, omit: tuple[str, ...] = (), types: dict[str, Any] | None = None) -> Any:
+    """A response body with the fields of a `protocol.records` record, in its order, after the
+    row's `id`: times read as UTC, a field's `doc` is its description, `types` replaces a field's
+    type, `omit` leaves fields out. Typed `Any` for mypy (subclass it: `class XOut(_XFields)`)."""
+    fields: dict[str, Any] = {}
+    for f in record_fields(record):
+        if f.name in omit:
+            continue
+        kind = (types or {}).get(f.name) or (UtcDatetime if f.type is datetime else f.type)
+        default = None if f.has_default else ...
+        fields[f.name] = (kind | None if f.optional else kind, Field(default, description=f.metadata.get("doc")))
+    return create_model(f"{record.__name__}Fields", __base__=_Out, id=(int, ...), **fields)
 
 
 class ErrorDetail(BaseModel):
@@ -196,20 +211,14 @@ def movement_match(quality: float | None) -> float | None:
     return None if quality is None else round(100.0 * quality, 1)
 
 
-class ResultOut(_Out):
+_ResultFields: Any = record_schema(
+    ExerciseOutcome, omit=("round", "reaction_time_s", "quality"), types={"range_of_motion": RangeOfMotion}
+)
+
+
+class ResultOut(_ResultFields):
     """One repetition; `dtw_score` is the thesis's DTW distance (lower is better), for researchers."""
 
-    id: int
-    session_id: int
-    participant_id: int
-    template: str
-    dtw_score: float
-    pose_accuracy: float | None
-    duration_s: float
-    frames: int
-    started_at: UtcDatetime
-    ended_at: UtcDatetime
-    range_of_motion: RangeOfMotion | None = None
     quality: float | None = Field(None, exclude=True)
 
     # mypy does not support decorators over @property; pydantic documents this ignore for computed_field
@@ -264,25 +273,16 @@ class SummaryOut(_Out):
     created_at: UtcDatetime
 
 
-class BocciaThrowOut(_Out):
-    id: int
-    session_id: int
-    participant_id: int
-    end_no: int
-    throw_no: int
-    ball: str
-    distance_m: float | None = Field(description="where the ball stopped from the jack; None: off the court")
-    created_at: UtcDatetime
+_ThrowFields: Any = record_schema(BocciaThrowOutcome)
+_EndFields: Any = record_schema(BocciaEndOutcome)
 
 
-class BocciaEndOut(_Out):
-    id: int
-    session_id: int
-    end_no: int
-    winner_participant_id: int | None = Field(description="whose ball was closest on the winning side; None: a tie")
-    winner_side: str | None = Field(None, description='"red" or "blue" (one player alone plays both); None: a tie')
-    points: int
-    created_at: UtcDatetime
+class BocciaThrowOut(_ThrowFields):
+    """One boccia throw (`protocol.records.BocciaThrowOutcome`)."""
+
+
+class BocciaEndOut(_EndFields):
+    """One boccia end (`protocol.records.BocciaEndOutcome`)."""
 
 
 class BocciaResultsOut(BaseModel):

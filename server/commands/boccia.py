@@ -388,5 +388,5 @@ def _store(url: str, report: Report, settings: BocciaSettings, seed: int) -> int
                 )
             else:
                 winner = None if r.winner_participant_id is None else ids[r.winner_participant_id]
-                record_result(db, BocciaEndOutcome(game.id, r.end_no, winner, r.points, at, r.winner_side))
+                record_result(db, BocciaEndOutcome(game.id, r.end_no, winner, r.points, at, winner_side=r.winner_side))
         return game.id

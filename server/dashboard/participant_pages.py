@@ -18,17 +18,8 @@ SESSIONS_PER_PAGE = 10
 NOTES_SHOWN = 20
 RANGES_SHOWN = 10  # latest sessions in the range-of-motion table (the charts' text alternative)
 NOTE_MAX = 2000  # as the API's NoteIn
-CSV_COLUMNS = (
-    "session_id",
-    "template",
-    "started_at",
-    "ended_at",
-    "dtw_score",
-    "pose_accuracy",
-    "duration_s",
-    "frames",
-    "movement_match",
-)
+CSV_FIRST = ("session_id", "template", "started_at", "ended_at")  # which exercise and when, then its measures
+CSV_COLUMNS = CSV_FIRST + tuple(c for c in stats.RESULT_FIELDS if c not in CSV_FIRST and c != "range_of_motion")
 RANGE_COLUMNS = tuple(
     f"{arm}_{angle}_{bound}" for arm in stats.ARMS for angle in stats.ANGLES for bound in ("min", "max")
 )

@@ -9,10 +9,16 @@ match existed have none and are left out of its chart and trend (their DTW stays
 
 from __future__ import annotations
 
+import dataclasses
 from collections import defaultdict
-from dataclasses import dataclass
 from datetime import date, datetime, timedelta
 from statistics import fmean
+from typing import Any
+
+from pydantic import TypeAdapter
+
+from server.api.schemas import ResultOut
+from server.protocol.records import ExerciseOutcome, record_fields
 
 ARMS = ("left", "right")
 ANGLES = ("theta2", "theta3", "theta4")
@@ -21,33 +27,37 @@ TREND_SESSIONS = 3  # the latest sessions compared with the ones before them
 TREND_CHANGE = 0.05  # a smaller relative change counts as steady
 
 
-@dataclass(frozen=True)
-class Result:
-    session_id: int
-    template: str
-    dtw_score: float
-    pose_accuracy: float | None
-    duration_s: float
-    frames: int
-    started_at: datetime
-    ended_at: datetime
-    range_of_motion: dict | None = None  # {"left": {"theta2": [lo, hi] | None, ...}, "right": ...}, degrees
-    movement_match: float | None = None  # 0..100, docs/templates.md
+def _read_fields() -> list[Any]:
+    """What the dashboard reads of each result: the API's result body (`api.schemas.ResultOut`, made
+    from `protocol.records.ExerciseOutcome`) without the row's and the participant's ids, typed as
+    the record types them (`range_of_motion` a dict), the movement match a number or None."""
+    record = {f.name: f for f in record_fields(ExerciseOutcome)}
+    shown = [name for name, info in ResultOut.model_fields.items() if not info.exclude]
+    out: list[Any] = []
+    for name in [*shown, *ResultOut.model_computed_fields]:
+        if name in ("id", "participant_id"):
+            continue
+        f = record.get(name)  # None: computed by the API (the movement match)
+        kind = float | None if f is None else f.type | None if f.optional else f.type
+        out.append((name, kind) if f and not f.has_default else (name, kind, dataclasses.field(default=None)))
+    return out
+
+
+_ResultFields: Any = dataclasses.make_dataclass("ResultFields", _read_fields(), frozen=True)
+RESULT_FIELDS = tuple(f.name for f in dataclasses.fields(_ResultFields))
+
+
+class Result(_ResultFields):
+    """One result as `GET /api/participants/{id}/results` returns it; `range_of_motion` is
+    {"left": {"theta2": [lo, hi] | None, ...}, "right": ...} in degrees, `movement_match` 0..100
+    (docs/templates.md)."""
 
     @classmethod
     def from_api(cls, row: dict) -> Result:
-        return cls(
-            session_id=int(row["session_id"]),
-            template=str(row["template"]),
-            dtw_score=float(row["dtw_score"]),
-            pose_accuracy=None if row["pose_accuracy"] is None else float(row["pose_accuracy"]),
-            duration_s=float(row["duration_s"]),
-            frames=int(row["frames"]),
-            started_at=datetime.fromisoformat(row["started_at"]),
-            ended_at=datetime.fromisoformat(row["ended_at"]),
-            range_of_motion=row.get("range_of_motion"),
-            movement_match=None if row.get("movement_match") is None else float(row["movement_match"]),
-        )
+        return _READ.validate_python(row)
+
+
+_READ = TypeAdapter(Result)
 
 
 def attended_days(results: list[Result]) -> set[date]:
@@ -126,7 +136,8 @@ def session_ranges(results: list[Result]) -> list[tuple[datetime, dict[str, dict
     best: dict[tuple[int, str], Result] = {}
     last: dict[int, datetime] = {}
     for r in results:
-        last[r.session_id] = max(last.get(r.session_id, r.ended_at), r.ended_at)
+        ended: datetime = r.ended_at
+        last[r.session_id] = max(last.get(r.session_id, ended), ended)
         if r.range_of_motion is None:
             continue
         key = (r.session_id, r.template)

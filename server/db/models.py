@@ -6,7 +6,9 @@ Every row that holds personal data hangs off a centre, so that access checks are
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Callable
 from datetime import date, datetime
+from typing import Any
 
 from sqlalchemy import (
     JSON,
@@ -22,7 +24,14 @@ from sqlalchemy import (
 )
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 
-from server.protocol.records import utcnow  # the stamp of every row's time (re-exported for db callers)
+from server.protocol.records import (
+    BocciaEndOutcome,
+    BocciaThrowOutcome,
+    ExerciseOutcome,
+    SyncOutcome,
+    record_fields,
+    utcnow,  # the stamp of every row's time (re-exported for db callers)
+)
 
 
 def token_digest(token: str) -> str:
@@ -32,6 +41,35 @@ def token_digest(token: str) -> str:
 
 class Base(DeclarativeBase):
     pass
+
+
+_SQL_TYPES: dict[type, Callable[[], Any]] = {
+    int: Integer,
+    float: Float,
+    datetime: lambda: DateTime(timezone=True),
+    date: Date,
+    dict: JSON,
+}
+
+
+def record_columns(
+    record: type, references: dict[str, str], indexed: tuple[str, ...] = (), stamped: tuple[str, ...] = ()
+) -> Any:
+    """A mixin with one column per field of a `protocol.records` record, so that a table's columns
+    are its record's fields (type, nullability, string width) and nothing else: `references` names
+    the foreign keys (deleted with the row they point to), `indexed` the indexed columns, `stamped`
+    the times that default to now. Typed `Any` for mypy: the columns are made here, not written."""
+    columns: dict[str, Any] = {}
+    for f in record_fields(record):
+        kind = String(f.metadata["max_length"]) if f.type is str else _SQL_TYPES[f.type]()
+        keys = [ForeignKey(references[f.name], ondelete="CASCADE")] if f.name in references else []
+        extra: dict[str, Any] = {"default": utcnow} if f.name in stamped else {}
+        columns[f.name] = mapped_column(kind, *keys, nullable=f.optional, index=f.name in indexed or None, **extra)
+    return type(f"{record.__name__}Columns", (), columns)
+
+
+_SESSION = {"session_id": "sessions.id"}
+_PLAYER = {**_SESSION, "participant_id": "participants.id"}
 
 
 class Centre(Base):
@@ -118,42 +156,26 @@ class SessionPlayer(Base):
     participant: Mapped[Participant] = relationship()
 
 
-class ExerciseResult(Base):
-    """One scored exercise of one participant, written as soon as the exercise ends."""
+_ExerciseColumns: Any = record_columns(ExerciseOutcome, _PLAYER, indexed=("session_id", "participant_id", "template"))
+_SyncColumns: Any = record_columns(
+    SyncOutcome, {**_SESSION, "participant_a": "participants.id", "participant_b": "participants.id"}, ("session_id",)
+)
+
+
+class ExerciseResult(_ExerciseColumns, Base):
+    """One scored exercise of one participant, written as soon as the exercise ends (fields:
+    `protocol.records.ExerciseOutcome`)."""
 
     __tablename__ = "exercise_results"
     id: Mapped[int] = mapped_column(primary_key=True)
-    session_id: Mapped[int] = mapped_column(ForeignKey("sessions.id", ondelete="CASCADE"), index=True)
-    participant_id: Mapped[int] = mapped_column(ForeignKey("participants.id", ondelete="CASCADE"), index=True)
-    template: Mapped[str] = mapped_column(String(100), index=True)
-    dtw_score: Mapped[float] = mapped_column(Float)
-    pose_accuracy: Mapped[float | None] = mapped_column(Float, nullable=True)
-    duration_s: Mapped[float] = mapped_column(Float)
-    frames: Mapped[int] = mapped_column(Integer)
-    started_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))
-    ended_at: Mapped[datetime] = mapped_column(DateTime(timezone=True))
-    # Games only: the round, the reaction time (s) to the cue, and the game's 0..1 quality.
-    round: Mapped[int | None] = mapped_column(Integer, nullable=True)
-    reaction_time_s: Mapped[float | None] = mapped_column(Float, nullable=True)
-    quality: Mapped[float | None] = mapped_column(Float, nullable=True)
-    # Range of motion during the exercise, degrees: {"left": {"theta2": [min, max], ...}, "right": {...}}.
-    range_of_motion: Mapped[dict | None] = mapped_column(JSON, nullable=True)
 
 
-class SyncResult(Base):
-    """Two players' rhythm-motion synchronisation over one round of a two-player game."""
+class SyncResult(_SyncColumns, Base):
+    """Two players' rhythm-motion synchronisation over one round of a two-player game (fields:
+    `protocol.records.SyncOutcome`)."""
 
     __tablename__ = "sync_results"
     id: Mapped[int] = mapped_column(primary_key=True)
-    session_id: Mapped[int] = mapped_column(ForeignKey("sessions.id", ondelete="CASCADE"), index=True)
-    participant_a: Mapped[int] = mapped_column(ForeignKey("participants.id", ondelete="CASCADE"))
-    participant_b: Mapped[int] = mapped_column(ForeignKey("participants.id", ondelete="CASCADE"))
-    round: Mapped[int] = mapped_column(Integer)
-    correlation: Mapped[float | None] = mapped_column(Float, nullable=True)
-    lag_s: Mapped[float | None] = mapped_column(Float, nullable=True)
-    angle_dtw: Mapped[float | None] = mapped_column(Float, nullable=True)
-    beat_locking_a: Mapped[float | None] = mapped_column(Float, nullable=True)  # how each follows the beat
-    beat_locking_b: Mapped[float | None] = mapped_column(Float, nullable=True)
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
 
 
@@ -178,33 +200,30 @@ class CaregiverNote(Base):
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
 
 
-class BocciaThrow(Base):
-    """One boccia throw: where the ball stopped relative to the jack (None: off the court)."""
+_ThrowColumns: Any = record_columns(
+    BocciaThrowOutcome, _PLAYER, indexed=("session_id", "participant_id"), stamped=("created_at",)
+)
+_EndColumns: Any = record_columns(
+    BocciaEndOutcome,
+    {**_SESSION, "winner_participant_id": "participants.id"},
+    indexed=("session_id",),
+    stamped=("created_at",),
+)
+
+
+class BocciaThrow(_ThrowColumns, Base):
+    """One boccia throw: where the ball stopped relative to the jack (fields:
+    `protocol.records.BocciaThrowOutcome`)."""
 
     __tablename__ = "boccia_throws"
     id: Mapped[int] = mapped_column(primary_key=True)
-    session_id: Mapped[int] = mapped_column(ForeignKey("sessions.id", ondelete="CASCADE"), index=True)
-    participant_id: Mapped[int] = mapped_column(ForeignKey("participants.id", ondelete="CASCADE"), index=True)
-    end_no: Mapped[int] = mapped_column(Integer)
-    throw_no: Mapped[int] = mapped_column(Integer)
-    ball: Mapped[str] = mapped_column(String(20))
-    distance_m: Mapped[float | None] = mapped_column(Float, nullable=True)
-    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
 
 
-class BocciaEnd(Base):
-    """The score of one boccia end: who won it and by how many points (no winner: a tie)."""
+class BocciaEnd(_EndColumns, Base):
+    """The score of one boccia end (fields: `protocol.records.BocciaEndOutcome`)."""
 
     __tablename__ = "boccia_ends"
     id: Mapped[int] = mapped_column(primary_key=True)
-    session_id: Mapped[int] = mapped_column(ForeignKey("sessions.id", ondelete="CASCADE"), index=True)
-    end_no: Mapped[int] = mapped_column(Integer)
-    winner_participant_id: Mapped[int | None] = mapped_column(
-        ForeignKey("participants.id", ondelete="CASCADE"), nullable=True
-    )
-    winner_side: Mapped[str | None] = mapped_column(String(8), nullable=True)  # "red", "blue"; None: a tie
-    points: Mapped[int] = mapped_column(Integer)
-    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
 
 
 class DepthWatcher(Base):

@@ -13,6 +13,7 @@ game goes on. Rules and codes: docs/games.md.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import Counter, deque
 from collections.abc import Callable
@@ -355,21 +356,10 @@ class GameRoom(Room):
         return self.epoch + timedelta(seconds=room_time - (self._t0 or 0.0))
 
     def _record(self, o: GameOutcome) -> ExerciseOutcome:
-        return ExerciseOutcome(
-            session_id=self.session_id,
-            participant_id=o.participant_id,
-            template=o.template,
-            dtw_score=o.dtw_score,
-            pose_accuracy=o.pose_accuracy,
-            duration_s=o.duration_s,
-            frames=o.frames,
-            started_at=self.at(o.started_at),
-            ended_at=self.at(o.ended_at),
-            round=o.round,
-            reaction_time_s=o.reaction_time_s,
-            quality=o.quality,
-            range_of_motion=o.range_of_motion,
-        )
+        """The record of a game's exercise: its fields as the game scored them, in wall-clock time."""
+        fields = {f.name: getattr(o, f.name) for f in dataclasses.fields(ExerciseOutcome) if f.name != "session_id"}
+        times = {"started_at": self.at(o.started_at), "ended_at": self.at(o.ended_at)}
+        return ExerciseOutcome(**{**fields, **times, "session_id": self.session_id})
 
     def _sync(self, data: dict[str, Any]) -> SyncOutcome:
         a, b = (self.seats[slot].info.participant_id for slot in data["players"])

@@ -1,12 +1,21 @@
 """The records Taiso keeps, as the rooms report them: a finished exercise, two players'
 synchronisation over a round, a boccia throw and a boccia end. Games build them, `db/` stores each
 as one row, and the API and the dashboard read them back; they live in this low layer so that a room
-never imports the database to report what happened (docs/architecture.md, "Layers")."""
+never imports the database to report what happened (docs/architecture.md, "Layers").
+
+Each record's fields are defined here once: the table's columns (`db.models.record_columns`), the
+API's response bodies (`api.schemas.record_schema`), the dashboard's result rows and the CSV columns
+are made from `record_fields`. A string field says its `max_length` (the column's width), a field
+may say its `doc` (the API's description).
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import dataclasses
+import types
+from dataclasses import dataclass, field
 from datetime import UTC, datetime
+from typing import Any, NamedTuple, get_type_hints
 
 
 def utcnow() -> datetime:
@@ -21,7 +30,7 @@ class ExerciseOutcome:
 
     session_id: int
     participant_id: int
-    template: str
+    template: str = field(metadata={"max_length": 100})
     dtw_score: float
     pose_accuracy: float | None
     duration_s: float
@@ -58,8 +67,8 @@ class BocciaThrowOutcome:
     participant_id: int
     end_no: int
     throw_no: int
-    ball: str
-    distance_m: float | None
+    ball: str = field(metadata={"max_length": 20})
+    distance_m: float | None = field(metadata={"doc": "where the ball stopped from the jack; None: off the court"})
     created_at: datetime
 
 
@@ -69,10 +78,47 @@ class BocciaEndOutcome:
 
     session_id: int
     end_no: int
-    winner_participant_id: int | None
+    winner_participant_id: int | None = field(
+        metadata={"doc": "whose ball was closest on the winning side; None: a tie"}
+    )
+    winner_side: str | None = field(
+        default=None,
+        kw_only=True,
+        metadata={"max_length": 8, "doc": '"red" or "blue" (one player alone plays both); None: a tie'},
+    )
     points: int
     created_at: datetime
-    winner_side: str | None = None  # "red" or "blue" (one player alone plays both)
 
 
 Outcome = ExerciseOutcome | SyncOutcome | BocciaThrowOutcome | BocciaEndOutcome
+
+
+class RecordField(NamedTuple):
+    """One field of a record: its name, its type without `None`, whether it may be None, whether
+    it has a default (None), and its metadata (`max_length`, `doc`)."""
+
+    name: str
+    type: Any
+    optional: bool
+    has_default: bool
+    metadata: dict[str, Any]
+
+
+def record_fields(record: type) -> list[RecordField]:
+    """A record's fields in their order (the order of the table, the API's JSON and the CSV)."""
+    hints = get_type_hints(record)
+    out = []
+    for f in dataclasses.fields(record):
+        kind = hints[f.name]
+        members = [t for t in getattr(kind, "__args__", ()) if t is not type(None)]
+        optional = isinstance(kind, types.UnionType) and len(members) < len(kind.__args__)
+        out.append(
+            RecordField(
+                f.name,
+                members[0] if optional else kind,
+                optional,
+                f.default is not dataclasses.MISSING,
+                dict(f.metadata),
+            )
+        )
+    return out
