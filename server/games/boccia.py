@@ -48,6 +48,7 @@ from server.games.robots.court import BallState, CourtEvent, CourtSnapshot, Robo
 from server.games.robots.driver import LinkState
 from server.games.robots.sim_driver import SimulatedCourt, SimulatedDriver
 from server.games.robots.world import CourtWorld
+from server.protocol.game_state import BocciaState
 from server.protocol.records import BocciaEndOutcome, BocciaThrowOutcome, Outcome
 
 HOME_X_M = 0.3  # the throwing line: where the balls wait for their throw
@@ -171,6 +172,7 @@ class _EndState:
 
 class BocciaRoom(GameRoom):
     game = "boccia"
+    state_model = BocciaState
     min_players = 1
     max_players = 4
     rounds = 1

@@ -28,6 +28,8 @@ from server.estimation.poses import POSE_NAMES
 from server.games.exercise_scoring import ExerciseScore, Sample, score_movement
 from server.games.pose_hold import HoldConfig, PoseHold
 from server.games.room import Event, PlayerInfo, PoseInput, Room, RoomOutput
+from server.protocol.events import event_data
+from server.protocol.game_state import GameState
 from server.protocol.messages import CORE_EVENT_KINDS, FrameRef, PlayerState, PlayerStatus, Skeleton, skeleton
 from server.protocol.records import ExerciseOutcome, Outcome, SyncOutcome
 
@@ -166,6 +168,7 @@ class GameRoom(Room):
     max_players = 16
     waits_for_everyone = False  # True: the round pauses while any participant is paused
     rounds = 1
+    state_model: type[GameState] = GameState  # its `game_state` (server/protocol/game_state.py)
 
     def __init__(self, seed: int = 0, hold: HoldConfig | None = None, tick_hz: float = TICK_HZ):
         if not (math.isfinite(tick_hz) and 1.0 <= tick_hz <= 240.0):
@@ -430,10 +433,11 @@ class GameRoom(Room):
             "unknown_inputs": self.unknown_inputs,
         }
         state.update(self._game_state())
+        self.state_model.model_validate(state)  # a key the model lacks, or of another type, fails here
         return players, state
 
     def emit(self, kind: str, slot: int | None = None, **data: Any) -> None:
-        self._events.append(Event(kind, slot, data))  # type: ignore[arg-type]
+        self._events.append(Event(kind, slot, event_data(kind, data)))  # type: ignore[arg-type]
 
     def schedule_exercise(
         self,

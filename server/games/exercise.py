@@ -23,6 +23,8 @@ from server.estimation.poses import classify
 from server.estimation.repetitions import Repetition, RepetitionCounter, core_model
 from server.estimation.templates import Template
 from server.games.room import Event, PlayerInfo, PoseInput, Room, RoomOutput
+from server.protocol.events import event_data
+from server.protocol.game_state import ExerciseState
 from server.protocol.messages import FrameRef, PlayerState, PlayerStatus, Skeleton, skeleton
 from server.protocol.records import ExerciseOutcome, utcnow
 
@@ -62,7 +64,7 @@ class ExerciseRoom(Room):
         self._out = RoomOutput()
 
     def _emit(self, kind: str, slot: int | None, **data: Any) -> None:
-        self._out.events.append(Event(kind, slot, data))  # type: ignore[arg-type]
+        self._out.events.append(Event(kind, slot, event_data(kind, data)))  # type: ignore[arg-type]
 
     def on_join(self, player: PlayerInfo, now: float) -> None:
         self._players[player.slot] = _Player(player, counter=RepetitionCounter(self.template))
@@ -166,7 +168,7 @@ class ExerciseRoom(Room):
             )
             for p in sorted(self._players.values(), key=lambda p: p.info.slot)
         ]
-        return players, {"template": self.template.name}
+        return players, ExerciseState(template=self.template.name).model_dump()
 
     def drain(self) -> RoomOutput:
         out, self._out = self._out, RoomOutput()

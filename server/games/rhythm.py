@@ -20,6 +20,7 @@ from typing import Any
 from server.games.engine import GameConfigError, GameRoom, Seat
 from server.games.exercise_scoring import ExerciseScore
 from server.games.pose_hold import HoldConfig
+from server.protocol.game_state import RhythmState
 
 LANES = ("left_up", "arms_side", "arms_up", "arms_forward", "right_up")
 MIN_BPM, MAX_BPM = 30.0, 120.0
@@ -101,6 +102,7 @@ class Track:
 
 class RhythmRoom(GameRoom):
     game = "rhythm"
+    state_model = RhythmState
 
     def __init__(
         self,

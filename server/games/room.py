@@ -13,7 +13,9 @@ A room never touches sockets or SQL. The session hub (server/realtime/) drives i
     dispose     the session ends: what is in progress is scored, everyone leaves
 
 Events are `Event(kind, slot, data)` of the kinds `server.protocol.messages.EventKind` lists
-(a new game adds its kinds there). Outcomes are the `Outcome` union of server.db.results: a game
+(a new game adds its kinds there), each `data` checked against its kind's model
+(`server.protocol.events.event_data`); a room's state is checked against its game's model
+(`server.protocol.game_state`). Outcomes are the `Outcome` union of server.db.results: a game
 with results of its own (boccia's throws and ends) adds its record type to it.
 """
 

@@ -22,6 +22,7 @@ from server.games.engine import GameConfigError, GameRoom, Seat
 from server.games.pose_hold import HoldConfig
 from server.games.rhythm import check_tempo
 from server.games.sync import SyncResult, synchronisation
+from server.protocol.game_state import WhackAMoleState
 
 COLUMN_POSES = ("left_up", "arms_up", "right_up")
 ROW_POSES = ("arms_up", "arms_side", "arms_forward")
@@ -72,6 +73,7 @@ class Mole:
 
 class WhackAMoleRoom(GameRoom):
     game = "whack_a_mole"
+    state_model = WhackAMoleState
     min_players = max_players = 2
     waits_for_everyone = True
 

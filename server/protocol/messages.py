@@ -14,9 +14,13 @@ import struct
 from typing import Annotated, Any, Literal, get_args
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, GetJsonSchemaHandler, TypeAdapter, ValidationError
+from pydantic.json_schema import JsonSchemaValue
+from pydantic_core import CoreSchema
 
 from server.protocol.errors import ErrorCode, message_for
+from server.protocol.events import TypedRoomEvent
+from server.protocol.game_state import AnyGameState
 from server.protocol.stream import MAX_INT, CameraInfo, FrameLine
 
 PROTOCOL_VERSION = 1
@@ -292,12 +296,27 @@ CORE_EVENT_KINDS = frozenset(get_args(CoreEventKind))
 
 class RoomEvent(_Message):
     """Something that happened, numbered in order across the session (`seq` from 1, no gaps):
-    every kind, of the session and of its game; a display resuming with `last_seq` gets all since."""
+    every kind, of the session and of its game; a display resuming with `last_seq` gets all since.
+    `data` is what its kind's model says (server/protocol/events.py; rooms check it as they emit)."""
 
     seq: int = Field(ge=1)
     kind: EventKind
     player: int | None = None
     data: dict[str, Any] = Field(default_factory=dict)
+
+    @classmethod
+    def __get_pydantic_json_schema__(cls, core: CoreSchema, handler: GetJsonSchemaHandler) -> JsonSchemaValue:
+        return handler(TypeAdapter(TypedRoomEvent).core_schema)  # one object per kind, with its data
+
+
+class _SchemaOf:
+    """Annotation: document a field as `kind` (a union of models) while it stays a plain dict."""
+
+    def __init__(self, kind: Any) -> None:
+        self.kind = kind
+
+    def __get_pydantic_json_schema__(self, core: CoreSchema, handler: GetJsonSchemaHandler) -> JsonSchemaValue:
+        return handler(TypeAdapter(self.kind).core_schema)
 
 
 class Snapshot(_Message):
@@ -310,7 +329,9 @@ class Snapshot(_Message):
     t: float = Field(description="seconds since the live session started")
     game: str
     players: list[PlayerState]
-    game_state: dict[str, Any] = Field(default_factory=dict)
+    game_state: Annotated[dict[str, Any], _SchemaOf(AnyGameState)] = Field(
+        default_factory=dict, description="the room's own state, one model per game (server/protocol/game_state.py)"
+    )
     events: list[RoomEvent] = Field(default_factory=list)
 
 

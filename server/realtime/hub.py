@@ -29,6 +29,7 @@ from server.db.sessions import SlotGrant
 from server.games.registry import ROOM_FACTORIES
 from server.games.room import PlayerInfo, PoseInput, Room
 from server.protocol.errors import CloseCode, ErrorCode, message_for
+from server.protocol.events import event_data
 from server.protocol.messages import (
     Ack,
     Calibration,
@@ -499,7 +500,7 @@ class LiveSession:
             await asyncio.to_thread(self.hub.with_db, sessions_db.mark_ended, self.id)
 
     def room_event(self, kind: str, slot: int | None = None, **data: Any) -> None:
-        self.events.add(kind, slot, data)
+        self.events.add(kind, slot, event_data(kind, data))
 
 
 GAMES = ROOM_FACTORIES
