@@ -9,7 +9,13 @@ from fastapi import Path
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, computed_field, create_model
 
 from server.api.passwords import acceptable_password
-from server.protocol.records import BocciaEndOutcome, BocciaThrowOutcome, ExerciseOutcome, record_fields
+from server.protocol.records import (
+    BocciaEndOutcome,
+    BocciaThrowOutcome,
+    ExerciseOutcome,
+    SessionSummaryRecord,
+    record_fields,
+)
 
 # Ids, offsets and seeds go to the database's Integer columns, 32-bit on PostgreSQL (SQLite's are
 # 64-bit): anything bigger is refused (422), never an overflow or "integer out of range" (500).
@@ -59,18 +65,21 @@ class _Out(BaseModel):
     model_config = ConfigDict(from_attributes=True)
 
 
-def record_schema(record: type, omit: tuple[str, ...] = (), types: dict[str, Any] | None = None) -> Any:
+def record_schema(
+    record: type, omit: tuple[str, ...] = (), types: dict[str, Any] | None = None, row_id: bool = True
+) -> Any:
     """A response body with the fields of a `protocol.records` record, in its order, after the
-    row's `id`: times read as UTC, a field's `doc` is its description, `types` replaces a field's
-    type, `omit` leaves fields out. Typed `Any` for mypy (subclass it: `class XOut(_XFields)`)."""
-    fields: dict[str, Any] = {}
+    row's `id` (unless not `row_id`): times read as UTC, a field's `doc` is its description, `types`
+    replaces a field's type, `omit` leaves fields out. Typed `Any` for mypy (subclass it:
+    `class XOut(_XFields)`)."""
+    fields: dict[str, Any] = {"id": (int, ...)} if row_id else {}
     for f in record_fields(record):
         if f.name in omit:
             continue
         kind = (types or {}).get(f.name) or (UtcDatetime if f.type is datetime else f.type)
         default = None if f.has_default else ...
         fields[f.name] = (kind | None if f.optional else kind, Field(default, description=f.metadata.get("doc")))
-    return create_model(f"{record.__name__}Fields", __base__=_Out, id=(int, ...), **fields)
+    return create_model(f"{record.__name__}Fields", __base__=_Out, **fields)
 
 
 class ErrorDetail(BaseModel):
@@ -264,13 +273,11 @@ class NoteOut(_Out):
     created_at: UtcDatetime
 
 
-class SummaryOut(_Out):
-    session_id: int
-    players: int
-    exercises: int
-    mean_dtw: float | None
-    duration_s: float
-    created_at: UtcDatetime
+_SummaryFields: Any = record_schema(SessionSummaryRecord, row_id=False)
+
+
+class SummaryOut(_SummaryFields):
+    """A session's summary (`protocol.records.SessionSummaryRecord`)."""
 
 
 _ThrowFields: Any = record_schema(BocciaThrowOutcome)

@@ -12,17 +12,18 @@ big screens' attract mode (server/realtime/visitors.py).
 from __future__ import annotations
 
 from datetime import date, datetime, timedelta
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 from zoneinfo import ZoneInfo, ZoneInfoNotFoundError
 
 from fastapi import APIRouter, Depends, HTTPException, Query, Request, Response, status
 from pydantic import BaseModel, Field, model_validator
 from sqlalchemy.orm import Session
 
-from server.api.schemas import DB_INT_MAX, Name, PathId, UtcDatetime, _In, _Out, refusals
+from server.api.schemas import DB_INT_MAX, Name, PathId, UtcDatetime, _In, _Out, record_schema, refusals
 from server.auth import DB, AdminActor, CurrentActor, get_db, not_found, oauth2_scheme
 from server.db import visitors as visitors_db
 from server.db.models import DepthWatcher
+from server.protocol.records import VisitorCount
 
 router = APIRouter(prefix="/api", tags=["visitors"], responses=refusals(401, 403, 404))
 
@@ -69,10 +70,11 @@ class ReportOut(BaseModel):
     interested: int = Field(description="people this report counted as interested")
 
 
-class VisitorDayOut(_Out):
-    day: date
-    visitors: int
-    interested: int
+_VisitorFields: Any = record_schema(VisitorCount, row_id=False)
+
+
+class VisitorDayOut(_VisitorFields):
+    """A day's counts (`protocol.records.VisitorCount`)."""
 
 
 def reporting_watcher(

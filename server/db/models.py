@@ -28,7 +28,9 @@ from server.protocol.records import (
     BocciaEndOutcome,
     BocciaThrowOutcome,
     ExerciseOutcome,
+    SessionSummaryRecord,
     SyncOutcome,
+    VisitorCount,
     record_fields,
     utcnow,  # the stamp of every row's time (re-exported for db callers)
 )
@@ -53,17 +55,24 @@ _SQL_TYPES: dict[type, Callable[[], Any]] = {
 
 
 def record_columns(
-    record: type, references: dict[str, str], indexed: tuple[str, ...] = (), stamped: tuple[str, ...] = ()
+    record: type,
+    references: dict[str, str],
+    indexed: tuple[str, ...] = (),
+    stamped: tuple[str, ...] = (),
+    primary: str | None = None,
 ) -> Any:
     """A mixin with one column per field of a `protocol.records` record, so that a table's columns
     are its record's fields (type, nullability, string width) and nothing else: `references` names
     the foreign keys (deleted with the row they point to), `indexed` the indexed columns, `stamped`
-    the times that default to now. Typed `Any` for mypy: the columns are made here, not written."""
+    the times that default to now, `primary` a field that is the primary key. Typed `Any` for mypy:
+    the columns are made here, not written."""
     columns: dict[str, Any] = {}
     for f in record_fields(record):
         kind = String(f.metadata["max_length"]) if f.type is str else _SQL_TYPES[f.type]()
         keys = [ForeignKey(references[f.name], ondelete="CASCADE")] if f.name in references else []
         extra: dict[str, Any] = {"default": utcnow} if f.name in stamped else {}
+        if f.name == primary:
+            extra["primary_key"] = True
         columns[f.name] = mapped_column(kind, *keys, nullable=f.optional, index=f.name in indexed or None, **extra)
     return type(f"{record.__name__}Columns", (), columns)
 
@@ -179,14 +188,13 @@ class SyncResult(_SyncColumns, Base):
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
 
 
-class SessionSummary(Base):
+_SummaryColumns: Any = record_columns(SessionSummaryRecord, _SESSION, stamped=("created_at",), primary="session_id")
+
+
+class SessionSummary(_SummaryColumns, Base):
+    """A session's summary (fields: `protocol.records.SessionSummaryRecord`)."""
+
     __tablename__ = "session_summaries"
-    session_id: Mapped[int] = mapped_column(ForeignKey("sessions.id", ondelete="CASCADE"), primary_key=True)
-    players: Mapped[int] = mapped_column(Integer)
-    exercises: Mapped[int] = mapped_column(Integer)
-    mean_dtw: Mapped[float | None] = mapped_column(Float, nullable=True)
-    duration_s: Mapped[float] = mapped_column(Float)
-    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=utcnow)
 
 
 class CaregiverNote(Base):
@@ -239,14 +247,14 @@ class DepthWatcher(Base):
     last_report_at: Mapped[datetime | None] = mapped_column(DateTime(timezone=True), nullable=True)
 
 
-class VisitorDay(Base):
-    """How many people came to a centre's play area on a day (its time zone), and how many of them
-    stayed long enough to be "interested". Counts only: nothing about who they were."""
+_VisitorColumns: Any = record_columns(VisitorCount, {})
+
+
+class VisitorDay(_VisitorColumns, Base):
+    """A centre's visitor counts of a day, its time zone (fields: `protocol.records.VisitorCount`).
+    Counts only: nothing about who they were."""
 
     __tablename__ = "visitor_days"
     __table_args__ = (UniqueConstraint("centre_id", "day", name="uq_visitor_days_centre_day"),)
     id: Mapped[int] = mapped_column(primary_key=True)
     centre_id: Mapped[int] = mapped_column(ForeignKey("centres.id", ondelete="CASCADE"), index=True)
-    day: Mapped[date] = mapped_column(Date)
-    visitors: Mapped[int] = mapped_column(Integer, default=0)
-    interested: Mapped[int] = mapped_column(Integer, default=0)

@@ -1,7 +1,8 @@
 """The records Taiso keeps, as the rooms report them: a finished exercise, two players'
 synchronisation over a round, a boccia throw and a boccia end. Games build them, `db/` stores each
 as one row, and the API and the dashboard read them back; they live in this low layer so that a room
-never imports the database to report what happened (docs/architecture.md, "Layers").
+never imports the database to report what happened (docs/architecture.md, "Layers"). A session's
+summary and a day's visitor counts, which the server makes itself, are defined here too.
 
 Each record's fields are defined here once: the table's columns (`db.models.record_columns`), the
 API's response bodies (`api.schemas.record_schema`), the dashboard's result rows and the CSV columns
@@ -14,7 +15,7 @@ from __future__ import annotations
 import dataclasses
 import types
 from dataclasses import dataclass, field
-from datetime import UTC, datetime
+from datetime import UTC, date, datetime
 from typing import Any, NamedTuple, get_type_hints
 
 
@@ -91,6 +92,28 @@ class BocciaEndOutcome:
 
 
 Outcome = ExerciseOutcome | SyncOutcome | BocciaThrowOutcome | BocciaEndOutcome
+
+
+@dataclass(frozen=True)
+class SessionSummaryRecord:
+    """A session's summary from its stored results; one `session_summaries` row per session."""
+
+    session_id: int
+    players: int
+    exercises: int
+    mean_dtw: float | None
+    duration_s: float
+    created_at: datetime
+
+
+@dataclass(frozen=True)
+class VisitorCount:
+    """How many people came to a centre's play area on a day, and how many of them stayed long
+    enough to be "interested" (counts only); one `visitor_days` row per centre and day."""
+
+    day: date
+    visitors: int
+    interested: int
 
 
 class RecordField(NamedTuple):

@@ -11,13 +11,16 @@ from sqlalchemy import Float, Integer, String
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
 
 from server.api import schemas
+from server.api.visitors import VisitorDayOut
 from server.dashboard import participant_pages, participant_stats
 from server.db import models
 from server.protocol.records import (
     BocciaEndOutcome,
     BocciaThrowOutcome,
     ExerciseOutcome,
+    SessionSummaryRecord,
     SyncOutcome,
+    VisitorCount,
     record_fields,
 )
 
@@ -26,7 +29,10 @@ TABLES = {
     SyncOutcome: models.SyncResult,
     BocciaThrowOutcome: models.BocciaThrow,
     BocciaEndOutcome: models.BocciaEnd,
+    SessionSummaryRecord: models.SessionSummary,
+    VisitorCount: models.VisitorDay,
 }
+OWN = {SyncOutcome: {"id", "created_at"}, SessionSummaryRecord: set(), VisitorCount: {"id", "centre_id"}}
 
 
 def names(record: type) -> list[str]:
@@ -36,7 +42,7 @@ def names(record: type) -> list[str]:
 def test_each_table_has_its_records_fields_and_only_the_rows_own_columns_besides() -> None:
     for record, table in TABLES.items():
         columns = table.__table__.c
-        own = {"id", "created_at"} if record is SyncOutcome else {"id"}
+        own = OWN.get(record, {"id"})
         assert set(columns.keys()) - own == set(names(record)), table.__tablename__
         for f in record_fields(record):
             assert columns[f.name].nullable == f.optional, (table.__tablename__, f.name)
@@ -51,6 +57,8 @@ def test_the_api_bodies_are_the_records_fields_in_their_order() -> None:
     assert list(schemas.BocciaThrowOut.model_fields) == ["id", *names(BocciaThrowOutcome)]
     assert list(schemas.BocciaEndOut.model_fields) == ["id", *names(BocciaEndOutcome)]
     assert schemas.BocciaEndOut.model_fields["winner_side"].description.startswith('"red" or "blue"')
+    assert list(schemas.SummaryOut.model_fields) == names(SessionSummaryRecord)
+    assert list(VisitorDayOut.model_fields) == names(VisitorCount)
 
 
 def test_the_dashboard_and_the_csv_read_the_api_result_fields() -> None:
