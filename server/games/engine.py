@@ -13,6 +13,7 @@ game goes on. Rules and codes: docs/games.md.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import Counter, deque
 from collections.abc import Callable
@@ -27,6 +28,8 @@ from server.estimation.poses import POSE_NAMES
 from server.games.exercise_scoring import ExerciseScore, Sample, score_movement
 from server.games.pose_hold import HoldConfig, PoseHold
 from server.games.room import Event, PlayerInfo, PoseInput, Room, RoomOutput
+from server.protocol.events import event_data
+from server.protocol.game_state import GameState
 from server.protocol.messages import CORE_EVENT_KINDS, FrameRef, PlayerState, PlayerStatus, Skeleton, skeleton
 from server.protocol.records import ExerciseOutcome, Outcome, SyncOutcome
 
@@ -165,6 +168,7 @@ class GameRoom(Room):
     max_players = 16
     waits_for_everyone = False  # True: the round pauses while any participant is paused
     rounds = 1
+    state_model: type[GameState] = GameState  # its `game_state` (server/protocol/game_state.py)
 
     def __init__(self, seed: int = 0, hold: HoldConfig | None = None, tick_hz: float = TICK_HZ):
         if not (math.isfinite(tick_hz) and 1.0 <= tick_hz <= 240.0):
@@ -355,21 +359,10 @@ class GameRoom(Room):
         return self.epoch + timedelta(seconds=room_time - (self._t0 or 0.0))
 
     def _record(self, o: GameOutcome) -> ExerciseOutcome:
-        return ExerciseOutcome(
-            session_id=self.session_id,
-            participant_id=o.participant_id,
-            template=o.template,
-            dtw_score=o.dtw_score,
-            pose_accuracy=o.pose_accuracy,
-            duration_s=o.duration_s,
-            frames=o.frames,
-            started_at=self.at(o.started_at),
-            ended_at=self.at(o.ended_at),
-            round=o.round,
-            reaction_time_s=o.reaction_time_s,
-            quality=o.quality,
-            range_of_motion=o.range_of_motion,
-        )
+        """The record of a game's exercise: its fields as the game scored them, in wall-clock time."""
+        fields = {f.name: getattr(o, f.name) for f in dataclasses.fields(ExerciseOutcome) if f.name != "session_id"}
+        times = {"started_at": self.at(o.started_at), "ended_at": self.at(o.ended_at)}
+        return ExerciseOutcome(**{**fields, **times, "session_id": self.session_id})
 
     def _sync(self, data: dict[str, Any]) -> SyncOutcome:
         a, b = (self.seats[slot].info.participant_id for slot in data["players"])
@@ -440,10 +433,11 @@ class GameRoom(Room):
             "unknown_inputs": self.unknown_inputs,
         }
         state.update(self._game_state())
+        self.state_model.model_validate(state)  # a key the model lacks, or of another type, fails here
         return players, state
 
     def emit(self, kind: str, slot: int | None = None, **data: Any) -> None:
-        self._events.append(Event(kind, slot, data))  # type: ignore[arg-type]
+        self._events.append(Event(kind, slot, event_data(kind, data)))  # type: ignore[arg-type]
 
     def schedule_exercise(
         self,
