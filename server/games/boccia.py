@@ -363,10 +363,15 @@ class BocciaRoom(GameRoom):
 
     # ---- the match -----------------------------------------------------------------------------
     def _start_round(self, players: list[Seat], now: float) -> None:
-        seats = sorted(players, key=lambda s: s.slot)
-        self.sides = {Side.RED: seats[0::2], Side.BLUE: seats[1::2] or seats[:1]}
+        self.sides = self.sides_for(players)
         self.match = BocciaMatch(self.settings.ends, self.settings.balls_per_side)
         self._start_end()
+
+    @staticmethod
+    def sides_for(players: list[Seat]) -> dict[Side, list[Seat]]:
+        """Red and blue alternate in slot order; one player alone plays both sides."""
+        seats = sorted(players, key=lambda s: s.slot)
+        return {Side.RED: seats[0::2], Side.BLUE: seats[1::2] or seats[:1]}
 
     def _start_end(self) -> None:
         rules = self.match.new_end()

@@ -9,6 +9,8 @@ from server.games.boccia_rules import FACING, side_of
 
 if TYPE_CHECKING:
     from server.games.boccia import BocciaRoom
+    from server.games.boccia_rules import Side
+    from server.games.engine import Seat
 
 
 def ball_state(room: BocciaRoom, robot: str) -> dict[str, Any]:
@@ -79,7 +81,7 @@ def game_state(room: BocciaRoom) -> dict[str, Any]:
                 "participants": [s.info.name for s in seats],
                 "balls_left": room.settings.balls_per_side - (end.rules.thrown[side] if end else 0),
             }
-            for side, seats in room.sides.items()
+            for side, seats in _sides(room).items()
         },
         "closest": closest,
         "last_throw": room.last_throw,
@@ -96,3 +98,11 @@ def game_state(room: BocciaRoom) -> dict[str, Any]:
         "paused_reason": room.paused_reason,
         "paused_robot": room.paused_robot,
     }
+
+
+def _sides(room: BocciaRoom) -> dict[Side, list[Seat]]:
+    """The match's sides; before it, the sides the players in the room would get, so that every
+    screen shows a player in their side's colour from the lobby on (issue 18)."""
+    if any(room.sides.values()):
+        return room.sides
+    return room.sides_for([s for s in room.seats.values() if not s.left])

@@ -316,3 +316,16 @@ def test_a_dark_camera_while_aiming_is_reported_and_aiming_is_tried_again():
     throwers.run(t, 40.0, until=lambda: room.stage == "throw")
     assert room.court_status == "ready" and room.aimed == set(ball_names(1)) and room.paused_reason is None
     assert kinds(sim, "boccia_resumed")
+
+
+def test_players_have_their_sides_from_the_lobby_on():
+    """The display colours a player by side on every screen: before the match starts the state
+    names the sides the players in the room will get, not none (slot 0 was drawn blue, then red)."""
+    room = BocciaRoom(BocciaSettings(ends=1, balls_per_side=1), seed=1, court_thread=False)
+    sim = Simulation(room)
+    sim.join(0, name="Hana")
+    assert room.state(0.0)[1]["sides"]["red"]["slots"] == [0]
+    sim.join(1, name="Kenji")
+    sides = room.state(0.0)[1]["sides"]
+    assert room.phase is not Phase.PLAY
+    assert sides["red"]["participants"] == ["Hana"] and sides["blue"]["participants"] == ["Kenji"]
