@@ -40,20 +40,25 @@ def sent_pictures(page) -> dict[int, bytes]:
     return jpegs
 
 
-def closest_sent(png_url: str, jpegs: dict[int, bytes], around: int) -> int:
-    """The frame number among the pictures sent near `around` that the preview's pixels show
-    (skeleton pixels left out)."""
+JPEG_NOISE = 1.0  # mean grey levels: a picture against its own JPEG is ~4-5, against another 6-7
+
+
+def shows_sent(png_url: str, jpegs: dict[int, bytes], frame: int) -> bool | None:
+    """Whether the preview's pixels (skeleton pixels left out) are the picture sent as `frame`: they
+    match it as well as any picture sent near it, within JPEG noise. None when no picture near it
+    is told apart from it (the camera's first pictures are the same scene)."""
     shown = cv2.imdecode(np.frombuffer(base64.b64decode(png_url.split(",", 1)[1]), np.uint8), cv2.IMREAD_COLOR)
     near = [np.all(np.abs(shown.astype(int) - c) < 80, axis=2) for c in SKELETON_BGR]
     keep = ~cv2.dilate(np.logical_or(*near).astype(np.uint8), np.ones((9, 9), np.uint8)).astype(bool)
     scores = {}
-    for frame in range(around - 3, around + 4):
-        if frame in jpegs:
-            sent = cv2.imdecode(np.frombuffer(jpegs[frame], np.uint8), cv2.IMREAD_COLOR)
+    for other in range(frame - 3, frame + 4):
+        if other in jpegs:
+            sent = cv2.imdecode(np.frombuffer(jpegs[other], np.uint8), cv2.IMREAD_COLOR)
             sent = cv2.resize(sent, (shown.shape[1], shown.shape[0]), interpolation=cv2.INTER_AREA)
-            scores[frame] = float(np.abs(shown.astype(int) - sent.astype(int))[keep].mean())
-    assert len(scores) >= 2, f"too few pictures to tell apart near frame {around}: {sorted(jpegs)[-8:]}"
-    return min(scores, key=scores.get)
+            scores[other] = float(np.abs(shown.astype(int) - sent.astype(int))[keep].mean())
+    assert frame in scores and len(scores) >= 2, f"too few pictures near frame {frame}: {sorted(jpegs)[-8:]}"
+    assert scores[frame] <= min(scores.values()) + JPEG_NOISE, f"the preview shows another picture: {scores}"
+    return True if max(scores.values()) > scores[frame] + JPEG_NOISE else None
 
 
 def test_server_skeleton_is_drawn_on_its_own_picture(live: Deployment, phone_browser, new_session):
@@ -73,13 +78,11 @@ def test_server_skeleton_is_drawn_on_its_own_picture(live: Deployment, phone_bro
             if seen["skeleton"]:
                 skeletons.append(seen)
                 assert seen["picture"] == seen["skeleton"], f"a skeleton on another picture: {seen}"
-                if seen["png"]:
-                    frame = int(seen["picture"])
-                    assert closest_sent(seen["png"], jpegs, frame) == frame, "the preview shows another picture"
+                if seen["png"] and shows_sent(seen["png"], jpegs, int(seen["picture"])):
                     checked += 1
             page.wait_for_timeout(100)
         assert len(skeletons) >= 10, f"the server's skeleton was hardly drawn: {len(skeletons)} of 60"
-        assert checked >= 2, f"only {checked} previews compared with the pictures sent"
+        assert checked >= 2, f"only {checked} previews told apart from the pictures sent near them"
         screenshot(page, "390x844-skeleton")
 
         relay.delay_s = 6.0  # the server goes quiet for longer than the preview waits
