@@ -411,58 +411,102 @@ def _quantiles(errors: list[float]) -> tuple[float, float, float]:
     return float(np.median(e)), float(np.percentile(e, 95)), float(e.max())
 
 
+def _similarity_aligned(est: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    """(n, 3) `est` moved onto `truth` by the least-squares rotation, translation and scale
+    (Umeyama): what remains is the reconstruction's shape error alone."""
+    ok = np.isfinite(est).all(1) & np.isfinite(truth).all(1)
+    a, b = est[ok] - est[ok].mean(0), truth[ok] - truth[ok].mean(0)
+    U, d, Vt = np.linalg.svd(b.T @ a / len(a))
+    sign = np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt))])
+    scale = float(np.trace(np.diag(d) @ sign)) / float((a**2).sum(1).mean())
+    return (est - est[ok].mean(0)) @ (scale * U @ sign @ Vt).T + truth[ok].mean(0)
+
+
+def _focals(items) -> tuple[list[float], list[float]]:
+    """(the pairs' ESSAC focal lengths, the final ones after the joint refinement) of a run."""
+    pairs = [float(v) for i in items if getattr(i, "code", "") == "self_calibrated"
+             for v in re.findall(r"f[12] = (\d+) px", i.message)]  # fmt: skip
+    final = [float(v) for i in items if getattr(i, "code", "") == "cameras_refined"
+             for v in re.findall(r"-> (\d+) px(?:,|$)", i.message)]  # fmt: skip
+    return pairs, final or pairs
+
+
+def _selfcal_run(angles, cams, body, seed: int, geometry: str) -> tuple[list, dict]:
+    """One run of the estimator on the rendered person: `geometry` "self" (no intrinsics in the
+    header: focal lengths, R and t estimated), "focal" (the true focal lengths declared, R and t
+    estimated) or "file" (the true calibration as a calibration file)."""
+    r = S.render(angles, cams, body=body, noise_px=2.0, seed=seed)
+    header, lines = S.to_stream([r], cams)
+    if geometry != "focal":
+        header = header.model_copy(update={"cameras": [c.model_copy(update={"intrinsics": None})
+                                                       for c in header.cameras]})  # fmt: skip
+    calib = None
+    if geometry == "file":
+        calib = {c.id: Camera(K=c.matrix, width=c.width, height=c.height, R=c.rotation, t=c.translation) for c in cams}
+    cfg = MultiviewConfig(ssga=None, offset=0.0, body=body.measures())
+    items = list(estimate_multiview(Stream(header, lines, []), cfg, calib))
+    recs = {x.frame: x for x in items if isinstance(x, MultiviewRecord) and x.points3d is not None}
+    return items, recs
+
+
 def bench_selfcal(seeds: int) -> None:
     """Wrist error of self-calibrated two cameras (focal lengths estimated, no intrinsics in the
-    header) against DLT with the true calibration on the same keypoints, σ = 2 px, no outliers;
-    the scale from the subject's measured limbs, from their height, or from the population's
-    proportions (the same self-calibrated geometry rescaled as `limb_scale` does, see docs)."""
+    header) against DLT with the true calibration on the same keypoints, σ = 2 px, no outliers,
+    decomposed: the true calibration through Taiso's pipeline (what correction and the track check
+    add), the true focal lengths declared (R, t self-calibrated: what the focal lengths cost), the
+    geometry after a similarity alignment (its shape error alone) or a scale alignment, and the
+    scale from the subject's measured limbs, from their height or from the population's proportions
+    (the same self-calibrated geometry rescaled as `limb_scale` does, see docs). The clock offset
+    is given and only the subject is seen, so no correspondence is wrong here."""
     cams = cameras()
     true_rig = rig(cams)
-    errors: dict[str, list[float]] = {"true calibration (DLT)": [], "measured limbs": [], "height": [],
-                                      "proportions": [], "scale aligned (geometry only)": []}  # fmt: skip
-    focal_errors, implausible, runs, missing, per_run = [], 0, 0, 0, []
+    names = ("true calibration (DLT)", "true calibration through the pipeline", "true focal lengths, R, t estimated",
+             "self-calibrated, measured limbs", "self-calibrated, height", "self-calibrated, proportions",
+             "self-calibrated, scale aligned", "self-calibrated, similarity aligned")  # fmt: skip
+    errors: dict[str, list[float]] = {name: [] for name in names}
+    pair_errors, focal_errors, implausible, runs, missing, per_run = [], [], 0, 0, 0, []
+    wrists = ARM_JOINTS[:, 2]
     for pose in POSES:
         angles, start = pose_angles(pose, lead_in=True)
         for height in HEIGHTS:
             for seed in range(seeds):
                 body = varied_body(height, np.random.default_rng(seed + int(height * 100)))
                 r = S.render(angles, cams, body=body, noise_px=2.0, seed=seed)
-                header, lines = S.to_stream([r], cams)
-                header = header.model_copy(update={"cameras": [c.model_copy(update={"intrinsics": None})
-                                                               for c in header.cameras]})  # fmt: skip
-                cfg = MultiviewConfig(ssga=None, offset=0.0, body=body.measures())
-                items = list(estimate_multiview(Stream(header, lines, []), cfg))
+                items, recs = _selfcal_run(angles, cams, body, seed, "self")
+                _, filed = _selfcal_run(angles, cams, body, seed, "file")
+                _, focal = _selfcal_run(angles, cams, body, seed, "focal")
                 runs += 1
-                f = []
-                for i in items:
-                    if getattr(i, "code", "") == "self_calibrated":
-                        f = [float(v) for v in re.findall(r"f[12] = (\d+) px", i.message)]
-                        focal_errors += [abs(v / FOCAL - 1) * 100 for v in f]
-                        implausible += sum(not is_plausible(v, 1204, 1204) for v in f)
+                pairs, final = _focals(items)
+                pair_errors += [abs(v / FOCAL - 1) * 100 for v in pairs]
+                focal_errors += [abs(v / FOCAL - 1) * 100 for v in final]
+                implausible += sum(not is_plausible(v, 1204, 1204) for v in final)
                 codes = sorted({i.code for i in items if isinstance(i, MultiviewIssue)} - {"camera_status", "scale"})
-                recs = {x.frame: x for x in items if isinstance(x, MultiviewRecord) and x.points3d is not None}
-                frames = [k for k in range(start, len(angles)) if k in recs]
+                frames = [k for k in range(start, len(angles)) if k in recs and k in filed and k in focal]
                 missing += len(angles) - start - len(frames)
                 if not frames:
                     continue
                 est = np.array([recs[k].points3d for k in frames])  # (T, 17, 3), camera 0 = world
                 truth = r.arms_world[frames][:, :, 2]  # (T, 2 sides, 3) wrists
                 dlt = true_rig.triangulate(r.keypoints[0, frames, :, :2], r.keypoints[1, frames, :, :2])
-                wrists = ARM_JOINTS[:, 2]
-                estimates = {
-                    "true calibration (DLT)": dlt,
-                    "measured limbs": _rescaled(est, body.measures()),
-                    "height": _rescaled(est, BodyMeasures.from_height(height)),
-                    "proportions": _rescaled(est, BodyMeasures.proportions()),
-                }
                 aligned = est[:, wrists]
                 factor = np.nansum(aligned * truth) / np.nansum(aligned * aligned)  # least-squares scale
-                estimates["scale aligned (geometry only)"] = np.zeros_like(est)
-                estimates["scale aligned (geometry only)"][:, wrists] = aligned * factor
+                flat = _rescaled(est, body.measures())[:, wrists].reshape(-1, 3)
+                estimates = {
+                    "true calibration (DLT)": dlt[:, wrists],
+                    "true calibration through the pipeline": np.array([filed[k].points3d for k in frames])[:, wrists],
+                    "true focal lengths, R, t estimated": np.array([focal[k].points3d for k in frames])[:, wrists],
+                    "self-calibrated, measured limbs": _rescaled(est, body.measures())[:, wrists],
+                    "self-calibrated, height": _rescaled(est, BodyMeasures.from_height(height))[:, wrists],
+                    "self-calibrated, proportions": _rescaled(est, BodyMeasures.proportions())[:, wrists],
+                    "self-calibrated, scale aligned": aligned * factor,
+                    "self-calibrated, similarity aligned": _similarity_aligned(flat, truth.reshape(-1, 3)).reshape(
+                        truth.shape
+                    ),
+                }
                 for name, points in estimates.items():
-                    errors[name] += list(np.linalg.norm(points[:, wrists] - truth, axis=-1).ravel())
-                run_error = np.nanmedian(np.linalg.norm(estimates["measured limbs"][:, wrists] - truth, axis=-1))
-                per_run.append((float(run_error), pose, height, seed, " / ".join(f"{v:.0f}" for v in f), codes))
+                    errors[name] += list(np.linalg.norm(points - truth, axis=-1).ravel())
+                run_error = np.nanmedian(np.linalg.norm(estimates[names[3]] - truth, axis=-1))
+                per_run.append((float(run_error), pose, height, seed, " / ".join(f"{v:.0f}" for v in final), codes))
     base = _quantiles(errors["true calibration (DLT)"])
     rows = []
     for name, e in errors.items():
@@ -471,13 +515,12 @@ def bench_selfcal(seeds: int) -> None:
     print(f"\n## Self-calibration vs the true calibration: wrist error, cm (σ = 2 px, no outliers, poses 1-3 "
           f"after a T-pose, heights {HEIGHTS} m with ±4 % limbs, {seeds} seeds: {runs} runs, every wrist of "
           f"every frame; frames without 3D: {missing})")  # fmt: skip
-    print(table(rows, ["scale from", "median", "p95", "worst", "median ratio", "p95 ratio"]))
-    fe = np.array(focal_errors)
-    print(
-        f"focal lengths (truth {FOCAL:.0f} px): {len(fe)} estimates, median error {np.median(fe):.1f} %, "
-        f"p95 {np.percentile(fe, 95):.1f} %, worst {fe.max():.1f} %; outside the plausible range: {implausible}"
-    )
-    print("worst runs (median wrist error with the measured limbs, cm; pose, height, seed, f1 / f2 px, issues):")
+    print(table(rows, ["geometry, scale", "median", "p95", "worst", "median ratio", "p95 ratio"]))
+    for label, fe in (("the pairs' ESSAC", np.array(pair_errors)), ("final (jointly refined)", np.array(focal_errors))):
+        print(f"focal lengths, {label} (truth {FOCAL:.0f} px): {len(fe)} estimates, median error "
+              f"{np.median(fe):.1f} %, p95 {np.percentile(fe, 95):.1f} %, worst {fe.max():.1f} %")  # fmt: skip
+    print(f"final focal lengths outside the plausible range: {implausible}")
+    print("worst runs (median wrist error with the measured limbs, cm; pose, height, seed, final f1 / f2 px, issues):")
     for err, pose, height, seed, f, codes in sorted(per_run, reverse=True)[:6]:
         print(f"  {err * 100:6.1f}  {pose} {height:.2f} m seed {seed}: f {f or '-'}; {', '.join(codes)}")
 

@@ -139,3 +139,44 @@ def test_taiso_estimate_takes_height_and_person_and_says_where_the_scale_came_fr
     assert "metric scale of the self-calibrated cameras from the person's height, 1.56 m" in err
     with pytest.raises(SystemExit, match="give metres, e.g. 1.62"):
         main(["estimate", str(path), "-o", str(out), "--height", "162"])
+
+
+def test_refined_focal_lengths_outside_the_plausible_range_are_not_accepted(monkeypatch):
+    """The joint refinement frees the focal lengths ESSAC estimated; one that comes out beyond
+    3x the diagonal (here forced: 6000 px on a 1204² image) is not kept: the poses are refined
+    again with the pairs' focal lengths, and the message says so."""
+    from server.estimation.multiview import estimate
+    from server.estimation.multiview.rig import Camera
+    from server.estimation.multiview.two_view import TwoViewGeometry
+    from server.estimation.multiview.views import ViewSet
+
+    cams = cameras()
+    r = S.render(load_template("pose1").angles[::3], cams, noise_px=1.0, seed=0)
+    mv = [Camera(K=c.matrix, width=c.width, height=c.height, R=c.rotation, t=c.translation) for c in cams]
+    rig = TwoViewGeometry.from_cameras(*mv)
+    q = r.keypoints[:, :, None, :, :2]  # (V, T, 1 person, 17, 2)
+    replaced = np.zeros(q.shape[:-1], bool)
+    seen = np.ones(q.shape[:3], bool)
+    real_refine = estimate.refine
+    calls = []
+
+    def too_long(views, pixels, free, bones, free_focals=(), **kw):
+        calls.append(free_focals)
+        out = real_refine(views, pixels, free, bones, free_focals=free_focals, **kw)
+        if free_focals:
+            K = out.K[1].copy()
+            K[0, 0] = K[1, 1] = 6000.0
+            out = ViewSet((out.K[0], K), out.R, out.t)
+        return out
+
+    monkeypatch.setattr(estimate, "refine", too_long)
+    cfg = MultiviewConfig(ssga=None, body=S.Body().measures())
+    cams_out, message = estimate._refined(cfg, [rig], q, replaced, seen, [1], 0, focals=(0, 1))
+    assert calls == [(0, 1), ()]
+    assert "refined focal lengths outside the plausible range, kept the pairs' ones" in message
+    assert all(np.array_equal(a, b) for a, b in zip(cams_out.K, (rig.K1, rig.K2), strict=True))
+
+    monkeypatch.setattr(estimate, "refine", real_refine)  # plausible: kept and reported
+    cams_out, message = estimate._refined(cfg, [rig], q, replaced, seen, [1], 0, focals=(0, 1))
+    assert "focal lengths 707 -> " in message
+    assert all(abs(K[0, 0] / S.THESIS_FOCAL - 1) < 0.05 for K in cams_out.K)

@@ -201,6 +201,29 @@ def test_joint_refinement_pulls_perturbed_cameras_back():
     assert np.nanmedian(reprojection_errors(fixed, pixels)) < 1.0 < np.nanmedian(reprojection_errors(off, pixels))
 
 
+def test_joint_refinement_recovers_focal_lengths_the_pairs_got_wrong():
+    """Both focal lengths 40 % too long (990 px against 707, what ESSAC gave in a sixth of the
+    bench's two-camera runs, plausible and passing the limb check): refined with the poses on a
+    waving person at σ = 2 px, both come back within 3 %. Held fixed, the poses alone fit the
+    points almost as well (the two views' perspective barely tells the focal lengths apart, which
+    is why the pairs' ESSAC missed them), but not as well."""
+    from server.estimation.multiview.two_view import ARM_BONES
+    from server.estimation.multiview.views import refine, reprojection_errors
+
+    cams = mv_cameras(cameras(2))
+    truth = ViewSet(tuple(c.K for c in cams), tuple(c.R @ cams[0].R.T for c in cams),
+                    tuple(c.t - c.R @ cams[0].R.T @ cams[0].t for c in cams))  # fmt: skip
+    long = ViewSet(tuple(K + np.diag([0.4 * K[0, 0], 0.4 * K[0, 0], 0.0]) for K in truth.K), truth.R, truth.t)
+    pixels = S.render(load_template("pose1").angles[::3], cameras(2), noise_px=2.0, seed=1).keypoints[..., :2]
+    fixed = refine(long, pixels, [1], ARM_BONES, free_focals=(0, 1), max_evaluations=60)
+    held = refine(long, pixels, [1], ARM_BONES)
+
+    assert all(abs(fixed.K[v][0, 0] / S.THESIS_FOCAL - 1) < 0.03 for v in (0, 1))
+    assert all(np.array_equal(fixed.K[v][:, 2], truth.K[v][:, 2]) for v in (0, 1))  # principal points kept
+    assert all(np.array_equal(a, b) for a, b in zip(held.K, long.K, strict=True))
+    assert np.nanmedian(reprojection_errors(fixed, pixels)) < np.nanmedian(reprojection_errors(held, pixels))
+
+
 def test_two_non_reference_cameras_that_swap_ids_are_found_and_swapped_back():
     stream, rendered, _ = session(3, outliers=0.05)
     for f in stream.frames:

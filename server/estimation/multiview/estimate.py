@@ -114,6 +114,7 @@ class _Pair:
     tau: float = CALIBRATED_TAU
     rig: TwoViewGeometry | None = None
     how: str = ""  # how it was calibrated, for its camera_status
+    estimated: tuple[bool, bool] = (False, False)  # which focal lengths (reference, camera) ESSAC estimated
 
 
 def estimate_multiview(
@@ -361,8 +362,10 @@ def _self_calibrate(cfg, a: CameraTrack, b: CameraTrack, offsets: list[float], s
     yield MultiviewIssue("self_calibrated", f"cameras {a.camera} and {b.camera}: {how}",
                          float(a.times[rows[-1]]), camera=b.camera)  # fmt: skip
     rig = TwoViewGeometry.from_essac(result, *sizes) if result.f1 is not None else None
+    estimated = (rig is not None and (focals is None or focals[0] is None),
+                 rig is not None and (focals is None or focals[1] is None))  # fmt: skip
     return _Pair(b, off, result.F, tau, rig, "self-calibrated" if rig is not None else
-                 "self-calibrated, no plausible focal length")  # fmt: skip
+                 "self-calibrated, no plausible focal length", estimated)  # fmt: skip
 
 
 def _plausible(result: EssacResult, refit, a: CameraTrack, b: CameraTrack, sizes, focals):
@@ -600,7 +603,11 @@ def _corrected(cfg: MultiviewConfig, ref: CameraTrack, used: _Used, p_ref: np.nd
     in_3d = [0] + [v for v, rig in enumerate(rigs, start=1) if rig is not None]
     free = [i for i, v in enumerate(in_3d) if v and not used[v - 1][0].how.startswith("calibration file")]
     metric = [rig for rig in rigs if rig is not None]
-    refined = _refined(cfg, metric, q[in_3d], replaced[in_3d], seen[in_3d], free, subject)
+    # Focal lengths ESSAC estimated (none declared or filed) are refined with the poses; the
+    # reference's only while no camera's pose is held by a calibration file.
+    ref_free = any(p.estimated[0] for p, _, _ in used) and len(free) == len(in_3d) - 1
+    focals = tuple(i for i, v in enumerate(in_3d) if (ref_free if v == 0 else used[v - 1][0].estimated[1]))
+    refined = _refined(cfg, metric, q[in_3d], replaced[in_3d], seen[in_3d], free, subject, focals)
     issues = []
     if refined is not None:
         cams, message = refined
@@ -692,11 +699,13 @@ def _smoothed(q: np.ndarray, replaced: np.ndarray) -> tuple[np.ndarray, np.ndarr
 
 
 def _refined(cfg, rigs: list[TwoViewGeometry], q, replaced, seen, free: list[int],
-             subject: int) -> tuple[ViewSet, str] | None:  # fmt: skip
-    """All 3D cameras refined together (`views.refine`) on up to `REFINE_FRAMES` frames of
-    corrected, not replaced points that neither jump off their track nor sit on a limb whose
-    length jumps (`track_jumps`, `limb_jumps`), then scaled by the limbs again, and what it changed; None
-    when nothing is to be refined (no self-calibrated camera, too few common frames)."""
+             subject: int, focals: tuple[int, ...] = ()) -> tuple[ViewSet, str] | None:  # fmt: skip
+    """All 3D cameras refined together (`views.refine`; the estimated focal lengths of the views
+    `focals` too) on up to `REFINE_FRAMES` frames of corrected, not replaced points that neither
+    jump off their track nor sit on a limb whose length jumps (`track_jumps`, `limb_jumps`), then
+    scaled by the limbs again, and what it changed; None when nothing is to be refined (no
+    self-calibrated camera, too few common frames). Refined focal lengths outside the plausible
+    range are not accepted: the poses are then refined with the pairs' focal lengths."""
     frames = np.flatnonzero(seen.sum(0).max(-1) >= 2)
     if not rigs or not free or len(frames) < MIN_FRAMES:
         return None
@@ -713,7 +722,12 @@ def _refined(cfg, rigs: list[TwoViewGeometry], q, replaced, seen, free: list[int
         warnings.simplefilter("ignore", RuntimeWarning)
         pix[:, limb_jumps(cams.triangulate(pix), bones)] = np.nan  # and those on a limb that changes length
         before = float(np.nanmedian(reprojection_errors(cams, pix)))
-        cams = refine(cams, pix, free, bones)
+        start = cams
+        cams = refine(start, pix, free, bones, free_focals=focals, max_evaluations=60 if focals else 30)
+        # Self-calibrated K has its principal point at the image centre: the size is 2 x (cx, cy).
+        implausible = [v for v in focals if not is_plausible(cams.K[v][0, 0], 2 * cams.K[v][0, 2], 2 * cams.K[v][1, 2])]
+        if implausible:
+            cams = refine(start, pix, free, bones)
         after = float(np.nanmedian(reprojection_errors(cams, pix)))
         points = cams.triangulate(pix).reshape(len(rows), people, NUM_JOINTS, 3)
     try:
@@ -721,8 +735,13 @@ def _refined(cfg, rigs: list[TwoViewGeometry], q, replaced, seen, free: list[int
     except ValueError:  # no bone in two views: keep the pairs' own geometry
         return None
     cams = ViewSet(cams.K, cams.R, tuple(t * factor for t in cams.t))
+    focal = ""
+    if focals and implausible:
+        focal = "; refined focal lengths outside the plausible range, kept the pairs' ones"
+    elif focals:
+        focal = "; focal lengths " + ", ".join(f"{start.K[v][0, 0]:.0f} -> {cams.K[v][0, 0]:.0f} px" for v in focals)
     return cams, (f"cameras refined together on {len(rows)} frames: median reprojection error "
-                  f"{before:.2f} px -> {after:.2f} px")  # fmt: skip
+                  f"{before:.2f} px -> {after:.2f} px{focal}")  # fmt: skip
 
 
 def _camera_status(ref: CameraTrack, pairs: list[_Pair], used) -> Iterator[MultiviewIssue]:

@@ -98,23 +98,30 @@ def reprojection_errors(views: ViewSet, pixels: np.ndarray) -> np.ndarray:
 
 
 def refine(views: ViewSet, pixels: np.ndarray, free: list[int], bones: np.ndarray, scale: float = 2.0,
-           max_evaluations: int = 30) -> ViewSet:  # fmt: skip
-    """The poses of the `free` cameras refined together: every joint seen by two or more views is
+           max_evaluations: int = 30, free_focals: tuple[int, ...] = ()) -> ViewSet:  # fmt: skip
+    """The poses of the `free` cameras (and the focal lengths of the `free_focals` views, square
+    pixels, principal point kept) refined together: every joint seen by two or more views is
     triangulated from all of them, and the robust (soft-L1, `scale` px) reprojection error in
     every view plus the limbs' deviation from their median lengths (1 px per 10 %) is minimised.
 
     pixels: (V, T, J, 2), NaN where a view has no trusted point; bones: (B, 2) along J. Pairwise
     self-calibration fits each camera to the reference alone; here each also has to agree with
-    the others. The overall scale is not observable (the caller re-fixes it by the limbs).
+    the others, and a focal length is judged by the whole window's perspective (the limbs'
+    rigidity as they move in depth) instead of one pair's consensus. The overall scale is not
+    observable (the caller re-fixes it by the limbs).
     """
     start = [cv2.Rodrigues(views.R[v])[0].ravel() for v in free]
-    x0 = np.concatenate([np.r_[r, views.t[v]] for r, v in zip(start, free, strict=True)])
+    focal0 = np.array([views.K[v][0, 0] for v in free_focals])
+    x0 = np.concatenate([*(np.r_[r, views.t[v]] for r, v in zip(start, free, strict=True)), np.zeros(len(free_focals))])
 
     def unpack(x: np.ndarray) -> ViewSet:
-        R, t = list(views.R), list(views.t)
+        R, t, K = list(views.R), list(views.t), list(views.K)
         for i, v in enumerate(free):
             R[v], t[v] = cv2.Rodrigues(x[6 * i : 6 * i + 3])[0], x[6 * i + 3 : 6 * i + 6]
-        return ViewSet(views.K, tuple(R), tuple(t))
+        for i, v in enumerate(free_focals):  # log-parametrised: a relative change, always positive
+            K[v] = K[v].copy()
+            K[v][0, 0] = K[v][1, 1] = focal0[i] * np.exp(x[6 * len(free) + i])
+        return ViewSet(tuple(K), tuple(R), tuple(t))
 
     def residuals(x: np.ndarray) -> np.ndarray:
         vs = unpack(x)
