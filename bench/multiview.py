@@ -582,7 +582,8 @@ def bench_real() -> None:
             if not rows:
                 rows.append([ref, truth[ref], f1, f"{(f1 / truth[ref] - 1) * 100:+.1f}"])
             rows.append([i.camera, truth[i.camera], f2, f"{(f2 / truth[i.camera] - 1) * 100:+.1f}"])
-        if isinstance(i, MultiviewIssue) and i.code in ("focal_implausible", "subject", "scale", "geometry_unreliable"):
+        if isinstance(i, MultiviewIssue) and i.code in ("focal_implausible", "subject", "scale", "geometry_unreliable",
+                                                        "cameras_refined"):  # fmt: skip
             print(f"  {i.code}: {i.message}")
         if isinstance(i, MultiviewIssue) and i.code == "camera_status":
             status[i.camera] = i.status

@@ -5,6 +5,7 @@ and `taiso estimate`. Every camera must be used, and the output must say so per 
 from __future__ import annotations
 
 import json
+import os
 import re
 from pathlib import Path
 
@@ -27,7 +28,9 @@ from server.protocol.stream import (
     write_stream,
 )
 
-DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "pose2sim_multiperson"
+# ../shared/data next to the repository, or TAISO_SHARED_DATA (a worktree elsewhere)
+SHARED = os.environ.get("TAISO_SHARED_DATA") or Path(__file__).resolve().parents[2].parent / "shared" / "data"
+DATA = Path(SHARED) / "pose2sim_multiperson"
 CALIB = DATA / "calibration" / "Calib.toml"
 FRAMES = 30
 

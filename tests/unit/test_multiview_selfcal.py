@@ -177,6 +177,6 @@ def test_refined_focal_lengths_outside_the_plausible_range_are_not_accepted(monk
     assert all(np.array_equal(a, b) for a, b in zip(cams_out.K, (rig.K1, rig.K2), strict=True))
 
     monkeypatch.setattr(estimate, "refine", real_refine)  # plausible: kept and reported
-    cams_out, message = estimate._refined(cfg, [rig], q, replaced, seen, [1], 0, focals=(0, 1))
-    assert "focal lengths 707 -> " in message
+    cams_out, message = estimate._refined(cfg, [rig], q, replaced, seen, [1], 0, (0, 1), ("cam0", "cam1"))
+    assert "focal lengths cam0 707 -> " in message and ", cam1 707 -> " in message
     assert all(abs(K[0, 0] / S.THESIS_FOCAL - 1) < 0.05 for K in cams_out.K)

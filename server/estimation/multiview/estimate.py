@@ -62,6 +62,9 @@ CALIBRATED_TAU = 3.0  # px, τ of a calibrated pair whose noise cannot be measur
 MIN_FRAMES = 20  # frames seen by both cameras before self-calibration is tried
 MAX_BONE_SPREAD = 0.15  # median relative bone-length deviation beyond which 3D is not trusted
 REFINE_FRAMES = 60  # frames, spread over the stream, of the joint refinement of the cameras
+# ... when it frees focal lengths too: the two views' perspective tells them apart only weakly,
+# so more frames (bench/multiview.py selfcal: 150 halved the worst runs' focal errors against 60).
+FOCAL_REFINE_FRAMES = 150
 MAX_CANDIDATES = 3  # people of another camera tried as the subject's match there, largest first
 # Epipolar noise of a calibrated pair, as a share of the image side, beyond which the calibration
 # is not this stream's (measured: a detector's ~0.5 %; a camera turned 5° from its file ~3 %).
@@ -607,7 +610,8 @@ def _corrected(cfg: MultiviewConfig, ref: CameraTrack, used: _Used, p_ref: np.nd
     # reference's only while no camera's pose is held by a calibration file.
     ref_free = any(p.estimated[0] for p, _, _ in used) and len(free) == len(in_3d) - 1
     focals = tuple(i for i, v in enumerate(in_3d) if (ref_free if v == 0 else used[v - 1][0].estimated[1]))
-    refined = _refined(cfg, metric, q[in_3d], replaced[in_3d], seen[in_3d], free, subject, focals)
+    refined = _refined(cfg, metric, q[in_3d], replaced[in_3d], seen[in_3d], free, subject, focals,
+                       tuple(names[v] for v in in_3d))  # fmt: skip
     issues = []
     if refined is not None:
         cams, message = refined
@@ -698,14 +702,15 @@ def _smoothed(q: np.ndarray, replaced: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return q, replaced
 
 
-def _refined(cfg, rigs: list[TwoViewGeometry], q, replaced, seen, free: list[int],
-             subject: int, focals: tuple[int, ...] = ()) -> tuple[ViewSet, str] | None:  # fmt: skip
+def _refined(cfg, rigs: list[TwoViewGeometry], q, replaced, seen, free: list[int], subject: int,
+             focals: tuple[int, ...] = (), names: tuple[str, ...] = ()) -> tuple[ViewSet, str] | None:  # fmt: skip
     """All 3D cameras refined together (`views.refine`; the estimated focal lengths of the views
-    `focals` too) on up to `REFINE_FRAMES` frames of corrected, not replaced points that neither
-    jump off their track nor sit on a limb whose length jumps (`track_jumps`, `limb_jumps`), then
-    scaled by the limbs again, and what it changed; None when nothing is to be refined (no
-    self-calibrated camera, too few common frames). Refined focal lengths outside the plausible
-    range are not accepted: the poses are then refined with the pairs' focal lengths."""
+    `focals` too, then on up to `FOCAL_REFINE_FRAMES`) on up to `REFINE_FRAMES` frames of
+    corrected, not replaced points that neither jump off their track nor sit on a limb whose
+    length jumps (`track_jumps`, `limb_jumps`), then scaled by the limbs again, and what it
+    changed (cameras named by `names`); None when nothing is to be refined (no self-calibrated
+    camera, too few common frames). Refined focal lengths outside the plausible range are not
+    accepted: the poses are then refined with the pairs' focal lengths."""
     frames = np.flatnonzero(seen.sum(0).max(-1) >= 2)
     if not rigs or not free or len(frames) < MIN_FRAMES:
         return None
@@ -715,7 +720,8 @@ def _refined(cfg, rigs: list[TwoViewGeometry], q, replaced, seen, free: list[int
     v_count, t_count, people = trusted.shape[:3]
     jumps = np.stack([track_jumps(v.reshape(t_count, people * NUM_JOINTS, 2))[0] for v in trusted])
     trusted[jumps.reshape(trusted.shape[:-1])] = np.nan
-    rows = frames[np.linspace(0, len(frames) - 1, min(len(frames), REFINE_FRAMES)).astype(int)]
+    count = FOCAL_REFINE_FRAMES if focals else REFINE_FRAMES
+    rows = frames[np.linspace(0, len(frames) - 1, min(len(frames), count)).astype(int)]
     pix = trusted[:, rows].reshape(v_count, len(rows), people * NUM_JOINTS, 2)
     bones = _pairs(trusted[0, rows], trusted[0, rows])[2]
     with warnings.catch_warnings():
@@ -739,7 +745,9 @@ def _refined(cfg, rigs: list[TwoViewGeometry], q, replaced, seen, free: list[int
     if focals and implausible:
         focal = "; refined focal lengths outside the plausible range, kept the pairs' ones"
     elif focals:
-        focal = "; focal lengths " + ", ".join(f"{start.K[v][0, 0]:.0f} -> {cams.K[v][0, 0]:.0f} px" for v in focals)
+        label = names or tuple(f"view {v}" for v in range(len(cams.K)))
+        focal = "; focal lengths " + ", ".join(f"{label[v]} {start.K[v][0, 0]:.0f} -> {cams.K[v][0, 0]:.0f} px"
+                                               for v in focals)  # fmt: skip
     return cams, (f"cameras refined together on {len(rows)} frames: median reprojection error "
                   f"{before:.2f} px -> {after:.2f} px{focal}")  # fmt: skip
 
