@@ -180,3 +180,34 @@ def test_refined_focal_lengths_outside_the_plausible_range_are_not_accepted(monk
     cams_out, message = estimate._refined(cfg, [rig], q, replaced, seen, [1], 0, (0, 1), ("cam0", "cam1"))
     assert "focal lengths cam0 707 -> " in message and ", cam1 707 -> " in message
     assert all(abs(K[0, 0] / S.THESIS_FOCAL - 1) < 0.05 for K in cams_out.K)
+
+
+def test_self_calibrated_focal_lengths_are_refined_over_the_session_and_the_wrists_land_close():
+    """bench/multiview.py's worst self-calibration run before (issue 16): pose 1 after a T-pose,
+    a 1.75 m person with ±4 % limbs, σ = 2 px, no intrinsics declared. The pairs' ESSAC gave
+    1071 / 806 px against 707 (plausible, passing the limb check), which put the wrists ~1 m too
+    far; refined with the poses over the session both focal lengths come within 5 % and the
+    wrists within 8 cm (DLT with the true cameras: 1.4 cm)."""
+    import re
+
+    from server.estimation.keypoints import ARM_JOINTS
+
+    cams = cameras()
+    prior = BodyMeasures.from_height(1.75)
+    u, f, w = 1 + 0.04 * np.random.default_rng(176).standard_normal(3)
+    body = S.Body(shoulder_width=prior.shoulder_width * w, upper_arm=prior.upper_arm * u, forearm=prior.forearm * f)
+    tpl = load_template("pose1").angles
+    angles = np.concatenate([S.tpose_lead_in(tpl[0], 2.0), tpl])
+    r = S.render(angles, cams, body=body, noise_px=2.0, seed=1)
+    header, lines = S.to_stream([r], cams)
+    header = header.model_copy(update={"cameras": [c.model_copy(update={"intrinsics": None}) for c in header.cameras]})
+    items = list(estimate_multiview(Stream(header, lines, []), MultiviewConfig(ssga=None, offset=0.0,
+                                                                                body=body.measures())))  # fmt: skip
+    refined = next(i.message for i in items if isinstance(i, MultiviewIssue) and i.code == "cameras_refined")
+    focals = [float(v) for v in re.findall(r"-> (\d+) px", refined)]
+    assert len(focals) == 2 and all(abs(v / S.THESIS_FOCAL - 1) < 0.05 for v in focals), refined
+    start = len(angles) - len(tpl)
+    recs = [x for x in items if isinstance(x, MultiviewRecord) and x.points3d is not None and x.frame >= start]
+    wrists = np.array([x.points3d[ARM_JOINTS[:, 2]] for x in recs])
+    truth = r.arms_world[[x.frame for x in recs]][:, :, 2]
+    assert np.nanmedian(np.linalg.norm(wrists - truth, axis=-1)) < 0.08
