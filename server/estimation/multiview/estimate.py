@@ -14,9 +14,10 @@ estimated it, is held for the next pairs), swapped-id repair, person association
 check and the scale of the pair from the subject's limbs (`MultiviewConfig.body`) -> correction of every view against
 all the others (eqs. 4.7-4.10, majority vote with three or more views) -> the self-calibrated
 cameras refined together on the corrected points (reprojection into every view and limb
-rigidity), then the correction again with the refined geometry -> points that jump off their
-joint's track (outliers along their epipolar lines) replaced by the track's local fit -> triangulation over every view
-that saw the person -> arm angles by the SSGA against all those views. A camera that
+rigidity; with them the focal lengths ESSAC estimated, judged plausible again), then the
+correction again with the refined geometry -> points that jump off their joint's track
+(outliers along their epipolar lines) replaced by the track's local fit -> triangulation over
+every view that saw the person -> arm angles by the SSGA against all those views. A camera that
 drops out for some frames (dropped, frozen) weighs nothing there and counts again when it
 returns; a camera that never calibrates is reported and left out. Each camera's status is
 reported once (`camera_status`). Issues are yielded as each stage ends (like `iter_stream`), each with a
