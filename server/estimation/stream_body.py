@@ -3,10 +3,13 @@
 Without a T-pose the estimator still needs lengths in pixels. The trunk of a person facing the
 camera is seen nearly at full size, so the shoulder width and the torso (shoulder midpoint to hip
 midpoint), each divided by its length in the person's `BodyMeasures` (a stored measurement, the
-height, or the population's proportions), give the person's scale in pixels per metre; the scale
-in use is the mean of the two cues' medians over a sliding window (a person who walks towards the
-camera changes it; a bad frame does not). Each limb is then the larger of its proportion's length
-at that scale and a high percentile of its own projected length over the window (both arms
+height, or the population's proportions), give the person's scale in pixels per metre in each
+frame: the mean of the two cues' medians over the last `SCALE_FRAMES` frames (a bad frame does not
+move it; a person who walks towards the camera or away does, within a few frames). The lengths are
+kept relative to that scale (the window's statistics are of each frame's length over its own
+scale), so they follow the distance instead of averaging over it, and are given in the pixels of
+the latest frame. Each limb is the larger of its proportion's length and a
+percentile of its own projected length over the window (both arms
 pooled: limbs are symmetric), since a limb seen in the image plane shows its full length; capped
 at `MAX_STRETCH` times the proportion's length, so that outlier keypoints and the perspective
 enlargement of a forearm swung towards the camera cannot inflate it much. Overestimated limbs are
@@ -15,6 +18,8 @@ the worse error (the fit explains the surplus by pointing the limb at the camera
 
 from __future__ import annotations
 
+import math
+import statistics
 from collections import deque
 
 import numpy as np
@@ -27,13 +32,16 @@ TORSO_PER_SHOULDER_WIDTH = 0.288 / 0.259  # shoulder to hip joint (Drillis & Con
 WINDOW = 300  # frames (10 s at 30 fps)
 LIMB_PERCENTILE = 60.0  # of a limb's projected length: the arm is seen near full length often enough
 MAX_STRETCH = 1.15  # a limb is at most this times its proportion's length
-REFRESH = 10  # frames between two recomputations of the lengths (they change slowly)
+REFRESH = 10  # frames between two recomputations of the proportions (they change slowly)
+SCALE_FRAMES = 30  # frames of the trunk's scale trend (follows a walk, not a glitch)
+MIN_TREND = 10  # values a trend needs (a slope from fewer is noise)
+SCALE_STEP = 0.03  # between refreshes the lengths follow the scale only when it moved more than this
 
 
 class StreamBody:
-    """Pushes one person's keypoints; `calibration` is the lengths in pixels (None before any
-    segment was seen), `source` the `BodyMeasures` source behind them, or "stream" when they
-    come from the population's proportions and the stream alone."""
+    """Pushes one person's keypoints; `calibration` is the lengths in pixels of the latest frame
+    (None before any segment was seen), `source` the `BodyMeasures` source behind them, or
+    "stream" when they come from the population's proportions and the stream alone."""
 
     def __init__(self, measures: BodyMeasures | None = None, window: int = WINDOW):
         self.measures = measures or BodyMeasures.proportions()
@@ -41,9 +49,15 @@ class StreamBody:
         # Reference lengths (metres) of [shoulder width, torso, upper arm x2, forearm x2].
         self.reference = np.array([m.shoulder_width, TORSO_PER_SHOULDER_WIDTH * m.shoulder_width,
                                    m.upper_arm, m.upper_arm, m.forearm, m.forearm])  # fmt: skip
-        self.samples: deque[np.ndarray] = deque(maxlen=window)
+        self.samples: deque[np.ndarray] = deque(maxlen=window)  # segment lengths, pixels
+        self.scales: deque[float] = deque(maxlen=window)  # the trunk's scale of each sample, px/m
+        self.recent: deque[tuple[float, float]] = deque(maxlen=SCALE_FRAMES)  # the trunk's two cues, px/m
         self.calibration: BodyCalibration | None = None
         self.observed = False  # both limbs were seen at (nearly) the length in use, not only the prior
+        self.ratios: np.ndarray | None = None  # [upper arm, forearm, shoulder width] per unit of scale
+        self.scale = math.nan  # the latest trunk scale, px/m (NaN: no trunk seen yet)
+        self.scale_in_use = math.nan  # the scale of `calibration`
+        self.cue_ratio = 1.0  # torso cue over shoulder-width cue, to bridge frames with one of them
         self._since = REFRESH
 
     @property
@@ -52,40 +66,99 @@ class StreamBody:
 
     def reset(self) -> None:
         self.samples.clear()
+        self.scales.clear()
+        self.recent.clear()
         self.calibration = None
         self.observed = False
+        self.ratios = None
+        self.scale = math.nan
+        self.scale_in_use = math.nan
         self._since = REFRESH
 
     def push(self, kp: Keypoints2D) -> BodyCalibration | None:
         sample = segment_lengths(kp)
-        if np.isfinite(sample).any():
-            self.samples.append(sample)
-            self._since += 1
-            if self._since >= REFRESH or self.calibration is None:
-                self._since = 0
-                self.calibration = self._estimate()
+        if not np.isfinite(sample).any():
+            return self.calibration
+        self.recent.append((float(sample[0] / self.reference[0]), float(sample[1] / self.reference[1])))
+        scale = self._frame_scale()
+        if math.isfinite(scale):
+            self.scale = scale
+        self.samples.append(sample)
+        self.scales.append(self.scale)
+        self._since += 1
+        refresh = self._since >= REFRESH or self.ratios is None
+        if refresh:
+            self._since = 0
+            self.ratios = self._estimate()
+        if refresh or abs(self.scale / self.scale_in_use - 1.0) > SCALE_STEP:
+            self.scale_in_use = self.scale
+            self.calibration = self._at_scale()
         return self.calibration
 
-    def _estimate(self) -> BodyCalibration | None:
+    def _frame_scale(self) -> float:
+        """This frame's scale (px/m): each trunk cue's robust linear trend over the last
+        `SCALE_FRAMES` (`_trend`, read at the newest frame: a walk is followed without lag, a
+        bad frame or a shoulder keypoint that rises with the arm moves it little), the mean of
+        the two (one alone is brought to the pair's level by their ratio so far)."""
+        width, torso = _trend([c[0] for c in self.recent]), _trend([c[1] for c in self.recent])
+        if math.isfinite(width) and math.isfinite(torso):
+            return 0.5 * (width + torso)
+        if math.isfinite(width):
+            return 0.5 * width * (1.0 + self.cue_ratio)
+        if math.isfinite(torso):
+            return 0.5 * torso * (1.0 + 1.0 / self.cue_ratio)
+        return math.nan
+
+    def _estimate(self) -> np.ndarray | None:
+        """[upper arm, forearm, shoulder width] per unit of the frames' scale, over the window."""
         s = np.array(self.samples)  # (N, 6) pixels, NaN = not seen
-        cues = [np.median(c[np.isfinite(c)]) / ref for c, ref in zip(s.T, self.reference, strict=True)
-                if np.isfinite(c).any()]  # fmt: skip
-        if not cues:
-            return None
-        # the trunk's cues when there are any, else the limbs' (a lower bound: they foreshorten)
-        trunk = [np.median(c[np.isfinite(c)]) / ref for c, ref in zip(s.T[:2], self.reference[:2], strict=True)
-                 if np.isfinite(c).any()]  # fmt: skip
-        scale = float(np.mean(trunk)) if trunk else float(max(cues))
+        scale = np.array(self.scales)
+        both = np.isfinite(s[:, :2]).all(-1)
+        if both.any():
+            self.cue_ratio = float(np.median(s[both, 1] / s[both, 0])) * self.reference[0] / self.reference[1]
+        if not np.isfinite(scale).any():
+            # no trunk seen: the limbs' own largest cue (a lower bound: they foreshorten), fixed
+            cues = [np.median(c[np.isfinite(c)]) / ref for c, ref in zip(s.T[2:], self.reference[2:], strict=True)
+                    if np.isfinite(c).any()]  # fmt: skip
+            if not cues:
+                return None
+            self.scale = float(max(cues))
+            scale = np.full(len(s), self.scale)
+        rel = s / scale[:, None]  # metres (in the measures' units) per frame, NaN where unknown
         m = self.measures
-        upper, seen_upper = _limb(s[:, 2:4], m.upper_arm * scale)
-        fore, seen_fore = _limb(s[:, 4:6], m.forearm * scale)
+        upper, seen_upper = _limb(rel[:, 2:4], m.upper_arm)
+        fore, seen_fore = _limb(rel[:, 4:6], m.forearm)
         self.observed = seen_upper and seen_fore
+        widths = rel[:, 0][np.isfinite(rel[:, 0])]
+        width = float(np.median(widths)) if len(widths) else m.shoulder_width
+        return np.array([upper, fore, width])
+
+    def _at_scale(self) -> BodyCalibration | None:
+        """The lengths at the latest frame's scale."""
+        if self.ratios is None or not math.isfinite(self.scale):
+            return None
+        upper, fore, width = self.ratios * self.scale
         if min(upper, fore) < MIN_ARM_PX:
             return None
-        widths = s[:, 0][np.isfinite(s[:, 0])]
-        width = float(np.median(widths)) if len(widths) else m.shoulder_width * scale
         return BodyCalibration(upper_arm=np.array([upper, upper]), forearm=np.array([fore, fore]),
-                               shoulder_width=width, frames=len(s))  # fmt: skip
+                               shoulder_width=float(width), frames=len(self.samples))  # fmt: skip
+
+
+def _trend(values: list[float]) -> float:
+    """Tukey's resistant line through the finite values (oldest first; the slope from the medians
+    of the first and last thirds), read at the last index and kept within their range; NaN when
+    none. Fewer than `MIN_TREND` values: their median. Plain Python: it runs every frame on a
+    few dozen numbers, where numpy's per-call overhead would dominate."""
+    pts = [(i, v) for i, v in enumerate(values) if math.isfinite(v)]
+    if len(pts) < MIN_TREND:
+        return statistics.median(v for _, v in pts) if pts else math.nan
+    third = len(pts) // 3
+    left, right = pts[:third], pts[-third:]
+    run = statistics.median(i for i, _ in right) - statistics.median(i for i, _ in left)
+    slope = (statistics.median(v for _, v in right) - statistics.median(v for _, v in left)) / run
+    level = statistics.median(v - slope * i for i, v in pts) + slope * (len(values) - 1)
+    ys = [v for _, v in pts]
+    return min(max(level, min(ys)), max(ys))
 
 
 def _limb(seen: np.ndarray, prior: float) -> tuple[float, bool]:
