@@ -49,7 +49,7 @@ from common import table
 from mocap_data import COCO, Clip, clips
 
 from server.estimation.calibration import BodyCalibration
-from server.estimation.pipeline import REALTIME_SSGA
+from server.estimation.optimisers import SSGAConfig
 from server.estimation.stream_estimation import EstimationOptions, StreamEstimator
 from server.protocol.stream import (
     FORMAT_NAME,
@@ -227,13 +227,20 @@ def summary(a: dict) -> list[float]:
             float(np.median(a["fore"]))]  # fmt: skip
 
 
+def _cue(**changes) -> tuple[EstimationOptions, bool]:
+    """`taiso estimate`'s settings (the thesis budget) with one cue changed."""
+    return EstimationOptions(ssga=replace(SSGAConfig(), **changes)), False
+
+
 VARIANTS = {  # cue -> (options, fresh every frame); "oracle" = the mocap's limb lengths given
     "default (taiso estimate)": (EstimationOptions(), False),
     "oracle: the mocap's limb lengths given": (EstimationOptions(), "oracle"),
-    "no least-depth prior": (EstimationOptions(ssga=replace(REALTIME_SSGA, prior_frontal=0.0)), False),
-    "no behind-the-body prior": (EstimationOptions(ssga=replace(REALTIME_SSGA, prior_behind=0.0)), False),
-    "no shoulder limits per direction": (EstimationOptions(ssga=replace(REALTIME_SSGA, shoulder_limits=0.0)), False),
-    "no re-seeding": (EstimationOptions(ssga=replace(REALTIME_SSGA, reseed=0.0)), False),
+    "no least-depth prior": _cue(prior_frontal=0.0),
+    "no behind-the-body prior": _cue(prior_behind=0.0),
+    "no shoulder limits per direction": _cue(shoulder_limits=0.0),
+    "no re-seeding": _cue(reseed=0.0),
+    "smoothness 0.01 (per px^2 at 30 fps)": _cue(smoothness=0.01),
+    "smoothness 0.05": _cue(smoothness=0.05),
     "no temporal tracking (fresh every frame)": (EstimationOptions(), True),
 }
 

@@ -82,9 +82,11 @@ def flat_lift(keypoints: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(out), out, 0.0)
 
 
-def run(angles: np.ndarray, seed: int, ssga: SSGAConfig, lead: int = 0, start: bool = True) -> tuple:
+def run(angles: np.ndarray, seed: int, ssga: SSGAConfig, lead: int = 0, start: bool = True,
+        template: str | None = None) -> tuple:  # fmt: skip
     r = render(angles, [CAM], noise_px=2.0, drop_rate=0.05, outlier_rate=0.02, outlier_px=40.0, seed=seed)
-    pipe = PersonPipeline(PipelineConfig(ssga=ssga, intrinsics=(CAM.fx, CAM.fy, CAM.cx, CAM.cy)), seed=seed)
+    config = PipelineConfig(ssga=ssga, intrinsics=(CAM.fx, CAM.fy, CAM.cx, CAM.cy))
+    pipe = PersonPipeline(config, seed=seed, template=template)
     if not start:
         pipe.tracker.start = None
     events = [pipe.push(k, i / FPS) for i, k in enumerate(r.keypoints[0])][lead:]
@@ -148,14 +150,26 @@ def accuracy(seeds: int) -> None:
                        "flat wrist p95", "wrist med / flat", "wrist p95 / flat"]))  # fmt: skip
 
 
+def _angles(name: str) -> np.ndarray:
+    return load_template(name).angles
+
+
+def _cue(ssga: SSGAConfig = REALTIME_SSGA, start: bool = True, template: bool = False):
+    """An ablation row: (template name, seed) -> metrics with these settings."""
+    return lambda n, s: run(_angles(n), s, ssga, start=start, template=n if template else None)[0]
+
+
 ABLATION = {
-    "default": lambda m, s: run(m, s, REALTIME_SSGA)[0],
-    "no shoulder limits": lambda m, s: run(m, s, replace(REALTIME_SSGA, shoulder_limits=0.0))[0],
-    "no re-seeding": lambda m, s: run(m, s, replace(REALTIME_SSGA, reseed=0.0))[0],
-    "least-depth prior x50 (0.01 per px^2)": lambda m, s: run(m, s, replace(REALTIME_SSGA, prior_frontal=0.01))[0],
-    "no depth prior": lambda m, s: run(m, s, replace(REALTIME_SSGA, prior_behind=0.0, prior_frontal=0.0))[0],
-    "start from the whole range": lambda m, s: run(m, s, REALTIME_SSGA, start=False)[0],
-    "no temporal tracking (fresh every frame)": lambda m, s: _fresh_each_frame(m, s, REALTIME_SSGA),
+    "default": _cue(),
+    "no shoulder limits": _cue(replace(REALTIME_SSGA, shoulder_limits=0.0)),
+    "no re-seeding": _cue(replace(REALTIME_SSGA, reseed=0.0)),
+    "least-depth prior x50 (0.01 per px^2)": _cue(replace(REALTIME_SSGA, prior_frontal=0.01)),
+    "no depth prior": _cue(replace(REALTIME_SSGA, prior_behind=0.0, prior_frontal=0.0)),
+    "smoothness 0.01 (per px^2 at 30 fps)": _cue(replace(REALTIME_SSGA, smoothness=0.01)),
+    "smoothness 0.05": _cue(replace(REALTIME_SSGA, smoothness=0.05)),
+    "DTW-SSGA guide (the motion is the template: an upper bound)": _cue(template=True),
+    "start from the whole range": _cue(start=False),
+    "no temporal tracking (fresh every frame)": lambda n, s: _fresh_each_frame(_angles(n), s, REALTIME_SSGA),
 }
 
 
@@ -163,7 +177,7 @@ def ablation(seeds: int) -> None:
     print("## Ablation, no T-pose (synthetic, every template pooled): wrist error % of arm length")
     rows = []
     for label, estimate in ABLATION.items():
-        ms = [estimate(load_template(name).angles, seed) for name in list_templates() for seed in range(seeds)]
+        ms = [estimate(name, seed) for name in list_templates() for seed in range(seeds)]
         s = summary(pooled(ms))
         rows.append([label, s[2], s[3], s[4], s[5], s[6]])
     print(table(rows, ["cue", "wrist med", "wrist p95", "wrist worst", "flex MAE°", "elev MAE°"]))

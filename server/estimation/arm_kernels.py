@@ -75,9 +75,9 @@ def arm_joint_points(g, lengths, side, table, out):
 @numba.njit(cache=True, error_model="numpy", inline="always")
 def arm_residuals(g, lane, obs, table, prior, pts, res):
     """Weighted residuals of one lane: V views x 2 joints x 2 coordinates, 2 depth-prior terms,
-    2 shoulder-limit terms and 2 pose-model depth terms; returns f = sum of res^2 (eq. 4.21 plus
-    the priors)."""
-    target, weight, lengths, side, rot, trans, anchor, intr, mode, world, world_ok = obs
+    2 shoulder-limit terms, 2 pose-model depth terms and 4 smoothness terms; returns f = sum of
+    res^2 (eq. 4.21 plus the priors)."""
+    target, weight, lengths, side, rot, trans, anchor, intr, mode, world, world_ok, previous, previous_ok = obs
     arm_joint_points(g, lengths[lane], side[lane], table, pts)
     n_views = target.shape[1]
     k = 0
@@ -119,8 +119,13 @@ def arm_residuals(g, lane, obs, table, prior, pts, res):
     sw = np.sqrt(prior[3] * world_ok[lane])
     for m in range(2):
         res[k + 4 + m] = sw * (pts[m, 2] - world[lane, m, 2])
+    # Smoothness: the joint-angle change from the previous frame's estimate, in pixels of arm
+    # (angle x arm length), prior[4] per px^2 times the lane's previous_ok (0: no previous frame).
+    sw = np.sqrt(prior[4] * previous_ok[lane]) * (lengths[lane, 0] + lengths[lane, 1])
+    for j in range(4):
+        res[k + 6 + j] = sw * (g[j] - previous[lane, j])
     f = 0.0
-    for i in range(k + 6):
+    for i in range(k + 10):
         f += res[i] * res[i]
     return f
 
@@ -160,7 +165,7 @@ def arm_points_many(angles, lengths, side, table, out):
 def fitness_many(cands, obs, table, prior, out):
     b, n = cands.shape[0], cands.shape[1]
     pts = np.empty((2, 3))
-    res = np.empty(obs[0].shape[1] * 4 + 6)
+    res = np.empty(obs[0].shape[1] * 4 + 10)
     for lane in range(b):
         for i in range(n):
             out[lane, i] = arm_fitness(cands[lane, i], lane, obs, table, prior, pts, res)
@@ -169,7 +174,7 @@ def fitness_many(cands, obs, table, prior, out):
 @numba.njit(cache=True, error_model="numpy")
 def residuals_one(g, lane, obs, table, prior):
     pts = np.empty((2, 3))
-    res = np.empty(obs[0].shape[1] * 4 + 6)
+    res = np.empty(obs[0].shape[1] * 4 + 10)
     arm_residuals(g, lane, obs, table, prior, pts, res)
     return res
 
@@ -198,7 +203,7 @@ def ssga_kernel(pop, fit, ranges, obs, table, prior, alpha, beta, iterations, se
     np.random.seed(seed)
     b, p, n = pop.shape
     pts = np.empty((2, 3))
-    res = np.empty(obs[0].shape[1] * 4 + 6)
+    res = np.empty(obs[0].shape[1] * 4 + 10)
     child = np.empty(n)
     heap = np.empty(p, dtype=np.int64)
     for lane in range(b):
@@ -237,7 +242,7 @@ def pso_kernel(x, vel, pbest, pbest_f, ranges, obs, table, prior, inertia, c1, c
     np.random.seed(seed)
     b, p, n = x.shape
     pts = np.empty((2, 3))
-    res = np.empty(obs[0].shape[1] * 4 + 6)
+    res = np.empty(obs[0].shape[1] * 4 + 10)
     for lane in range(b):
         if not active[lane]:
             continue

@@ -21,7 +21,9 @@ class ArmObservation:
     pixel (orthographic only), intrinsics (B, V, 4) fx, fy, cx, cy (perspective only); mode (V,).
     world (B, 2, 3): the pose model's own elbow and wrist about the shoulder in the person frame,
     scaled to the lane's limb lengths, and world_ok (B,) 1 where a lane has them (the depth prior
-    of `SSGAConfig.prior_world`); None: no lane has them.
+    of `SSGAConfig.prior_world`); None: no lane has them. previous (B, 4): the lane's estimate in
+    the previous frame and previous_ok (B,) its weight (0: none; the smoothness term of
+    `SSGAConfig.smoothness`); None: no lane has one.
     """
 
     target: np.ndarray
@@ -35,6 +37,8 @@ class ArmObservation:
     mode: np.ndarray
     world: np.ndarray | None = None
     world_ok: np.ndarray | None = None
+    previous: np.ndarray | None = None
+    previous_ok: np.ndarray | None = None
 
     @property
     def lanes(self) -> int:
@@ -57,6 +61,12 @@ class ArmObservation:
             np.ascontiguousarray(self.mode, dtype=np.int64),
             np.ascontiguousarray(np.zeros((self.lanes, 2, 3)) if self.world is None else self.world, dtype=np.float64),
             np.ascontiguousarray(np.zeros(self.lanes) if self.world_ok is None else self.world_ok, dtype=np.float64),
+            np.ascontiguousarray(
+                np.zeros((self.lanes, 4)) if self.previous is None else self.previous, dtype=np.float64
+            ),
+            np.ascontiguousarray(
+                np.zeros(self.lanes) if self.previous_ok is None else self.previous_ok, dtype=np.float64
+            ),
         )
 
     @classmethod
@@ -70,13 +80,13 @@ class ArmObservation:
                    anchor[:, None], np.zeros((b, 1, 4)), np.array([ORTHOGRAPHIC]))  # fmt: skip
 
     def residual_size(self) -> int:
-        return self.target.shape[1] * 4 + 6
+        return self.target.shape[1] * 4 + 10
 
 
-def _prior(prior: tuple[float, ...]) -> tuple[float, float, float, float]:
-    """(behind, frontal, shoulder limits, pose-model depth) weights; missing ones are off."""
-    full = [float(v) for v in prior] + [0.0] * (4 - len(prior))
-    return full[0], full[1], full[2], full[3]
+def _prior(prior: tuple[float, ...]) -> tuple[float, float, float, float, float]:
+    """(behind, frontal, shoulder limits, pose-model depth, smoothness) weights; missing ones are off."""
+    full = [float(v) for v in prior] + [0.0] * (5 - len(prior))
+    return full[0], full[1], full[2], full[3], full[4]
 
 
 def fitness(cands: np.ndarray, obs: ArmObservation, prior: tuple[float, ...] = (0.0, 0.0, 0.0)) -> np.ndarray:

@@ -39,11 +39,13 @@ class ArmTracker:
         self.last_shoulders = np.full((people, 2, 2), np.nan)
         self.angles = np.zeros((people, 2, 4))
         self.started = np.zeros(people, dtype=bool)  # tracking began
+        self.estimated = np.zeros(2 * people, dtype=bool)  # lanes estimated in the previous step
 
     def restart(self) -> None:
         """Forget everything tracked (after a recalibration)."""
         self.optimiser.reset()
         self.started[:] = False
+        self.estimated[:] = False
 
     def _shoulders(self, kp: Keypoints2D, calib: list[BodyCalibration]) -> tuple[np.ndarray, np.ndarray]:
         arm, vis = kp.arm()
@@ -94,10 +96,18 @@ class ArmTracker:
         calib: list[BodyCalibration],
         guide: np.ndarray | None = None,
         world: np.ndarray | None = None,
+        dt: float | None = None,
     ) -> ArmFrame:
         """Estimate one frame. kp has leading shape (N,); guide (N, 2, 4) is DTW-SSGA's step;
-        world (N, 17, 3) the pose model's 3D landmarks (NaN where it has none)."""
+        world (N, 17, 3) the pose model's 3D landmarks (NaN where it has none); dt the seconds
+        since the previous step (None: one frame at 30 frames/s)."""
         obs, active, shoulders = self.observation(kp, calib, world)
+        # The smoothness term compares with the previous step's estimate of lanes estimated then;
+        # its weight is per frame at 30 frames/s and grows with the rate (a random walk's
+        # variance grows with the time step), fading out over a gap of more than MAX_GAP_S.
+        dt = SMOOTH_DT if dt is None or not np.isfinite(dt) or dt <= 0 else dt
+        obs.previous = self.angles.reshape(-1, 4).copy()
+        obs.previous_ok = (self.estimated & (dt <= MAX_GAP_S)) * (SMOOTH_DT / dt)
         begin = np.repeat(~self.started, 2) & active
         if begin.any():
             if self.start is not None:  # e.g. right after a T-pose calibration: start there
@@ -106,6 +116,7 @@ class ArmTracker:
         best = self.optimiser.solve(obs, None if guide is None else guide.reshape(-1, 4), active)
         angles = best.reshape(self.people, 2, 4)
         self.angles = np.where(active.reshape(-1, 2)[..., None], angles, self.angles)
+        self.estimated = active.copy()
         l1 = np.array([c.upper_arm for c in calib])
         l2 = np.array([c.forearm for c in calib])
         arms = both_arm_points(self.angles, l1, l2)  # each about its own shoulder
@@ -115,6 +126,9 @@ class ArmTracker:
         ok = np.isfinite(shoulders).all(-1).all(-1)
         return ArmFrame(self.angles.copy(), joints, active.reshape(-1, 2), ok)
 
+
+SMOOTH_DT = 1.0 / 30.0  # the frame interval the smoothness weight is given for
+MAX_GAP_S = 0.5  # no smoothness term after a longer gap: the arm may be anywhere by then
 
 ARM_INDEX = np.array([[5, 7, 9], [6, 8, 10]])  # COCO-17 shoulder, elbow, wrist per side
 

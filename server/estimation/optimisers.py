@@ -43,6 +43,7 @@ class Optimiser(Protocol):
     def evaluations_per_frame(self) -> int: ...
 
 
+SMOOTHNESS = 0.0  # per px^2 of (angle change x arm length) at 30 frames/s (arm_tracker scales it by the rate)
 START_SPREAD = 0.15  # radians: the population spread when tracking starts from a known posture
 
 
@@ -61,6 +62,7 @@ class SSGAConfig:
     prior_frontal: float = 0.0002
     shoulder_limits: float = 3.0  # weight of the shoulder's limits per direction (arm_kernels); 0 disables
     prior_world: float = 0.05  # weight of the pose model's own depth (per px^2, arm_kernels) where given
+    smoothness: float = SMOOTHNESS  # weight of the joint-angle change from the previous frame (arm_kernels)
     guide_gain: float = 1.0  # beta_j of eq. 3.44 (same for every joint)
     reseed: float = 0.1  # share of the tracked population (its worst) drawn afresh every frame
 
@@ -128,7 +130,7 @@ class SSGA:
                 self.pop[tracked, cfg.agents - n :] = self.rng.uniform(
                     lo[tracked], hi[tracked], size=(tracked.sum(), n, 4)
                 )
-        prior = (cfg.prior_behind, cfg.prior_frontal, cfg.shoulder_limits, cfg.prior_world)
+        prior = (cfg.prior_behind, cfg.prior_frontal, cfg.shoulder_limits, cfg.prior_world, cfg.smoothness)
         ssga_kernel(
             self.pop,
             self.fit,
@@ -208,7 +210,7 @@ class PSO:
         x = np.where(self.fresh[:, None, None], x, np.clip(around, lo, hi))
         vel = np.zeros_like(x)
         pbest, pbest_f = np.empty_like(x), np.empty((b, p))
-        prior = (cfg.prior_behind, cfg.prior_frontal, cfg.shoulder_limits, cfg.prior_world)
+        prior = (cfg.prior_behind, cfg.prior_frontal, cfg.shoulder_limits, cfg.prior_world, 0.0)
         pso_kernel(
             x,
             vel,

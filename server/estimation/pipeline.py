@@ -164,7 +164,8 @@ class PersonPipeline:
             return PoseEvent(t, "calibrating", progress, problem=tpose_problem or "body_not_measured",
                              keypoints=seen, body_source=None)  # fmt: skip
         world = None if world is None or np.shape(world) != (NUM_JOINTS, 3) else np.asarray(world, float)[None]
-        frame = self.tracker.step(_batch(kp), [lengths], self._guide(t), world)
+        dt = t - self.times[-1] if self.times else None
+        frame = self.tracker.step(_batch(kp), [lengths], self._guide(t), world, dt)
         source = self.body_source
         if not frame.shoulders_ok[0]:
             return PoseEvent(t, "no_person", 1.0, problem="no_shoulders", keypoints=seen, body_source=source)

@@ -53,3 +53,24 @@ def test_arms_raised_overhead_are_tracked_and_classified():
     assert want.min() > 170 and np.median(np.abs(got - want)) < 4 and np.abs(got - want).max() < 15
     assert [e.pose for e in held].count("arms_up") >= 0.9 * len(held), [e.pose for e in held]
     assert classify(np.array(up))[0] == "arms_up" and classify(np.array([up[0], REST[1]]))[0] == "left_up"
+
+
+def test_overhead_elevations_135_to_180_are_fitted_when_raised_sideways():
+    """Ground truth across the overhead range, raised sideways (θ3 = elevation) and held for a
+    second. Raised forwards short of vertical (θ3 = 180°, θ2 = 180° − elevation) is NOT fitted
+    yet: one camera puts such an arm 11-17° too high at 135-165° (docs/estimation.md), so it is
+    not asserted here."""
+    cfg = PipelineConfig(ssga=SSGAConfig(agents=100, iterations=250), intrinsics=(CAM.fx, CAM.fy, CAM.cx, CAM.cy))
+    for deg in (135, 150, 165, 180):
+        e = np.radians(deg)
+        held = [[0.0, 0.0, e, 0.1], [0.0, 0.0, -e, -0.1]]
+        truth = expand_keyframes([0.0, 1.0, 2.0], np.array([REST, held, held]), 30.0)
+        r = render(truth, [CAM], noise_px=2.0, seed=deg)
+        pipe = PersonPipeline(cfg, seed=0)
+        events = [pipe.push(k, i / 30) for i, k in enumerate(r.keypoints[0])][-20:]
+        est = np.array([ev.joints3d for ev in events])
+        got = elevation(est[:, :, 1] - est[:, :, 0])
+        want = elevation(r.arms_world[-20:, :, 1] - r.arms_world[-20:, :, 0])
+        assert abs(want.mean() - deg) < 1.0
+        assert np.median(np.abs(got - want)) < 4, (deg, got.mean(0))
+        assert [ev.pose for ev in events].count("arms_up") >= 0.9 * len(events), deg
