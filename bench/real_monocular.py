@@ -59,10 +59,12 @@ from server.protocol.stream import FORMAT_NAME, FORMAT_VERSION, CameraInfo, Fram
 
 FPS = 60.0
 MIN_CONF = 0.5
-# The estimator as `taiso estimate` runs it, and without the pose model's depth prior (ablation).
+# The estimator as `taiso estimate` runs it, and without the pose model's depth prior or its trunk
+# frame (the arm model in the camera's axes instead of the person's; ablation).
 VARIANTS = {
     "taiso estimate": EstimationOptions(),
     "  without pose-model depth": EstimationOptions(ssga=SSGAConfig(prior_world=0.0)),
+    "  without the pose model's trunk frame": EstimationOptions(trunk_frame=False),
 }
 REPROJ_PX = 15.0
 ARM = {"left": (5, 7, 9), "right": (6, 8, 10)}

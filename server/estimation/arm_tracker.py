@@ -2,7 +2,9 @@
 
 Lane 2*i + s is person i's arm s (0 left, 1 right). A lane whose elbow and wrist are both masked
 is inactive this frame (its tracked state is kept); a missing shoulder is replaced by the other
-shoulder offset by the calibrated width, or by its last known position.
+shoulder offset by the calibrated width, or by its last known position. Where the pose model's 3D
+landmarks show the trunk, each person's arms are modelled in the person's own axes
+(`trunk_frames`), not the camera's; the 3D joints come out in the camera's axes either way.
 """
 
 from __future__ import annotations
@@ -30,7 +32,8 @@ class ArmFrame:
 
 class ArmTracker:
     def __init__(self, people: int, optimiser: Optimiser, projection: Orthographic | Perspective | None = None,
-                 joint_weights: tuple[float, float] = (1.0, 1.0), start: np.ndarray | None = T_POSE):  # fmt: skip
+                 joint_weights: tuple[float, float] = (1.0, 1.0), start: np.ndarray | None = T_POSE,
+                 trunk_frame: bool = True):  # fmt: skip
         self.people = people
         self.start = start  # (2, 4) posture the search starts near, None: the whole joint range
         self.optimiser = optimiser
@@ -40,12 +43,16 @@ class ArmTracker:
         self.angles = np.zeros((people, 2, 4))
         self.started = np.zeros(people, dtype=bool)  # tracking began
         self.estimated = np.zeros(2 * people, dtype=bool)  # lanes estimated in the previous step
+        self.trunk_frame = trunk_frame
+        self.frames = np.broadcast_to(np.eye(3), (people, 3, 3)).copy()  # camera <- person axes
+        self.axes = np.full((people, 2, 3), np.nan)  # smoothed trunk axes (trunk_axes)
 
     def restart(self) -> None:
         """Forget everything tracked (after a recalibration)."""
         self.optimiser.reset()
         self.started[:] = False
         self.estimated[:] = False
+        self.axes[:] = np.nan
 
     def _shoulders(self, kp: Keypoints2D, calib: list[BodyCalibration]) -> tuple[np.ndarray, np.ndarray]:
         arm, vis = kp.arm()
@@ -85,9 +92,19 @@ class ArmTracker:
             mode = np.array([PERSPECTIVE])
         else:
             trans, intr, mode = np.zeros((b, 1, 3)), np.zeros((b, 1, 4)), np.array([ORTHOGRAPHIC])
+        self.frames = np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
+        if world is not None and self.trunk_frame:
+            # smoothed over frames (a landmark's few cm of noise would turn the axes by degrees)
+            raw = trunk_axes(world)
+            seen = np.isfinite(raw)
+            old = np.isfinite(self.axes)
+            blend = (1 - AXES_GAIN) * self.axes + AXES_GAIN * raw
+            self.axes = np.where(seen & old, blend, np.where(seen, raw, self.axes))
+            self.frames = trunk_frames(self.axes)
+            rot[:, 0] = np.repeat(self.frames, 2, axis=0)
         obs = ArmObservation(target[:, None], weight[:, None], lengths, side, rot, trans, anchor[:, None], intr, mode)
         if world is not None:
-            obs.world, obs.world_ok = world_targets(world, lengths)
+            obs.world, obs.world_ok = world_targets(world, lengths, np.repeat(self.frames, 2, axis=0))
         return obs, active, shoulders
 
     def step(
@@ -119,7 +136,7 @@ class ArmTracker:
         self.estimated = active.copy()
         l1 = np.array([c.upper_arm for c in calib])
         l2 = np.array([c.forearm for c in calib])
-        arms = both_arm_points(self.angles, l1, l2)  # each about its own shoulder
+        arms = both_arm_points(self.angles, l1, l2) @ self.frames[:, None].swapaxes(-1, -2)  # camera axes
         mid = shoulders.mean(axis=1, keepdims=True)  # (N, 1, 2)
         offset = np.concatenate([shoulders - mid, np.zeros((self.people, 2, 1))], -1)
         joints = arms + offset[:, :, None, :]
@@ -127,16 +144,48 @@ class ArmTracker:
         return ArmFrame(self.angles.copy(), joints, active.reshape(-1, 2), ok)
 
 
+AXES_GAIN = 0.2  # per frame: the trunk axes' exponential smoothing (a time constant of ~5 frames)
+MAX_TILT_DEG = 60.0  # a trunk tilted further from the image's down is not used as the person's frame
 SMOOTH_DT = 1.0 / 30.0  # the frame interval the smoothness weight is given for
 MAX_GAP_S = 0.5  # no smoothness term after a longer gap: the arm may be anywhere by then
 
 ARM_INDEX = np.array([[5, 7, 9], [6, 8, 10]])  # COCO-17 shoulder, elbow, wrist per side
 
 
-def world_targets(world: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def trunk_axes(world: np.ndarray) -> np.ndarray:
+    """(N, 2, 3) each person's trunk down (shoulder midpoint to hip midpoint) and shoulder line
+    (right to left) from the pose model's 3D landmarks world (N, 17, 3), unit length; NaN where
+    unknown."""
+    w = np.asarray(world, dtype=float)
+    axes = np.stack([0.5 * (w[:, 11] + w[:, 12]) - 0.5 * (w[:, 5] + w[:, 6]), w[:, 5] - w[:, 6]], 1)
+    norm = np.linalg.norm(axes, axis=-1, keepdims=True)
+    return np.where(norm > 1e-6, axes / np.where(norm > 1e-6, norm, 1.0), np.nan)
+
+
+def trunk_frames(axes: np.ndarray) -> np.ndarray:
+    """Camera <- person rotation (N, 3, 3) per person from their trunk axes (`trunk_axes`, camera
+    axes): the person's down (+y) is the trunk's down, their left (+x, the image's right when
+    they face the camera) the shoulder line made orthogonal to it, and z = x cross y points away
+    from where they face. So a camera that looks down at the person, or a person turned aside or
+    with their back to it, keeps the arm model, its priors and its angles in the person's own
+    axes. Identity where the trunk is unknown, the shoulder line is mostly along the trunk, or the
+    trunk is tilted more than MAX_TILT_DEG from the image's down (a glitch, or someone lying)."""
+    y = axes[:, 0] / np.linalg.norm(axes[:, 0], axis=-1, keepdims=True)
+    x = axes[:, 1] - (axes[:, 1] * y).sum(-1, keepdims=True) * y
+    width = np.linalg.norm(x, axis=-1, keepdims=True)
+    x = x / np.where(width > 0, width, 1.0)
+    frames = np.stack([x, y, np.cross(x, y)], -1)  # columns: the person's axes in camera axes
+    ok = np.isfinite(frames).all((-1, -2)) & (width[:, 0] > 0.5) & (y[:, 1] > np.cos(np.radians(MAX_TILT_DEG)))
+    return np.where(ok[:, None, None], frames, np.eye(3))
+
+
+def world_targets(
+    world: np.ndarray, lengths: np.ndarray, frames: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Elbow and wrist about the shoulder per lane (2N, 2, 3), in the lanes' length units, from
     the pose model's 3D landmarks world (N, 17, 3): the model's segment directions, our limb
-    lengths (its metres and our pixels never need to agree). A lane with any joint unknown gets
+    lengths (its metres and our pixels never need to agree), turned into each lane's person axes
+    (frames (2N, 3, 3), camera <- person) when given. A lane with any joint unknown gets
     world_ok 0."""
     arms = np.asarray(world, dtype=float)[:, ARM_INDEX].reshape(-1, 3, 3)  # (2N, joint, xyz)
     upper, fore = arms[:, 1] - arms[:, 0], arms[:, 2] - arms[:, 1]
@@ -146,5 +195,8 @@ def world_targets(world: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, n
     with np.errstate(invalid="ignore", divide="ignore"):
         elbow = upper / nu * lengths[:, :1]
         wrist = elbow + fore / nf * lengths[:, 1:]
-    targets = np.where(ok[:, None, None], np.stack([elbow, wrist], 1), 0.0)
+    targets = np.stack([elbow, wrist], 1)
+    if frames is not None:  # into each lane's person axes
+        targets = targets @ frames
+    targets = np.where(ok[:, None, None], targets, 0.0)
     return targets, ok.astype(float)

@@ -43,6 +43,7 @@ class PipelineConfig:
     calibration_frames: int = 30  # 1 s at 30 fps of accepted T-pose frames
     min_confidence: float = 0.3
     intrinsics: tuple[float, float, float, float] | None = None  # fx, fy, cx, cy -> perspective
+    trunk_frame: bool = True  # the arm model in the person's axes from the pose model's trunk, where given
 
 
 @dataclass
@@ -73,7 +74,8 @@ class PersonPipeline:
         self.config = config or PipelineConfig()
         c = self.config
         projection = Perspective(*c.intrinsics) if c.intrinsics else Orthographic()
-        self.tracker = ArmTracker(1, SSGA(c.ssga, seed=seed), projection, start=START_POSTURE)
+        self.tracker = ArmTracker(1, SSGA(c.ssga, seed=seed), projection, start=START_POSTURE,
+                                  trunk_frame=c.trunk_frame)  # fmt: skip
         self.calibrator = TPoseCalibrator(c.calibration_frames)
         self.calibration: BodyCalibration | None = None  # a held T-pose (or one given)
         self.stream_body = StreamBody(body)

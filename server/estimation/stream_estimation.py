@@ -41,6 +41,7 @@ class EstimationOptions:
     seed: int = 0
     body: BodyMeasures | None = None  # the subject's measures: the scale of multi-camera self-calibration
     person: int | None = None  # the subject of multi-camera self-calibration; None: seen longest and largest
+    trunk_frame: bool = True  # one camera: the person's axes from the pose model's trunk (ArmTracker)
 
 
 def _round(a: np.ndarray, digits: int) -> list:
@@ -81,7 +82,7 @@ class StreamEstimator:
         if key not in self.pipelines:
             cam = self.cameras[camera]
             k = cam.intrinsics if self.options.projection in ("auto", "perspective") else None
-            config = PipelineConfig(ssga=self.options.ssga,
+            config = PipelineConfig(ssga=self.options.ssga, trunk_frame=self.options.trunk_frame,
                                     intrinsics=(k.fx, k.fy, k.cx, k.cy) if k is not None else None)  # fmt: skip
             seed = self.options.seed + 7919 * len(self.pipelines)
             self.pipelines[key] = PersonPipeline(config, seed=seed, template=self.options.template)

@@ -1,0 +1,105 @@
+"""The person's own axes from the pose model's trunk (issue 15): a camera that looks down at the
+person, or a person with their back to it, keeps the arm model and its priors in the person's
+axes, so the angles and the 3D arm follow the person and not the camera."""
+
+import numpy as np
+
+from server.estimation.arm_tracker import trunk_axes, trunk_frames
+from server.estimation.keypoints import JOINT
+from server.estimation.optimisers import SSGAConfig
+from server.estimation.pipeline import PersonPipeline, PipelineConfig
+from server.estimation.poses import limb_directions
+from server.estimation.synthetic import Body, Camera, render
+from server.estimation.templates import load_template
+
+PERSON = np.array([0.0, 0.0, 2.5])
+
+
+def looking_at(centre: np.ndarray) -> Camera:
+    """A camera at `centre` (world, y down) looking at the person's shoulders, image x level."""
+    z = PERSON - centre
+    z /= np.linalg.norm(z)
+    x = np.cross([0.0, 1.0, 0.0], z)
+    x /= np.linalg.norm(x)
+    rot = np.stack([x, np.cross(z, x), z])
+    return Camera(rotation=rot, translation=-rot @ centre)
+
+
+def landmarks(cam: Camera, r, sd_m: float, seed: int) -> np.ndarray:
+    """A pose model's 3D landmarks (T, 17, 3), camera axes: the true joints plus noise."""
+    rng = np.random.default_rng(seed)
+    t = len(r.arms_world)
+    world = np.zeros((t, 17, 3))
+    for name, offset in Body().still_joints().items():
+        world[:, JOINT[name]] = PERSON + offset
+    for s, side in enumerate(("left", "right")):
+        for j, joint in enumerate(("shoulder", "elbow", "wrist")):
+            world[:, JOINT[f"{side}_{joint}"]] = r.arms_world[:, s, j]
+    return world @ cam.rotation.T + rng.normal(0.0, sd_m, world.shape)  # rotation only: hip-centred
+
+
+def elevation_errors(cam: Camera, trunk_frame: bool, motion: str = "arms_up") -> np.ndarray:
+    truth = load_template(motion).angles
+    r = render(truth, [cam], position=tuple(PERSON), noise_px=2.0, seed=2)
+    world = landmarks(cam, r, 0.03, seed=3)
+    config = PipelineConfig(ssga=SSGAConfig(agents=100, iterations=250), trunk_frame=trunk_frame,
+                            intrinsics=(cam.fx, cam.fy, cam.cx, cam.cy))  # fmt: skip
+    pipe = PersonPipeline(config, seed=0)
+    events = [pipe.push(k, i / 30, world[i]) for i, k in enumerate(r.keypoints[0])]
+    est = np.array([e.joints3d for e in events])
+    upper = est[:, :, 1] - est[:, :, 0]
+    true_upper = (r.arms_world[:, :, 1] - r.arms_world[:, :, 0]) @ cam.rotation.T
+    down = cam.rotation @ np.array([0.0, 1.0, 0.0])  # the person's down in camera axes
+
+    def elev(u):
+        return np.degrees(np.arccos(np.clip((u @ down) / np.linalg.norm(u, axis=-1), -1, 1)))
+
+    return np.abs(elev(upper) - elev(true_upper))
+
+
+def test_trunk_frames_are_the_persons_axes_in_camera_axes():
+    cam = looking_at(PERSON + [0.0, -1.4, -2.0])  # above and in front: looking down 35 degrees
+    w = np.full((1, 17, 3), np.nan)
+    for name, offset in Body().still_joints().items():
+        w[0, JOINT[name]] = offset
+    w[0, 5], w[0, 6] = [0.19, 0.0, 0.0], [-0.19, 0.0, 0.0]
+    frames = trunk_frames(trunk_axes(w @ cam.rotation.T))
+    np.testing.assert_allclose(frames[0], cam.rotation, atol=1e-12)  # camera <- person (= world here)
+    assert np.allclose(trunk_frames(trunk_axes(w))[0], np.eye(3))  # facing a level camera: the camera's axes
+    back = w.copy()
+    back[..., [0, 2]] *= -1  # turned round: their left shoulder on the image's left
+    np.testing.assert_allclose(trunk_frames(trunk_axes(back))[0], np.diag([-1.0, 1.0, -1.0]), atol=1e-12)
+    unknown = w.copy()
+    unknown[0, 11] = np.nan
+    lying = w[..., [1, 0, 2]]  # trunk along the image's x
+    assert np.allclose(trunk_frames(trunk_axes(np.concatenate([unknown, lying])))[0], np.eye(3))
+    assert np.allclose(trunk_frames(trunk_axes(lying))[0], np.eye(3))
+
+
+def upper_arm_direction_errors(cam: Camera, trunk_frame: bool, motion: str) -> np.ndarray:
+    """Degrees between the estimated angles' upper arms and the true angles' (both in the
+    person's axes: what templates, poses and games read)."""
+    truth = load_template(motion).angles
+    r = render(truth, [cam], position=tuple(PERSON), noise_px=2.0, seed=2)
+    world = landmarks(cam, r, 0.03, seed=3)
+    config = PipelineConfig(ssga=SSGAConfig(agents=100, iterations=250), trunk_frame=trunk_frame,
+                            intrinsics=(cam.fx, cam.fy, cam.cx, cam.cy))  # fmt: skip
+    pipe = PersonPipeline(config, seed=0)
+    angles = np.array([pipe.push(k, i / 30, world[i]).angles for i, k in enumerate(r.keypoints[0])])
+    cos = (limb_directions(angles) * limb_directions(truth)).sum(-1)[:, [0, 2]]
+    return np.degrees(np.arccos(np.clip(cos, -1, 1)))
+
+
+def test_the_angles_under_a_camera_looking_down_are_the_persons():
+    cam = looking_at(PERSON + [0.0, -1.4, -2.0])  # above and in front: looking down 35 degrees
+    for motion in ("arms_up", "arms_forward"):
+        with_frame = upper_arm_direction_errors(cam, True, motion).mean()
+        without = upper_arm_direction_errors(cam, False, motion).mean()
+        assert with_frame < 12.0 and with_frame < 0.6 * without, (motion, with_frame, without)
+
+
+def test_a_person_with_their_back_to_the_camera_is_measured_in_their_own_axes():
+    cam = looking_at(PERSON + [0.0, -0.3, 2.5])  # behind the person, who swings the arms forwards
+    with_frame, without = elevation_errors(cam, True, "arms_forward"), elevation_errors(cam, False, "arms_forward")
+    assert np.mean(with_frame) < 6.0, np.mean(with_frame)
+    assert np.mean(with_frame) < 0.6 * np.mean(without), (np.mean(with_frame), np.mean(without))
