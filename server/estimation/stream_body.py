@@ -8,8 +8,10 @@ frame: the mean of the two cues' medians over the last `SCALE_FRAMES` frames (a 
 move it; a person who walks towards the camera or away does, within a few frames). The lengths are
 kept relative to that scale (the window's statistics are of each frame's length over its own
 scale), so they follow the distance instead of averaging over it, and are given in the pixels of
-the latest frame. Each limb is the larger of its proportion's length and a
-percentile of its own projected length over the window (both arms
+the latest frame. A person who stays at one distance (the window's scales within `STEADY_SPREAD`)
+gets the window's scale for every frame instead: a real detector's shoulder keypoints rise with
+the arms, and a per-frame scale would pass that on to the limbs. Each limb is the larger of its
+proportion's length and a percentile of its own projected length over the window (both arms
 pooled: limbs are symmetric), since a limb seen in the image plane shows its full length; capped
 at `MAX_STRETCH` times the proportion's length, so that outlier keypoints and the perspective
 enlargement of a forearm swung towards the camera cannot inflate it much. Overestimated limbs are
@@ -35,6 +37,7 @@ MAX_STRETCH = 1.15  # a limb is at most this times its proportion's length
 REFRESH = 10  # frames between two recomputations of the proportions (they change slowly)
 SCALE_FRAMES = 30  # frames of the trunk's scale trend (follows a walk, not a glitch)
 MIN_TREND = 10  # values a trend needs (a slope from fewer is noise)
+STEADY_SPREAD = 1.1  # the window's 90th over 10th percentile scale below which the person stays put
 SCALE_STEP = 0.03  # between refreshes the lengths follow the scale only when it moved more than this
 
 
@@ -57,6 +60,8 @@ class StreamBody:
         self.ratios: np.ndarray | None = None  # [upper arm, forearm, shoulder width] per unit of scale
         self.scale = math.nan  # the latest trunk scale, px/m (NaN: no trunk seen yet)
         self.scale_in_use = math.nan  # the scale of `calibration`
+        self.steady = False  # the window's scales vary less than STEADY_SPREAD: one scale for all
+        self.window_scale = math.nan
         self.cue_ratio = 1.0  # torso cue over shoulder-width cue, to bridge frames with one of them
         self._since = REFRESH
 
@@ -73,6 +78,8 @@ class StreamBody:
         self.ratios = None
         self.scale = math.nan
         self.scale_in_use = math.nan
+        self.steady = False
+        self.window_scale = math.nan
         self._since = REFRESH
 
     def push(self, kp: Keypoints2D) -> BodyCalibration | None:
@@ -124,6 +131,15 @@ class StreamBody:
                 return None
             self.scale = float(max(cues))
             scale = np.full(len(s), self.scale)
+        finite = scale[np.isfinite(scale)]
+        self.steady = float(np.percentile(finite, 90) / np.percentile(finite, 10)) < STEADY_SPREAD
+        if self.steady:
+            # a person at one distance: the window's trunk scale for every frame (a trunk keypoint
+            # that moves with the arms then moves no limb), the mean of the two cues' medians
+            trunk = [np.median(c[np.isfinite(c)]) / ref for c, ref in zip(s.T[:2], self.reference[:2], strict=True)
+                     if np.isfinite(c).any()]  # fmt: skip
+            self.window_scale = float(np.mean(trunk)) if trunk else self.scale
+            scale = np.full(len(s), self.window_scale)
         rel = s / scale[:, None]  # metres (in the measures' units) per frame, NaN where unknown
         m = self.measures
         upper, seen_upper = _limb(rel[:, 2:4], m.upper_arm)
@@ -135,9 +151,10 @@ class StreamBody:
 
     def _at_scale(self) -> BodyCalibration | None:
         """The lengths at the latest frame's scale."""
-        if self.ratios is None or not math.isfinite(self.scale):
+        scale = self.window_scale if self.steady else self.scale
+        if self.ratios is None or not math.isfinite(scale):
             return None
-        upper, fore, width = self.ratios * self.scale
+        upper, fore, width = self.ratios * scale
         if min(upper, fore) < MIN_ARM_PX:
             return None
         return BodyCalibration(upper_arm=np.array([upper, upper]), forearm=np.array([fore, fore]),

@@ -36,9 +36,10 @@ def test_limb_lengths_follow_a_person_walking_towards_the_camera():
     width = np.array([g.shoulder_width for g in got]) / (BODY.shoulder_width * px)
     later = slice(30, None)  # after the first second
     for name, ratio in (("upper arm", upper), ("forearm", fore), ("shoulder width", width)):
-        # the same length in metres all along the walk (within 6 %), and that length right within
-        # 12 % (the synthetic body's torso is longer than the population's proportions say)
-        assert np.abs(ratio[later] / np.median(ratio[later]) - 1).max() < 0.06, (name, ratio.min(), ratio.max())
+        # the same length in metres all along the walk (within 10 %: a window whose scales vary
+        # less than STEADY_SPREAD is taken as one distance), and that length right within 12 %
+        # (the synthetic body's torso is longer than the population's proportions say)
+        assert np.abs(ratio[later] / np.median(ratio[later]) - 1).max() < 0.10, (name, ratio.min(), ratio.max())
         assert abs(np.median(ratio[later]) - 1) < 0.12, (name, np.median(ratio[later]))
 
 
@@ -46,7 +47,18 @@ def test_limb_lengths_follow_a_person_walking_away():
     kps, depth = walk(near=1.8, far=3.6, seed=100)
     got = lengths_per_frame(kps[::-1])
     upper = np.array([g.upper_arm[0] for g in got]) / (BODY.upper_arm * CAM.fx / depth[::-1])
-    assert np.abs(upper[30:] / np.median(upper[30:]) - 1).max() < 0.06, (upper[30:].min(), upper[30:].max())
+    assert np.abs(upper[30:] / np.median(upper[30:]) - 1).max() < 0.10, (upper[30:].min(), upper[30:].max())
+
+
+def test_a_person_who_stays_put_gets_the_windows_scale():
+    """In place, a trunk keypoint that moves with the arms (as a real detector's shoulders do)
+    must not move the limbs: the window's scale is used for every frame."""
+    kps, depth = walk(near=2.5, far=2.5, seed=11)
+    raised = np.arange(len(kps)) % 60 >= 30
+    kps[raised, 5:7, 1] -= 12.0  # shoulders drawn 12 px higher half the time (~7 % of the torso)
+    got = lengths_per_frame(kps)
+    upper = np.array([g.upper_arm[0] for g in got])[60:]
+    assert np.abs(upper / np.median(upper) - 1).max() < 0.03
 
 
 def test_one_trunk_cue_alone_keeps_the_scale_of_the_pair():
