@@ -4,8 +4,9 @@ Without a T-pose the estimator still needs lengths in pixels. The trunk of a per
 camera is seen nearly at full size, so the shoulder width and the torso (shoulder midpoint to hip
 midpoint), each divided by its length in the person's `BodyMeasures` (a stored measurement, the
 height, or the population's proportions), give the person's scale in pixels per metre in each
-frame: the mean of the two cues' medians over the last `SCALE_FRAMES` frames (a bad frame does not
-move it; a person who walks towards the camera or away does, within a few frames). The lengths are
+frame: the mean of the two cues, each a resistant line through its last `SCALE_FRAMES` frames read
+at the newest (a bad frame does not move it; a person who walks towards the camera or away does,
+without lag). The lengths are
 kept relative to that scale (the window's statistics are of each frame's length over its own
 scale), so they follow the distance instead of averaging over it, and are given in the pixels of
 the latest frame. A person who stays at one distance (the window's scales within `STEADY_SPREAD`)
