@@ -39,11 +39,34 @@ def _prototypes() -> tuple[list[str], np.ndarray]:
 POSE_NAMES, _PROTOS = _prototypes()
 
 
+def _overhead() -> tuple[np.ndarray, np.ndarray]:
+    """A second prototype for each pose that raises an arm (the templates' held posture stops at
+    ~149 deg): the raised arms straight overhead (180 deg), so that the whole overhead range,
+    135-180 deg, is the same pose (issue 15). Returns (pose indices, prototypes)."""
+    index, angles = [], []
+    for i, name in enumerate(POSE_NAMES[1:], start=1):
+        held = load_template(name).held.copy()
+        raised = np.abs(held[:, 2]) > RAISED
+        if raised.any():
+            held[raised, 2] = np.sign(held[raised, 2]) * np.pi
+            held[raised, 3] = 0.0
+            index.append(i)
+            angles.append(held)
+    return np.array(index, dtype=int), limb_directions(np.stack(angles))
+
+
+RAISED = 2.0  # radians of theta3: an arm raised above the shoulder (~115 deg)
+_OVERHEAD_INDEX, _OVERHEAD = _overhead()
+
+
 def pose_distances(angles: np.ndarray) -> np.ndarray:
-    """Mean angle (..., poses) between the posture's limb directions and each pose's."""
+    """Mean angle (..., poses) between the posture's limb directions and each pose's (the nearer of
+    its two prototypes for a pose that raises an arm)."""
     d = limb_directions(angles)[..., None, :, :]
-    cos = np.clip((d * _PROTOS).sum(-1), -1.0, 1.0)
-    return np.arccos(cos).mean(-1)
+    dist = np.arccos(np.clip((d * _PROTOS).sum(-1), -1.0, 1.0)).mean(-1)
+    overhead = np.arccos(np.clip((d * _OVERHEAD).sum(-1), -1.0, 1.0)).mean(-1)
+    dist[..., _OVERHEAD_INDEX] = np.minimum(dist[..., _OVERHEAD_INDEX], overhead)
+    return dist
 
 
 def classify(angles: np.ndarray) -> tuple[str, float, np.ndarray]:

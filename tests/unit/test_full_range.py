@@ -74,3 +74,16 @@ def test_overhead_elevations_135_to_180_are_fitted_when_raised_sideways():
         assert abs(want.mean() - deg) < 1.0
         assert np.median(np.abs(got - want)) < 4, (deg, got.mean(0))
         assert [ev.pose for ev in events].count("arms_up") >= 0.9 * len(events), deg
+
+
+def test_the_classifier_names_the_whole_overhead_range():
+    """135-180 deg, straight or with the elbow a little bent: the template's held posture stops at
+    ~149 deg, so straight overhead with a bent elbow used to fall outside every pose ("unknown")."""
+    for deg in (135, 150, 165, 180):
+        e = np.radians(deg)
+        for bend in (0.0, 0.5):
+            both = np.array([[0.0, 0.0, e, bend], [0.0, 0.0, -e, -bend]])
+            assert classify(both)[0] == "arms_up", (deg, bend)
+            assert classify(np.array([both[0], REST[1]]))[0] == "left_up", (deg, bend)
+            assert classify(np.array([REST[0], both[1]]))[0] == "right_up", (deg, bend)
+    assert classify(np.array(REST))[0] == "rest"
