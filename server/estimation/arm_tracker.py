@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from server.estimation.arm_kernels import ORTHOGRAPHIC, PERSPECTIVE
@@ -170,13 +171,32 @@ def trunk_frames(axes: np.ndarray) -> np.ndarray:
     with their back to it, keeps the arm model, its priors and its angles in the person's own
     axes. Identity where the trunk is unknown, the shoulder line is mostly along the trunk, or the
     trunk is tilted more than MAX_TILT_DEG from the image's down (a glitch, or someone lying)."""
-    y = axes[:, 0] / np.linalg.norm(axes[:, 0], axis=-1, keepdims=True)
-    x = axes[:, 1] - (axes[:, 1] * y).sum(-1, keepdims=True) * y
-    width = np.linalg.norm(x, axis=-1, keepdims=True)
-    x = x / np.where(width > 0, width, 1.0)
-    frames = np.stack([x, y, np.cross(x, y)], -1)  # columns: the person's axes in camera axes
-    ok = np.isfinite(frames).all((-1, -2)) & (width[:, 0] > 0.5) & (y[:, 1] > np.cos(np.radians(MAX_TILT_DEG)))
-    return np.where(ok[:, None, None], frames, np.eye(3))
+    out = np.empty((len(axes), 3, 3))
+    _frames(np.ascontiguousarray(axes, dtype=np.float64), np.cos(np.radians(MAX_TILT_DEG)), out)
+    return out
+
+
+@numba.njit(cache=True)
+def _frames(axes, min_down, out):  # trunk_frames' arithmetic: numpy's per-call overhead is the cost here
+    for i in range(axes.shape[0]):
+        d0, d1, d2 = axes[i, 0, 0], axes[i, 0, 1], axes[i, 0, 2]
+        n = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        a0, a1, a2 = axes[i, 1, 0], axes[i, 1, 1], axes[i, 1, 2]
+        ok = n > 0 and np.isfinite(n) and np.isfinite(a0 + a1 + a2)
+        if ok:
+            y0, y1, y2 = d0 / n, d1 / n, d2 / n
+            dot = a0 * y0 + a1 * y1 + a2 * y2
+            x0, x1, x2 = a0 - dot * y0, a1 - dot * y1, a2 - dot * y2
+            width = np.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+            ok = width > 0.5 and y1 > min_down
+        if not ok:
+            out[i] = np.eye(3)
+            continue
+        x0, x1, x2 = x0 / width, x1 / width, x2 / width
+        z0, z1, z2 = x1 * y2 - x2 * y1, x2 * y0 - x0 * y2, x0 * y1 - x1 * y0
+        out[i, 0, 0], out[i, 1, 0], out[i, 2, 0] = x0, x1, x2  # columns: the person's axes
+        out[i, 0, 1], out[i, 1, 1], out[i, 2, 1] = y0, y1, y2
+        out[i, 0, 2], out[i, 1, 2], out[i, 2, 2] = z0, z1, z2
 
 
 def world_targets(
