@@ -43,6 +43,7 @@ class PipelineConfig:
     calibration_frames: int = 30  # 1 s at 30 fps of accepted T-pose frames
     min_confidence: float = 0.3
     intrinsics: tuple[float, float, float, float] | None = None  # fx, fy, cx, cy -> perspective
+    trunk_frame: bool = True  # the arm model in the person's axes from the pose model's trunk, where given
 
 
 @dataclass
@@ -73,7 +74,8 @@ class PersonPipeline:
         self.config = config or PipelineConfig()
         c = self.config
         projection = Perspective(*c.intrinsics) if c.intrinsics else Orthographic()
-        self.tracker = ArmTracker(1, SSGA(c.ssga, seed=seed), projection, start=START_POSTURE)
+        self.tracker = ArmTracker(1, SSGA(c.ssga, seed=seed), projection, start=START_POSTURE,
+                                  trunk_frame=c.trunk_frame)  # fmt: skip
         self.calibrator = TPoseCalibrator(c.calibration_frames)
         self.calibration: BodyCalibration | None = None  # a held T-pose (or one given)
         self.stream_body = StreamBody(body)
@@ -164,7 +166,8 @@ class PersonPipeline:
             return PoseEvent(t, "calibrating", progress, problem=tpose_problem or "body_not_measured",
                              keypoints=seen, body_source=None)  # fmt: skip
         world = None if world is None or np.shape(world) != (NUM_JOINTS, 3) else np.asarray(world, float)[None]
-        frame = self.tracker.step(_batch(kp), [lengths], self._guide(t), world)
+        dt = t - self.times[-1] if self.times else None
+        frame = self.tracker.step(_batch(kp), [lengths], self._guide(t), world, dt)
         source = self.body_source
         if not frame.shoulders_ok[0]:
             return PoseEvent(t, "no_person", 1.0, problem="no_shoulders", keypoints=seen, body_source=source)
