@@ -99,6 +99,9 @@ class SimulatedIRCamera:
         self._floor = (p.floor_level + p.floor_texture * texture) * self._gain
         spread = p.tape_variation / p.tape_level
         self._reflectivity = 1.0 - self.rng.uniform(0.0, spread, self.world.n_balls)
+        # Sensor noise: a frame's noise is a window at a random offset into one long draw. Drawing
+        # 640x480 normals each frame was most of a simulated match's time; a window is as white.
+        self._noise = self.rng.normal(0.0, p.noise_sigma, 2 * w * h).astype(np.float32)
         self._last: np.ndarray | None = None
 
     def read(self) -> Frame:
@@ -140,7 +143,8 @@ class SimulatedIRCamera:
             img[y0:y1, x0:x1] = patch + cover * (level - patch)
         for occ in self.world.occluders:
             self._draw_occluder(img, occ)
-        img += self.rng.normal(0.0, p.noise_sigma, img.shape).astype(np.float32)
+        start = int(self.rng.integers(w * h))
+        img += self._noise[start : start + w * h].reshape(h, w)
         return np.clip(img, 0, 255).astype(np.uint8)
 
     def _draw_occluder(self, img: np.ndarray, occ: Occluder) -> None:
