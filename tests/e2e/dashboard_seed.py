@@ -64,16 +64,17 @@ def synth(out: Path, noise_px: float, seed: int, scale: float = 1.0, template: s
 
 
 def seed_weeks(dep: Deployment, participant: dict, tmp: Path, weeks: int = 6, days: tuple[int, ...] = (1, 3)) -> Seeded:
-    """Sessions on `days` (0 = Monday) of each of the last `weeks` weeks, oldest first."""
+    """Sessions on `days` (0 = Monday) of each of the `weeks` weeks before this one, oldest first
+    (this week's days may still be ahead: on a Monday none of them has come)."""
     noise = [round(20.0 - 19.5 * w / (weeks - 1), 2) for w in range(weeks)]
     scale = [round(0.5 + 0.5 * w / (weeks - 1), 2) for w in range(weeks)]
-    this_monday = datetime.now(UTC).replace(hour=10, minute=0, second=0, microsecond=0)
-    this_monday -= timedelta(days=this_monday.weekday())
+    last_monday = datetime.now(UTC).replace(hour=10, minute=0, second=0, microsecond=0)
+    last_monday -= timedelta(days=last_monday.weekday(), weeks=1)
     played = []
     with pytest.MonkeyPatch.context() as patch:
         for week in range(weeks):
             for i, day in enumerate(days):
-                when = this_monday - timedelta(weeks=weeks - 1 - week) + timedelta(days=day)
+                when = last_monday - timedelta(weeks=weeks - 1 - week) + timedelta(days=day)
                 shift = datetime.now(UTC) - when
                 patch.setattr(exercise_room, "utcnow", lambda shift=shift: datetime.now(UTC) - shift)
                 stream = synth(tmp / f"week{week}-{i}.jsonl", noise[week], seed=week * 10 + i, scale=scale[week])

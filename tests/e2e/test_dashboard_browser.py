@@ -12,6 +12,7 @@ import threading
 from collections.abc import Iterator
 from datetime import datetime
 from pathlib import Path
+from urllib.parse import urlsplit
 
 import pytest
 from integration.dashboardkit import staff_id
@@ -88,7 +89,7 @@ def _caregiver(chromium, dep: Deployment, seed: Seeded, newcomer: dict, tmp_path
     assert row.locator("a.name").inner_text() == NAME  # the markup is text, not tags
     assert row.locator(".trend").get_attribute("data-trend") == "improving"
     weeks = [int(d) for d in row.locator(".weeks li").evaluate_all("els => els.map(e => e.dataset.days)")]
-    assert weeks[-seed.weeks :] == [2] * seed.weeks  # two sessions a week, every seeded week
+    assert weeks[-seed.weeks - 1 :] == [2] * seed.weeks + [0]  # two sessions a week, every seeded week; none this week
     shot(page, "participants")
 
     row.locator("a.name").click()
@@ -205,7 +206,7 @@ def _staff(chromium, dep: Deployment, newcomer: dict, tmp_path: Path) -> None:
     page.click("#start-session")
     page.wait_for_selector("#session-options")
     assert page.inner_text("#session-options") == "Tempo (beats per minute) 50, Rounds 2"
-    rhythm_id = int(page.url.rstrip("/").rsplit("/", 1)[1])
+    rhythm_id = int(urlsplit(page.url).path.rsplit("/", 1)[1])  # the display token may still be in the fragment
     assert dep.ada.get(f"/api/sessions/{rhythm_id}").json()["options"] == {"tempo_bpm": 50.0, "rounds": 2}
     page.click("#end-session")
     page.wait_for_selector("#session-summary >> text=This session has ended")  # its summary, no codes
