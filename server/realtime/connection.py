@@ -22,6 +22,7 @@ class Connection:
         self._outbox: asyncio.Queue[str | None] = asyncio.Queue(OUTBOX_LIMIT)
         self._sender = asyncio.create_task(self._send_loop())
         self.closed = False
+        self._closing: asyncio.Task | None = None  # close() under way (wait_closed lets it finish)
 
     async def _send_loop(self) -> None:
         while True:
@@ -60,6 +61,7 @@ class Connection:
         self.closed = True
         with contextlib.suppress(asyncio.QueueFull):
             self._outbox.put_nowait(None)
+        self._closing = asyncio.current_task()
         with contextlib.suppress(Exception):
             await asyncio.wait_for(self._sender, timeout=2.0)
         if self.ws.application_state != WebSocketState.DISCONNECTED:
@@ -67,6 +69,13 @@ class Connection:
                 await self.ws.close(code, final.code.value if final is not None else None)
 
     async def wait_closed(self) -> None:
+        """End the sender once the socket's handler is done. A close that the session started is
+        let finish first: the handler returning would drop the connection before its close frame
+        (and the phone would see a lost connection, not why its session ended)."""
+        closing = self._closing
+        if closing is not None and closing is not asyncio.current_task() and not closing.done():
+            with contextlib.suppress(Exception):
+                await asyncio.wait_for(asyncio.shield(closing), timeout=3.0)
         self._sender.cancel()
         with contextlib.suppress(asyncio.CancelledError, Exception):
             await self._sender
