@@ -7,6 +7,7 @@ and is left out).
 
 from __future__ import annotations
 
+import os
 from functools import cache
 from pathlib import Path
 
@@ -19,7 +20,8 @@ from server.estimation.detector import Detector
 from server.estimation.keypoints import JOINT
 from server.protocol.stream import keypoint_problem
 
-DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data"
+# ../shared/data next to the repository, or TAISO_SHARED_DATA (a clone or worktree elsewhere)
+DATA = Path(os.environ.get("TAISO_SHARED_DATA") or Path(__file__).resolve().parents[2].parent / "shared" / "data")
 DEMO = DATA / "sports2d" / "demo.mp4"
 TWO_PEOPLE = [DATA / "pose2sim_multiperson" / "videos" / f"cam0{c}.mp4" for c in (1, 2, 4)]
 
