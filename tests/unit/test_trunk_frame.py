@@ -38,14 +38,20 @@ def landmarks(cam: Camera, r, sd_m: float, seed: int) -> np.ndarray:
     return world @ cam.rotation.T + rng.normal(0.0, sd_m, world.shape)  # rotation only: hip-centred
 
 
-def elevation_errors(cam: Camera, trunk_frame: bool, motion: str = "arms_up") -> np.ndarray:
+def estimated(cam: Camera, trunk_frame: bool, motion: str) -> tuple[np.ndarray, object, list]:
+    """A template motion seen by `cam` (2 px noise, landmarks with 3 cm noise) and one camera's
+    estimate of each frame: (the true angles, the rendering, the pose events)."""
     truth = load_template(motion).angles
     r = render(truth, [cam], position=tuple(PERSON), noise_px=2.0, seed=2)
     world = landmarks(cam, r, 0.03, seed=3)
     config = PipelineConfig(ssga=SSGAConfig(agents=100, iterations=250), trunk_frame=trunk_frame,
                             intrinsics=(cam.fx, cam.fy, cam.cx, cam.cy))  # fmt: skip
     pipe = PersonPipeline(config, seed=0)
-    events = [pipe.push(k, i / 30, world[i]) for i, k in enumerate(r.keypoints[0])]
+    return truth, r, [pipe.push(k, i / 30, world[i]) for i, k in enumerate(r.keypoints[0])]
+
+
+def elevation_errors(cam: Camera, trunk_frame: bool, motion: str = "arms_up") -> np.ndarray:
+    _, r, events = estimated(cam, trunk_frame, motion)
     est = np.array([e.joints3d for e in events])
     upper = est[:, :, 1] - est[:, :, 0]
     true_upper = (r.arms_world[:, :, 1] - r.arms_world[:, :, 0]) @ cam.rotation.T
@@ -79,13 +85,8 @@ def test_trunk_frames_are_the_persons_axes_in_camera_axes():
 def upper_arm_direction_errors(cam: Camera, trunk_frame: bool, motion: str) -> np.ndarray:
     """Degrees between the estimated angles' upper arms and the true angles' (both in the
     person's axes: what templates, poses and games read)."""
-    truth = load_template(motion).angles
-    r = render(truth, [cam], position=tuple(PERSON), noise_px=2.0, seed=2)
-    world = landmarks(cam, r, 0.03, seed=3)
-    config = PipelineConfig(ssga=SSGAConfig(agents=100, iterations=250), trunk_frame=trunk_frame,
-                            intrinsics=(cam.fx, cam.fy, cam.cx, cam.cy))  # fmt: skip
-    pipe = PersonPipeline(config, seed=0)
-    angles = np.array([pipe.push(k, i / 30, world[i]).angles for i, k in enumerate(r.keypoints[0])])
+    truth, _, events = estimated(cam, trunk_frame, motion)
+    angles = np.array([e.angles for e in events])
     cos = (limb_directions(angles) * limb_directions(truth)).sum(-1)[:, [0, 2]]
     return np.degrees(np.arccos(np.clip(cos, -1, 1)))
 
