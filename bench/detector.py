@@ -8,6 +8,8 @@ they fill the frame and both are tracked). Two modes per model:
 - "tracking": landmarks only, each crop from the previous frame (the detector is skipped).
 onnxruntime and OpenCV run on one thread. Latency is wall time; frames/s per core is 1000 / the
 median CPU time of the process per frame, which other programs on a shared machine do not inflate.
+Tracking rows also time the landmark model's own run on the same crops right after each frame:
+"x model alone" is what the detector adds to the model, a ratio the machine's speed cancels out of.
 Accuracy: COCO-17 joints of each model against the heavy model on the same frames (tracking mode),
 median pixel distance and PCK (share of joints within 10 % of the torso length).
 
@@ -29,6 +31,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from common import table  # bench/common.py
 
+from server.estimation.detection import blazepose
 from server.estimation.detector import MODELS, Detector
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
@@ -63,19 +66,28 @@ def load(path: Path, count: int, size: tuple[int, int]) -> list[np.ndarray]:
 
 
 def timed(det: Detector, frames: list[np.ndarray], tracking: bool):
-    """Wall and CPU milliseconds per frame, and the people found."""
+    """Wall and CPU milliseconds per frame, the people found and, tracking, the CPU milliseconds of
+    the landmark model alone on the same crops, timed right after each frame (the floor for any
+    detector on this model, measured in the same machine state)."""
     det.reset()
-    det.detect(frames[0])  # warm-up; in tracking mode it also starts the tracks
-    wall, cpu, found = [], [], []
+    people = det.detect(frames[0])  # warm-up; in tracking mode it also starts the tracks
+    wall, cpu, found, model = [], [], [], []
     for f in frames:
         if not tracking:
             det.reset()
+        rois = [p.next_roi for p in people]
         t, c = time.perf_counter(), time.process_time()
         people = det.detect(f)
         cpu.append(1000 * (time.process_time() - c))
         wall.append(1000 * (time.perf_counter() - t))
         found.append(people)
-    return np.array(wall), np.array(cpu), found
+        if tracking and rois:
+            feeds = [{det._landmarker.get_inputs()[0].name: blazepose.crop_tensor(f, r)} for r in rois]
+            c = time.process_time()
+            for feed in feeds:
+                det._landmarker.run(None, feed)
+            model.append(1000 * (time.process_time() - c))
+    return np.array(wall), np.array(cpu), found, np.array(model)
 
 
 def accuracy(found: list, ref: list) -> tuple[float, float, int]:
@@ -114,12 +126,13 @@ def main() -> None:
             for model in MODELS:
                 det = Detector(model=model, threads=1, max_people=people)
                 for tracking in (False, True):
-                    wall, cpu, found = timed(det, frames, tracking)
+                    wall, cpu, found, alone = timed(det, frames, tracking)
                     fps = 1000 / float(np.median(cpu))
                     mode = "tracking" if tracking else "detect+landmarks"
+                    over = float(np.median(cpu) / np.median(alone)) if alone.size else float("nan")
                     rows.append([f"{size[0]}x{size[1]}", people, mode, model,
                                  float(np.median(wall)), float(np.percentile(wall, 95)),
-                                 float(np.median(cpu)), fps, fps / TARGET_FPS,
+                                 float(np.median(cpu)), fps, fps / TARGET_FPS, over,
                                  float(np.mean([len(f) for f in found]))])  # fmt: skip
                     if tracking:
                         found_by_model[model] = found
@@ -130,7 +143,9 @@ def main() -> None:
     print(f"Latency per frame, onnxruntime intra_op threads = 1, {args.frames} frames per row, "
           f"{os.cpu_count()} cores, load average {busy:.1f} when done")  # fmt: skip
     print(table(rows, ["frame", "people", "mode", "model", "median ms", "p95 ms", "median cpu ms",
-                       "frames/s/core", "x 60 fps target", "people found"]))  # fmt: skip
+                       "frames/s/core", "x 60 fps target", "x model alone", "people found"]))  # fmt: skip
+    print("x model alone: the detector's CPU time per frame over the landmark model's own run on the same "
+          "crops (tracking rows), a figure the machine's speed and load cancel out of")  # fmt: skip
     print()
     print("Accuracy against the heavy model (tracking mode, same frames)")
     print(table(acc_rows, ["frame", "people", "model", "median px", "PCK@0.1 torso %", "joints"]))
@@ -139,7 +154,7 @@ def main() -> None:
     print()
     print(f"target >= {TARGET_FPS:.0f} frames/s per core tracking one person with the full model: "
           + ("met" if verdict else "NOT met")
-          + " (" + ", ".join(f"{r[0]}: {r[7]:.0f}" for r in full) + ")")  # fmt: skip
+          + " (" + ", ".join(f"{r[0]}: {r[7]:.0f}, {r[9]:.2f}x the model alone" for r in full) + ")")  # fmt: skip
 
 
 if __name__ == "__main__":

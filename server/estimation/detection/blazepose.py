@@ -253,16 +253,21 @@ def refine_from_heatmap(pts: np.ndarray, heatmap: np.ndarray) -> None:
     pts[sel, 1] = (r[ok] * conf[ok]).sum((1, 2)) / t / h * LANDMARK_SIZE
 
 
-def landmarks(sess: ort.InferenceSession, image_bgr: np.ndarray, roi: Roi, refine: bool = False) -> Landmarks:
-    m = roi.crop_to_frame()
+def crop_tensor(image_bgr: np.ndarray, roi: Roi) -> np.ndarray:
+    """Landmark model input (1, 256, 256, 3) RGB in [0, 1]: the ROI warped upright."""
     crop = cv2.warpAffine(
         image_bgr,
-        m,
+        roi.crop_to_frame(),
         (LANDMARK_SIZE, LANDMARK_SIZE),
         flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
         borderMode=cv2.BORDER_REPLICATE,
     )
-    tensor = cv2.cvtColor(crop, cv2.COLOR_BGR2RGB).astype(np.float32)[None] * (1 / 255)
+    return cv2.cvtColor(crop, cv2.COLOR_BGR2RGB).astype(np.float32)[None] * (1 / 255)
+
+
+def landmarks(sess: ort.InferenceSession, image_bgr: np.ndarray, roi: Roi, refine: bool = False) -> Landmarks:
+    m = roi.crop_to_frame()
+    tensor = crop_tensor(image_bgr, roi)
     names = [o.name for o in sess.get_outputs()]
     out = dict(zip(names, sess.run(None, {sess.get_inputs()[0].name: tensor}), strict=True))
     pts = out["Identity"].reshape(NUM_LANDMARKS, 5).astype(np.float64)
