@@ -169,6 +169,36 @@ def test_a_wrong_calibration_is_caught_by_the_limb_lengths():
     assert all(i.points3d is None for i in items if isinstance(i, MultiviewRecord))
 
 
+def test_keypoints_that_do_not_fit_a_right_calibration_file_are_blamed_not_the_file():
+    """cam1's elbows and wrists slide along their epipolar lines (the epipolar fit stays, the depth
+    does not): limb lengths vary, cam1 is left out, and the message blames the keypoints, as on the
+    real clip where a correct file met a person seen from behind."""
+    stream, _, cams = session(frames=90, outliers=0.0)
+    P = [c.matrix @ np.hstack([c.rotation, c.translation.reshape(3, 1)]) for c in cams]
+    e = P[1] @ np.linalg.svd(P[0])[2][-1]  # cam0's centre seen by cam1
+    F = np.array([[0, -e[2], e[1]], [e[2], 0, -e[0]], [-e[1], e[0], 0]]) @ P[1] @ np.linalg.pinv(P[0])
+    rng = np.random.default_rng(0)
+    by_frame = {f.frame: f for f in stream.frames if f.camera == "cam0"}
+    for f in stream.frames:
+        if f.camera != "cam1" or f.frame not in by_frame:
+            continue
+        k0 = np.array(by_frame[f.frame].people[0].keypoints)
+        k1 = np.array(f.people[0].keypoints)
+        for j in (7, 8, 9, 10):  # elbows, wrists
+            line = F @ [*k0[j, :2], 1.0]
+            along = np.array([-line[1], line[0]]) / np.hypot(line[0], line[1])
+            k1[j, :2] += rng.uniform(-60, 60) * along
+        f.people[0] = f.people[0].model_copy(update={"keypoints": k1.tolist()})
+    calib = {c.id: Camera(K=c.matrix, width=1204, height=1204, R=c.rotation, t=c.translation) for c in cams}
+    items = list(estimate_multiview(stream, MultiviewConfig(ssga=None), calibration=calib))
+    issues = [i for i in items if isinstance(i, MultiviewIssue)]
+    unreliable = [i.message for i in issues if i.code == "geometry_unreliable"]
+    assert len(unreliable) == 1 and "limb lengths" in unreliable[0]
+    assert "cam1's keypoints do not fit camera cam0's through the calibration file" in unreliable[0]
+    status = [i.message for i in issues if i.code == "camera_status" and "cam1" in i.message]
+    assert status == ["camera cam1: left out (its keypoints failed the limb-length check)"]
+
+
 def test_an_outlier_along_its_epipolar_line_is_caught_by_its_track():
     """The epipolar test cannot see it (it passes the gate); the joint's own track can."""
     from server.estimation.keypoints import JOINT

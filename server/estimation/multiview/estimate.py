@@ -540,16 +540,21 @@ def _paired(cfg: MultiviewConfig, ref: CameraTrack, pairs: list[_Pair], p_ref: n
         if rig is not None:
             spread = _bone_spread(rig, fixed.p1, fixed.p2)
             if not spread <= MAX_BONE_SPREAD:
+                # A file's geometry is the user's, usually right: then the keypoints are to blame.
+                filed = pair.how.startswith("calibration file")
+                cause = (f"camera {pair.track.camera}'s keypoints do not fit camera {ref.camera}'s through the "
+                         "calibration file (a person seen from behind or cut off, or a file of another set-up)"
+                         if filed else "the self-calibration is wrong")  # fmt: skip
                 issues.append(
                     MultiviewIssue(
                         "geometry_unreliable",
                         f"limb lengths of the reconstruction from cameras {ref.camera} and {pair.track.camera} "
-                        f"vary by {spread:.0%} (more than {MAX_BONE_SPREAD:.0%}): the calibration is wrong; "
+                        f"vary by {spread:.0%} (more than {MAX_BONE_SPREAD:.0%}): {cause}; "
                         f"camera {pair.track.camera} is left out",
                         camera=pair.track.camera,
                     )
                 )
-                pair.F, pair.how = None, "its calibration failed the limb-length check"
+                pair.F, pair.how = None, f"its {'keypoints' if filed else 'calibration'} failed the limb-length check"
                 continue
         if rig is not None and not rig.metric:
             rig, issue = _scaled_rig(cfg, pair, rig, fixed.p1, fixed.p2, p_cam, subject)
