@@ -158,8 +158,8 @@ class Detector:
         self.min_presence = min_presence
         self.confirm_frames = confirm_frames
         self.repair_swaps = repair_swaps  # False: the model's own labels (for comparison)
-        # Heatmap refinement: better epipolar agreement (docs/models.md), but off by default until
-        # its effect on the multi-camera estimate is understood (test_multiview_real loses arms).
+        # Heatmap refinement: better epipolar agreement, but off by default: the multi-camera 3D
+        # built on it has worse tails on the shared clip (docs/models.md).
         self.refine_landmarks = refine_landmarks
         self._detector = blazepose.session(models.model_path(models.DETECTOR_FILE), threads)
         self._landmarker = blazepose.session(models.model_path(models.LANDMARK_FILES[model]), threads)
