@@ -3,9 +3,12 @@ pose2sim cameras, scored against the four-camera triangulation with the file cal
 
 Reference: both people triangulated (DLT, server.estimation.multiview.triangulation) from all four
 cameras' detections (Taiso's detector, full model, points undistorted with the file's K and
-distortion; each view's left/right labelling chosen to fit the other views best; a joint needs
->= 3 views, and the view farthest from the others (> 15 px reprojection) is dropped while 3
-remain). The reference is built from the same detector's keypoints, so it shares its biases but
+distortion). Left/right labels are made to agree per joint pair (each view's labelling of the
+pair chosen to fit the other views best, and of that and its mirror image the one nearer the
+pair's last position: a person's sides do not jump; a whole-body choice anchored on one camera
+mirrored the reference in single frames where that camera swapped). A joint needs >= 3 views;
+the view farthest from the others (> 15 px reprojection) is dropped while 3 remain, and a joint
+still > 40 px from a view is unknown (the views disagree) rather than wrong. The reference is built from the same detector's keypoints, so it shares its biases but
 not its depth guesses. People are matched across cameras by their track ids (the majority of
 per-frame epipolar assignments to the camera that sees both people most often).
 
@@ -67,6 +70,8 @@ VARIANTS = {
     "  without the pose model's trunk frame": EstimationOptions(trunk_frame=False),
 }
 REPROJ_PX = 15.0
+UNKNOWN_PX = 40.0  # ~8 cm at the people's 2-4 m: the views disagree, the joint is unknown
+RECENT = 10  # frames (1/6 s) a joint's last position stays the reference for its label
 ARM = {"left": (5, 7, 9), "right": (6, 8, 10)}
 NAMES = {5: "left_shoulder", 7: "left_elbow", 9: "left_wrist",
          6: "right_shoulder", 8: "right_elbow", 10: "right_wrist"}  # fmt: skip
@@ -100,34 +105,54 @@ def _reprojection(Pv: np.ndarray, X: np.ndarray, x: np.ndarray) -> np.ndarray:
     return np.linalg.norm(proj[..., :2] / proj[..., 2:] - x, axis=-1)  # (V, 17), NaN where unseen
 
 
+PAIRS = [(i, int(COCO_MIRROR[i])) for i in range(1, 17, 2)]  # left/right joint pairs of COCO-17
+
+
+def _relabel(x: np.ndarray, pair: tuple[int, int], flips) -> np.ndarray:
+    """x (views, 2, 2) of one pair with the views in `flips` exchanged."""
+    out = x[:, list(pair)].copy()
+    out[np.asarray(flips, bool)] = out[np.asarray(flips, bool)][:, ::-1]
+    return out
+
+
 def reference(found, ids, cams) -> dict[int, np.ndarray]:
     """global person -> (frames, 17, 3) triangulated joints (world frame), NaN where unknown.
-    Each view's left/right labelling is the one (as detected or exchanged) that fits the others
-    best (least median reprojection error over the 16 combinations)."""
+    For each left/right joint pair, the views' labels are made to agree (the relabelling of the
+    views of least median reprojection error); of that relabelling and its mirror image, the one
+    nearer the pair's last position (within RECENT frames) is kept: a person's sides do not jump;
+    without one, the one that relabels fewer views. A joint is unknown where it stays more than REPROJ_PX from
+    a view after the farthest views were dropped (3 views kept)."""
     frames = min(len(v) for v in found.values())
     P = {c: cams[c]["K"] @ np.hstack([cams[c]["R"], cams[c]["t"][:, None]]) for c in CAMERAS}
     Pv = np.array([P[c] for c in CAMERAS])
     people = sorted({g for m in ids.values() for g in m.values()})
     out = {g: np.full((frames, 17, 3), np.nan) for g in people}
-    for f in range(frames):
-        for g in people:
+    for g in people:
+        previous, when = np.full((17, 3), np.nan), np.full(17, -RECENT - 1)
+        for f in range(frames):
             x = np.full((len(CAMERAS), 17, 2), np.nan)
             for v, c in enumerate(CAMERAS):
                 for p in found[c][f]:
                     if ids[c].get(p.id) == g:
                         kp = undistort(p.keypoints, cams[c])
                         x[v] = np.where(kp[:, 2:3] >= MIN_CONF, kp[:, :2], np.nan)
-            best = None
-            for flips in itertools.product((False, True), repeat=len(CAMERAS) - 1):
-                xf = x.copy()
-                for v, flip in enumerate(flips, start=1):
-                    if flip:
-                        xf[v] = x[v, COCO_MIRROR]
-                err = _reprojection(Pv, triangulate_views(Pv, xf), xf)
-                med = np.nanmedian(err) if np.isfinite(err).any() else np.inf
-                if best is None or med < best[0]:
-                    best = (med, xf)
-            x = best[1]
+            for pair in PAIRS:
+                seen = np.isfinite(x[:, list(pair)]).all(-1).any(-1)
+                best = None
+                for rel in itertools.product((False, True), repeat=len(CAMERAS) - 1):
+                    xp = _relabel(x, pair, (False, *rel))
+                    err = _reprojection(Pv, triangulate_views(Pv, xp), xp)
+                    med = np.nanmedian(err) if np.isfinite(err).any() else np.inf
+                    if best is None or med < best[0]:
+                        best = (med, np.array((False, *rel)))
+                options = []
+                for flips in (best[1], ~best[1]):
+                    xp = _relabel(x, pair, flips)
+                    last = np.where((f - when[list(pair)] <= RECENT)[:, None], previous[list(pair)], np.nan)
+                    d = np.linalg.norm(triangulate_views(Pv, xp) - last, axis=-1)
+                    jump = np.nanmean(d) if np.isfinite(d).any() else np.inf
+                    options.append((jump, int((flips & seen).sum()), xp))
+                x[:, list(pair)] = min(options, key=lambda o: o[:2])[2]
             X = triangulate_views(Pv, x)
             for _ in range(len(CAMERAS) - 3):  # drop the worst view of a joint while 3 remain
                 err = np.nan_to_num(_reprojection(Pv, X, x), nan=-1.0)
@@ -137,8 +162,11 @@ def reference(found, ids, cams) -> dict[int, np.ndarray]:
                     break
                 x[worst[bad], np.flatnonzero(bad)] = np.nan
                 X = triangulate_views(Pv, x)
-            X[np.isfinite(x).all(-1).sum(0) < 3] = np.nan
+            far = np.nan_to_num(_reprojection(Pv, X, x), nan=0.0).max(0) > UNKNOWN_PX
+            X[(np.isfinite(x).all(-1).sum(0) < 3) | far] = np.nan
             out[g][f] = X
+            known = np.isfinite(X).all(-1)
+            previous[known], when[known] = X[known], f
     return out
 
 
