@@ -8,9 +8,10 @@ pair chosen to fit the other views best, and of that and its mirror image the on
 pair's last position: a person's sides do not jump; a whole-body choice anchored on one camera
 mirrored the reference in single frames where that camera swapped). A joint needs >= 3 views;
 the view farthest from the others (> 15 px reprojection) is dropped while 3 remain, and a joint
-still > 40 px from a view is unknown (the views disagree) rather than wrong. The reference is built from the same detector's keypoints, so it shares its biases but
-not its depth guesses. People are matched across cameras by their track ids (the majority of
-per-frame epipolar assignments to the camera that sees both people most often).
+still > 40 px from a view is unknown (the views disagree) rather than wrong. The reference is
+built from the same detector's keypoints, so it shares its biases but not its depth guesses.
+People are matched across cameras by their track ids (the majority of per-frame epipolar
+assignments to the camera that sees both people most often).
 
 Scored per camera on every frame where the estimator gave angles (`status: tracking`), in that
 camera's frame:
@@ -26,11 +27,18 @@ camera's frame:
 When the estimator gives no angles at all (e.g. it waits for a T-pose nobody holds), the baselines
 are scored on every visible frame and the estimator's row says so.
 
-Usage: [TAISO_SHARED_DATA=.../shared/data] .venv/bin/python bench/real_monocular.py
+--breakdown decomposes the error: the same estimator fed the reference projected into the camera
+(perfect 2D: what is left is the lifting error), the detections' 2D error against that projection
+(an arm whose mirror-image labels fit better counts as swapped), per camera, person and frame
+category (labels swapped, 2D off by > 20 % of the arm, arm by the side < 30 deg, raised > 90 deg,
+in between), and the worst frames.
+
+Usage: [TAISO_SHARED_DATA=.../shared/data] .venv/bin/python bench/real_monocular.py [--breakdown]
 """
 
 from __future__ import annotations
 
+import argparse
 import collections
 import itertools
 import sys
@@ -58,7 +66,14 @@ from server.estimation.detector import Detector
 from server.estimation.multiview.triangulation import triangulate_views
 from server.estimation.optimisers import SSGAConfig
 from server.estimation.stream_estimation import EstimationOptions, StreamEstimator
-from server.protocol.stream import FORMAT_NAME, FORMAT_VERSION, CameraInfo, FrameLine, StreamHeader
+from server.protocol.stream import (
+    FORMAT_NAME,
+    FORMAT_VERSION,
+    CameraInfo,
+    FrameLine,
+    PersonKeypoints,
+    StreamHeader,
+)
 
 FPS = 60.0
 MIN_CONF = 0.5
@@ -250,7 +265,129 @@ def score_camera(c, found_c, ids, ref3d, cams, ests: dict[str, dict]):
     return acc, visible, tracked, delays, len(first_seen)
 
 
+# --breakdown: where the error comes from ------------------------------------------------------
+SWAP = {5: 6, 6: 5, 7: 8, 8: 7, 9: 10, 10: 9}
+BAD_2D = 20.0  # % of the arm's image length: the detection's arm is elsewhere
+CATEGORIES = ("labels swapped", "2D off > 20 %", "arm by the side", "arm raised > 90", "in between")
+
+
+class _Projected:
+    """A detection with its keypoints replaced by the reference projected into the camera
+    (the file's distortion applied, confidence 1; 0 where the reference is unknown)."""
+
+    def __init__(self, person, Xw: np.ndarray, cam: dict):
+        self.id, self.world = person.id, person.world
+        self.keypoints = project(Xw, cam)
+
+    def to_protocol(self) -> PersonKeypoints:
+        world = None if self.world is None else np.round(self.world, 3).tolist()
+        return PersonKeypoints(id=self.id, keypoints=self.keypoints.tolist(), world=world)
+
+
+def project(Xw: np.ndarray, cam: dict) -> np.ndarray:
+    out = np.zeros((17, 3))
+    ok = np.isfinite(Xw).all(-1)
+    if ok.any():
+        rvec, _ = cv2.Rodrigues(cam["R"])
+        pts, _ = cv2.projectPoints(Xw[ok].reshape(-1, 1, 3), rvec, cam["t"], cam["K"], cam["dist"])
+        out[ok, :2], out[ok, 2] = pts.reshape(-1, 2), 1.0
+    return out
+
+
+def breakdown_rows(c, found_c, ids, ref3d, cams, est: dict) -> list[dict]:
+    """One row per scored arm-frame: the 2D error of the detection against the reference's
+    projection, whether its labels are swapped, the truth's angles, and each method's errors,
+    among them `taiso estimate` and the flat lift fed the projection (perfect 2D)."""
+    cam = cams[c]
+    f_px = 0.5 * (cam["K"][0, 0] + cam["K"][1, 1])
+    perfect = [[_Projected(p, ref3d[ids[c][p.id]][f], cam) for p in people if ids[c].get(p.id) in ref3d]
+               for f, people in enumerate(found_c)]  # fmt: skip
+    est_perfect, _ = estimate(perfect, c)
+    rows = []
+    for f, people in enumerate(found_c):
+        for p in people:
+            g = ids[c].get(p.id)
+            if g not in ref3d or (p.id, f) not in est:
+                continue
+            Xc = ref3d[g][f] @ cam["R"].T + cam["t"]
+            sh, hip = Xc[5:7].mean(0), Xc[11:13].mean(0)
+            if not np.isfinite(sh).all():
+                continue
+            down = hip - sh if np.isfinite(hip).all() else np.array([0.0, 1.0, 0.0])
+            k = sh[2] / f_px
+            proj = project(ref3d[g][f], cam)
+            for side, (s, e, w) in ARM.items():
+                if not np.isfinite(Xc[[s, e, w]]).all():
+                    continue
+                arm = np.linalg.norm(Xc[e] - Xc[s]) + np.linalg.norm(Xc[w] - Xc[e])
+                kp = p.keypoints
+                off = np.mean([np.linalg.norm(kp[j, :2] - proj[j, :2]) for j in (s, e, w)]) * k / arm
+                off_mirror = np.mean([np.linalg.norm(kp[j, :2] - proj[SWAP[j], :2]) for j in (s, e, w)]) * k / arm
+                truth = {e: Xc[e] - Xc[s], w: Xc[w] - Xc[s]}
+                flex_t, elev_t = angle(truth[e], truth[w] - truth[e]), angle(truth[e], down)
+                cand = {"flat lift": {j: np.array([*(kp[j, :2] - kp[s, :2]) * k, 0.0]) for j in (e, w)},
+                        "flat lift, perfect 2D": {j: np.array([*(proj[j, :2] - proj[s, :2]) * k, 0.0])
+                                                  for j in (e, w)}}  # fmt: skip
+                if p.world is not None:
+                    cand["blazepose world"] = {j: p.world[j] - p.world[s] for j in (e, w)}
+                for name, records in (("taiso estimate", est), ("taiso estimate, perfect 2D", est_perfect)):
+                    j3 = records.get((p.id, f))
+                    if j3 and all(j in j3 for j in (s, e, w)):
+                        cand[name] = {j: (j3[j] - j3[s]) * k for j in (e, w)}
+                if off_mirror < off:
+                    cat = CATEGORIES[0]
+                elif 100 * off > BAD_2D:
+                    cat = CATEGORIES[1]
+                else:
+                    cat = CATEGORIES[2] if elev_t < 30 else CATEGORIES[3] if elev_t > 90 else CATEGORIES[4]
+                row = {"camera": c, "person": g, "frame": f, "side": side, "2D off %": 100 * off,
+                       "category": cat, "true flexion": flex_t, "true elevation": elev_t}  # fmt: skip
+                for m, v in cand.items():
+                    row[m] = (abs(angle(v[e], v[w] - v[e]) - flex_t), abs(angle(v[e], down) - elev_t))
+                rows.append(row)
+    return rows
+
+
+BREAKDOWN_METHODS = ("taiso estimate", "taiso estimate, perfect 2D", "flat lift", "flat lift, perfect 2D",
+                     "blazepose world")  # fmt: skip
+
+
+def print_breakdown(rows: list[dict]) -> None:
+    groups = [("all", rows)]
+    for key in ("camera", "person", "category"):
+        values = CATEGORIES if key == "category" else sorted({r[key] for r in rows})
+        groups += [(f"{key} {v}", [r for r in rows if r[key] == v]) for v in values]
+    out = []
+    for name, rs in groups:
+        if not rs:
+            continue
+        line = [name, len(rs), f"{100 * len(rs) / len(rows):.0f}", float(np.median([r["2D off %"] for r in rs]))]
+        for m in BREAKDOWN_METHODS:
+            errs = [r[m] for r in rs if m in r]
+            line.append(" / ".join(f"{np.mean([e[i] for e in errs]):.1f}" for i in (0, 1)) if errs else "n/a")
+        out.append(line)
+    print("where the error comes from: flexion / elevation MAE (deg) per group; 'perfect 2D' = the reference "
+          "projected into the camera fed to the same estimator (what is left is the lifting error)")  # fmt: skip
+    print(table(out, ["group", "arm-frames", "% of frames", "2D off median % arm", *BREAKDOWN_METHODS]))
+    total = sum(r["taiso estimate"][0] for r in rows)
+    share = [[cat, f"{100 * sum(r['taiso estimate'][0] for r in rows if r['category'] == cat) / total:.0f}"]
+             for cat in CATEGORIES]  # fmt: skip
+    print(table(share, ["category", "% of the estimate's summed flexion error"]))
+    worst = sorted(rows, key=lambda r: -r["taiso estimate"][0])[:8]
+    print("worst arm-frames (flexion error of taiso estimate)")
+    print(table([[r["camera"], r["person"], r["frame"], r["side"], r["category"], float(r["2D off %"]),
+                  float(r["true flexion"]), float(r["taiso estimate"][0]),
+                  float(r.get("taiso estimate, perfect 2D", (np.nan,))[0])] for r in worst],
+                ["camera", "person", "frame", "arm", "category", "2D off % arm", "true flexion", "error",
+                 "error, perfect 2D"]))  # fmt: skip
+
+
 def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--breakdown", action="store_true",
+                    help="also decompose the error: perfect 2D (the reference projected), the detections' 2D error, "
+                    "swapped labels, per camera / person / frame category, the worst frames")  # fmt: skip
+    args = ap.parse_args()
     cv2.setNumThreads(1)
     cams = calibration()
     found = {}
@@ -258,7 +395,7 @@ def main() -> None:
         found[c] = detect(read(MULTI / "videos" / f"{c}.mp4"))
     ids = identities(found, cams)
     ref3d = reference(found, ids, cams)
-    rows, cover = [], []
+    rows, cover, breakdown = [], [], []
     pooled = {m: collections.defaultdict(list) for m in (*VARIANTS, "flat lift", "blazepose world")}
     for c in CAMERAS:
         ests, secs = {}, 0.0
@@ -266,6 +403,8 @@ def main() -> None:
             ests[name], spent = estimate(found[c], c, options)
             secs = secs or spent
         acc, visible, tracked, delays, people = score_camera(c, found[c], ids, ref3d, cams, ests)
+        if args.breakdown:
+            breakdown += breakdown_rows(c, found[c], ids, ref3d, cams, ests["taiso estimate"])
         first = f"{max(delays):.2f} s" if delays else "never"
         cover.append([c, people, visible, tracked, 100 * tracked / max(visible, 1), first,
                       f"{1000 * secs / max(visible, 1):.1f}"])  # fmt: skip
@@ -303,6 +442,9 @@ def main() -> None:
                         "time to first angles (worst person)", "estimate CPU ms per person-frame"]))  # fmt: skip
     print("targets (issue 15): angles in >= 90 % of visible frames within 1 s; elbow flexion MAE <= 10 deg, "
           "elevation MAE <= 6 deg")  # fmt: skip
+    if args.breakdown:
+        print()
+        print_breakdown(breakdown)
 
 
 if __name__ == "__main__":
