@@ -268,6 +268,8 @@ def score_camera(c, found_c, ids, ref3d, cams, ests: dict[str, dict]):
 # --breakdown: where the error comes from ------------------------------------------------------
 SWAP = {5: 6, 6: 5, 7: 8, 8: 7, 9: 10, 10: 9}
 BAD_2D = 20.0  # % of the arm's image length: the detection's arm is elsewhere
+DEPTH_SHARE = 0.3  # a segment this much (of its length) along the camera's axis has a depth direction
+NO_WORLD = EstimationOptions(ssga=SSGAConfig(prior_world=0.0))
 CATEGORIES = ("labels swapped", "2D off > 20 %", "arm by the side", "arm raised > 90", "in between")
 
 
@@ -294,6 +296,15 @@ def project(Xw: np.ndarray, cam: dict) -> np.ndarray:
     return out
 
 
+def _direction(truth: np.ndarray, estimate: np.ndarray) -> float:
+    """1 when a segment pointing at least DEPTH_SHARE of its length towards or away from the
+    camera is estimated pointing the same way, 0 when the other way, NaN when it lies near the
+    image plane (or the method has no depth)."""
+    if abs(truth[2]) < DEPTH_SHARE * np.linalg.norm(truth) or estimate[2] == 0:
+        return np.nan
+    return float(np.sign(truth[2]) == np.sign(estimate[2]))
+
+
 def breakdown_rows(c, found_c, ids, ref3d, cams, est: dict) -> list[dict]:
     """One row per scored arm-frame: the 2D error of the detection against the reference's
     projection, whether its labels are swapped, the truth's angles, and each method's errors,
@@ -303,6 +314,7 @@ def breakdown_rows(c, found_c, ids, ref3d, cams, est: dict) -> list[dict]:
     perfect = [[_Projected(p, ref3d[ids[c][p.id]][f], cam) for p in people if ids[c].get(p.id) in ref3d]
                for f, people in enumerate(found_c)]  # fmt: skip
     est_perfect, _ = estimate(perfect, c)
+    est_perfect_flat, _ = estimate(perfect, c, NO_WORLD)
     rows = []
     for f, people in enumerate(found_c):
         for p in people:
@@ -330,7 +342,11 @@ def breakdown_rows(c, found_c, ids, ref3d, cams, est: dict) -> list[dict]:
                                                   for j in (e, w)}}  # fmt: skip
                 if p.world is not None:
                     cand["blazepose world"] = {j: p.world[j] - p.world[s] for j in (e, w)}
-                for name, records in (("taiso estimate", est), ("taiso estimate, perfect 2D", est_perfect)):
+                for name, records in (
+                    ("taiso estimate", est),
+                    ("taiso estimate, perfect 2D", est_perfect),
+                    ("  perfect 2D, without pose-model depth", est_perfect_flat),
+                ):
                     j3 = records.get((p.id, f))
                     if j3 and all(j in j3 for j in (s, e, w)):
                         cand[name] = {j: (j3[j] - j3[s]) * k for j in (e, w)}
@@ -343,13 +359,17 @@ def breakdown_rows(c, found_c, ids, ref3d, cams, est: dict) -> list[dict]:
                 row = {"camera": c, "person": g, "frame": f, "side": side, "2D off %": 100 * off,
                        "category": cat, "true flexion": flex_t, "true elevation": elev_t}  # fmt: skip
                 for m, v in cand.items():
-                    row[m] = (abs(angle(v[e], v[w] - v[e]) - flex_t), abs(angle(v[e], down) - elev_t))
+                    row[m] = (
+                        abs(angle(v[e], v[w] - v[e]) - flex_t),
+                        abs(angle(v[e], down) - elev_t),
+                        *(_direction(t, u) for t, u in ((truth[e], v[e]), (truth[w] - truth[e], v[w] - v[e]))),
+                    )
                 rows.append(row)
     return rows
 
 
-BREAKDOWN_METHODS = ("taiso estimate", "taiso estimate, perfect 2D", "flat lift", "flat lift, perfect 2D",
-                     "blazepose world")  # fmt: skip
+BREAKDOWN_METHODS = ("taiso estimate", "taiso estimate, perfect 2D", "  perfect 2D, without pose-model depth",
+                     "flat lift", "flat lift, perfect 2D", "blazepose world")  # fmt: skip
 
 
 def print_breakdown(rows: list[dict]) -> None:
@@ -373,6 +393,20 @@ def print_breakdown(rows: list[dict]) -> None:
     share = [[cat, f"{100 * sum(r['taiso estimate'][0] for r in rows if r['category'] == cat) / total:.0f}"]
              for cat in CATEGORIES]  # fmt: skip
     print(table(share, ["category", "% of the estimate's summed flexion error"]))
+    depth = []
+    for m in BREAKDOWN_METHODS[:3] + BREAKDOWN_METHODS[-1:]:
+        rs = [r[m] for r in rows if m in r]
+        upper, fore = (np.array([x[i] for x in rs]) for i in (2, 3))
+        wrong = (upper == 0) | (fore == 0)
+        flex = np.array([x[0] for x in rs])
+        depth.append([m, f"{100 * np.nanmean(upper):.0f} ({np.isfinite(upper).sum()})",
+                      f"{100 * np.nanmean(fore):.0f} ({np.isfinite(fore).sum()})", f"{100 * wrong.mean():.0f}",
+                      float(flex[~wrong].mean()), float(np.median(flex[~wrong])),
+                      float(flex[wrong].mean()) if wrong.any() else "n/a"])  # fmt: skip
+    print(f"depth direction (towards / away from the camera) of segments >= {DEPTH_SHARE:.0%} along the camera axis")
+    print(table(depth, ["method", "upper arm right % (n)", "forearm right % (n)", "% arm-frames with one wrong",
+                        "flexion MAE, both right", "flexion median, both right",
+                        "flexion MAE, one wrong"]))  # fmt: skip
     worst = sorted(rows, key=lambda r: -r["taiso estimate"][0])[:8]
     print("worst arm-frames (flexion error of taiso estimate)")
     print(table([[r["camera"], r["person"], r["frame"], r["side"], r["category"], float(r["2D off %"]),
