@@ -115,10 +115,12 @@ def arm_residuals(g, lane, obs, table, prior, pts, res):
     res[k + 2] = w * behind
     res[k + 3] = w * medial
     # The pose model's own depth (BlazePose world landmarks scaled to the model's limbs, in the
-    # person frame) where the lane has it: prior[3] per px^2 of depth difference.
-    sw = np.sqrt(prior[3] * world_ok[lane])
-    for m in range(2):
-        res[k + 4 + m] = sw * (pts[m, 2] - world[lane, m, 2])
+    # person frame), per segment where the lane has it (world_ok: upper arm, forearm): the elbow's
+    # depth and the forearm's depth change, prior[3] per px^2 of difference.
+    sw = np.sqrt(prior[3] * world_ok[lane, 0])
+    res[k + 4] = sw * (pts[0, 2] - world[lane, 0, 2])
+    sw = np.sqrt(prior[3] * world_ok[lane, 1])
+    res[k + 5] = sw * ((pts[1, 2] - pts[0, 2]) - (world[lane, 1, 2] - world[lane, 0, 2]))
     # Smoothness: the joint-angle change from the previous frame's estimate, in pixels of arm
     # (angle x arm length), prior[4] per px^2 times the lane's previous_ok (0: no previous frame).
     sw = np.sqrt(prior[4] * previous_ok[lane]) * (lengths[lane, 0] + lengths[lane, 1])

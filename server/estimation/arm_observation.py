@@ -20,10 +20,10 @@ class ArmObservation:
     frame (trans is the shoulder's position; perspective only), anchor (B, V, 2) is the shoulder's
     pixel (orthographic only), intrinsics (B, V, 4) fx, fy, cx, cy (perspective only); mode (V,).
     world (B, 2, 3): the pose model's own elbow and wrist about the shoulder in the person frame,
-    scaled to the lane's limb lengths, and world_ok (B,) 1 where a lane has them (the depth prior
-    of `SSGAConfig.prior_world`); None: no lane has them. previous (B, 4): the lane's estimate in
-    the previous frame and previous_ok (B,) its weight (0: none; the smoothness term of
-    `SSGAConfig.smoothness`); None: no lane has one.
+    scaled to the lane's limb lengths, and world_ok (B, 2) 1 where a lane's upper arm / forearm
+    has a depth target (the depth prior of `SSGAConfig.prior_world`); None: no lane has them.
+    previous (B, 4): the lane's estimate in the previous frame and previous_ok (B,) its weight
+    (0: none; the smoothness term of `SSGAConfig.smoothness`); None: no lane has one.
     """
 
     target: np.ndarray
@@ -60,7 +60,9 @@ class ArmObservation:
             np.ascontiguousarray(self.intrinsics, dtype=np.float64),
             np.ascontiguousarray(self.mode, dtype=np.int64),
             np.ascontiguousarray(np.zeros((self.lanes, 2, 3)) if self.world is None else self.world, dtype=np.float64),
-            np.ascontiguousarray(np.zeros(self.lanes) if self.world_ok is None else self.world_ok, dtype=np.float64),
+            np.ascontiguousarray(
+                np.zeros((self.lanes, 2)) if self.world_ok is None else self.world_ok, dtype=np.float64
+            ),
             np.ascontiguousarray(
                 np.zeros((self.lanes, 4)) if self.previous is None else self.previous, dtype=np.float64
             ),

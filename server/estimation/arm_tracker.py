@@ -151,6 +151,7 @@ SMOOTH_DT = 1.0 / 30.0  # the frame interval the smoothness weight is given for
 MAX_GAP_S = 0.5  # no smoothness term after a longer gap: the arm may be anywhere by then
 
 ARM_INDEX = np.array([[5, 7, 9], [6, 8, 10]])  # COCO-17 shoulder, elbow, wrist per side
+DECISIVE_DEPTH = 0.3  # share of a segment's length along the camera axis for the model's depth to count
 
 
 def trunk_axes(world: np.ndarray) -> np.ndarray:
@@ -205,18 +206,26 @@ def world_targets(
     """Elbow and wrist about the shoulder per lane (2N, 2, 3), in the lanes' length units, from
     the pose model's 3D landmarks world (N, 17, 3): the model's segment directions, our limb
     lengths (its metres and our pixels never need to agree), turned into each lane's person axes
-    (frames (2N, 3, 3), camera <- person) when given. A lane with any joint unknown gets
-    world_ok 0."""
+    (frames (2N, 3, 3), camera <- person) when given; and world_ok (2N, 2), 1 where the upper arm
+    / forearm gives a depth target: both its joints known and the model's segment pointing at
+    least DECISIVE_DEPTH of its length towards or away from the camera. Nearer the image plane
+    the model's depth direction is little better than a coin on real people (measured on the
+    shared four-camera recording, segments truly >= 0.3 of their length along the axis: 65 % right
+    where the model says < 0.3, 73 % at 0.3-0.5, 89-91 % above 0.5), and there one camera's 2D
+    and the other priors decide better without it. (0.5 did better still on that recording but
+    lost the synthetic tests' far more accurate landmarks: test_trunk_frame.)"""
     arms = np.asarray(world, dtype=float)[:, ARM_INDEX].reshape(-1, 3, 3)  # (2N, joint, xyz)
     upper, fore = arms[:, 1] - arms[:, 0], arms[:, 2] - arms[:, 1]
     nu = np.linalg.norm(upper, axis=-1, keepdims=True)
     nf = np.linalg.norm(fore, axis=-1, keepdims=True)
-    ok = np.isfinite(arms).all((-1, -2)) & (nu[:, 0] > 1e-6) & (nf[:, 0] > 1e-6)
+    known = np.isfinite(arms).all((-1, -2)) & (nu[:, 0] > 1e-6) & (nf[:, 0] > 1e-6)
     with np.errstate(invalid="ignore", divide="ignore"):
         elbow = upper / nu * lengths[:, :1]
         wrist = elbow + fore / nf * lengths[:, 1:]
+        decisive = np.stack([np.abs(upper[:, 2]) >= DECISIVE_DEPTH * nu[:, 0],
+                             np.abs(fore[:, 2]) >= DECISIVE_DEPTH * nf[:, 0]], -1)  # fmt: skip
     targets = np.stack([elbow, wrist], 1)
     if frames is not None:  # into each lane's person axes
         targets = targets @ frames
-    targets = np.where(ok[:, None, None], targets, 0.0)
-    return targets, ok.astype(float)
+    targets = np.where(known[:, None, None], targets, 0.0)
+    return targets, (known[:, None] & decisive).astype(float)

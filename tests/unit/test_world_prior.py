@@ -3,7 +3,10 @@ landmarks decide the depth where one camera's 2D cannot (forward or backward, ho
 
 import numpy as np
 
-from server.estimation.arm_tracker import world_targets
+from server.estimation.arm_kernels import ORTHOGRAPHIC
+from server.estimation.arm_observation import ArmObservation, residuals
+from server.estimation.arm_tracker import DECISIVE_DEPTH, world_targets
+from server.estimation.kinematics import arm_points
 from server.estimation.optimisers import SSGAConfig
 from server.estimation.pipeline import PersonPipeline, PipelineConfig
 from server.estimation.synthetic import Body, Camera, render
@@ -51,7 +54,35 @@ def test_world_targets_take_the_model_directions_and_our_lengths():
     lengths = np.array([[100.0, 80.0], [100.0, 80.0]])
     targets, ok = world_targets(world, lengths)
     np.testing.assert_allclose(targets[0], [[0, 100, 0], [0, 100, -80]])
-    assert ok.tolist() == [1.0, 0.0]  # the right arm is unknown: no prior on it
+    # the upper arm lies in the image plane (its depth direction is not the model's to decide),
+    # the forearm points at the camera; the right arm is unknown: no prior on it
+    assert ok.tolist() == [[0.0, 1.0], [0.0, 0.0]]
+
+
+def test_a_model_segment_near_the_image_plane_gives_no_depth_target():
+    world = np.full((1, 17, 3), np.nan)
+    lengths = np.full((2, 2), 100.0)
+    for share in (0.0, 0.2, DECISIVE_DEPTH - 0.05, DECISIVE_DEPTH + 0.05, 0.7, 1.0):
+        for sign in (1.0, -1.0):
+            d = np.array([0.0, np.sqrt(1 - share**2), sign * share]) * 0.3  # a 0.3 m segment
+            world[0, [5, 7, 9]] = [[0.2, 0, 0], [0.2, 0, 0] + d, [0.2, 0, 0] + 2 * d]
+            _, ok = world_targets(world, lengths)
+            assert ok[0].tolist() == [float(share >= DECISIVE_DEPTH)] * 2, (share, sign)
+
+
+def test_the_forearm_term_weighs_the_forearm_depth_not_the_elbow_miss_again():
+    """The pose model's elbow depth off by 30 px with its forearm direction right: the elbow term
+    carries the miss, the forearm term none (an absolute wrist target counted it twice)."""
+    g = np.array([[0.3, 0.2, 0.4, 0.8]])
+    L = np.array([[100.0, 80.0]])
+    pts = arm_points(g[0], L[0, 0], L[0, 1], "left")[1:]  # elbow, wrist about the shoulder
+    model = (pts + [0.0, 0.0, 30.0])[None]
+    obs = ArmObservation(pts[None, None, :, :2].copy(), np.ones((1, 1, 2)), L, np.array([0]),
+                         np.eye(3)[None, None].copy(), np.zeros((1, 1, 3)), np.zeros((1, 1, 2)), np.zeros((1, 1, 4)),
+                         np.array([ORTHOGRAPHIC]), world=model, world_ok=np.ones((1, 2)))  # fmt: skip
+    res = residuals(g[0], 0, obs.packed(), (0.0, 0.0, 0.0, 0.05))
+    np.testing.assert_allclose(res[:4], 0.0, atol=1e-9)  # the 2D fits exactly
+    np.testing.assert_allclose(res[8:10], [np.sqrt(0.05) * -30.0, 0.0], atol=1e-9)
 
 
 def test_malformed_world_landmarks_are_ignored_not_fatal():
