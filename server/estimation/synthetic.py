@@ -116,6 +116,7 @@ class Rendered:
     arms_world: np.ndarray  # (T, 2, 3, 3) ground truth arm joints, world metres
     outlier: np.ndarray  # (cameras, T, 17) which joints were made outliers
     dropped: np.ndarray  # (cameras, T, 17)
+    joints_world: np.ndarray  # (T, 17, 3) every joint, world metres
 
 
 def render(
@@ -155,7 +156,7 @@ def render(
     dropped = rng.random(shape) < drop_rate
     conf = np.where(dropped, 0.0, rng.uniform(0.7, 1.0, shape))
     noisy[dropped] = np.nan
-    return Rendered(np.concatenate([noisy, conf[..., None]], -1), clean, arms, outlier & ~dropped, dropped)
+    return Rendered(np.concatenate([noisy, conf[..., None]], -1), clean, arms, outlier & ~dropped, dropped, world)
 
 
 def to_stream(

@@ -95,16 +95,21 @@ def detect_people(detector: Any, jpeg: bytes) -> list[np.ndarray]:
 
 def warm_up(factory: PipelineFactory) -> None:
     """Run a throwaway pipeline through a T-pose and a DTW once, so that compiling (or loading)
-    the numerical kernels does not stall the first session for seconds."""
+    the numerical kernels does not stall the first session for seconds. The second half of the
+    frames carries world landmarks, as an on-phone capture sends them: their trunk-frame and
+    depth-prior kernels compile here too, not at an on-phone player's first frame."""
     from server.estimation import synthetic
     from server.estimation.dtw import dtw
 
     camera = synthetic.Camera()
-    keypoints = synthetic.render(synthetic.tpose_lead_in(synthetic.REST_ANGLES, hold_s=3.0), [camera]).keypoints[0]
+    rendered = synthetic.render(synthetic.tpose_lead_in(synthetic.REST_ANGLES, hold_s=3.0), [camera])
+    hips = rendered.joints_world[:, [11, 12]].mean(1, keepdims=True)
+    world = camera.to_camera(rendered.joints_world) - camera.to_camera(hips)  # hip-centred, camera axes
     templates = exercise_templates()
     pipeline = factory(templates[0] if templates else None, 0, camera.info())
-    for i, kp in enumerate(keypoints):
-        pipeline.push(kp, i / 30.0)
+    half = len(world) // 2
+    for i, kp in enumerate(rendered.keypoints[0]):
+        pipeline.push(kp, i / 30.0, world[i] if i >= half else None)
     dtw(np.zeros((3, 2, 4)), np.ones((4, 2, 4)))
 
 
