@@ -217,7 +217,28 @@ def score(est: dict, fl: np.ndarray, Xc: np.ndarray, arm_len: float) -> dict[str
                     a["elev"].append(abs(_angle(v[e], down[f]) - _angle(truth[e], down[f])))
                     a["upper"].append(np.linalg.norm(v[e]) / np.linalg.norm(truth[e]))
                     a["fore"].append(np.linalg.norm(v[w] - v[e]) / np.linalg.norm(truth[w] - truth[e]))
+                    a["true elev"].append(_angle(truth[e], down[f]))
     return acc
+
+
+POSTURES = (("arm by the side < 30", 0, 30), ("in between", 30, 90), ("arm raised > 90", 90, 181))
+
+
+def by_posture(pooled: dict) -> list[list]:
+    """Pooled flexion / elevation MAE and wrist median per posture (the true upper arm's
+    elevation), estimate and flat lift side by side."""
+    out = []
+    elev = np.asarray(pooled["estimate"]["true elev"])
+    for name, lo, hi in POSTURES:
+        sel = (elev >= lo) & (elev < hi)
+        if not sel.any():
+            continue
+        row = [name, int(sel.sum())]
+        for m in ("estimate", "flat"):
+            a = {k: np.asarray(v)[sel] for k, v in pooled[m].items()}
+            row += [float(a["flex"].mean()), float(a["elev"].mean()), float(np.median(a["wrist"]))]
+        out.append(row)
+    return out
 
 
 def summary(a: dict) -> list[float]:
@@ -239,6 +260,7 @@ VARIANTS = {  # cue -> (options, fresh every frame); "oracle" = the mocap's limb
     "no behind-the-body prior": _cue(prior_behind=0.0),
     "no shoulder limits per direction": _cue(shoulder_limits=0.0),
     "no re-seeding": _cue(reseed=0.0),
+    "length tolerance 0.1 (image may be 10 % shorter)": _cue(length_tolerance=0.1),
     "smoothness 0.01 (per px^2 at 30 fps)": _cue(smoothness=0.01),
     "smoothness 0.05": _cue(smoothness=0.05),
     "no temporal tracking (fresh every frame)": (EstimationOptions(), True),
@@ -297,6 +319,9 @@ def main() -> None:
           f"({len(still)} in place, <= {IN_PLACE_M} m; wrist median there "
           f"{', '.join(f'{r[5]:.1f}' for r in still) or 'n/a'} %); "
           f"estimate CPU {1000 * cpu / max(frames, 1):.1f} ms per person-frame (both arms)")  # fmt: skip
+    print("per posture, all windows pooled (the true upper arm's elevation)")
+    print(table(by_posture(pooled), ["posture", "arm-frames", "flex MAE", "elev MAE", "wrist med", "flat flex MAE",
+                                     "flat elev MAE", "flat wrist med"]))  # fmt: skip
     if len(variants) > 1:
         print()
         print("## Ablation (each cue off in turn, every window pooled; the worst window by wrist median)")

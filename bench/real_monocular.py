@@ -83,6 +83,7 @@ VARIANTS = {
     "taiso estimate": EstimationOptions(),
     "  without pose-model depth": EstimationOptions(ssga=SSGAConfig(prior_world=0.0)),
     "  without the pose model's trunk frame": EstimationOptions(trunk_frame=False),
+    "  with length tolerance 0.1": EstimationOptions(ssga=SSGAConfig(length_tolerance=0.1)),
 }
 REPROJ_PX = 15.0
 UNKNOWN_PX = 40.0  # ~8 cm at the people's 2-4 m: the views disagree, the joint is unknown

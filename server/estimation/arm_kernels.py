@@ -80,8 +80,15 @@ def arm_residuals(g, lane, obs, table, prior, pts, res):
     target, weight, lengths, side, rot, trans, anchor, intr, mode, world, world_ok, previous, previous_ok = obs
     arm_joint_points(g, lengths[lane], side[lane], table, pts)
     n_views = target.shape[1]
+    tolerance = prior[5] if n_views == 1 else 0.0
     k = 0
     for v in range(n_views):
+        if mode[v] == 0:
+            su, sv = anchor[lane, v, 0], anchor[lane, v, 1]
+        else:
+            su = intr[lane, v, 0] * trans[lane, v, 0] / max(trans[lane, v, 2], 1e-6) + intr[lane, v, 2]
+            sv = intr[lane, v, 1] * trans[lane, v, 1] / max(trans[lane, v, 2], 1e-6) + intr[lane, v, 3]
+        pu, pv = su, sv  # the segment's proximal joint, projected
         for m in range(2):
             sw = np.sqrt(weight[lane, v, m])
             x = rot[lane, v, 0, 0] * pts[m, 0] + rot[lane, v, 0, 1] * pts[m, 1] + rot[lane, v, 0, 2] * pts[m, 2]
@@ -99,10 +106,27 @@ def arm_residuals(g, lane, obs, table, prior, pts, res):
                     continue
                 u = intr[lane, v, 0] * (x + trans[lane, v, 0]) / z + intr[lane, v, 2]
                 w = intr[lane, v, 1] * (y + trans[lane, v, 1]) / z + intr[lane, v, 3]
-            res[k] = sw * (u - target[lane, v, m, 0])
-            res[k + 1] = sw * (w - target[lane, v, m, 1])
+            du, dv = u - target[lane, v, m, 0], w - target[lane, v, m, 1]
+            if tolerance > 0.0 and (m == 0 or weight[lane, v, 0] > 0.0):
+                # One view: the stream's limb lengths are biased long (`stream_body`), and a
+                # segment whose image is shorter than the model's must otherwise be pointed
+                # into depth to fit. So the projected segment may overshoot the observed one
+                # along its direction by up to tolerance x its length for free (the depth priors
+                # then decide its depth); a shortfall, and any miss across it, count in full.
+                ou, ov = (su, sv) if m == 0 else (target[lane, v, 0, 0], target[lane, v, 0, 1])
+                eu, ev = target[lane, v, m, 0] - ou, target[lane, v, m, 1] - ov
+                norm = np.sqrt(eu * eu + ev * ev)
+                if norm > 1e-6:
+                    eu, ev = eu / norm, ev / norm
+                    along = ((u - pu) - eu * norm) * eu + ((w - pv) - ev * norm) * ev
+                    overshoot = min(max(along, 0.0), tolerance * lengths[lane, m])
+                    du, dv = along - overshoot, dv * eu - du * ev
+            res[k] = sw * du
+            res[k + 1] = sw * dv
+            pu, pv = u, w
             k += 2
-    # Depth prior (prior = (behind, frontal, limits) weights; the first two per px^2 of depth): a
+    # Depth prior (prior = (behind, frontal, limits, pose-model depth, smoothness, length
+    # tolerance) weights; the first two per px^2 of depth): a
     # monocular view gives each joint two depths that project alike; prefer the one in front of
     # the shoulders' frontal plane, and of two in front the one nearer to it. Weak enough not to
     # move a well-seen joint.
@@ -114,13 +138,14 @@ def arm_residuals(g, lane, obs, table, prior, pts, res):
     w = prior[2] * lengths[lane, 0]
     res[k + 2] = w * behind
     res[k + 3] = w * medial
-    # The pose model's own depth (BlazePose world landmarks scaled to the model's limbs, in the
-    # person frame), per segment where the lane has it (world_ok: upper arm, forearm): the elbow's
-    # depth and the forearm's depth change, prior[3] per px^2 of difference.
+    # The pose model's own depth (BlazePose world landmarks, in the person frame), per segment
+    # where the lane has it (world_ok: upper arm, forearm): its direction only (towards or away
+    # from the camera), prior[3] per px^2 of the elbow's depth or the forearm's depth change
+    # that points the other way. Its magnitude pulled hanging forearms forward (a bent elbow).
     sw = np.sqrt(prior[3] * world_ok[lane, 0])
-    res[k + 4] = sw * (pts[0, 2] - world[lane, 0, 2])
+    res[k + 4] = sw * _against(pts[0, 2], world[lane, 0, 2])
     sw = np.sqrt(prior[3] * world_ok[lane, 1])
-    res[k + 5] = sw * ((pts[1, 2] - pts[0, 2]) - (world[lane, 1, 2] - world[lane, 0, 2]))
+    res[k + 5] = sw * _against(pts[1, 2] - pts[0, 2], world[lane, 1, 2] - world[lane, 0, 2])
     # Smoothness: the joint-angle change from the previous frame's estimate, in pixels of arm
     # (angle x arm length), prior[4] per px^2 times the lane's previous_ok (0: no previous frame).
     sw = np.sqrt(prior[4] * previous_ok[lane]) * (lengths[lane, 0] + lengths[lane, 1])
@@ -130,6 +155,13 @@ def arm_residuals(g, lane, obs, table, prior, pts, res):
     for i in range(k + 10):
         f += res[i] * res[i]
     return f
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _against(depth, model):
+    """The part of a segment's depth change that points against the pose model's (0 when it
+    points the model's way)."""
+    return depth if depth * model < 0.0 else 0.0
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")

@@ -85,10 +85,10 @@ class ArmObservation:
         return self.target.shape[1] * 4 + 10
 
 
-def _prior(prior: tuple[float, ...]) -> tuple[float, float, float, float, float]:
-    """(behind, frontal, shoulder limits, pose-model depth, smoothness) weights; missing ones are off."""
-    full = [float(v) for v in prior] + [0.0] * (5 - len(prior))
-    return full[0], full[1], full[2], full[3], full[4]
+def _prior(prior: tuple[float, ...]) -> tuple[float, float, float, float, float, float]:
+    """(behind, frontal, shoulder limits, pose-model depth, smoothness, length tolerance); missing ones are off."""
+    full = [float(v) for v in prior] + [0.0] * (6 - len(prior))
+    return full[0], full[1], full[2], full[3], full[4], full[5]
 
 
 def fitness(cands: np.ndarray, obs: ArmObservation, prior: tuple[float, ...] = (0.0, 0.0, 0.0)) -> np.ndarray:

@@ -63,6 +63,7 @@ class SSGAConfig:
     shoulder_limits: float = 3.0  # weight of the shoulder's limits per direction (arm_kernels); 0 disables
     prior_world: float = 0.05  # weight of the pose model's own depth (per px^2, arm_kernels) where given
     smoothness: float = SMOOTHNESS  # weight of the joint-angle change from the previous frame (arm_kernels)
+    length_tolerance: float = 0.0  # one view: share of a limb's length its image may be shorter freely (arm_kernels)
     guide_gain: float = 1.0  # beta_j of eq. 3.44 (same for every joint)
     reseed: float = 0.1  # share of the tracked population (its worst) drawn afresh every frame
 
@@ -130,7 +131,8 @@ class SSGA:
                 self.pop[tracked, cfg.agents - n :] = self.rng.uniform(
                     lo[tracked], hi[tracked], size=(tracked.sum(), n, 4)
                 )
-        prior = (cfg.prior_behind, cfg.prior_frontal, cfg.shoulder_limits, cfg.prior_world, cfg.smoothness)
+        prior = (cfg.prior_behind, cfg.prior_frontal, cfg.shoulder_limits, cfg.prior_world, cfg.smoothness,
+                 cfg.length_tolerance)  # fmt: skip
         ssga_kernel(
             self.pop,
             self.fit,
@@ -210,7 +212,7 @@ class PSO:
         x = np.where(self.fresh[:, None, None], x, np.clip(around, lo, hi))
         vel = np.zeros_like(x)
         pbest, pbest_f = np.empty_like(x), np.empty((b, p))
-        prior = (cfg.prior_behind, cfg.prior_frontal, cfg.shoulder_limits, cfg.prior_world, 0.0)
+        prior = (cfg.prior_behind, cfg.prior_frontal, cfg.shoulder_limits, cfg.prior_world, 0.0, 0.0)
         pso_kernel(
             x,
             vel,

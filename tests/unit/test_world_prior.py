@@ -8,7 +8,7 @@ from server.estimation.arm_observation import ArmObservation, residuals
 from server.estimation.arm_tracker import DECISIVE_DEPTH, world_targets
 from server.estimation.kinematics import arm_points
 from server.estimation.optimisers import SSGAConfig
-from server.estimation.pipeline import PersonPipeline, PipelineConfig
+from server.estimation.pipeline import START_POSTURE, PersonPipeline, PipelineConfig
 from server.estimation.synthetic import Body, Camera, render
 from server.estimation.templates import load_template
 from server.protocol.stream import PersonKeypoints, world_array
@@ -70,19 +70,66 @@ def test_a_model_segment_near_the_image_plane_gives_no_depth_target():
             assert ok[0].tolist() == [float(share >= DECISIVE_DEPTH)] * 2, (share, sign)
 
 
-def test_the_forearm_term_weighs_the_forearm_depth_not_the_elbow_miss_again():
-    """The pose model's elbow depth off by 30 px with its forearm direction right: the elbow term
-    carries the miss, the forearm term none (an absolute wrist target counted it twice)."""
-    g = np.array([[0.3, 0.2, 0.4, 0.8]])
-    L = np.array([[100.0, 80.0]])
-    pts = arm_points(g[0], L[0, 0], L[0, 1], "left")[1:]  # elbow, wrist about the shoulder
-    model = (pts + [0.0, 0.0, 30.0])[None]
-    obs = ArmObservation(pts[None, None, :, :2].copy(), np.ones((1, 1, 2)), L, np.array([0]),
+def _one_arm(g: np.ndarray, L: np.ndarray, model: np.ndarray) -> np.ndarray:
+    """The residuals of one left arm seen exactly by one orthographic view, with the pose model's
+    elbow and wrist `model` (about the shoulder) as depth targets of both segments."""
+    pts = arm_points(g, L[0], L[1], "left")[1:]
+    obs = ArmObservation(pts[None, None, :, :2].copy(), np.ones((1, 1, 2)), L[None], np.array([0]),
                          np.eye(3)[None, None].copy(), np.zeros((1, 1, 3)), np.zeros((1, 1, 2)), np.zeros((1, 1, 4)),
-                         np.array([ORTHOGRAPHIC]), world=model, world_ok=np.ones((1, 2)))  # fmt: skip
-    res = residuals(g[0], 0, obs.packed(), (0.0, 0.0, 0.0, 0.05))
+                         np.array([ORTHOGRAPHIC]), world=model[None], world_ok=np.ones((1, 2)))  # fmt: skip
+    return residuals(g, 0, obs.packed(), (0.0, 0.0, 0.0, 0.05))
+
+
+def test_the_model_depth_counts_only_against_its_direction():
+    """Its direction is what the pose model gets right (73-91 % where decisive); its magnitude,
+    scaled to our limbs, is 52 px of noise on real people, and pulled hanging forearms forward.
+    Each segment costs only the part of its depth (the elbow's; the forearm's change) that points
+    the other way from the model's, and the forearm's term does not count the elbow's again."""
+    g = np.array([0.3, 0.2, 0.4, 0.8])
+    L = np.array([100.0, 80.0])
+    pts = arm_points(g, L[0], L[1], "left")[1:]
+    elbow_z, fore_z = pts[0, 2], pts[1, 2] - pts[0, 2]
+    assert abs(elbow_z) > 10 and abs(fore_z) > 10  # both segments have a depth to get wrong
+    same = pts * [1.0, 1.0, 2.0]  # the model's depths twice ours, same directions
+    res = _one_arm(g, L, same)
     np.testing.assert_allclose(res[:4], 0.0, atol=1e-9)  # the 2D fits exactly
-    np.testing.assert_allclose(res[8:10], [np.sqrt(0.05) * -30.0, 0.0], atol=1e-9)
+    np.testing.assert_allclose(res[8:10], 0.0, atol=1e-9)
+    mirrored = pts * [1.0, 1.0, -1.0]  # both segments pointing the other way
+    np.testing.assert_allclose(_one_arm(g, L, mirrored)[8:10], np.sqrt(0.05) * np.array([elbow_z, fore_z]))
+    forearm_only = pts.copy()
+    forearm_only[1, 2] = pts[0, 2] - fore_z  # the model's elbow right, its forearm the other way
+    np.testing.assert_allclose(_one_arm(g, L, forearm_only)[8:10], [0.0, np.sqrt(0.05) * fore_z], atol=1e-9)
+
+
+def _flexion(arm: np.ndarray) -> np.ndarray:
+    """Elbow flexion (degrees) of (..., 3, 3) shoulder, elbow, wrist."""
+    u, f = arm[..., 1, :] - arm[..., 0, :], arm[..., 2, :] - arm[..., 1, :]
+    c = (u * f).sum(-1) / (np.linalg.norm(u, axis=-1) * np.linalg.norm(f, axis=-1))
+    return np.degrees(np.arccos(np.clip(c, -1, 1)))
+
+
+def test_a_hanging_arm_stays_straight_when_the_model_bends_its_elbow_forward():
+    """Arms hanging by the side (our users' commonest posture; issue 15's real recording: flexion
+    MAE 16.0 deg against the flat lift's 11.0), seen well, and a pose model that, as BlazePose
+    does there, points the forearms half their length towards the camera. The image decides the
+    depth magnitude; the model's forearm direction agrees with a straight arm (it adds no depth
+    against it), so the elbow stays far straighter: 31 deg of flexion error before (the model's
+    bend taken over), 14 deg now, 7 deg without the model's depth at all (what is left: the
+    stream's forearm is longer than its image, and the model's direction picks the forward tilt)."""
+    truth = np.repeat(START_POSTURE[None], 20, axis=0)
+    r = render(truth, [CAM], noise_px=2.0, seed=1)
+    bent = r.arms_world.copy()
+    fore = bent[:, :, 2] - bent[:, :, 1]
+    flat = fore * [1.0, 1.0, 0.0]
+    direction = np.sqrt(0.75) * flat / np.linalg.norm(flat, axis=-1, keepdims=True) + [0.0, 0.0, -0.5]
+    bent[:, :, 2] = bent[:, :, 1] + direction * np.linalg.norm(fore, axis=-1, keepdims=True)
+    world = world17(bent, sd_m=0.0)
+    config = PipelineConfig(ssga=SSGAConfig(agents=100, iterations=300), intrinsics=K)
+    pipe = PersonPipeline(config, seed=0)
+    est = np.array([pipe.push(k, i / 15, world[i]).joints3d for i, k in enumerate(r.keypoints[0])])
+    error = np.abs(_flexion(est) - _flexion(r.arms_world))[5:]  # after the first frames
+    assert np.mean(_flexion(bent) - _flexion(r.arms_world)) > 25  # the model's elbow is well bent
+    assert error.mean() < 20.0, error.mean()
 
 
 def test_malformed_world_landmarks_are_ignored_not_fatal():
