@@ -33,7 +33,7 @@ are scored on every visible frame and the estimator's row says so.
 category (labels swapped, 2D off by > 20 % of the arm, arm by the side < 30 deg, raised > 90 deg,
 in between), and the worst frames.
 
-Usage: [TAISO_SHARED_DATA=.../shared/data] .venv/bin/python bench/real_monocular.py [--breakdown]
+Usage: [TAISO_SHARED_DATA=.../shared/data] .venv/bin/python bench/real_monocular.py [--breakdown] [--seed N]
 """
 
 from __future__ import annotations
@@ -43,6 +43,7 @@ import collections
 import itertools
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import cv2
@@ -76,6 +77,7 @@ from server.protocol.stream import (
 )
 
 FPS = 60.0
+SEED = 0  # the estimator's (--seed)
 MIN_CONF = 0.5
 # The estimator as `taiso estimate` runs it, and without the pose model's depth prior or its trunk
 # frame (the arm model in the camera's axes instead of the person's; ablation).
@@ -191,7 +193,7 @@ def estimate(found: list[list], camera: str, options: EstimationOptions | None =
     h, w = 1920, 1088
     header = StreamHeader(format=FORMAT_NAME, version=FORMAT_VERSION, fps=FPS,
                           cameras=[CameraInfo(id=camera, width=w, height=h)])  # fmt: skip
-    est = StreamEstimator(header, options)
+    est = StreamEstimator(header, replace(options or EstimationOptions(), seed=SEED))
     out = {}
     start = time.process_time()
     for i, people in enumerate(found):
@@ -422,7 +424,10 @@ def main() -> None:
     ap.add_argument("--breakdown", action="store_true",
                     help="also decompose the error: perfect 2D (the reference projected), the detections' 2D error, "
                     "swapped labels, per camera / person / frame category, the worst frames")  # fmt: skip
+    ap.add_argument("--seed", type=int, default=0, help="the estimator's seed (default 0)")
     args = ap.parse_args()
+    global SEED
+    SEED = args.seed
     cv2.setNumThreads(1)
     cams = calibration()
     found = {}
