@@ -83,9 +83,8 @@ def arm_residuals(g, lane, obs, table, prior, pts, res):
     tolerance = prior[5] if n_views == 1 else 0.0
     k = 0
     for v in range(n_views):
-        if mode[v] == 0:
-            su, sv = anchor[lane, v, 0], anchor[lane, v, 1]
-        else:
+        su, sv = anchor[lane, v, 0], anchor[lane, v, 1]  # the shoulder's pixel
+        if tolerance > 0.0 and mode[v] != 0:
             su = intr[lane, v, 0] * trans[lane, v, 0] / max(trans[lane, v, 2], 1e-6) + intr[lane, v, 2]
             sv = intr[lane, v, 1] * trans[lane, v, 1] / max(trans[lane, v, 2], 1e-6) + intr[lane, v, 3]
         pu, pv = su, sv  # the segment's proximal joint, projected
