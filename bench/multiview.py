@@ -525,6 +525,74 @@ def bench_selfcal(seeds: int) -> None:
         print(f"  {err * 100:6.1f}  {pose} {height:.2f} m seed {seed}: f {f or '-'}; {', '.join(codes)}")
 
 
+def _truth_refined(cams: list[S.Camera], r, window: list[int], frames: list[int],
+                   body: S.Body) -> tuple[list[float], np.ndarray]:  # fmt: skip
+    """The joint refinement (`views.refine`, both focal lengths free) started at the true cameras
+    on the true correspondences, then scaled by the measured limbs: its focal errors (%) and the
+    (T, 2, 3) wrists of `frames`. What the images at this σ hold about the focal lengths for this
+    cost, whatever ESSAC's start."""
+    from server.estimation.multiview.views import ViewSet
+    from server.estimation.multiview.views import refine as refine_views
+
+    g = rig(cams)
+    rows = np.array(window)[np.linspace(0, len(window) - 1, min(len(window), 150)).astype(int)]
+    out = refine_views(ViewSet((g.K1, g.K2), (np.eye(3), g.R), (np.zeros(3), g.t)), r.keypoints[:, rows, :, :2],
+                       [1], ARM_BONES, free_focals=(0, 1), max_evaluations=60)  # fmt: skip
+    points = out.triangulate(r.keypoints[:, frames, :, :2])
+    wrists = _rescaled(points, body.measures())[:, ARM_JOINTS[:, 2]]
+    return [abs(K[0, 0] / FOCAL - 1) * 100 for K in out.K], wrists
+
+
+def bench_yaws(seeds: int, yaws: list[float]) -> None:
+    """The self-calibration protocol above (measured limbs, σ = 2 px, no intrinsics declared)
+    for a second camera turned `yaws` degrees about the person (0.3 m lower): where two phones'
+    focal lengths become observable enough for the wrists to land within 1.2x of DLT with the
+    true calibration. Fewer runs than the section above (heights 1.50 and 1.88 m)."""
+    rows, focal_rows = [], []
+    wrists = ARM_JOINTS[:, 2]
+    for yaw in yaws:
+        cams = cameras(yaw)
+        true_rig = rig(cams)
+        dlt_e, self_e, data_e, final_f, pair_f, data_f, implausible, runs, lost = [], [], [], [], [], [], 0, 0, 0
+        for pose in POSES:
+            angles, start = pose_angles(pose, lead_in=True)
+            for height in (HEIGHTS[0], HEIGHTS[-1]):
+                for seed in range(seeds):
+                    body = varied_body(height, np.random.default_rng(seed + int(height * 100)))
+                    r = S.render(angles, cams, body=body, noise_px=2.0, seed=seed)
+                    items, recs = _selfcal_run(angles, cams, body, seed, "self")
+                    runs += 1
+                    pairs, final = _focals(items)
+                    pair_f += [abs(v / FOCAL - 1) * 100 for v in pairs]
+                    final_f += [abs(v / FOCAL - 1) * 100 for v in final]
+                    implausible += sum(not is_plausible(v, 1204, 1204) for v in final)
+                    every = list(range(start, len(angles)))
+                    errs, best = _truth_refined(cams, r, list(range(len(angles))), every, body)
+                    data_f += errs
+                    data_e += list(np.linalg.norm(best - r.arms_world[every][:, :, 2], axis=-1).ravel())
+                    frames = [k for k in range(start, len(angles)) if k in recs]
+                    lost += len(angles) - start - len(frames)
+                    dlt = true_rig.triangulate(r.keypoints[0, every, :, :2], r.keypoints[1, every, :, :2])
+                    dlt_e += list(np.linalg.norm(dlt[:, wrists] - r.arms_world[every][:, :, 2], axis=-1).ravel())
+                    if frames:
+                        est = _rescaled(np.array([recs[k].points3d for k in frames]), body.measures())[:, wrists]
+                        self_e += list(np.linalg.norm(est - r.arms_world[frames][:, :, 2], axis=-1).ravel())
+        base, ours, best = _quantiles(dlt_e), _quantiles(self_e), _quantiles(data_e)
+        rows.append([f"{yaw:.0f}°", *(v * 100 for v in base), *(v * 100 for v in ours),
+                     " / ".join(f"{o / b:.2f}" for o, b in zip(ours, base, strict=True)),
+                     " / ".join(f"{o / b:.2f}" for o, b in zip(best, base, strict=True)), f"{lost}"])  # fmt: skip
+        cells = [_quantiles(f) for f in (pair_f, final_f, data_f)]
+        focal_rows.append([f"{yaw:.0f}°", *(" / ".join(f"{v:.1f}" for v in c) for c in cells), implausible])
+    print(f"\n## Self-calibration against the second camera's yaw: wrist error, cm (measured limbs, σ = 2 px, "
+          f"poses 1-3 after a T-pose, heights {HEIGHTS[0]} and {HEIGHTS[-1]} m ±4 % limbs, {seeds} seeds: "
+          f"{runs} runs per yaw; frames without 3D counted apart)")  # fmt: skip
+    print(table(rows, ["yaw", "DLT true median", "p95", "worst", "self-calibrated median", "p95", "worst",
+                       "ratio median / p95 / worst", "started at the truth: ratio", "frames without 3D"]))  # fmt: skip
+    print(f"focal length error % (median / p95 / worst; truth {FOCAL:.0f} px)")
+    print(table(focal_rows, ["yaw", "the pairs' ESSAC", "final (jointly refined)",
+                             "refinement started at the truth", "final outside the plausible range"]))  # fmt: skip
+
+
 def real_streams() -> tuple[Stream, list]:
     """The real four-camera clip: each video through `Detector` (cached under REAL_CACHE), the
     per-camera streams combined into one multi-camera stream (what multi-video `taiso detect` will do)."""
@@ -684,9 +752,10 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="fewer seeds, smaller SSGA budget")
     parser.add_argument(
         "--sections",
-        default="frames,focal,offset,table44,accuracy,cameras,selfcal,real",
+        default="frames,focal,offset,table44,accuracy,cameras,selfcal,yaws,real",
         help="comma-separated optional sections (F and speed always run)",
     )
+    parser.add_argument("--yaws", default="15,30,45,60,90", help="second camera's yaws (°) of the yaws section")
     args = parser.parse_args()
     seeds = 3 if args.quick else 9
     ssga = SSGAConfig(agents=100, iterations=300) if args.quick else SSGAConfig()
@@ -707,6 +776,8 @@ def main() -> None:
         bench_cameras(seeds)
     if "selfcal" in sections:
         bench_selfcal(2 if args.quick else 3)
+    if "yaws" in sections:
+        bench_yaws(1 if args.quick else 2, [float(v) for v in args.yaws.split(",")])
     if "real" in sections:
         bench_real()
 
