@@ -1,8 +1,9 @@
 """Multi-view benchmark (issue 3): F and ESSAC against OpenCV, Fig. 4.8, self-calibration, the
 Table 4.4 protocol, two-view 3D accuracy, 3D with 2-4 cameras, self-calibration against the true
-cameras (several body sizes) and on the real four-camera clip, clock alignment and speed.
+cameras (several body sizes), against the second camera's yaw and on the real four-camera clip,
+clock alignment and speed.
 
-Run: .venv/bin/python bench/multiview.py [--quick]
+Run: .venv/bin/python bench/multiview.py [--quick] [--sections ...] [--yaws 15,30,45,60,90]
 Data: the thesis poses 1-3 rendered by server/estimation/synthetic.py into two cameras (SPEC §7:
 eq. 4.23 intrinsics, person 2 m in front of camera 0; camera 1 turned 15° about the vertical on a
 circle about the person and 0.3 m lower), with the renderer's noise and outliers (a joint moved
@@ -545,15 +546,18 @@ def _truth_refined(cams: list[S.Camera], r, window: list[int], frames: list[int]
 
 def bench_yaws(seeds: int, yaws: list[float]) -> None:
     """The self-calibration protocol above (measured limbs, σ = 2 px, no intrinsics declared)
-    for a second camera turned `yaws` degrees about the person (0.3 m lower): where two phones'
-    focal lengths become observable enough for the wrists to land within 1.2x of DLT with the
-    true calibration. Fewer runs than the section above (heights 1.50 and 1.88 m)."""
+    for a second camera turned `yaws` degrees about the person (0.3 m lower): whether a wider
+    rig brings the wrists within 1.2x of DLT with the true calibration. Beside the estimator's
+    ratio: the joint refinement started at the true cameras (the focal lengths its cost holds
+    whatever ESSAC's start) and the true focal lengths declared (R, t self-calibrated: what the
+    focal lengths cost). Fewer runs than the section above (heights 1.50 and 1.88 m)."""
     rows, focal_rows = [], []
     wrists = ARM_JOINTS[:, 2]
     for yaw in yaws:
         cams = cameras(yaw)
         true_rig = rig(cams)
-        dlt_e, self_e, data_e, final_f, pair_f, data_f, implausible, runs, lost = [], [], [], [], [], [], 0, 0, 0
+        dlt_e, self_e, data_e, known_e, final_f, pair_f, data_f = [], [], [], [], [], [], []
+        implausible, runs, lost = 0, 0, 0
         for pose in POSES:
             angles, start = pose_angles(pose, lead_in=True)
             for height in (HEIGHTS[0], HEIGHTS[-1]):
@@ -561,6 +565,7 @@ def bench_yaws(seeds: int, yaws: list[float]) -> None:
                     body = varied_body(height, np.random.default_rng(seed + int(height * 100)))
                     r = S.render(angles, cams, body=body, noise_px=2.0, seed=seed)
                     items, recs = _selfcal_run(angles, cams, body, seed, "self")
+                    _, declared = _selfcal_run(angles, cams, body, seed, "focal")
                     runs += 1
                     pairs, final = _focals(items)
                     pair_f += [abs(v / FOCAL - 1) * 100 for v in pairs]
@@ -577,17 +582,22 @@ def bench_yaws(seeds: int, yaws: list[float]) -> None:
                     if frames:
                         est = _rescaled(np.array([recs[k].points3d for k in frames]), body.measures())[:, wrists]
                         self_e += list(np.linalg.norm(est - r.arms_world[frames][:, :, 2], axis=-1).ravel())
-        base, ours, best = _quantiles(dlt_e), _quantiles(self_e), _quantiles(data_e)
-        rows.append([f"{yaw:.0f}°", *(v * 100 for v in base), *(v * 100 for v in ours),
-                     " / ".join(f"{o / b:.2f}" for o, b in zip(ours, base, strict=True)),
-                     " / ".join(f"{o / b:.2f}" for o, b in zip(best, base, strict=True)), f"{lost}"])  # fmt: skip
+                    known = [k for k in every if k in declared]
+                    if known:
+                        est = np.array([declared[k].points3d for k in known])[:, wrists]
+                        known_e += list(np.linalg.norm(est - r.arms_world[known][:, :, 2], axis=-1).ravel())
+        base, ours = _quantiles(dlt_e), _quantiles(self_e)
+        ratios = [" / ".join(f"{o / b:.2f}" for o, b in zip(_quantiles(e), base, strict=True))
+                  for e in (self_e, data_e, known_e)]  # fmt: skip
+        rows.append([f"{yaw:.0f}°", *(v * 100 for v in base), *(v * 100 for v in ours), *ratios, f"{lost}"])
         cells = [_quantiles(f) for f in (pair_f, final_f, data_f)]
         focal_rows.append([f"{yaw:.0f}°", *(" / ".join(f"{v:.1f}" for v in c) for c in cells), implausible])
     print(f"\n## Self-calibration against the second camera's yaw: wrist error, cm (measured limbs, σ = 2 px, "
           f"poses 1-3 after a T-pose, heights {HEIGHTS[0]} and {HEIGHTS[-1]} m ±4 % limbs, {seeds} seeds: "
           f"{runs} runs per yaw; frames without 3D counted apart)")  # fmt: skip
     print(table(rows, ["yaw", "DLT true median", "p95", "worst", "self-calibrated median", "p95", "worst",
-                       "ratio median / p95 / worst", "started at the truth: ratio", "frames without 3D"]))  # fmt: skip
+                       "ratio median / p95 / worst", "refinement started at the truth: ratio",
+                       "true focal lengths declared: ratio", "frames without 3D"]))  # fmt: skip
     print(f"focal length error % (median / p95 / worst; truth {FOCAL:.0f} px)")
     print(table(focal_rows, ["yaw", "the pairs' ESSAC", "final (jointly refined)",
                              "refinement started at the truth", "final outside the plausible range"]))  # fmt: skip
