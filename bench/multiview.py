@@ -561,7 +561,8 @@ def bench_yaws(seeds: int, yaws: list[float]) -> None:
         for pose in POSES:
             angles, start = pose_angles(pose, lead_in=True)
             for height in (HEIGHTS[0], HEIGHTS[-1]):
-                for seed in range(seeds):
+                for _ in range(seeds):
+                    seed = runs  # one noise draw per run (the poses would share a seed's)
                     body = varied_body(height, np.random.default_rng(seed + int(height * 100)))
                     r = S.render(angles, cams, body=body, noise_px=2.0, seed=seed)
                     items, recs = _selfcal_run(angles, cams, body, seed, "self")
@@ -593,7 +594,8 @@ def bench_yaws(seeds: int, yaws: list[float]) -> None:
         cells = [_quantiles(f) for f in (pair_f, final_f, data_f)]
         focal_rows.append([f"{yaw:.0f}°", *(" / ".join(f"{v:.1f}" for v in c) for c in cells), implausible])
     print(f"\n## Self-calibration against the second camera's yaw: wrist error, cm (measured limbs, σ = 2 px, "
-          f"poses 1-3 after a T-pose, heights {HEIGHTS[0]} and {HEIGHTS[-1]} m ±4 % limbs, {seeds} seeds: "
+          f"poses 1-3 after a T-pose, heights {HEIGHTS[0]} and {HEIGHTS[-1]} m ±4 % limbs, {seeds} seeds each, "
+          f"seeds 0-{runs - 1}: "
           f"{runs} runs per yaw; frames without 3D counted apart)")  # fmt: skip
     print(table(rows, ["yaw", "DLT true median", "p95", "worst", "self-calibrated median", "p95", "worst",
                        "ratio median / p95 / worst", "refinement started at the truth: ratio",

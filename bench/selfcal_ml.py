@@ -104,7 +104,7 @@ def articulated_fit(views: ViewSet, pixels: np.ndarray, evaluations: int) -> Vie
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--yaws", default="15,90", help="second camera's yaws (°)")
-    parser.add_argument("--seeds", type=int, default=2)
+    parser.add_argument("--seeds", type=int, default=2, help="runs per pose (each its own noise seed)")
     parser.add_argument("--evaluations", type=int, default=100, help="most cost evaluations of the fit")
     args = parser.parse_args()
     rows = []
@@ -113,26 +113,26 @@ def main() -> None:
         g = rig(cams)
         start = ViewSet((g.K1, g.K2), (np.eye(3), g.R), (np.zeros(3), g.t))
         focal_e, ours, dlt = [], [], []
-        for seed in range(args.seeds):
-            for pose in POSES:
-                angles, lead = pose_angles(pose, lead_in=True)
-                body = varied_body(1.62, np.random.default_rng(seed))
-                r = S.render(angles, cams, body=body, noise_px=2.0, seed=seed)
-                window = np.linspace(0, len(angles) - 1, 150).astype(int)  # as the estimator's refinement
-                fitted = articulated_fit(start, r.keypoints[:, window, :, :2], args.evaluations)
-                focal_e += [abs(K[0, 0] / FOCAL - 1) * 100 for K in fitted.K]
-                frames = np.arange(lead, len(angles))
-                truth = r.arms_world[frames][:, :, 2]
-                wrists = _rescaled(fitted.triangulate(r.keypoints[:, frames, :, :2]), body.measures())
-                ours += list(np.linalg.norm(wrists[:, ARM_JOINTS[:, 2]] - truth, axis=-1).ravel())
-                base = g.triangulate(r.keypoints[0, frames, :, :2], r.keypoints[1, frames, :, :2])
-                dlt += list(np.linalg.norm(base[:, ARM_JOINTS[:, 2]] - truth, axis=-1).ravel())
+        for seed in range(args.seeds * len(POSES)):  # one noise draw per run (poses would share a seed's)
+            pose = POSES[seed % len(POSES)]
+            angles, lead = pose_angles(pose, lead_in=True)
+            body = varied_body(1.62, np.random.default_rng(seed))
+            r = S.render(angles, cams, body=body, noise_px=2.0, seed=seed)
+            window = np.linspace(0, len(angles) - 1, 150).astype(int)  # as the estimator's refinement
+            fitted = articulated_fit(start, r.keypoints[:, window, :, :2], args.evaluations)
+            focal_e += [abs(K[0, 0] / FOCAL - 1) * 100 for K in fitted.K]
+            frames = np.arange(lead, len(angles))
+            truth = r.arms_world[frames][:, :, 2]
+            wrists = _rescaled(fitted.triangulate(r.keypoints[:, frames, :, :2]), body.measures())
+            ours += list(np.linalg.norm(wrists[:, ARM_JOINTS[:, 2]] - truth, axis=-1).ravel())
+            base = g.triangulate(r.keypoints[0, frames, :, :2], r.keypoints[1, frames, :, :2])
+            dlt += list(np.linalg.norm(base[:, ARM_JOINTS[:, 2]] - truth, axis=-1).ravel())
         f, w, b = _quantiles(focal_e), _quantiles(ours), _quantiles(dlt)
         rows.append([f"{yaw:.0f}°", " / ".join(f"{v:.1f}" for v in f), " / ".join(f"{v * 100:.2f}" for v in b),
                      " / ".join(f"{v * 100:.2f}" for v in w),
                      " / ".join(f"{o / d:.2f}" for o, d in zip(w, b, strict=True))])  # fmt: skip
     print(f"\n## Articulated bundle adjustment started at the true cameras (σ = 2 px, poses 1-3, 1.62 m ±4 % "
-          f"limbs, {args.seeds} seeds; median / p95 / worst)")  # fmt: skip
+          f"limbs, {args.seeds} runs per pose, one seed each; median / p95 / worst)")  # fmt: skip
     print(table(rows, ["yaw", "focal error %", "DLT true wrist cm", "fitted wrist cm", "ratio"]))
 
 
