@@ -53,8 +53,17 @@ class StreamBody:
         # Reference lengths (metres) of [shoulder width, torso, upper arm x2, forearm x2].
         self.reference = np.array([m.shoulder_width, TORSO_PER_SHOULDER_WIDTH * m.shoulder_width,
                                    m.upper_arm, m.upper_arm, m.forearm, m.forearm])  # fmt: skip
-        self.samples: deque[np.ndarray] = deque(maxlen=window)  # segment lengths, pixels
-        self.scales: deque[float] = deque(maxlen=window)  # the trunk's scale of each sample, px/m
+        self.window = window
+        self.reset()
+
+    @property
+    def source(self) -> str:
+        return "stream" if self.measures.source == "proportions" else self.measures.source
+
+    def reset(self) -> None:
+        """Forget the person seen so far (a new person, or a recalibration)."""
+        self.samples: deque[np.ndarray] = deque(maxlen=self.window)  # segment lengths, pixels
+        self.scales: deque[float] = deque(maxlen=self.window)  # the trunk's scale of each sample, px/m
         self.recent: deque[tuple[float, float]] = deque(maxlen=SCALE_FRAMES)  # the trunk's two cues, px/m
         self.calibration: BodyCalibration | None = None
         self.observed = False  # both limbs were seen at (nearly) the length in use, not only the prior
@@ -64,23 +73,6 @@ class StreamBody:
         self.steady = False  # the window's scales vary less than STEADY_SPREAD: one scale for all
         self.window_scale = math.nan
         self.cue_ratio = 1.0  # torso cue over shoulder-width cue, to bridge frames with one of them
-        self._since = REFRESH
-
-    @property
-    def source(self) -> str:
-        return "stream" if self.measures.source == "proportions" else self.measures.source
-
-    def reset(self) -> None:
-        self.samples.clear()
-        self.scales.clear()
-        self.recent.clear()
-        self.calibration = None
-        self.observed = False
-        self.ratios = None
-        self.scale = math.nan
-        self.scale_in_use = math.nan
-        self.steady = False
-        self.window_scale = math.nan
         self._since = REFRESH
 
     def push(self, kp: Keypoints2D) -> BodyCalibration | None:
