@@ -470,7 +470,8 @@ def bench_selfcal(seeds: int) -> None:
     for pose in POSES:
         angles, start = pose_angles(pose, lead_in=True)
         for height in HEIGHTS:
-            for seed in range(seeds):
+            for _ in range(seeds):
+                seed = runs  # one noise draw per run (the poses would share a seed's)
                 body = varied_body(height, np.random.default_rng(seed + int(height * 100)))
                 r = S.render(angles, cams, body=body, noise_px=2.0, seed=seed)
                 items, recs = _selfcal_run(angles, cams, body, seed, "self")
@@ -684,6 +685,19 @@ def bench_real() -> None:
         + "; with Calib.toml "
         + " / ".join(f"{v:.3f}" for v in _subject_limbs(filed, subject))
     )
+
+    # The subject's wrists, self-calibrated against triangulated with Calib.toml (both in the
+    # reference camera's frame, metres): the real clip's counterpart of the synthetic ratio above.
+    def wrists(found: list) -> dict:
+        return {r.frame: r.points3d[ARM_JOINTS[:, 2]] for r in found if isinstance(r, MultiviewRecord)
+                and r.person == subject and r.points3d is not None}  # fmt: skip
+
+    mine, ref3d = wrists(items), wrists(filed)
+    d = np.array([np.linalg.norm(mine[k] - ref3d[k], axis=-1) for k in sorted(mine.keys() & ref3d.keys())]).ravel()
+    d = d[np.isfinite(d)] * 100
+    if d.size:
+        print(f"subject's wrists, self-calibrated against Calib.toml's 3D: {d.size} wrist-frames, median "
+              f"{np.median(d):.1f} cm, p95 {np.percentile(d, 95):.1f} cm, worst {d.max():.1f} cm")  # fmt: skip
 
 
 # --- 6. Clock alignment ---------------------------------------------------------------------------
