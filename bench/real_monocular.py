@@ -133,23 +133,23 @@ def _relabel(x: np.ndarray, pair: tuple[int, int], flips) -> np.ndarray:
     return out
 
 
-def reference(found, ids, cams) -> dict[int, np.ndarray]:
-    """global person -> (frames, 17, 3) triangulated joints (world frame), NaN where unknown.
+def reference(found, ids, cams, cameras: tuple[str, ...] = CAMERAS) -> dict[int, np.ndarray]:
+    """global person -> (frames, 17, 3) joints triangulated from `cameras` (world frame), NaN where unknown.
     For each left/right joint pair, the views' labels are made to agree (the relabelling of the
     views of least median reprojection error); of that relabelling and its mirror image, the one
     nearer the pair's last position (within RECENT frames) is kept: a person's sides do not jump;
     without one, the one that relabels fewer views. A joint is unknown where it stays more than REPROJ_PX from
     a view after the farthest views were dropped (3 views kept)."""
     frames = min(len(v) for v in found.values())
-    P = {c: cams[c]["K"] @ np.hstack([cams[c]["R"], cams[c]["t"][:, None]]) for c in CAMERAS}
-    Pv = np.array([P[c] for c in CAMERAS])
+    P = {c: cams[c]["K"] @ np.hstack([cams[c]["R"], cams[c]["t"][:, None]]) for c in cameras}
+    Pv = np.array([P[c] for c in cameras])
     people = sorted({g for m in ids.values() for g in m.values()})
     out = {g: np.full((frames, 17, 3), np.nan) for g in people}
     for g in people:
         previous, when = np.full((17, 3), np.nan), np.full(17, -RECENT - 1)
         for f in range(frames):
-            x = np.full((len(CAMERAS), 17, 2), np.nan)
-            for v, c in enumerate(CAMERAS):
+            x = np.full((len(cameras), 17, 2), np.nan)
+            for v, c in enumerate(cameras):
                 for p in found[c][f]:
                     if ids[c].get(p.id) == g:
                         kp = undistort(p.keypoints, cams[c])
@@ -157,7 +157,7 @@ def reference(found, ids, cams) -> dict[int, np.ndarray]:
             for pair in PAIRS:
                 seen = np.isfinite(x[:, list(pair)]).all(-1).any(-1)
                 best = None
-                for rel in itertools.product((False, True), repeat=len(CAMERAS) - 1):
+                for rel in itertools.product((False, True), repeat=len(cameras) - 1):
                     xp = _relabel(x, pair, (False, *rel))
                     err = _reprojection(Pv, triangulate_views(Pv, xp), xp)
                     med = np.nanmedian(err) if np.isfinite(err).any() else np.inf
@@ -172,7 +172,7 @@ def reference(found, ids, cams) -> dict[int, np.ndarray]:
                     options.append((jump, int((flips & seen).sum()), xp))
                 x[:, list(pair)] = min(options, key=lambda o: o[:2])[2]
             X = triangulate_views(Pv, x)
-            for _ in range(len(CAMERAS) - 3):  # drop the worst view of a joint while 3 remain
+            for _ in range(len(cameras) - 3):  # drop the worst view of a joint while 3 remain
                 err = np.nan_to_num(_reprojection(Pv, X, x), nan=-1.0)
                 worst = err.argmax(0)
                 bad = (err.max(0) > REPROJ_PX) & (np.isfinite(x).all(-1).sum(0) > 3)
