@@ -10,6 +10,9 @@ trunk's downward axis):
   (sigma * sqrt(2 / pi));
 - leave one camera out: the same reference built from the three other cameras, against the
   four-camera one, on the frames where both exist (three cameras are noisier: an upper bound).
+Then what the noise does to the scores: `taiso estimate` and the flat lift of each camera scored
+against the reference as it is and low-passed the way Pose2Sim filters its triangulations by
+default (Butterworth, 4th order, 6 Hz, zero-lag; runs of >= 16 known frames, shorter ones as they are).
 
 Usage: [TAISO_SHARED_DATA=.../shared/data] .venv/bin/python bench/reference_noise.py
 """
@@ -17,19 +20,22 @@ Usage: [TAISO_SHARED_DATA=.../shared/data] .venv/bin/python bench/reference_nois
 from __future__ import annotations
 
 import argparse
+import collections
 import sys
 from pathlib import Path
 
 import cv2
 import numpy as np
+from scipy.signal import butter, filtfilt
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from common import table
 from detector_real import CAMERAS, MULTI, calibration, read
-from real_monocular import ARM, detect, identities, reference
+from real_monocular import ARM, detect, estimate, identities, reference, score_camera
 
 HALF = 4  # the local fit spans 2 * HALF + 1 frames
+FPS, CUTOFF_HZ, MIN_RUN = 60.0, 6.0, 16
 
 
 def arm_angles(X: np.ndarray) -> dict[str, dict[str, np.ndarray]]:
@@ -56,6 +62,22 @@ def jitter_residuals(series: np.ndarray) -> np.ndarray:
     windows = np.lib.stride_tricks.sliding_window_view(series, 2 * HALF + 1)
     ok = np.isfinite(windows).all(1)
     return (windows[ok, HALF] - windows[ok] @ centre) * scale
+
+
+def low_passed(ref: dict[int, np.ndarray]) -> dict[int, np.ndarray]:
+    """Each joint's coordinates filtered forwards and backwards over its runs of known frames."""
+    b, a = butter(4, CUTOFF_HZ / (FPS / 2))
+    out = {}
+    for g, X in ref.items():
+        Y = X.copy()
+        for j in range(X.shape[1]):
+            known = np.isfinite(X[:, j]).all(-1)
+            edges = np.flatnonzero(np.diff(np.concatenate([[0], known.astype(int), [0]])))
+            for start, stop in zip(edges[::2], edges[1::2], strict=True):
+                if stop - start >= MIN_RUN:
+                    Y[start:stop, j] = filtfilt(b, a, X[start:stop, j], axis=0, padlen=stop - start - 1)
+        out[g] = Y
+    return out
 
 
 def main() -> None:
@@ -105,6 +127,22 @@ def main() -> None:
     print("leave one camera out: |three-camera reference - four-camera reference| (deg), same frames")
     print(table(rows, ["camera left out", "flexion n", "flexion MAE", "median", "p95",
                        "elevation n", "elevation MAE", "median", "p95"]))  # fmt: skip
+
+    filtered = low_passed(full)
+    pooled_scores: dict[tuple[str, str], collections.defaultdict] = {}
+    for c in CAMERAS:
+        ests = {"taiso estimate": estimate(found[c], c)[0]}
+        for label, ref in (("as it is", full), ("low-passed", filtered)):
+            acc = score_camera(c, found[c], ids, ref, cams, ests)[0]
+            for method in ("taiso estimate", "flat lift"):
+                into = pooled_scores.setdefault((label, method), collections.defaultdict(list))
+                for k, v in acc[method].items():
+                    into[k].extend(v)
+    rows = [[label, method, len(a["flex"]), float(np.mean(a["flex"])), float(np.mean(a["elev"]))]
+            for (label, method), a in pooled_scores.items()]  # fmt: skip
+    print()
+    print("scores against the reference as it is and low-passed (Pose2Sim's default filter)")
+    print(table(rows, ["reference", "method", "arm-frames", "flexion MAE", "elevation MAE"]))
 
 
 if __name__ == "__main__":
