@@ -424,19 +424,42 @@ def _similarity_aligned(est: np.ndarray, truth: np.ndarray) -> np.ndarray:
 
 
 def _focals(items) -> tuple[list[float], list[float]]:
-    """(the pairs' ESSAC focal lengths, the final ones after the joint refinement) of a run."""
+    """(the pairs' ESSAC focal lengths, the final ones after the joint refinement) of a run, in
+    camera order."""
     pairs = [float(v) for i in items if getattr(i, "code", "") == "self_calibrated"
              for v in re.findall(r"f[12] = (\d+) px", i.message)]  # fmt: skip
     final = [float(v) for i in items if getattr(i, "code", "") == "cameras_refined"
-             for v in re.findall(r"-> (\d+) px(?:,|$)", i.message)]  # fmt: skip
+             for v in re.findall(r"-> (\d+) px", i.message)]  # fmt: skip
     return pairs, final or pairs
 
 
+# Phones' video: f / image diagonal 0.55-0.85 (docs/multiview.md, "A focal prior"); the truth of
+# each camera of each run is drawn uniformly across it, not at the prior's centre (0.68).
+PHONE_RANGE = (0.55, 0.85)
+PHONE_SIZE = (720, 1280)  # portrait 720p, a phone held upright to see a standing person
+PHONE_DISTANCE = 3.0  # m: at 2 m a long phone focal length crops the T-pose's wrists
+
+
+def phone_cameras(yaw: float, ratios: tuple[float, float]) -> list[S.Camera]:
+    """Two portrait phones, f = ratio x the image diagonal, the person 3 m in front of camera 0,
+    camera 1 turned `yaw` about them on that circle and 0.3 m lower (the bench rig's geometry)."""
+    w, h = PHONE_SIZE
+    diagonal = float(np.hypot(w, h))
+    side = S.second_view(yaw, distance=PHONE_DISTANCE)
+    base = {"width": w, "height": h, "cx": w / 2, "cy": h / 2}
+    return [
+        S.Camera(fx=ratios[0] * diagonal, fy=ratios[0] * diagonal, **base),
+        S.Camera(id="cam1", fx=ratios[1] * diagonal, fy=ratios[1] * diagonal, rotation=side.rotation,
+                 translation=side.translation + [0, 0.3, 0], **base),
+    ]  # fmt: skip
+
+
 def _selfcal_run(angles, cams, body, seed: int, geometry: str) -> tuple[list, dict]:
-    """One run of the estimator on the rendered person: `geometry` "self" (no intrinsics in the
-    header: focal lengths, R and t estimated), "focal" (the true focal lengths declared, R and t
-    estimated) or "file" (the true calibration as a calibration file)."""
-    r = S.render(angles, cams, body=body, noise_px=2.0, seed=seed)
+    """One run of the estimator on the rendered person (3 m in front of camera 0): `geometry`
+    "self" (no intrinsics in the header: focal lengths, R and t estimated, with the default
+    focal prior), "noprior" (the same, `focal_prior=None`), "focal" (the true focal lengths
+    declared, R and t estimated) or "file" (the true calibration as a calibration file)."""
+    r = S.render(angles, cams, body=body, noise_px=2.0, seed=seed, position=(0.0, 0.0, PHONE_DISTANCE))
     header, lines = S.to_stream([r], cams)
     if geometry != "focal":
         header = header.model_copy(update={"cameras": [c.model_copy(update={"intrinsics": None})
@@ -445,94 +468,131 @@ def _selfcal_run(angles, cams, body, seed: int, geometry: str) -> tuple[list, di
     if geometry == "file":
         calib = {c.id: Camera(K=c.matrix, width=c.width, height=c.height, R=c.rotation, t=c.translation) for c in cams}
     cfg = MultiviewConfig(ssga=None, offset=0.0, body=body.measures())
+    if geometry == "noprior":
+        cfg.focal_prior = None
     items = list(estimate_multiview(Stream(header, lines, []), cfg, calib))
     recs = {x.frame: x for x in items if isinstance(x, MultiviewRecord) and x.points3d is not None}
     return items, recs
 
 
-def bench_selfcal(seeds: int) -> None:
-    """Wrist error of self-calibrated two cameras (focal lengths estimated, no intrinsics in the
+def _focal_errors(found: list[float], cams: list[S.Camera]) -> list[float]:
+    """|f / f_true - 1| in % of each camera's estimate (camera order)."""
+    return [abs(v / c.fx - 1) * 100 for v, c in zip(found, cams, strict=False)]
+
+
+def _implausible(found: list[float], cams: list[S.Camera]) -> int:
+    return sum(not is_plausible(v, c.width, c.height) for v, c in zip(found, cams, strict=False))
+
+
+def bench_selfcal(seeds: int, ratios: tuple[float, float] | None = None, title: str = "") -> None:
+    """Wrist error of self-calibrated two phones (focal lengths estimated, no intrinsics in the
     header) against DLT with the true calibration on the same keypoints, σ = 2 px, no outliers,
-    decomposed: the true calibration through Taiso's pipeline (what correction and the track check
-    add), the true focal lengths declared (R, t self-calibrated: what the focal lengths cost), the
-    geometry after a similarity alignment (its shape error alone) or a scale alignment, and the
-    scale from the subject's measured limbs, from their height or from the population's proportions
-    (the same self-calibrated geometry rescaled as `limb_scale` does, see docs). The clock offset
-    is given and only the subject is seen, so no correspondence is wrong here."""
-    cams = cameras()
-    true_rig = rig(cams)
+    side by side: without and with the focal prior, the true focal lengths declared (R, t
+    self-calibrated: what the focal lengths cost), the true calibration through Taiso's pipeline
+    (what correction and the track check add); and, with the prior, the geometry after a
+    similarity or a scale alignment and the scale from the subject's height or the population's
+    proportions (the same self-calibrated geometry rescaled as `limb_scale` does, see docs). Each
+    camera's true f / diagonal is drawn uniformly in PHONE_RANGE per run, or `ratios` for all
+    runs (a camera that is not a typical phone). The clock offset is given and only the subject is
+    seen, so no correspondence is wrong here."""
     names = ("true calibration (DLT)", "true calibration through the pipeline", "true focal lengths, R, t estimated",
-             "self-calibrated, measured limbs", "self-calibrated, height", "self-calibrated, proportions",
-             "self-calibrated, scale aligned", "self-calibrated, similarity aligned")  # fmt: skip
+             "self-calibrated, no prior, measured limbs", "self-calibrated, focal prior, measured limbs",
+             "focal prior, height", "focal prior, proportions", "focal prior, scale aligned",
+             "no prior, similarity aligned", "focal prior, similarity aligned")  # fmt: skip
     errors: dict[str, list[float]] = {name: [] for name in names}
-    pair_errors, focal_errors, implausible, runs, missing, per_run = [], [], 0, 0, 0, []
+    focal: dict[str, list[float]] = {f"{v}: {s}": [] for v in ("no prior", "prior") for s in ("pairs", "final")}
+    implausible, runs, missing, per_run = 0, 0, 0, []
     wrists = ARM_JOINTS[:, 2]
     for pose in POSES:
         angles, start = pose_angles(pose, lead_in=True)
         for height in HEIGHTS:
             for _ in range(seeds):
                 seed = runs  # one noise draw per run (the poses would share a seed's)
-                body = varied_body(height, np.random.default_rng(seed + int(height * 100)))
-                r = S.render(angles, cams, body=body, noise_px=2.0, seed=seed)
+                rng = np.random.default_rng(seed + int(height * 100))
+                body = varied_body(height, rng)
+                drawn = tuple(float(v) for v in rng.uniform(*PHONE_RANGE, 2)) if ratios is None else ratios
+                cams = phone_cameras(15.0, drawn)
+                true_rig = rig(cams)
+                r = S.render(angles, cams, body=body, noise_px=2.0, seed=seed, position=(0.0, 0.0, PHONE_DISTANCE))
                 items, recs = _selfcal_run(angles, cams, body, seed, "self")
+                bare, plain = _selfcal_run(angles, cams, body, seed, "noprior")
                 _, filed = _selfcal_run(angles, cams, body, seed, "file")
-                _, focal = _selfcal_run(angles, cams, body, seed, "focal")
+                _, declared = _selfcal_run(angles, cams, body, seed, "focal")
                 runs += 1
-                pairs, final = _focals(items)
-                pair_errors += [abs(v / FOCAL - 1) * 100 for v in pairs]
-                focal_errors += [abs(v / FOCAL - 1) * 100 for v in final]
-                implausible += sum(not is_plausible(v, 1204, 1204) for v in final)
+                for label, found in (("no prior", bare), ("prior", items)):
+                    pairs, final = _focals(found)
+                    focal[f"{label}: pairs"] += _focal_errors(pairs, cams)
+                    focal[f"{label}: final"] += _focal_errors(final, cams)
+                    implausible += _implausible(final, cams)
                 codes = sorted({i.code for i in items if isinstance(i, MultiviewIssue)} - {"camera_status", "scale"})
-                frames = [k for k in range(start, len(angles)) if k in recs and k in filed and k in focal]
+                frames = [k for k in range(start, len(angles)) if k in recs and k in plain and k in filed
+                          and k in declared]  # fmt: skip
                 missing += len(angles) - start - len(frames)
                 if not frames:
                     continue
                 est = np.array([recs[k].points3d for k in frames])  # (T, 17, 3), camera 0 = world
+                bare_est = np.array([plain[k].points3d for k in frames])
                 truth = r.arms_world[frames][:, :, 2]  # (T, 2 sides, 3) wrists
                 dlt = true_rig.triangulate(r.keypoints[0, frames, :, :2], r.keypoints[1, frames, :, :2])
                 aligned = est[:, wrists]
                 factor = np.nansum(aligned * truth) / np.nansum(aligned * aligned)  # least-squares scale
-                flat = _rescaled(est, body.measures())[:, wrists].reshape(-1, 3)
+
+                def similar(points: np.ndarray, body=body, truth=truth) -> np.ndarray:
+                    flat = _rescaled(points, body.measures())[:, wrists].reshape(-1, 3)
+                    return _similarity_aligned(flat, truth.reshape(-1, 3)).reshape(truth.shape)
+
                 estimates = {
                     "true calibration (DLT)": dlt[:, wrists],
                     "true calibration through the pipeline": np.array([filed[k].points3d for k in frames])[:, wrists],
-                    "true focal lengths, R, t estimated": np.array([focal[k].points3d for k in frames])[:, wrists],
-                    "self-calibrated, measured limbs": _rescaled(est, body.measures())[:, wrists],
-                    "self-calibrated, height": _rescaled(est, BodyMeasures.from_height(height))[:, wrists],
-                    "self-calibrated, proportions": _rescaled(est, BodyMeasures.proportions())[:, wrists],
-                    "self-calibrated, scale aligned": aligned * factor,
-                    "self-calibrated, similarity aligned": _similarity_aligned(flat, truth.reshape(-1, 3)).reshape(
-                        truth.shape
-                    ),
+                    "true focal lengths, R, t estimated": np.array([declared[k].points3d for k in frames])[:, wrists],
+                    "self-calibrated, no prior, measured limbs": _rescaled(bare_est, body.measures())[:, wrists],
+                    "self-calibrated, focal prior, measured limbs": _rescaled(est, body.measures())[:, wrists],
+                    "focal prior, height": _rescaled(est, BodyMeasures.from_height(height))[:, wrists],
+                    "focal prior, proportions": _rescaled(est, BodyMeasures.proportions())[:, wrists],
+                    "focal prior, scale aligned": aligned * factor,
+                    "no prior, similarity aligned": similar(bare_est),
+                    "focal prior, similarity aligned": similar(est),
                 }
                 for name, points in estimates.items():
                     errors[name] += list(np.linalg.norm(points - truth, axis=-1).ravel())
-                run_error = np.nanmedian(np.linalg.norm(estimates[names[3]] - truth, axis=-1))
-                per_run.append((float(run_error), pose, height, seed, " / ".join(f"{v:.0f}" for v in final), codes))
+                run_error = [np.nanmedian(np.linalg.norm(estimates[names[i]] - truth, axis=-1)) for i in (3, 4)]
+                per_run.append((float(run_error[1]), float(run_error[0]), pose, height, seed, drawn,
+                                " / ".join(f"{v:.0f}" for v in _focals(items)[1]), codes))  # fmt: skip
     base = _quantiles(errors["true calibration (DLT)"])
     rows = []
     for name, e in errors.items():
-        med, p95, worst = _quantiles(e)
-        rows.append([name, med * 100, p95 * 100, worst * 100, f"{med / base[0]:.2f}", f"{p95 / base[1]:.2f}"])
-    print(f"\n## Self-calibration vs the true calibration: wrist error, cm (σ = 2 px, no outliers, poses 1-3 "
-          f"after a T-pose, heights {HEIGHTS} m with ±4 % limbs, {seeds} seeds: {runs} runs, every wrist of "
-          f"every frame; frames without 3D: {missing})")  # fmt: skip
-    print(table(rows, ["geometry, scale", "median", "p95", "worst", "median ratio", "p95 ratio"]))
-    for label, fe in (("the pairs' ESSAC", np.array(pair_errors)), ("final (jointly refined)", np.array(focal_errors))):
-        print(f"focal lengths, {label} (truth {FOCAL:.0f} px): {len(fe)} estimates, median error "
-              f"{np.median(fe):.1f} %, p95 {np.percentile(fe, 95):.1f} %, worst {fe.max():.1f} %")  # fmt: skip
-    print(f"final focal lengths outside the plausible range: {implausible}")
-    print("worst runs (median wrist error with the measured limbs, cm; pose, height, seed, final f1 / f2 px, issues):")
-    for err, pose, height, seed, f, codes in sorted(per_run, reverse=True)[:6]:
-        print(f"  {err * 100:6.1f}  {pose} {height:.2f} m seed {seed}: f {f or '-'}; {', '.join(codes)}")
+        q = _quantiles(e)
+        ratio = " / ".join(f"{v / b:.2f}" for v, b in zip(q, base, strict=True))
+        rows.append([name, q[0] * 100, q[1] * 100, q[2] * 100, ratio])
+    lo, hi = ratios or PHONE_RANGE
+    truths = (
+        f"f / diagonal {lo:.2f} and {hi:.2f}"
+        if ratios
+        else f"f / diagonal drawn in {lo:.2f}-{hi:.2f} per camera and run"
+    )
+    print(f"\n## Self-calibration vs the true calibration{title}: wrist error, cm (two portrait {PHONE_SIZE[0]}x"
+          f"{PHONE_SIZE[1]} phones 15° apart, {truths}, person at {PHONE_DISTANCE:g} m, σ = 2 px, no outliers, "
+          f"poses 1-3 after a T-pose, heights {HEIGHTS} m with ±4 % limbs, {seeds} seeds: {runs} runs, every "
+          f"wrist of every frame; frames without 3D in any row: {missing})")  # fmt: skip
+    print(table(rows, ["geometry, scale", "median", "p95", "worst", "ratio to DLT median / p95 / worst"]))
+    for label, fe in focal.items():
+        fe = np.array(fe)
+        if len(fe):
+            print(f"focal lengths, {label}: {len(fe)} estimates, error median {np.median(fe):.1f} %, "
+                  f"p95 {np.percentile(fe, 95):.1f} %, worst {fe.max():.1f} %")  # fmt: skip
+    print(f"final focal lengths outside the plausible range (both variants): {implausible}")
+    print("worst runs (median wrist error cm, prior / no prior; pose, height, seed, true f/diag, final f px, issues):")
+    for err, bare_err, pose, height, seed, drawn, f, codes in sorted(per_run, reverse=True)[:6]:
+        print(f"  {err * 100:6.1f} / {bare_err * 100:6.1f}  {pose} {height:.2f} m seed {seed}: "
+              f"{drawn[0]:.2f} / {drawn[1]:.2f}; f {f or '-'}; {', '.join(codes)}")  # fmt: skip
 
 
 def _truth_refined(cams: list[S.Camera], r, window: list[int], frames: list[int],
                    body: S.Body) -> tuple[list[float], np.ndarray]:  # fmt: skip
-    """The joint refinement (`views.refine`, both focal lengths free) started at the true cameras
-    on the true correspondences, then scaled by the measured limbs: its focal errors (%) and the
-    (T, 2, 3) wrists of `frames`. What the images at this σ hold about the focal lengths for this
-    cost, whatever ESSAC's start."""
+    """The joint refinement (`views.refine`, both focal lengths free, no prior) started at the
+    true cameras on the true correspondences, then scaled by the measured limbs: its focal errors
+    (%) and the (T, 2, 3) wrists of `frames`. What the images at this σ hold about the focal
+    lengths for this cost, whatever ESSAC's start."""
     from server.estimation.multiview.views import ViewSet
     from server.estimation.multiview.views import refine as refine_views
 
@@ -542,68 +602,76 @@ def _truth_refined(cams: list[S.Camera], r, window: list[int], frames: list[int]
                        [1], ARM_BONES, free_focals=(0, 1), max_evaluations=60)  # fmt: skip
     points = out.triangulate(r.keypoints[:, frames, :, :2])
     wrists = _rescaled(points, body.measures())[:, ARM_JOINTS[:, 2]]
-    return [abs(K[0, 0] / FOCAL - 1) * 100 for K in out.K], wrists
+    return [abs(K[0, 0] / c.fx - 1) * 100 for K, c in zip(out.K, cams, strict=True)], wrists
 
 
 def bench_yaws(seeds: int, yaws: list[float]) -> None:
-    """The self-calibration protocol above (measured limbs, σ = 2 px, no intrinsics declared)
-    for a second camera turned `yaws` degrees about the person (0.3 m lower): whether a wider
-    rig brings the wrists within 1.2x of DLT with the true calibration. Beside the estimator's
-    ratio: the joint refinement started at the true cameras (the focal lengths its cost holds
-    whatever ESSAC's start) and the true focal lengths declared (R, t self-calibrated: what the
-    focal lengths cost). Fewer runs than the section above (heights 1.50 and 1.88 m)."""
+    """The self-calibration protocol above (phones drawn across PHONE_RANGE, measured limbs,
+    σ = 2 px, no intrinsics declared) for a second camera turned `yaws` degrees about the person
+    (0.3 m lower): without and with the focal prior, against DLT with the true calibration; beside
+    them the joint refinement started at the true cameras (no prior: the focal lengths its cost
+    holds whatever ESSAC's start) and the true focal lengths declared (R, t self-calibrated).
+    Fewer runs than the section above (heights 1.50 and 1.88 m)."""
     rows, focal_rows = [], []
     wrists = ARM_JOINTS[:, 2]
     for yaw in yaws:
-        cams = cameras(yaw)
-        true_rig = rig(cams)
-        dlt_e, self_e, data_e, known_e, final_f, pair_f, data_f = [], [], [], [], [], [], []
+        dlt_e, self_e, bare_e, data_e, known_e = [], [], [], [], []
+        final_f, bare_f, pair_f, bare_pair_f, data_f = [], [], [], [], []
         implausible, runs, lost = 0, 0, 0
         for pose in POSES:
             angles, start = pose_angles(pose, lead_in=True)
             for height in (HEIGHTS[0], HEIGHTS[-1]):
                 for _ in range(seeds):
                     seed = runs  # one noise draw per run (the poses would share a seed's)
-                    body = varied_body(height, np.random.default_rng(seed + int(height * 100)))
-                    r = S.render(angles, cams, body=body, noise_px=2.0, seed=seed)
+                    rng = np.random.default_rng(seed + int(height * 100))
+                    body = varied_body(height, rng)
+                    cams = phone_cameras(yaw, tuple(float(v) for v in rng.uniform(*PHONE_RANGE, 2)))
+                    true_rig = rig(cams)
+                    r = S.render(angles, cams, body=body, noise_px=2.0, seed=seed, position=(0.0, 0.0, PHONE_DISTANCE))
                     items, recs = _selfcal_run(angles, cams, body, seed, "self")
+                    bare, plain = _selfcal_run(angles, cams, body, seed, "noprior")
                     _, declared = _selfcal_run(angles, cams, body, seed, "focal")
                     runs += 1
-                    pairs, final = _focals(items)
-                    pair_f += [abs(v / FOCAL - 1) * 100 for v in pairs]
-                    final_f += [abs(v / FOCAL - 1) * 100 for v in final]
-                    implausible += sum(not is_plausible(v, 1204, 1204) for v in final)
+                    for found, pf, ff in ((items, pair_f, final_f), (bare, bare_pair_f, bare_f)):
+                        pairs, final = _focals(found)
+                        pf += _focal_errors(pairs, cams)
+                        ff += _focal_errors(final, cams)
+                        implausible += _implausible(final, cams)
                     every = list(range(start, len(angles)))
                     errs, best = _truth_refined(cams, r, list(range(len(angles))), every, body)
                     data_f += errs
                     data_e += list(np.linalg.norm(best - r.arms_world[every][:, :, 2], axis=-1).ravel())
-                    frames = [k for k in range(start, len(angles)) if k in recs]
-                    lost += len(angles) - start - len(frames)
                     dlt = true_rig.triangulate(r.keypoints[0, every, :, :2], r.keypoints[1, every, :, :2])
                     dlt_e += list(np.linalg.norm(dlt[:, wrists] - r.arms_world[every][:, :, 2], axis=-1).ravel())
-                    if frames:
-                        est = _rescaled(np.array([recs[k].points3d for k in frames]), body.measures())[:, wrists]
-                        self_e += list(np.linalg.norm(est - r.arms_world[frames][:, :, 2], axis=-1).ravel())
+                    for found_recs, out in ((recs, self_e), (plain, bare_e)):
+                        frames = [k for k in every if k in found_recs]
+                        if out is self_e:
+                            lost += len(every) - len(frames)
+                        if frames:
+                            est = _rescaled(np.array([found_recs[k].points3d for k in frames]), body.measures())
+                            out += list(np.linalg.norm(est[:, wrists] - r.arms_world[frames][:, :, 2], axis=-1).ravel())
                     known = [k for k in every if k in declared]
                     if known:
                         est = np.array([declared[k].points3d for k in known])[:, wrists]
                         known_e += list(np.linalg.norm(est - r.arms_world[known][:, :, 2], axis=-1).ravel())
-        base, ours = _quantiles(dlt_e), _quantiles(self_e)
+        base = _quantiles(dlt_e)
         ratios = [" / ".join(f"{o / b:.2f}" for o, b in zip(_quantiles(e), base, strict=True))
-                  for e in (self_e, data_e, known_e)]  # fmt: skip
-        rows.append([f"{yaw:.0f}°", *(v * 100 for v in base), *(v * 100 for v in ours), *ratios, f"{lost}"])
-        cells = [_quantiles(f) for f in (pair_f, final_f, data_f)]
+                  for e in (bare_e, self_e, data_e, known_e)]  # fmt: skip
+        rows.append([f"{yaw:.0f}°", " / ".join(f"{v * 100:.2f}" for v in base),
+                     " / ".join(f"{v * 100:.2f}" for v in _quantiles(self_e)), *ratios, f"{lost}"])  # fmt: skip
+        cells = [_quantiles(f) for f in (bare_pair_f, bare_f, pair_f, final_f, data_f)]
         focal_rows.append([f"{yaw:.0f}°", *(" / ".join(f"{v:.1f}" for v in c) for c in cells), implausible])
-    print(f"\n## Self-calibration against the second camera's yaw: wrist error, cm (measured limbs, σ = 2 px, "
+    print(f"\n## Self-calibration against the second camera's yaw: wrist error, cm (phones' f / diagonal drawn in "
+          f"{PHONE_RANGE[0]}-{PHONE_RANGE[1]}, person at {PHONE_DISTANCE:g} m, measured limbs, σ = 2 px, "
           f"poses 1-3 after a T-pose, heights {HEIGHTS[0]} and {HEIGHTS[-1]} m ±4 % limbs, {seeds} seeds each, "
-          f"seeds 0-{runs - 1}: "
-          f"{runs} runs per yaw; frames without 3D counted apart)")  # fmt: skip
-    print(table(rows, ["yaw", "DLT true median", "p95", "worst", "self-calibrated median", "p95", "worst",
-                       "ratio median / p95 / worst", "refinement started at the truth: ratio",
-                       "true focal lengths declared: ratio", "frames without 3D"]))  # fmt: skip
-    print(f"focal length error % (median / p95 / worst; truth {FOCAL:.0f} px)")
-    print(table(focal_rows, ["yaw", "the pairs' ESSAC", "final (jointly refined)",
-                             "refinement started at the truth", "final outside the plausible range"]))  # fmt: skip
+          f"seeds 0-{runs - 1}: {runs} runs per yaw; median / p95 / worst; frames without 3D apart)")  # fmt: skip
+    print(table(rows, ["yaw", "DLT, true calibration", "focal prior", "ratio: no prior", "ratio: focal prior",
+                       "refinement started at the truth: ratio", "true focal lengths declared: ratio",
+                       "frames without 3D (prior)"]))  # fmt: skip
+    print("focal length error % (median / p95 / worst against each camera's truth)")
+    print(table(focal_rows, ["yaw", "no prior: pairs' ESSAC", "no prior: final", "prior: pairs' ESSAC",
+                             "prior: final", "refinement started at the truth",
+                             "final outside the plausible range"]))  # fmt: skip
 
 
 def real_streams() -> tuple[Stream, list]:
@@ -778,7 +846,7 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="fewer seeds, smaller SSGA budget")
     parser.add_argument(
         "--sections",
-        default="frames,focal,offset,table44,accuracy,cameras,selfcal,yaws,real",
+        default="frames,focal,offset,table44,accuracy,cameras,selfcal,nonphone,yaws,real",
         help="comma-separated optional sections (F and speed always run)",
     )
     parser.add_argument("--yaws", default="15,30,45,60,90", help="second camera's yaws (°) of the yaws section")
@@ -802,6 +870,9 @@ def main() -> None:
         bench_cameras(seeds)
     if "selfcal" in sections:
         bench_selfcal(2 if args.quick else 3)
+    if "nonphone" in sections:  # cameras that are not typical phones: does the evidence override the prior?
+        bench_selfcal(1, (0.68, 1.2), ", a zoomed camera 1")
+        bench_selfcal(1, (0.42, 0.42), ", two wide cameras (the thesis rig's 0.42)")
     if "yaws" in sections:
         bench_yaws(1 if args.quick else 2, [float(v) for v in args.yaws.split(",")])
     if "real" in sections:

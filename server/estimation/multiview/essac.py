@@ -33,7 +33,7 @@ import cv2
 import numpy as np
 from scipy.optimize import least_squares
 
-from .focal import essential_cost, skew
+from .focal import FocalPrior, essential_cost, skew
 from .fundamental import MIN_POINTS, eight_point, sampson_distance, spread_problem
 from .kernels import minimal_eight_point, msac_costs
 from .rig import intrinsics
@@ -243,10 +243,16 @@ def evolve_focals(
     generations: int = 15,
     fixed: tuple[float | None, float | None] = (None, None),
     tie: float | None = None,
+    prior: FocalPrior | None = None,
 ) -> tuple[float, float, int]:
     """Stage 2 on (T, J, 2) inlier tracks (outliers NaN): (f1, f2, evaluations); a focal
     length given in `fixed` is held (a camera already calibrated against another one); with
-    `tie` = log(f2 / f1) the two move together (one field of view, one parameter)."""
+    `tie` = log(f2 / f1) the two move together (one field of view, one parameter).
+
+    With a `prior` (`FocalPrior`) on the free focal lengths the fitness is a MAP cost: the
+    profile likelihood of the N bone-length samples, N log(spread) (a Gaussian spread of unknown
+    size), plus z²/2 for each free focal length: the prior decides only where the limbs'
+    rigidity hardly changes with f."""
     mean = np.log(np.asarray(start, float))
     step = 0.3
     evaluations = 0
@@ -257,10 +263,17 @@ def evolve_focals(
 
     H = plane_homography(p1, p2)  # of every inlier joint: the body's plane
     p1, p2, bones = bone_tracks(p1, p2, bones)
+    seen = np.isfinite(p1).all(-1) & np.isfinite(p2).all(-1)
+    samples = int((seen[:, bones[:, 0]] & seen[:, bones[:, 1]]).sum())  # bone lengths per pose
+    judged = ~held if tie is None else np.array([True, True])
 
     def fitness(logf: np.ndarray) -> float:
         f1, f2 = np.exp(logf)
-        return best_pose(F, H, f1, f2, pp1, pp2, p1, p2, bones)[0]
+        spread = best_pose(F, H, f1, f2, pp1, pp2, p1, p2, bones)[0]
+        if prior is None:
+            return spread
+        z = [prior.z(f, *(2 * pp)) for f, pp, free in zip((f1, f2), (pp1, pp2), judged, strict=True) if free]
+        return samples * float(np.log(spread)) + 0.5 * float(np.sum(np.square(z)))
 
     best_logf, best_fit = mean, fitness(mean)
     for _ in range(generations):
@@ -304,10 +317,12 @@ def polish(
     scale: float = 2.0,
     free_focals: tuple[bool, bool] = (True, True),
     tie: float | None = None,
+    prior: FocalPrior | None = None,
 ) -> tuple[float, float, np.ndarray, np.ndarray]:
     """Stage 3 on (T, J, 2) inlier tracks: robust least squares over (f1, f2, R, t); `scale`
     (px) is where the soft-L1 loss turns linear, so a few bad joints cannot drag the focals;
-    with `tie` = log(f2 / f1), f2 follows f1."""
+    with `tie` = log(f2 / f1), f2 follows f1. A `prior` adds one residual `scale` × z per free
+    focal length: a Sampson distance is ~`scale` px of noise, so z² weighs as the prior's."""
     ok = np.isfinite(p1).all(-1) & np.isfinite(p2).all(-1)
     x0 = np.r_[
         np.log(f1),
@@ -317,6 +332,7 @@ def polish(
         np.arcsin(np.clip(t[1], -1, 1)),
     ]
     free = np.r_[np.flatnonzero(free_focals[:1] if tie is not None else free_focals), np.arange(2, 7)]
+    judged = free_focals if tie is None else (True, True)
     if len(bones):
         b1, b2, bones = bone_tracks(p1, p2, bones)
 
@@ -327,19 +343,27 @@ def polish(
             x[1] = x[0] + tie
         return x
 
+    def prior_residuals(x: np.ndarray) -> np.ndarray:
+        assert prior is not None
+        z = [prior.z(np.exp(x[i]), *(2 * pp)) for i, pp in enumerate((pp1, pp2)) if judged[i]]
+        return scale * np.array(z)
+
     def residuals(xf: np.ndarray) -> np.ndarray:
         x = model(xf)
         F = _model_F(x, pp1, pp2)
         d = sampson_distance(F, p1[ok], p2[ok])
         if len(bones) == 0:
-            return d
+            return d if prior is None else np.r_[d, prior_residuals(x)]
         K1, K2 = intrinsics(np.exp(x[0]), *(2 * pp1)), intrinsics(np.exp(x[1]), *(2 * pp2))
         Rx = cv2.Rodrigues(x[2:5])[0]
         X = triangulate(K1 @ np.eye(3, 4), K2 @ np.hstack([Rx, _unit(x[5], x[6])[:, None]]), b1, b2)
         lengths = bone_lengths(X, bones)
         with np.errstate(all="ignore"):  # a bone no frame saw
             rel = lengths / _nanmedian0(lengths) - 1.0
-        return np.concatenate([d, BONE_WEIGHT * np.nan_to_num(rel[np.isfinite(rel)])])
+        out = [d, BONE_WEIGHT * np.nan_to_num(rel[np.isfinite(rel)])]
+        if prior is not None:
+            out.append(prior_residuals(x))
+        return np.concatenate(out)
 
     # Bounded: from a poor start an unbounded fit can run to f -> inf (the affine limit).
     big = float(2 * max(pp1.max(), pp2.max()))
@@ -456,6 +480,7 @@ def essac(
     known_focals: tuple[float | None, float | None] | None = None,
     previous: np.ndarray | None = None,
     tied_focals: bool = False,
+    focal_prior: FocalPrior | None = None,
 ) -> EssacResult:
     """F, inliers and (when principal points are given) focal lengths from tracks.
 
@@ -465,7 +490,9 @@ def essac(
     then only R, t and the unknown focal length are fitted. previous: the F of an earlier fit
     of the same cameras, which seeds the consensus (a refit). tied_focals: both cameras have
     one field of view (f / image diagonal), a single unknown: the fallback when the two free
-    focal lengths came out implausible.
+    focal lengths came out implausible. focal_prior: a weak prior on the focal lengths not
+    known (`FocalPrior`), in the focal search and the polish, which then also start at its
+    centre; a known focal length is never moved by it.
     threshold: inlier Sampson distance in px; by default 8 px for the search, then INLIER_SIGMAS
     times the noise estimated from the consensus set. Raises DegenerateCorrespondences when
     the inliers cannot determine F (a person standing still, a near-planar pose).
@@ -518,6 +545,8 @@ def essac(
     track1 = np.where(consistent[..., None], p1, np.nan)
     track2 = np.where(consistent[..., None], p2, np.nan)
     start = focal_start or (float(2 * pp1.max()), float(2 * pp2.max()))  # ~53° field of view
+    if focal_prior is not None and focal_start is None:
+        start = (focal_prior.focal(*(2 * pp1)), focal_prior.focal(*(2 * pp2)))
     known = known_focals or (None, None)
     tie = float(np.log(np.hypot(*pp2) / np.hypot(*pp1))) if tied_focals and known == (None, None) else None
     if tie is not None:
@@ -526,7 +555,8 @@ def essac(
     if p1.ndim != 3:
         bones = np.zeros((0, 2), int)
     if None in known and len(bones):
-        f1, f2, n_es = evolve_focals(F, pp1, pp2, track1, track2, bones, rng, (f1, f2), fixed=known, tie=tie)
+        f1, f2, n_es = evolve_focals(F, pp1, pp2, track1, track2, bones, rng, (f1, f2), fixed=known, tie=tie,
+                                     prior=focal_prior)  # fmt: skip
         evaluations += n_es
     K1, K2 = intrinsics(f1, *(2 * pp1)), intrinsics(f2, *(2 * pp2))
     if len(bones):
@@ -544,7 +574,8 @@ def essac(
         R, t = _pose_from_F(F, K1, K2, f1s[inl], f2s[inl])
     start_pose = (f1, f2, R, t)
     f1, f2, R, t = polish(f1, f2, R, t, pp1, pp2, track1, track2, bones, max(sigma, 0.5),
-                          free_focals=(known[0] is None, known[1] is None), tie=tie)  # fmt: skip
+                          free_focals=(known[0] is None, known[1] is None), tie=tie,
+                          prior=focal_prior if None in known else None)  # fmt: skip
     if len(bones):
         f1, f2, R, t = _more_rigid(start_pose, (f1, f2, R, t), pp1, pp2, track1, track2, bones)
     K1, K2 = intrinsics(f1, *(2 * pp1)), intrinsics(f2, *(2 * pp2))

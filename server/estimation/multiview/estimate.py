@@ -51,7 +51,7 @@ from .correspondences import (
     resample,
 )
 from .essac import INLIER_SIGMAS, MIN_THRESHOLD, EssacResult, essac, limb_jumps, robust_sigma, track_jumps
-from .focal import PLAUSIBLE_FOCAL, is_plausible, plausible_focals, skew
+from .focal import PLAUSIBLE_FOCAL, FocalPrior, is_plausible, plausible_focals, skew
 from .fundamental import DegenerateCorrespondences, sampson_distance
 from .rig import Camera
 from .subject import choose_subject, ranked
@@ -83,6 +83,9 @@ class MultiviewConfig:
     body: BodyMeasures | None = None
     person: int | None = None  # the subject's person slot in the reference camera; None: automatic
     use_declared_focals: bool = True  # phones that report fx keep it; else ESSAC estimates it
+    # A weak prior on the focal lengths ESSAC and the joint refinement estimate (never on declared
+    # ones): phones' video, f ≈ 0.68 × the image diagonal (docs/multiview.md); None: the images alone.
+    focal_prior: FocalPrior | None = field(default_factory=FocalPrior)
     ssga: SSGAConfig | None = field(default_factory=lambda: SSGAConfig(agents=100, iterations=300))
     seed: int = 0
 
@@ -326,7 +329,7 @@ def _self_calibrate(cfg, a: CameraTrack, b: CameraTrack, offsets: list[float], s
         rows = seen[np.linspace(0, len(seen) - 1, min(len(seen), cfg.calibration_frames)).astype(int)]
         q1, q2, bones = _pairs(p1[rows, None], p2[rows, None])
         result = essac(q1, q2, pp[0], pp[1], bones, rng=np.random.default_rng(cfg.seed), known_focals=known,
-                       tied_focals=tied)  # fmt: skip
+                       tied_focals=tied, focal_prior=cfg.focal_prior)  # fmt: skip
         return result, off, slot, rows, float(np.nanmedian(sampson_distance(result.F, q1, q2)))
 
     problem = "no frame is seen by both cameras"
@@ -355,9 +358,10 @@ def _self_calibrate(cfg, a: CameraTrack, b: CameraTrack, offsets: list[float], s
     if result.f1 is not None:
         result = yield from _plausible(result, lambda **kw: attempt(off, slot, **kw)[0], a, b, sizes, focals)
     tau = cfg.tau if cfg.tau is not None else result.threshold
+    prior = _prior_note(cfg, focals)
     focal = (
-        f", f1 = {result.f1:.0f} px, f2 = {result.f2:.0f} px (essential cost of the consensus "
-        f"{result.essential_cost:.3f})"
+        f", f1 = {result.f1:.0f} px, f2 = {result.f2:.0f} px ({_focal_source(focals, prior)}; essential cost of "
+        f"the consensus {result.essential_cost:.3f})"
         if result.f1
         else ""
     )
@@ -370,6 +374,20 @@ def _self_calibrate(cfg, a: CameraTrack, b: CameraTrack, offsets: list[float], s
                  rig is not None and (focals is None or focals[1] is None))  # fmt: skip
     return _Pair(b, off, result.F, tau, rig, "self-calibrated" if rig is not None else
                  "self-calibrated, no plausible focal length", estimated)  # fmt: skip
+
+
+def _prior_note(cfg, focals) -> str:
+    """The focal prior's description when it applies (some focal length is not known), else ""."""
+    unknown = focals is None or None in focals
+    return cfg.focal_prior.describe() if cfg.focal_prior is not None and unknown else ""
+
+
+def _focal_source(focals, prior: str) -> str:
+    """Where the pair's focal lengths came from, for its `self_calibrated` issue."""
+    if focals is not None and None not in focals:
+        return "declared or held, not estimated"
+    held = "" if focals is None else "; the other held (declared, or from an earlier pair)"
+    return f"estimated from the images{' and ' + prior if prior else ' alone'}{held}"
 
 
 def _plausible(result: EssacResult, refit, a: CameraTrack, b: CameraTrack, sizes, focals):
@@ -735,7 +753,8 @@ def _refined(cfg, rigs: list[TwoViewGeometry], q, replaced, seen, free: list[int
         pix[:, limb_jumps(cams.triangulate(pix), bones)] = np.nan  # and those on a limb that changes length
         before = float(np.nanmedian(reprojection_errors(cams, pix)))
         start = cams
-        cams = refine(start, pix, free, bones, free_focals=focals, max_evaluations=60 if focals else 30)
+        cams = refine(start, pix, free, bones, free_focals=focals, max_evaluations=60 if focals else 30,
+                      focal_prior=cfg.focal_prior)  # fmt: skip
         # Self-calibrated K has its principal point at the image centre: the size is 2 x (cx, cy).
         implausible = [v for v in focals if not is_plausible(cams.K[v][0, 0], 2 * cams.K[v][0, 2], 2 * cams.K[v][1, 2])]
         if implausible:
@@ -754,6 +773,7 @@ def _refined(cfg, rigs: list[TwoViewGeometry], q, replaced, seen, free: list[int
         label = names or tuple(f"view {v}" for v in range(len(cams.K)))
         focal = "; focal lengths " + ", ".join(f"{label[v]} {start.K[v][0, 0]:.0f} -> {cams.K[v][0, 0]:.0f} px"
                                                for v in focals)  # fmt: skip
+        focal += f" (with {cfg.focal_prior.describe()})" if cfg.focal_prior is not None else " (the images alone)"
     return cams, (f"cameras refined together on {len(rows)} frames: median reprojection error "
                   f"{before:.2f} px -> {after:.2f} px{focal}")  # fmt: skip
 

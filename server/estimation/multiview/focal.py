@@ -8,6 +8,8 @@ singular values are equal.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -68,3 +70,32 @@ def plausible_focals(width: float, height: float) -> tuple[float, float]:
 def is_plausible(focal: float, width: float, height: float) -> bool:
     low, high = plausible_focals(width, height)
     return bool(np.isfinite(focal) and low <= focal <= high)
+
+
+@dataclass(frozen=True)
+class FocalPrior:
+    """A weak prior on an undeclared focal length: log(f / (centre × image diagonal)) ~ N(0, sigma).
+
+    A browser cannot read a phone's focal length, but phones' main and front cameras are a narrow
+    family: 22-28 mm 35 mm-equivalent, i.e. f = 0.51-0.65 × the diagonal of the full 4:3 sensor
+    (43.27 mm for the equivalent); a 16:9 video frame is a crop of the same width (1.09× shorter
+    diagonal), and video stabilisation crops 0-20 % more: f ≈ 0.55-0.85 × the frame's diagonal
+    (docs/multiview.md shows the arithmetic). The centre is that range's geometric middle, and
+    ±2 sigma spans it. Two phones aimed at one person leave their focal lengths nearly
+    unobservable along one direction (Bougnoux's degenerate case); the prior settles that
+    direction and weighs nothing where the images do determine f.
+    """
+
+    centre: float = 0.68  # f / image diagonal
+    sigma: float = 0.12  # in log f: ±2 sigma = 0.54-0.86 × the diagonal
+
+    def focal(self, width: float, height: float) -> float:
+        """The prior's centre in px for a width x height image."""
+        return self.centre * float(np.hypot(width, height))
+
+    def z(self, focal: ArrayLike, width: float, height: float) -> np.ndarray:
+        """Standardised deviation log(f / centre) / sigma (the penalty is z²/2)."""
+        return np.log(np.asarray(focal, float) / self.focal(width, height)) / self.sigma
+
+    def describe(self) -> str:
+        return f"a phone-video focal prior ({self.centre:g} × the image diagonal, ±{self.sigma:.0%} σ)"

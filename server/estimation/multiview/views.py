@@ -20,7 +20,7 @@ from server.estimation.arm_kernels import PERSPECTIVE
 from server.estimation.arm_observation import ArmObservation
 from server.estimation.keypoints import ARM_JOINTS
 
-from .focal import skew
+from .focal import FocalPrior, skew
 from .triangulation import bone_lengths, triangulate_views
 from .two_view import TwoViewGeometry
 
@@ -98,7 +98,8 @@ def reprojection_errors(views: ViewSet, pixels: np.ndarray) -> np.ndarray:
 
 
 def refine(views: ViewSet, pixels: np.ndarray, free: list[int], bones: np.ndarray, scale: float = 2.0,
-           max_evaluations: int = 30, free_focals: tuple[int, ...] = ()) -> ViewSet:  # fmt: skip
+           max_evaluations: int = 30, free_focals: tuple[int, ...] = (),
+           focal_prior: FocalPrior | None = None) -> ViewSet:  # fmt: skip
     """The poses of the `free` cameras (and the focal lengths of the `free_focals` views, square
     pixels, principal point kept) refined together: every joint seen by two or more views is
     triangulated from all of them, and the robust (soft-L1, `scale` px) reprojection error in
@@ -108,11 +109,19 @@ def refine(views: ViewSet, pixels: np.ndarray, free: list[int], bones: np.ndarra
     self-calibration fits each camera to the reference alone; here each also has to agree with
     the others, and a focal length is judged by the whole window's perspective (the limbs'
     rigidity as they move in depth) instead of one pair's consensus. The overall scale is not
-    observable (the caller re-fixes it by the limbs).
+    observable (the caller re-fixes it by the limbs). A `focal_prior` adds one residual per free
+    focal length, z × the start's rms reprojection error (so z² weighs as the prior's against
+    the reprojection errors' noise).
     """
     start = [cv2.Rodrigues(views.R[v])[0].ravel() for v in free]
     focal0 = np.array([views.K[v][0, 0] for v in free_focals])
     x0 = np.concatenate([*(np.r_[r, views.t[v]] for r, v in zip(start, free, strict=True)), np.zeros(len(free_focals))])
+    if focal_prior is not None and free_focals:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            # rms of 2D residuals from their median (1.18 σ for a 2D Gaussian; rms √2 σ)
+            noise = 1.2 * float(np.nanmedian(reprojection_errors(views, pixels)))
+        sizes = [2 * views.K[v][:2, 2] for v in free_focals]  # principal point at the image centre
 
     def unpack(x: np.ndarray) -> ViewSet:
         R, t, K = list(views.R), list(views.t), list(views.K)
@@ -129,7 +138,11 @@ def refine(views: ViewSet, pixels: np.ndarray, free: list[int], bones: np.ndarra
             reprojection = reprojection_errors(vs, pixels)
             lengths = bone_lengths(vs.triangulate(pixels), bones)
             rel = lengths / np.nanmedian(lengths, axis=0) - 1.0
-        return np.nan_to_num(np.concatenate([reprojection.ravel(), 10.0 * rel.ravel()]), nan=0.0)
+        out = [reprojection.ravel(), 10.0 * rel.ravel()]
+        if focal_prior is not None and free_focals:
+            z = [focal_prior.z(vs.K[v][0, 0], *size) for v, size in zip(free_focals, sizes, strict=True)]
+            out.append(noise * np.array(z))
+        return np.nan_to_num(np.concatenate(out), nan=0.0)
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
