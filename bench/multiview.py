@@ -409,6 +409,8 @@ def _rescaled(points: np.ndarray, body: BodyMeasures) -> np.ndarray:
 def _quantiles(errors: list[float]) -> tuple[float, float, float]:
     e = np.asarray(errors)
     e = e[np.isfinite(e)]
+    if not len(e):
+        return np.nan, np.nan, np.nan
     return float(np.median(e)), float(np.percentile(e, 95)), float(e.max())
 
 
@@ -440,12 +442,12 @@ PHONE_SIZE = (720, 1280)  # portrait 720p, a phone held upright to see a standin
 PHONE_DISTANCE = 3.0  # m: at 2 m a long phone focal length crops the T-pose's wrists
 
 
-def phone_cameras(yaw: float, ratios: tuple[float, float]) -> list[S.Camera]:
+def phone_cameras(yaw: float, ratios: tuple[float, float], distance: float = PHONE_DISTANCE) -> list[S.Camera]:
     """Two portrait phones, f = ratio x the image diagonal, the person 3 m in front of camera 0,
     camera 1 turned `yaw` about them on that circle and 0.3 m lower (the bench rig's geometry)."""
     w, h = PHONE_SIZE
     diagonal = float(np.hypot(w, h))
-    side = S.second_view(yaw, distance=PHONE_DISTANCE)
+    side = S.second_view(yaw, distance=distance)
     base = {"width": w, "height": h, "cx": w / 2, "cy": h / 2}
     return [
         S.Camera(fx=ratios[0] * diagonal, fy=ratios[0] * diagonal, **base),
@@ -454,12 +456,12 @@ def phone_cameras(yaw: float, ratios: tuple[float, float]) -> list[S.Camera]:
     ]  # fmt: skip
 
 
-def _selfcal_run(angles, cams, body, seed: int, geometry: str) -> tuple[list, dict]:
+def _selfcal_run(angles, cams, body, seed: int, geometry: str, distance: float = PHONE_DISTANCE) -> tuple[list, dict]:
     """One run of the estimator on the rendered person (3 m in front of camera 0): `geometry`
     "self" (no intrinsics in the header: focal lengths, R and t estimated, with the default
     focal prior), "noprior" (the same, `focal_prior=None`), "focal" (the true focal lengths
     declared, R and t estimated) or "file" (the true calibration as a calibration file)."""
-    r = S.render(angles, cams, body=body, noise_px=2.0, seed=seed, position=(0.0, 0.0, PHONE_DISTANCE))
+    r = S.render(angles, cams, body=body, noise_px=2.0, seed=seed, position=(0.0, 0.0, distance))
     header, lines = S.to_stream([r], cams)
     if geometry != "focal":
         header = header.model_copy(update={"cameras": [c.model_copy(update={"intrinsics": None})
@@ -484,7 +486,8 @@ def _implausible(found: list[float], cams: list[S.Camera]) -> int:
     return sum(not is_plausible(v, c.width, c.height) for v, c in zip(found, cams, strict=False))
 
 
-def bench_selfcal(seeds: int, ratios: tuple[float, float] | None = None, title: str = "") -> None:
+def bench_selfcal(seeds: int, ratios: tuple[float, float] | None = None, title: str = "",
+                  distance: float = PHONE_DISTANCE) -> None:  # fmt: skip
     """Wrist error of self-calibrated two phones (focal lengths estimated, no intrinsics in the
     header) against DLT with the true calibration on the same keypoints, σ = 2 px, no outliers,
     side by side: without and with the focal prior, the true focal lengths declared (R, t
@@ -493,8 +496,8 @@ def bench_selfcal(seeds: int, ratios: tuple[float, float] | None = None, title: 
     similarity or a scale alignment and the scale from the subject's height or the population's
     proportions (the same self-calibrated geometry rescaled as `limb_scale` does, see docs). Each
     camera's true f / diagonal is drawn uniformly in PHONE_RANGE per run, or `ratios` for all
-    runs (a camera that is not a typical phone). The clock offset is given and only the subject is
-    seen, so no correspondence is wrong here."""
+    runs (a camera that is not a typical phone), the person `distance` m away. The clock offset
+    is given and only the subject is seen, so no correspondence is wrong here."""
     names = ("true calibration (DLT)", "true calibration through the pipeline", "true focal lengths, R, t estimated",
              "self-calibrated, no prior, measured limbs", "self-calibrated, focal prior, measured limbs",
              "focal prior, height", "focal prior, proportions", "focal prior, scale aligned",
@@ -511,13 +514,13 @@ def bench_selfcal(seeds: int, ratios: tuple[float, float] | None = None, title: 
                 rng = np.random.default_rng(seed + int(height * 100))
                 body = varied_body(height, rng)
                 drawn = tuple(float(v) for v in rng.uniform(*PHONE_RANGE, 2)) if ratios is None else ratios
-                cams = phone_cameras(15.0, drawn)
+                cams = phone_cameras(15.0, drawn, distance)
                 true_rig = rig(cams)
-                r = S.render(angles, cams, body=body, noise_px=2.0, seed=seed, position=(0.0, 0.0, PHONE_DISTANCE))
-                items, recs = _selfcal_run(angles, cams, body, seed, "self")
-                bare, plain = _selfcal_run(angles, cams, body, seed, "noprior")
-                _, filed = _selfcal_run(angles, cams, body, seed, "file")
-                _, declared = _selfcal_run(angles, cams, body, seed, "focal")
+                r = S.render(angles, cams, body=body, noise_px=2.0, seed=seed, position=(0.0, 0.0, distance))
+                items, recs = _selfcal_run(angles, cams, body, seed, "self", distance)
+                bare, plain = _selfcal_run(angles, cams, body, seed, "noprior", distance)
+                _, filed = _selfcal_run(angles, cams, body, seed, "file", distance)
+                _, declared = _selfcal_run(angles, cams, body, seed, "focal", distance)
                 runs += 1
                 for label, found in (("no prior", bare), ("prior", items)):
                     pairs, final = _focals(found)
@@ -571,7 +574,7 @@ def bench_selfcal(seeds: int, ratios: tuple[float, float] | None = None, title: 
         else f"f / diagonal drawn in {lo:.2f}-{hi:.2f} per camera and run"
     )
     print(f"\n## Self-calibration vs the true calibration{title}: wrist error, cm (two portrait {PHONE_SIZE[0]}x"
-          f"{PHONE_SIZE[1]} phones 15° apart, {truths}, person at {PHONE_DISTANCE:g} m, σ = 2 px, no outliers, "
+          f"{PHONE_SIZE[1]} phones 15° apart, {truths}, person at {distance:g} m, σ = 2 px, no outliers, "
           f"poses 1-3 after a T-pose, heights {HEIGHTS} m with ±4 % limbs, {seeds} seeds: {runs} runs, every "
           f"wrist of every frame; frames without 3D in any row: {missing})")  # fmt: skip
     print(table(rows, ["geometry, scale", "median", "p95", "worst", "ratio to DLT median / p95 / worst"]))
@@ -715,57 +718,67 @@ def _subject_limbs(items, person: int) -> np.ndarray:
 
 
 def bench_real() -> None:
-    """Self-calibration of the real four cameras against their Calib.toml: focal error per camera,
-    the subject's limbs, which cameras calibrate; old behaviour (every person in ESSAC, fixed limbs,
-    no focal check) is the previous commit's figures in docs/multiview.md."""
+    """Self-calibration of the real four cameras against their Calib.toml, without and with the
+    focal prior (one process): each camera's focal length (the pairs' ESSAC, then the joint
+    refinement's) and its error, its status, the subject's limbs and wrists against their
+    triangulation with Calib.toml. Older figures (every person in ESSAC, fixed limbs, no focal
+    check) are in docs/multiview.md."""
     from server.estimation.importers.calibration_toml import cameras_by_id
 
     stream, calib = real_streams()
-    items = list(estimate_multiview(stream, MultiviewConfig(ssga=None)))
     truth = {c.name: float(c.camera.K[0, 0]) for c in calib}
+    diagonal = {c.id: float(np.hypot(c.width, c.height)) for c in stream.header.cameras}
     ref = stream.header.cameras[0].id
-    rows, status = [], {}
-    for i in items:
-        if isinstance(i, MultiviewIssue) and i.code == "self_calibrated":
-            f1, f2 = (float(v) for v in re.findall(r"f[12] = (\d+) px", i.message))
-            if not rows:
-                rows.append([ref, truth[ref], f1, f"{(f1 / truth[ref] - 1) * 100:+.1f}"])
-            rows.append([i.camera, truth[i.camera], f2, f"{(f2 / truth[i.camera] - 1) * 100:+.1f}"])
-        if isinstance(i, MultiviewIssue) and i.code in ("focal_implausible", "subject", "scale", "geometry_unreliable",
-                                                        "cameras_refined"):  # fmt: skip
-            print(f"  {i.code}: {i.message}")
-        if isinstance(i, MultiviewIssue) and i.code == "camera_status":
-            status[i.camera] = i.status
-    for row in rows:
-        row.append(status.get(row[0], ""))
-    print(
-        "\n## Real four-camera clip (Pose2Sim two-person demo, 100 frames at 60 fps): self-calibrated focal "
-        "lengths against Calib.toml"
-    )
-    print(table(rows, ["camera", "Calib.toml px", "self-calibrated px", "error %", "status"]))
     files = cameras_by_id([c.id for c in stream.header.cameras], calib)
     filed = list(estimate_multiview(stream, MultiviewConfig(ssga=None), files))
-    subject = next((int(m.group(1)) for i in items if getattr(i, "code", "") == "subject"
-                    for m in [re.search(r"person (\d+)", i.message)] if m), 0)  # fmt: skip
     print(
-        f"subject (person {subject}) upper arm L/R, forearm L/R (m): self-calibrated "
-        + " / ".join(f"{v:.3f}" for v in _subject_limbs(items, subject))
-        + "; with Calib.toml "
-        + " / ".join(f"{v:.3f}" for v in _subject_limbs(filed, subject))
+        "\n## Real four-camera clip (Pose2Sim two-person demo, 100 frames at 60 fps): self-calibrated focal "
+        "lengths against Calib.toml (f / diagonal: "
+        + ", ".join(f"{k} {v / diagonal[k]:.3f}" for k, v in truth.items())
+        + ")"
     )
+    for label, prior in (("no prior", None), ("focal prior", MultiviewConfig().focal_prior)):
+        items = list(estimate_multiview(stream, MultiviewConfig(ssga=None, focal_prior=prior)))
+        pairs, final, status = {}, {}, {}
+        for i in items:
+            if isinstance(i, MultiviewIssue) and i.code == "self_calibrated":
+                f1, f2 = (float(v) for v in re.findall(r"f[12] = (\d+) px", i.message))
+                pairs.setdefault(ref, f1)
+                pairs[i.camera] = f2
+            if isinstance(i, MultiviewIssue) and i.code == "cameras_refined":
+                final.update({cam: float(f) for cam, f in re.findall(r"(\S+) \d+ -> (\d+) px", i.message)})
+            if isinstance(i, MultiviewIssue) and i.code in ("focal_implausible", "cameras_refined"):
+                print(f"  {label}: {i.code}: {i.message}")
+            if isinstance(i, MultiviewIssue) and i.code == "camera_status":
+                status[i.camera] = i.status
+        rows = []
+        for cam, f in pairs.items():
+            end = final.get(cam, f)
+            rows.append([cam, truth[cam], f, f"{(f / truth[cam] - 1) * 100:+.1f}", end,
+                         f"{(end / truth[cam] - 1) * 100:+.1f}", status.get(cam, "")])  # fmt: skip
+        print(f"### {label}")
+        print(table(rows, ["camera", "Calib.toml px", "pairs' ESSAC px", "error %", "final px", "error %", "status"]))
+        subject = next((int(m.group(1)) for i in items if getattr(i, "code", "") == "subject"
+                        for m in [re.search(r"person (\d+)", i.message)] if m), 0)  # fmt: skip
+        print(
+            f"subject (person {subject}) upper arm L/R, forearm L/R (m): self-calibrated "
+            + " / ".join(f"{v:.3f}" for v in _subject_limbs(items, subject))
+            + "; with Calib.toml "
+            + " / ".join(f"{v:.3f}" for v in _subject_limbs(filed, subject))
+        )
 
-    # The subject's wrists, self-calibrated against triangulated with Calib.toml (both in the
-    # reference camera's frame, metres): the real clip's counterpart of the synthetic ratio above.
-    def wrists(found: list) -> dict:
-        return {r.frame: r.points3d[ARM_JOINTS[:, 2]] for r in found if isinstance(r, MultiviewRecord)
-                and r.person == subject and r.points3d is not None}  # fmt: skip
+        # The subject's wrists, self-calibrated against triangulated with Calib.toml (both in the
+        # reference camera's frame, metres): the real clip's counterpart of the synthetic ratio.
+        def wrists(found: list, subject: int = subject) -> dict:
+            return {r.frame: r.points3d[ARM_JOINTS[:, 2]] for r in found if isinstance(r, MultiviewRecord)
+                    and r.person == subject and r.points3d is not None}  # fmt: skip
 
-    mine, ref3d = wrists(items), wrists(filed)
-    d = np.array([np.linalg.norm(mine[k] - ref3d[k], axis=-1) for k in sorted(mine.keys() & ref3d.keys())]).ravel()
-    d = d[np.isfinite(d)] * 100
-    if d.size:
-        print(f"subject's wrists, self-calibrated against Calib.toml's 3D: {d.size} wrist-frames, median "
-              f"{np.median(d):.1f} cm, p95 {np.percentile(d, 95):.1f} cm, worst {d.max():.1f} cm")  # fmt: skip
+        mine, ref3d = wrists(items), wrists(filed)
+        d = np.array([np.linalg.norm(mine[k] - ref3d[k], axis=-1) for k in sorted(mine.keys() & ref3d.keys())])
+        d = d.ravel()[np.isfinite(d.ravel())] * 100
+        if d.size:
+            print(f"subject's wrists, self-calibrated against Calib.toml's 3D: {d.size} wrist-frames, median "
+                  f"{np.median(d):.1f} cm, p95 {np.percentile(d, 95):.1f} cm, worst {d.max():.1f} cm")  # fmt: skip
 
 
 # --- 6. Clock alignment ---------------------------------------------------------------------------
@@ -871,7 +884,7 @@ def main() -> None:
     if "selfcal" in sections:
         bench_selfcal(2 if args.quick else 3)
     if "nonphone" in sections:  # cameras that are not typical phones: does the evidence override the prior?
-        bench_selfcal(1, (0.68, 1.2), ", a zoomed camera 1")
+        bench_selfcal(1, (0.68, 1.2), ", a zoomed camera 1 (5 m away: at 3 m it crops the person)", 5.0)
         bench_selfcal(1, (0.42, 0.42), ", two wide cameras (the thesis rig's 0.42)")
     if "yaws" in sections:
         bench_yaws(1 if args.quick else 2, [float(v) for v in args.yaws.split(",")])
