@@ -110,3 +110,15 @@ def test_without_intrinsics_the_report_names_the_prior():
         items = list(estimate_multiview(Stream(header, lines, []), cfg))
         messages = [i.message for i in items if isinstance(i, MultiviewIssue) and i.code == "self_calibrated"]
         assert len(messages) == 1 and f"estimated from {said}" in messages[0], messages
+
+
+def test_a_point_triangulated_behind_a_camera_is_unknown_not_output():
+    """A joint mismatched across the views can triangulate behind a camera (the real clip under its
+    self-calibration: a wrist 7 m off, behind the reference camera): it is NaN, the others stay."""
+    cams = phones((0.7, 0.7))
+    views = ViewSet((cams[0].matrix, cams[1].matrix), (np.eye(3), cams[1].rotation), (np.zeros(3), cams[1].translation))
+    points = np.array([[0.1, 0.2, 3.0], [0.5, 0.2, -2.0]])  # the second behind the reference camera
+    x = np.stack([c.project(points) for c in cams])  # (V, 2, 2): pixels fit it exactly (DLT has no sign)
+    assert np.allclose(views.triangulate(x), points, atol=1e-6)
+    kept = views.triangulate_in_front(x)
+    assert np.allclose(kept[0], points[0], atol=1e-6) and np.isnan(kept[1]).all()

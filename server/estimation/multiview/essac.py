@@ -17,11 +17,13 @@ Three stages, each evolutionary or polishing what evolution found:
    lengths: from F alone (Bougnoux) they are nearly unobservable when the two optical axes
    almost meet, which is how phones are set up. The inliers it uses are first cleared of
    points that jump off their joint's track (`track_jumps`): an outlier along its epipolar line
-   passes the consensus, and a few per cent of them bias the focal lengths.
+   passes the consensus, and a few per cent of them bias the focal lengths. With a focal prior
+   (`focal.FocalPrior`: phones' video) the search starts at its centre and the fitness is a MAP
+   cost, the prior deciding only where the limbs hardly tell.
 3. Polish. After dropping the joints of limbs whose length jumps (`limb_jumps`) and re-picking
    the pose, least squares over (f1, f2, R, t) of the inliers' Sampson distances and the bone
-   length deviations (kept only if its limbs are not less rigid than its start's); F = K2⁻ᵀ
-   [t]× R K1⁻¹ is then exactly consistent with a valid E.
+   length deviations, and the prior's residual if any (kept only if its limbs are not less
+   rigid than its start's); F = K2⁻ᵀ [t]× R K1⁻¹ is then exactly consistent with a valid E.
 """
 
 from __future__ import annotations

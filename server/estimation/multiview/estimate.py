@@ -680,7 +680,7 @@ def _triangulated(cfg: MultiviewConfig, views: _Views) -> tuple[np.ndarray | Non
         return None, None
     cams = ViewSet.from_pairs(views.rigs)
     masked = np.where(views.seen[views.in_3d][..., None, None], views.q[views.in_3d], np.nan)
-    points = cams.triangulate(masked)  # (T, P, 17, 3)
+    points = cams.triangulate_in_front(masked)  # (T, P, 17, 3)
     return points, None if cfg.ssga is None else _arm_angles(cfg, cams, masked, points)
 
 

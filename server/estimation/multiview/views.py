@@ -54,6 +54,17 @@ class ViewSet:
         """(..., 3) reference-frame points from (V, ..., 2) pixels (NaN where < 2 views see it)."""
         return triangulate_views(self.P, x)
 
+    def triangulate_in_front(self, x: np.ndarray) -> np.ndarray:
+        """`triangulate`, with NaN for a point behind a camera that saw it: no camera sees
+        behind itself, so such a point is a mismatched joint under a self-calibrated geometry
+        (measured on the real clip: a wrist 7 m off, behind the reference camera, 5 frames)."""
+        X = self.triangulate(x)
+        with np.errstate(invalid="ignore"):
+            behind = np.zeros(X.shape[:-1], dtype=bool)
+            for v, (R, t) in enumerate(zip(self.R, self.t, strict=True)):
+                behind |= np.isfinite(x[v]).all(-1) & ((X @ R[2] + t[2]) <= 0)
+        return np.where(behind[..., None], np.nan, X)
+
 
 def arm_observation(views: ViewSet, pixels: np.ndarray, shoulders: np.ndarray, lengths: np.ndarray) -> ArmObservation:
     """An ArmObservation with V perspective views for N people.
