@@ -8,7 +8,7 @@ import pytest
 from server.estimation import synthetic as S
 from server.estimation.multiview import MultiviewConfig, MultiviewIssue, estimate_multiview
 from server.estimation.multiview.essac import essac
-from server.estimation.multiview.estimate import _pairs
+from server.estimation.multiview.estimate import _focal_source, _pairs, _prior_note
 from server.estimation.multiview.focal import FocalPrior
 from server.estimation.multiview.rig import intrinsics
 from server.estimation.multiview.views import ViewSet, refine
@@ -105,11 +105,19 @@ def test_without_intrinsics_the_report_names_the_prior():
     r = rendered(cams, seed=4)
     header, lines = S.to_stream([r], cams)
     header = header.model_copy(update={"cameras": [c.model_copy(update={"intrinsics": None}) for c in header.cameras]})
-    for cfg, said in ((MultiviewConfig(ssga=None, offset=0.0), "the images and a phone-video focal prior (0.68 ×"),
-                      (MultiviewConfig(ssga=None, offset=0.0, focal_prior=None), "the images alone")):  # fmt: skip
-        items = list(estimate_multiview(Stream(header, lines, []), cfg))
-        messages = [i.message for i in items if isinstance(i, MultiviewIssue) and i.code == "self_calibrated"]
-        assert len(messages) == 1 and f"estimated from {said}" in messages[0], messages
+    items = list(estimate_multiview(Stream(header, lines, []), MultiviewConfig(ssga=None, offset=0.0)))
+    messages = [i.message for i in items if isinstance(i, MultiviewIssue) and i.code == "self_calibrated"]
+    prior = "a phone-video focal prior (0.68 × the image diagonal, ±12% σ)"
+    assert len(messages) == 1 and f"estimated from the images and {prior}" in messages[0], messages
+    refined = [i.message for i in items if isinstance(i, MultiviewIssue) and i.code == "cameras_refined"]
+    assert len(refined) == 1 and f"px (with {prior})" in refined[0], refined
+    # Turned off, or with one focal length held, the report says so.
+    off = MultiviewConfig(focal_prior=None)
+    assert _focal_source(None, _prior_note(off, None)) == "estimated from the images alone"
+    on = MultiviewConfig()
+    held = _focal_source((900.0, None), _prior_note(on, (900.0, None)))
+    assert held.startswith(f"estimated from the images and {prior}; the other held")
+    assert _prior_note(on, (900.0, 950.0)) == "" and "not estimated" in _focal_source((900.0, 950.0), "")
 
 
 def test_a_point_triangulated_behind_a_camera_is_unknown_not_output():
