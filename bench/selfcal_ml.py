@@ -9,6 +9,8 @@ images hold about the focal lengths, whatever ESSAC's start. Printed per yaw of 
 camera: its focal errors and the wrists' error against DLT with the true calibration in the
 same process (the wrists triangulated with the fitted cameras, scaled by the measured limbs,
 as `bench/multiview.py --sections none,yaws`). A diagnostic: numerical Jacobian, ~1 min a run.
+It uses the thesis rig (707 px on 1204 x 1204, the person 2 m away), not the phones the `yaws`
+section now draws; no focal prior (the images' own evidence is the question).
 
 Run: .venv/bin/python bench/selfcal_ml.py [--yaws 15,90] [--seeds 2] [--evaluations 100]
 """
