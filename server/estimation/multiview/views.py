@@ -20,7 +20,7 @@ from server.estimation.arm_kernels import PERSPECTIVE
 from server.estimation.arm_observation import ArmObservation
 from server.estimation.keypoints import ARM_JOINTS
 
-from .focal import skew
+from .focal import FocalPrior, skew
 from .triangulation import bone_lengths, triangulate_views
 from .two_view import TwoViewGeometry
 
@@ -53,6 +53,17 @@ class ViewSet:
     def triangulate(self, x: np.ndarray) -> np.ndarray:
         """(..., 3) reference-frame points from (V, ..., 2) pixels (NaN where < 2 views see it)."""
         return triangulate_views(self.P, x)
+
+    def triangulate_in_front(self, x: np.ndarray) -> np.ndarray:
+        """`triangulate`, with NaN for a point behind a camera that saw it: no camera sees
+        behind itself, so such a point is a mismatched joint under a self-calibrated geometry
+        (measured on the real clip: a wrist 7 m off, behind the reference camera, 5 frames)."""
+        X = self.triangulate(x)
+        with np.errstate(invalid="ignore"):
+            behind = np.zeros(X.shape[:-1], dtype=bool)
+            for v, (R, t) in enumerate(zip(self.R, self.t, strict=True)):
+                behind |= np.isfinite(x[v]).all(-1) & ((X @ R[2] + t[2]) <= 0)
+        return np.where(behind[..., None], np.nan, X)
 
 
 def arm_observation(views: ViewSet, pixels: np.ndarray, shoulders: np.ndarray, lengths: np.ndarray) -> ArmObservation:
@@ -98,7 +109,8 @@ def reprojection_errors(views: ViewSet, pixels: np.ndarray) -> np.ndarray:
 
 
 def refine(views: ViewSet, pixels: np.ndarray, free: list[int], bones: np.ndarray, scale: float = 2.0,
-           max_evaluations: int = 30, free_focals: tuple[int, ...] = ()) -> ViewSet:  # fmt: skip
+           max_evaluations: int = 30, free_focals: tuple[int, ...] = (),
+           focal_prior: FocalPrior | None = None) -> ViewSet:  # fmt: skip
     """The poses of the `free` cameras (and the focal lengths of the `free_focals` views, square
     pixels, principal point kept) refined together: every joint seen by two or more views is
     triangulated from all of them, and the robust (soft-L1, `scale` px) reprojection error in
@@ -108,11 +120,19 @@ def refine(views: ViewSet, pixels: np.ndarray, free: list[int], bones: np.ndarra
     self-calibration fits each camera to the reference alone; here each also has to agree with
     the others, and a focal length is judged by the whole window's perspective (the limbs'
     rigidity as they move in depth) instead of one pair's consensus. The overall scale is not
-    observable (the caller re-fixes it by the limbs).
+    observable (the caller re-fixes it by the limbs). A `focal_prior` adds one residual per free
+    focal length, z × the start's rms reprojection error (so z² weighs as the prior's against
+    the reprojection errors' noise).
     """
     start = [cv2.Rodrigues(views.R[v])[0].ravel() for v in free]
     focal0 = np.array([views.K[v][0, 0] for v in free_focals])
     x0 = np.concatenate([*(np.r_[r, views.t[v]] for r, v in zip(start, free, strict=True)), np.zeros(len(free_focals))])
+    if focal_prior is not None and free_focals:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            # rms of 2D residuals from their median (1.18 σ for a 2D Gaussian; rms √2 σ)
+            noise = 1.2 * float(np.nanmedian(reprojection_errors(views, pixels)))
+        sizes = [2 * views.K[v][:2, 2] for v in free_focals]  # principal point at the image centre
 
     def unpack(x: np.ndarray) -> ViewSet:
         R, t, K = list(views.R), list(views.t), list(views.K)
@@ -129,7 +149,11 @@ def refine(views: ViewSet, pixels: np.ndarray, free: list[int], bones: np.ndarra
             reprojection = reprojection_errors(vs, pixels)
             lengths = bone_lengths(vs.triangulate(pixels), bones)
             rel = lengths / np.nanmedian(lengths, axis=0) - 1.0
-        return np.nan_to_num(np.concatenate([reprojection.ravel(), 10.0 * rel.ravel()]), nan=0.0)
+        out = [reprojection.ravel(), 10.0 * rel.ravel()]
+        if focal_prior is not None and free_focals:
+            z = [focal_prior.z(vs.K[v][0, 0], *size) for v, size in zip(free_focals, sizes, strict=True)]
+            out.append(noise * np.array(z))
+        return np.nan_to_num(np.concatenate(out), nan=0.0)
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
