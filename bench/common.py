@@ -108,3 +108,19 @@ def table(rows: list[list], header: list[str]) -> str:
     lines = [" | ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)) for r in cells]
     lines.insert(1, "-+-".join("-" * w for w in widths))
     return "\n".join(lines)
+
+
+# Depth priors' weights swept jointly (issue 15): prior_behind x prior_frontal x prior_world
+SWEEP_GRID = ((0.002, 0.005, 0.02), (0.0002, 0.001, 0.003), (0.05, 0.15))
+
+
+def prior_sweep(points: list[str] | None = None) -> dict[str, tuple[float, float, float]]:
+    """label -> (prior_behind, prior_frontal, prior_world): `points` ("B,F,W" each) or, when none
+    are given, the whole SWEEP_GRID."""
+    if points:
+        triples = [tuple(float(x) for x in p.split(",")) for p in points]
+        if any(len(t) != 3 for t in triples):
+            raise SystemExit("--sweep takes B,F,W triples (prior_behind,prior_frontal,prior_world)")
+    else:
+        triples = [(b, f, w) for b in SWEEP_GRID[0] for f in SWEEP_GRID[1] for w in SWEEP_GRID[2]]
+    return {f"behind {b:g} frontal {f:g} world {w:g}": (b, f, w) for b, f, w in triples}

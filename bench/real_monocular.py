@@ -34,6 +34,7 @@ category (labels swapped, 2D off by > 20 % of the arm, arm by the side < 30 deg,
 in between), and the worst frames.
 
 Usage: [TAISO_SHARED_DATA=.../shared/data] .venv/bin/python bench/real_monocular.py [--breakdown] [--seed N]
+    [--sweep [B,F,W ...]]  (the depth priors' weights jointly, on the same detections)
 """
 
 from __future__ import annotations
@@ -51,7 +52,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from common import table
+from common import prior_sweep, table
 from detector_real import (
     CAMERAS,
     COCO_MIRROR,
@@ -425,9 +426,17 @@ def main() -> None:
                     help="also decompose the error: perfect 2D (the reference projected), the detections' 2D error, "
                     "swapped labels, per camera / person / frame category, the worst frames")  # fmt: skip
     ap.add_argument("--seed", type=int, default=0, help="the estimator's seed (default 0)")
+    ap.add_argument("--sweep", nargs="*", metavar="B,F,W",
+                    help="instead of the ablation rows, the depth priors' weights (prior_behind,prior_frontal,"
+                    "prior_world) at these points, or with no points the grid of bench/common.py")  # fmt: skip
     args = ap.parse_args()
-    global SEED
+    global SEED, VARIANTS
     SEED = args.seed
+    if args.sweep is not None:
+        VARIANTS = {"taiso estimate": EstimationOptions()} | {
+            name: EstimationOptions(ssga=replace(SSGAConfig(), prior_behind=b, prior_frontal=f, prior_world=w))
+            for name, (b, f, w) in prior_sweep(args.sweep).items()
+        }
     cv2.setNumThreads(1)
     cams = calibration()
     found = {}
