@@ -119,3 +119,23 @@ def test_self_calibrating_the_real_cameras_accepts_no_implausible_focal_length(s
     assert "person 0 of camera cam_01 (seen longest and largest" in err
     assert "metric scale of the self-calibrated cameras from body-proportion priors" in err or not focals
     assert err.count("camera_status:") == 4
+
+
+def test_two_real_phones_without_calibration_still_give_3d(stream_file, tmp_path, capsys):
+    """A centre's set-up: two cameras, no calibration file, no declared focal lengths. On cam_01
+    and cam_02 of this clip the focal lengths came out 9600 and 7291 px (implausible), one field of
+    view for both as well, and cam_02 gave no 3D. Now Taiso falls back to a typical phone's focal
+    length (the focal prior's centre) and says so; with it the arm angles are within a few degrees
+    of the calibration file's (docs/multiview.md)."""
+    header, *lines = stream_file.read_text().splitlines()
+    head = json.loads(header)
+    kept = ("cam_01", "cam_02")
+    head["cameras"] = [c for c in head["cameras"] if c["id"] in kept]
+    two = tmp_path / "two.jsonl"
+    two.write_text("\n".join([json.dumps(head), *(x for x in lines if json.loads(x)["camera"] in kept)]))
+    argv = ["estimate", str(two), "-o", str(tmp_path / "o.jsonl"), "--agents", "20", "--iterations", "10"]
+    assert main(argv) == 0
+    err = capsys.readouterr().err
+    assert "camera_status: camera cam_02: correction and 3D" in err, err
+    if "focal_implausible:" in err:
+        assert "a typical phone's focal length" in err, err

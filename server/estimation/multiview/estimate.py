@@ -330,7 +330,7 @@ def _self_calibrate(cfg, a: CameraTrack, b: CameraTrack, offsets: list[float], s
         q1, q2, bones = _pairs(p1[rows, None], p2[rows, None])
         result = essac(q1, q2, pp[0], pp[1], bones, rng=np.random.default_rng(cfg.seed), known_focals=known,
                        tied_focals=tied, focal_prior=cfg.focal_prior)  # fmt: skip
-        return result, off, slot, rows, float(np.nanmedian(sampson_distance(result.F, q1, q2)))
+        return result, off, slot, rows, float(np.nanmedian(sampson_distance(result.F, q1, q2))), (q1, q2)
 
     problem = "no frame is seen by both cameras"
     subject_frames = np.flatnonzero(np.isfinite(p1).any(axis=(1, 2)))
@@ -354,13 +354,19 @@ def _self_calibrate(cfg, a: CameraTrack, b: CameraTrack, offsets: list[float], s
         yield MultiviewIssue("not_calibrated", f"camera {b.camera} could not be calibrated against camera "
                              f"{a.camera}: it is left out", camera=b.camera)  # fmt: skip
         return _Pair(b, offsets[0])
-    result, off, slot, rows, _ = min(fits, key=lambda fit: fit[0].sigma)
+    result, off, slot, rows, _, subject_tracks = min(fits, key=lambda fit: fit[0].sigma)
+    typical = _typical_focals(cfg, sizes, focals)
     if result.f1 is not None:
-        result = yield from _plausible(result, lambda **kw: attempt(off, slot, **kw)[0], a, b, sizes, focals)
+        result = yield from _plausible(result, lambda **kw: attempt(off, slot, **kw)[0], a, b, sizes, focals,
+                                       typical is not None)  # fmt: skip
+        if typical is not None:
+            result, typical = yield from _typical_fallback(result, lambda: attempt(off, slot, known=typical)[0],
+                                                           a, b, sizes, subject_tracks, typical)  # fmt: skip
     tau = cfg.tau if cfg.tau is not None else result.threshold
     prior = _prior_note(cfg, focals)
+    source = "held at a typical phone's focal length, not estimated" if typical else _focal_source(focals, prior)
     focal = (
-        f", f1 = {result.f1:.0f} px, f2 = {result.f2:.0f} px ({_focal_source(focals, prior)}; essential cost of "
+        f", f1 = {result.f1:.0f} px, f2 = {result.f2:.0f} px ({source}; essential cost of "
         f"the consensus {result.essential_cost:.3f})"
         if result.f1
         else ""
@@ -370,10 +376,46 @@ def _self_calibrate(cfg, a: CameraTrack, b: CameraTrack, offsets: list[float], s
     yield MultiviewIssue("self_calibrated", f"cameras {a.camera} and {b.camera}: {how}",
                          float(a.times[rows[-1]]), camera=b.camera)  # fmt: skip
     rig = TwoViewGeometry.from_essac(result, *sizes) if result.f1 is not None else None
-    estimated = (rig is not None and (focals is None or focals[0] is None),
-                 rig is not None and (focals is None or focals[1] is None))  # fmt: skip
+    estimated = (rig is not None and not typical and (focals is None or focals[0] is None),
+                 rig is not None and not typical and (focals is None or focals[1] is None))  # fmt: skip
     return _Pair(b, off, result.F, tau, rig, "self-calibrated" if rig is not None else
                  "self-calibrated, no plausible focal length", estimated)  # fmt: skip
+
+
+def _typical_focals(cfg, sizes, focals) -> tuple[float, float] | None:
+    """Each unknown focal length at the focal prior's centre (a typical phone's), the known ones
+    kept; None without a prior or when both are known."""
+    known = focals or (None, None)
+    if cfg.focal_prior is None or None not in known:
+        return None
+    f1, f2 = (k if k is not None else cfg.focal_prior.focal(*size) for k, size in zip(known, sizes, strict=True))
+    return f1, f2
+
+
+def _typical_fallback(result: EssacResult, refit, a: CameraTrack, b: CameraTrack, sizes, tracks, typical):
+    """(result, None) while the images' focal lengths hold: plausible, and the subject's limbs
+    rigid through them (`MAX_BONE_SPREAD`, the check the pair faces later). Else the pair refitted
+    with the unknown focal lengths held at a typical phone's, if its limbs are more rigid than
+    the estimate's: (that, `typical`), reported. On two phones of the real clip their focal lengths
+    came out implausible, or plausible and wrong, where a phone's typical focal length gives arm
+    angles within a few degrees of the calibration file's (docs/multiview.md)."""
+    spread = _bone_spread(TwoViewGeometry.from_essac(result, *sizes), *tracks) if result.f1 is not None else np.inf
+    if spread <= MAX_BONE_SPREAD:
+        return result, None
+    try:
+        held = refit()
+    except DegenerateCorrespondences:
+        return result, None
+    held_spread = _bone_spread(TwoViewGeometry.from_essac(held, *sizes), *tracks)
+    if not held_spread < spread:
+        return result, None
+    why = ("gave no plausible focal length" if result.f1 is None else
+           f"gave f1 = {result.f1:.0f} px, f2 = {result.f2:.0f} px, through which the subject's limbs vary by "
+           f"{spread:.0%}")  # fmt: skip
+    yield MultiviewIssue("focal_assumed", f"cameras {a.camera} and {b.camera}: the images {why}; held at a "
+                         f"typical phone's focal length instead (the focal prior's centre): f1 = {held.f1:.0f} px, "
+                         f"f2 = {held.f2:.0f} px, the limbs vary by {held_spread:.0%}", camera=b.camera)  # fmt: skip
+    return held, typical
 
 
 def _prior_note(cfg, focals) -> str:
@@ -390,11 +432,12 @@ def _focal_source(focals, prior: str) -> str:
     return f"estimated from the images{' and ' + prior if prior else ' alone'}{held}"
 
 
-def _plausible(result: EssacResult, refit, a: CameraTrack, b: CameraTrack, sizes, focals):
+def _plausible(result: EssacResult, refit, a: CameraTrack, b: CameraTrack, sizes, focals, typical: bool = False):
     """`result` when its estimated focal lengths are plausible (`focal.plausible_focals`), else
     a refit with fewer unknowns: one field of view for both cameras, or an estimated focal
     held at the known one's field of view; without a plausible refit, F alone (correction, no
-    3D). Each rejection is reported with what Taiso fell back to."""
+    3D; with `typical`, `_typical_fallback` tries a typical phone's focal length next). Each
+    rejection is reported with what Taiso fell back to."""
     known = focals or (None, None)
     names = (a.camera, b.camera)
     bad = [
@@ -425,8 +468,9 @@ def _plausible(result: EssacResult, refit, a: CameraTrack, b: CameraTrack, sizes
         yield MultiviewIssue("focal_implausible", f"{rejected}: rejected; re-calibrated with {how}: f1 = "
                              f"{refit_result.f1:.0f} px, f2 = {refit_result.f2:.0f} px", camera=b.camera)  # fmt: skip
         return refit_result
+    then = "trying a typical phone's focal length" if typical else f"camera {b.camera} corrects keypoints only (no 3D)"
     yield MultiviewIssue("focal_implausible", f"{rejected}: rejected, and {how} gave no plausible one either: "
-                         f"camera {b.camera} corrects keypoints only (no 3D)", camera=b.camera)  # fmt: skip
+                         f"{then}", camera=b.camera)  # fmt: skip
     return EssacResult(
         F=result.F,
         inliers=result.inliers,
