@@ -1,7 +1,7 @@
 """Multi-view benchmark (issue 3): F and ESSAC against OpenCV, Fig. 4.8, self-calibration, the
 Table 4.4 protocol, two-view 3D accuracy, 3D with 2-4 cameras, self-calibration against the true
-cameras (several body sizes), against the second camera's yaw and on the real four-camera clip,
-clock alignment and speed.
+cameras (several body sizes), against the second camera's yaw and on the real four-camera clip
+(all four, and in twos as a centre's two phones), clock alignment and speed.
 
 Run: .venv/bin/python bench/multiview.py [--quick] [--sections ...] [--yaws 15,30,45,60,90]
 Data: the thesis poses 1-3 rendered by server/estimation/synthetic.py into two cameras (SPEC §7:
@@ -781,6 +781,67 @@ def bench_real() -> None:
                   f"{np.median(d):.1f} cm, p95 {np.percentile(d, 95):.1f} cm, worst {d.max():.1f} cm")  # fmt: skip
 
 
+def _flexion(items: list, person: int) -> dict[tuple[int, int], float]:
+    """(frame, side) -> the person's elbow flexion (deg) from their 3D: an angle, scale-free."""
+    out = {}
+    for r in items:
+        if isinstance(r, MultiviewRecord) and r.person == person and r.points3d is not None:
+            for side, (s, e, w) in enumerate(ARM_JOINTS):
+                upper, fore = r.points3d[e] - r.points3d[s], r.points3d[w] - r.points3d[e]
+                if np.isfinite(upper).all() and np.isfinite(fore).all():
+                    c = upper @ fore / (np.linalg.norm(upper) * np.linalg.norm(fore))
+                    out[r.frame, side] = float(np.degrees(np.arccos(np.clip(c, -1, 1))))
+    return out
+
+
+def detected_stream() -> Stream:
+    """The four videos through `taiso detect` itself (cached under REAL_CACHE), as a user runs it."""
+    from server.cli import main as taiso
+    from server.protocol.stream import read_stream
+
+    path = os.path.join(REAL_CACHE, "taiso-detect.jsonl")
+    if not os.path.exists(path):
+        os.makedirs(REAL_CACHE, exist_ok=True)
+        videos = [os.path.join(REAL, "videos", f"cam0{i}.mp4") for i in range(1, 5)]
+        if taiso(["detect", *videos, "-o", path]) != 0:
+            raise SystemExit("taiso detect failed on the real clip")
+    return read_stream(path)
+
+
+def bench_pairs() -> None:
+    """The real clip's cameras in twos, as a centre's two phones with no calibration file (the
+    keypoints of `taiso detect`): each pair self-calibrated with the default (focal prior, a
+    typical phone's focal length as the last resort) and with the images alone, against the same
+    pair with Calib.toml: the second camera's status and the subject's elbow flexion from the 3D
+    (angles need no metric scale). Self-calibration is sensitive to the keypoints: on
+    `real_streams`' (another rounding) the pairs come out otherwise."""
+    from server.estimation.importers.calibration_toml import cameras_by_id, read_calibration
+
+    stream = detected_stream()
+    calib = read_calibration(os.path.join(REAL, "calibration", "Calib.toml"))
+    names = [c.id for c in stream.header.cameras]
+    rows = []
+    for pair in ((0, 1), (0, 3), (1, 3), (0, 2)):
+        ids = [names[i] for i in pair]
+        header = stream.header.model_copy(update={"cameras": [c for c in stream.header.cameras if c.id in ids]})
+        two = Stream(header, [f for f in stream.frames if f.camera in ids], [])
+        filed = _flexion(list(estimate_multiview(two, MultiviewConfig(ssga=None), cameras_by_id(ids, calib))), 0)
+        for label, prior in (("default", MultiviewConfig().focal_prior), ("images alone", None)):
+            items = list(estimate_multiview(two, MultiviewConfig(ssga=None, focal_prior=prior)))
+            codes = {i.code for i in items if isinstance(i, MultiviewIssue)}
+            status = next(i.status for i in items if isinstance(i, MultiviewIssue) and i.code == "camera_status"
+                          and i.camera == ids[1])  # fmt: skip
+            mine = _flexion(items, 0)
+            d = np.array([abs(mine[k] - filed[k]) for k in mine.keys() & filed.keys()])
+            figures = [float(d.mean()), float(np.median(d)), float(np.percentile(d, 95))] if d.size else ["-"] * 3
+            rows.append([" + ".join(ids), len(filed), label, status, "focal_assumed" in codes, len(d), *figures])
+    print("\n## Real clip, cameras in twos without calibration: the subject's elbow flexion from the 3D against "
+          "the same pair with Calib.toml (deg)")  # fmt: skip
+    print(table(rows, ["cameras", "arm-frames with Calib.toml", "self-calibration", "second camera",
+                       "typical phone focal used",
+                       "arm-frames", "mean", "median", "p95"]))  # fmt: skip
+
+
 # --- 6. Clock alignment ---------------------------------------------------------------------------
 def bench_offset(seeds: int) -> None:
     rows = []
@@ -859,7 +920,7 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="fewer seeds, smaller SSGA budget")
     parser.add_argument(
         "--sections",
-        default="frames,focal,offset,table44,accuracy,cameras,selfcal,nonphone,yaws,real",
+        default="frames,focal,offset,table44,accuracy,cameras,selfcal,nonphone,yaws,real,pairs",
         help="comma-separated optional sections (F and speed always run)",
     )
     parser.add_argument("--yaws", default="15,30,45,60,90", help="second camera's yaws (°) of the yaws section")
@@ -890,6 +951,8 @@ def main() -> None:
         bench_yaws(1 if args.quick else 2, [float(v) for v in args.yaws.split(",")])
     if "real" in sections:
         bench_real()
+    if "pairs" in sections:
+        bench_pairs()
 
 
 if __name__ == "__main__":
