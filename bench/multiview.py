@@ -438,22 +438,7 @@ def _focals(items) -> tuple[list[float], list[float]]:
 # Phones' video: f / image diagonal 0.55-0.85 (docs/multiview.md, "A focal prior"); the truth of
 # each camera of each run is drawn uniformly across it, not at the prior's centre (0.68).
 PHONE_RANGE = (0.55, 0.85)
-PHONE_SIZE = (720, 1280)  # portrait 720p, a phone held upright to see a standing person
 PHONE_DISTANCE = 3.0  # m: at 2 m a long phone focal length crops the T-pose's wrists
-
-
-def phone_cameras(yaw: float, ratios: tuple[float, float], distance: float = PHONE_DISTANCE) -> list[S.Camera]:
-    """Two portrait phones, f = ratio x the image diagonal, the person 3 m in front of camera 0,
-    camera 1 turned `yaw` about them on that circle and 0.3 m lower (the bench rig's geometry)."""
-    w, h = PHONE_SIZE
-    diagonal = float(np.hypot(w, h))
-    side = S.second_view(yaw, distance=distance)
-    base = {"width": w, "height": h, "cx": w / 2, "cy": h / 2}
-    return [
-        S.Camera(fx=ratios[0] * diagonal, fy=ratios[0] * diagonal, **base),
-        S.Camera(id="cam1", fx=ratios[1] * diagonal, fy=ratios[1] * diagonal, rotation=side.rotation,
-                 translation=side.translation + [0, 0.3, 0], **base),
-    ]  # fmt: skip
 
 
 def _selfcal_run(angles, cams, body, seed: int, geometry: str, distance: float = PHONE_DISTANCE) -> tuple[list, dict]:
@@ -514,7 +499,7 @@ def bench_selfcal(seeds: int, ratios: tuple[float, float] | None = None, title: 
                 rng = np.random.default_rng(seed + int(height * 100))
                 body = varied_body(height, rng)
                 drawn = tuple(float(v) for v in rng.uniform(*PHONE_RANGE, 2)) if ratios is None else ratios
-                cams = phone_cameras(15.0, drawn, distance)
+                cams = S.phone_pair(drawn, 15.0, distance)
                 true_rig = rig(cams)
                 r = S.render(angles, cams, body=body, noise_px=2.0, seed=seed, position=(0.0, 0.0, distance))
                 items, recs = _selfcal_run(angles, cams, body, seed, "self", distance)
@@ -573,8 +558,8 @@ def bench_selfcal(seeds: int, ratios: tuple[float, float] | None = None, title: 
         if ratios
         else f"f / diagonal drawn in {lo:.2f}-{hi:.2f} per camera and run"
     )
-    print(f"\n## Self-calibration vs the true calibration{title}: wrist error, cm (two portrait {PHONE_SIZE[0]}x"
-          f"{PHONE_SIZE[1]} phones 15° apart, {truths}, person at {distance:g} m, σ = 2 px, no outliers, "
+    print(f"\n## Self-calibration vs the true calibration{title}: wrist error, cm (two portrait {S.PHONE_SIZE[0]}x"
+          f"{S.PHONE_SIZE[1]} phones 15° apart, {truths}, person at {distance:g} m, σ = 2 px, no outliers, "
           f"poses 1-3 after a T-pose, heights {HEIGHTS} m with ±4 % limbs, {seeds} seeds: {runs} runs, every "
           f"wrist of every frame; frames without 3D in any row: {missing})")  # fmt: skip
     print(table(rows, ["geometry, scale", "median", "p95", "worst", "ratio to DLT median / p95 / worst"]))
@@ -628,7 +613,7 @@ def bench_yaws(seeds: int, yaws: list[float]) -> None:
                     seed = runs  # one noise draw per run (the poses would share a seed's)
                     rng = np.random.default_rng(seed + int(height * 100))
                     body = varied_body(height, rng)
-                    cams = phone_cameras(yaw, tuple(float(v) for v in rng.uniform(*PHONE_RANGE, 2)))
+                    cams = S.phone_pair(tuple(float(v) for v in rng.uniform(*PHONE_RANGE, 2)), yaw, PHONE_DISTANCE)
                     true_rig = rig(cams)
                     r = S.render(angles, cams, body=body, noise_px=2.0, seed=seed, position=(0.0, 0.0, PHONE_DISTANCE))
                     items, recs = _selfcal_run(angles, cams, body, seed, "self")

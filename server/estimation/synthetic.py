@@ -109,6 +109,24 @@ def second_view(yaw_degrees: float = 15.0, distance: float = 2.0, camera_id: str
     return Camera(id=camera_id, rotation=r, translation=-r @ centre)
 
 
+PHONE_SIZE = (720, 1280)  # portrait 720p: a phone held upright to see a standing person
+
+
+def phone_pair(ratios: tuple[float, float], yaw: float = 15.0, distance: float = 3.0,
+               size: tuple[int, int] = PHONE_SIZE) -> list[Camera]:  # fmt: skip
+    """Two portrait phones, f = ratio x the image diagonal, both aimed at the person `distance` m
+    in front of camera 0 (their optical axes meet there: the degenerate case for focal lengths
+    from F); camera 1 turned `yaw` about the person on that circle and 0.3 m lower."""
+    w, h = size
+    f0, f1 = (r * float(np.hypot(w, h)) for r in ratios)
+    side = second_view(yaw, distance=distance)
+    return [
+        Camera(fx=f0, fy=f0, width=w, height=h, cx=w / 2, cy=h / 2),
+        Camera(id="cam1", fx=f1, fy=f1, width=w, height=h, cx=w / 2, cy=h / 2, rotation=side.rotation,
+               translation=side.translation + [0, 0.3, 0]),
+    ]  # fmt: skip
+
+
 @dataclass
 class Rendered:
     keypoints: np.ndarray  # (cameras, T, 17, 3) corrupted [x, y, confidence]

@@ -15,22 +15,9 @@ from server.estimation.multiview.views import ViewSet, refine
 from server.estimation.templates import load_template
 from server.protocol.stream import Stream
 
-W, H = 720, 1280  # a portrait phone video frame
+W, H = S.PHONE_SIZE  # a portrait phone video frame
 DIAGONAL = float(np.hypot(W, H))
 PP = np.array([W, H]) / 2.0
-
-
-def phones(ratios, yaw=15.0, distance=3.0):
-    """Two portrait phones, f = ratio x diagonal, both aimed at the person `distance` m away (their
-    optical axes meet there: the degenerate case for focal lengths from F), the second one turned
-    `yaw` about the person and 0.3 m lower."""
-    side = S.second_view(yaw, distance=distance)
-    base = {"width": W, "height": H, "cx": W / 2, "cy": H / 2}
-    return [
-        S.Camera(fx=ratios[0] * DIAGONAL, fy=ratios[0] * DIAGONAL, **base),
-        S.Camera(id="cam1", fx=ratios[1] * DIAGONAL, fy=ratios[1] * DIAGONAL, rotation=side.rotation,
-                 translation=side.translation + [0, 0.3, 0], **base),
-    ]  # fmt: skip
 
 
 def rendered(cams, seed, distance=3.0, pose="pose1"):
@@ -53,7 +40,7 @@ def test_the_prior_puts_a_near_degenerate_pairs_focal_lengths_back_in_the_phone_
     """Two phones 15° apart aimed at one person (f = 0.73 and 0.77 x the diagonal, not the prior's
     0.68): from the images alone ESSAC's focal stage takes camera 0's focal length twice too long
     (the limbs' rigidity hardly changes along that direction); with the prior both come within 3 %."""
-    cams = phones((0.732, 0.769))
+    cams = S.phone_pair((0.732, 0.769))
     q1, q2, bones = pair_tracks(rendered(cams, seed=3))
     alone = essac(q1, q2, PP, PP, bones, rng=np.random.default_rng(0))
     assert max(focal_errors(alone, cams)) > 0.3  # astray without the prior
@@ -64,7 +51,7 @@ def test_the_prior_puts_a_near_degenerate_pairs_focal_lengths_back_in_the_phone_
 def test_a_zoomed_camera_keeps_its_own_focal_length_against_the_prior():
     """Camera 1 zoomed to f = 1.2 x the diagonal (4.8 prior σ above its centre; the person 5 m away
     so it still sees them whole): the images outweigh the prior, which would have it 43 % shorter."""
-    cams = phones((0.68, 1.2), distance=5.0)
+    cams = S.phone_pair((0.68, 1.2), distance=5.0)
     q1, q2, bones = pair_tracks(rendered(cams, seed=0, distance=5.0))
     result = essac(q1, q2, PP, PP, bones, rng=np.random.default_rng(0), focal_prior=FocalPrior())
     assert abs(result.f2 / cams[1].fx - 1) < 0.05, result.f2 / DIAGONAL
@@ -73,7 +60,7 @@ def test_a_zoomed_camera_keeps_its_own_focal_length_against_the_prior():
 def test_the_prior_never_moves_a_declared_focal_length():
     """A declared focal length far from the prior (0.42 x the diagonal, 3.9 σ) is held exactly, in
     ESSAC and in the joint refinement; the prior acts on the other camera only."""
-    cams = phones((0.42, 0.7))
+    cams = S.phone_pair((0.42, 0.7))
     r = rendered(cams, seed=1)
     q1, q2, bones = pair_tracks(r)
     declared = cams[0].fx
@@ -87,7 +74,7 @@ def test_the_prior_never_moves_a_declared_focal_length():
 
 
 def test_a_stream_with_declared_intrinsics_keeps_them_and_says_so():
-    cams = phones((0.42, 0.45))
+    cams = S.phone_pair((0.42, 0.45))
     r = rendered(cams, seed=2)
     header, lines = S.to_stream([r], cams)  # intrinsics declared in the header
     items = list(estimate_multiview(Stream(header, lines, []), MultiviewConfig(ssga=None, offset=0.0)))
@@ -101,7 +88,7 @@ def test_a_stream_with_declared_intrinsics_keeps_them_and_says_so():
 
 
 def test_without_intrinsics_the_report_names_the_prior():
-    cams = phones((0.6, 0.8))
+    cams = S.phone_pair((0.6, 0.8))
     r = rendered(cams, seed=4)
     header, lines = S.to_stream([r], cams)
     header = header.model_copy(update={"cameras": [c.model_copy(update={"intrinsics": None}) for c in header.cameras]})
@@ -123,7 +110,7 @@ def test_without_intrinsics_the_report_names_the_prior():
 def test_a_point_triangulated_behind_a_camera_is_unknown_not_output():
     """A joint mismatched across the views can triangulate behind a camera (the real clip under its
     self-calibration: a wrist 7 m off, behind the reference camera): it is NaN, the others stay."""
-    cams = phones((0.7, 0.7))
+    cams = S.phone_pair((0.7, 0.7))
     views = ViewSet((cams[0].matrix, cams[1].matrix), (np.eye(3), cams[1].rotation), (np.zeros(3), cams[1].translation))
     points = np.array([[0.1, 0.2, 3.0], [0.5, 0.2, -2.0]])  # the second behind the reference camera
     x = np.stack([c.project(points) for c in cams])  # (V, 2, 2): pixels fit it exactly (DLT has no sign)
