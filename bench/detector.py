@@ -9,7 +9,9 @@ they fill the frame and both are tracked). Two modes per model:
 onnxruntime and OpenCV run on one thread. Latency is wall time; frames/s per core is 1000 / the
 median CPU time of the process per frame, which other programs on a shared machine do not inflate.
 Tracking rows also time the landmark model's own run on the same crops right after each frame:
-"x model alone" is what the detector adds to the model, a ratio the machine's speed cancels out of.
+"x model alone" is what the detector adds to the model, a ratio the machine's speed cancels out of;
+and the same model with its heatmap output (the graph heatmap refinement loads, the default before
+2026-12-21), in alternating order: "heatmap graph x" is its time over the default graph's.
 Accuracy: COCO-17 joints of each model against the heavy model on the same frames (tracking mode),
 median pixel distance and PCK (share of joints within 10 % of the torso length).
 
@@ -31,6 +33,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from common import table  # bench/common.py
 
+from server import models
 from server.estimation.detection import blazepose
 from server.estimation.detector import MODELS, Detector
 
@@ -65,14 +68,14 @@ def load(path: Path, count: int, size: tuple[int, int]) -> list[np.ndarray]:
     return frames
 
 
-def timed(det: Detector, frames: list[np.ndarray], tracking: bool):
+def timed(det: Detector, frames: list[np.ndarray], tracking: bool, heatmap_graph):
     """Wall and CPU milliseconds per frame, the people found and, tracking, the CPU milliseconds of
     the landmark model alone on the same crops, timed right after each frame (the floor for any
-    detector on this model, measured in the same machine state)."""
+    detector on this model, measured in the same machine state), and of `heatmap_graph` on them."""
     det.reset()
     people = det.detect(frames[0])  # warm-up; in tracking mode it also starts the tracks
-    wall, cpu, found, model = [], [], [], []
-    for f in frames:
+    wall, cpu, found, model, heat = [], [], [], [], []
+    for i, f in enumerate(frames):
         if not tracking:
             det.reset()
         rois = [p.next_roi for p in people]
@@ -83,11 +86,13 @@ def timed(det: Detector, frames: list[np.ndarray], tracking: bool):
         found.append(people)
         if tracking and rois:
             feeds = [{det._landmarker.get_inputs()[0].name: blazepose.crop_tensor(f, r)} for r in rois]
-            c = time.process_time()
-            for feed in feeds:
-                det._landmarker.run(None, feed)
-            model.append(1000 * (time.process_time() - c))
-    return np.array(wall), np.array(cpu), found, np.array(model)
+            pair = [(det._landmarker, model), (heatmap_graph, heat)]
+            for sess, times in pair if i % 2 else pair[::-1]:
+                c = time.process_time()
+                for feed in feeds:
+                    sess.run(None, feed)
+                times.append(1000 * (time.process_time() - c))
+    return np.array(wall), np.array(cpu), found, np.array(model), np.array(heat)
 
 
 def accuracy(found: list, ref: list) -> tuple[float, float, int]:
@@ -116,7 +121,7 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=60, help="frames per configuration, at most 60 (default: 60)")
     args = parser.parse_args()
     if not 1 <= args.frames <= 60:
-        parser.error("--frames must be 1..70 (the demo's second person walks in after that)")
+        parser.error("--frames must be 1..60 (the demo's second person walks in after that)")
     cv2.setNumThreads(1)
     rows, acc_rows = [], []
     for people, path in SOURCES.items():
@@ -125,14 +130,16 @@ def main() -> None:
             found_by_model = {}
             for model in MODELS:
                 det = Detector(model=model, threads=1, max_people=people)
+                heatmap_graph = blazepose.session(models.model_path(models.HEATMAP_FILES[model]), 1)
                 for tracking in (False, True):
-                    wall, cpu, found, alone = timed(det, frames, tracking)
+                    wall, cpu, found, alone, heat = timed(det, frames, tracking, heatmap_graph)
                     fps = 1000 / float(np.median(cpu))
                     mode = "tracking" if tracking else "detect+landmarks"
                     over = float(np.median(cpu) / np.median(alone)) if alone.size else float("nan")
+                    heat_x = float(np.median(heat) / np.median(alone)) if alone.size else float("nan")
                     rows.append([f"{size[0]}x{size[1]}", people, mode, model,
                                  float(np.median(wall)), float(np.percentile(wall, 95)),
-                                 float(np.median(cpu)), fps, fps / TARGET_FPS, over,
+                                 float(np.median(cpu)), fps, fps / TARGET_FPS, over, heat_x,
                                  float(np.mean([len(f) for f in found]))])  # fmt: skip
                     if tracking:
                         found_by_model[model] = found
@@ -143,9 +150,11 @@ def main() -> None:
     print(f"Latency per frame, onnxruntime intra_op threads = 1, {args.frames} frames per row, "
           f"{os.cpu_count()} cores, load average {busy:.1f} when done")  # fmt: skip
     print(table(rows, ["frame", "people", "mode", "model", "median ms", "p95 ms", "median cpu ms",
-                       "frames/s/core", "x 60 fps target", "x model alone", "people found"]))  # fmt: skip
+                       "frames/s/core", "x 60 fps target", "x model alone", "heatmap graph x",
+                       "people found"]))  # fmt: skip
     print("x model alone: the detector's CPU time per frame over the landmark model's own run on the same "
-          "crops (tracking rows), a figure the machine's speed and load cancel out of")  # fmt: skip
+          "crops (tracking rows), a figure the machine's speed and load cancel out of; heatmap graph x: "
+          "the model with its heatmap output over the default graph without it, same crops")  # fmt: skip
     print()
     print("Accuracy against the heavy model (tracking mode, same frames)")
     print(table(acc_rows, ["frame", "people", "model", "median px", "PCK@0.1 torso %", "joints"]))
@@ -154,7 +163,8 @@ def main() -> None:
     print()
     print(f"target >= {TARGET_FPS:.0f} frames/s per core tracking one person with the full model: "
           + ("met" if verdict else "NOT met")
-          + " (" + ", ".join(f"{r[0]}: {r[7]:.0f}, {r[9]:.2f}x the model alone" for r in full) + ")")  # fmt: skip
+          + " (" + ", ".join(f"{r[0]}: {r[7]:.0f}, {r[9]:.2f}x the model alone, the heatmap graph "
+                             f"{r[10]:.2f}x the default" for r in full) + ")")  # fmt: skip
 
 
 if __name__ == "__main__":

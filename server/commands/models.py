@@ -39,7 +39,7 @@ def run_status(args: argparse.Namespace) -> int:
     if not args.quiet:
         print(f"models in {models.model_dir()}")
         for f in files:
-            print(f"  {f.name:28s} {f.state}")
+            print(f"  {f.name:34s} {f.state}")
         report = models.build_report()
         if report:
             for name, entry in sorted(report.items()):

@@ -162,7 +162,8 @@ class Detector:
         # built on it has worse tails on the shared clip (docs/models.md).
         self.refine_landmarks = refine_landmarks
         self._detector = blazepose.session(models.model_path(models.DETECTOR_FILE), threads)
-        self._landmarker = blazepose.session(models.model_path(models.LANDMARK_FILES[model]), threads)
+        files = models.HEATMAP_FILES if refine_landmarks else models.LANDMARK_FILES
+        self._landmarker = blazepose.session(models.model_path(files[model]), threads)
         self.reset()
 
     def reset(self) -> None:

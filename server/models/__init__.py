@@ -18,13 +18,18 @@ from pathlib import Path
 CHECKSUMS_FILE = Path(__file__).with_name("checksums.json")
 PACKAGE = "@mediapipe/pose"
 PACKAGE_VERSION = "0.5.1675469404"
-BUILD_NAME = f"blazepose-{PACKAGE_VERSION}"
+# Bumped whenever the converter's outputs change, so checkouts of different builds keep separate caches.
+CONVERTER_REVISION = 2
+BUILD_NAME = f"blazepose-{PACKAGE_VERSION}-r{CONVERTER_REVISION}"
 DETECTOR_FILE = "pose_detection.onnx"
 LANDMARK_FILES = {
     "lite": "pose_landmark_lite.onnx",
     "full": "pose_landmark_full.onnx",
     "heavy": "pose_landmark_heavy.onnx",
 }
+# The same models with their heatmap output, for heatmap refinement (the files above lack it: it
+# costs ~5 % of the model's time, computed whether read or not).
+HEATMAP_FILES = {name: file.replace(".onnx", "_heatmap.onnx") for name, file in LANDMARK_FILES.items()}
 REPORT_FILE = "build-report.json"
 
 

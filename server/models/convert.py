@@ -7,7 +7,9 @@ imports nothing from the `server` package. Steps per model:
 1. The person detector stores most weights as sparse tensors fed through DENSIFY ops, which tf2onnx
    cannot convert. The LiteRT interpreter computes those dense tensors (they depend on no input); we
    write them back into the flatbuffer as constant buffers and drop the DENSIFY ops.
-2. `tf2onnx` converts the dense TFLite file to ONNX.
+2. `tf2onnx` converts the dense TFLite file to ONNX. A landmark model is written twice: with its
+   heatmap output (`*_heatmap.onnx`, for heatmap refinement) and, cut from that graph, without it
+   (the default: onnxruntime computes every output a graph has, and the heatmap costs ~5 %).
 3. Both files run on the same seeded inputs (LiteRT vs onnxruntime); the largest absolute difference
    per output is written to the report, and the build fails past a tolerance.
 
@@ -25,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 import onnx
+import onnx.utils
 import onnxruntime as ort
 from ai_edge_litert import schema_py_generated as schema
 from ai_edge_litert.interpreter import Interpreter, OpResolverType
@@ -44,6 +47,7 @@ SOURCES = {
 # onnxruntime skips that decoder branch.
 DETECTOR_OUTPUTS = ("Identity", "Identity_1")
 LANDMARK_OUTPUTS = ("Identity", "Identity_1", "Identity_3", "Identity_4")
+HEATMAP_OUTPUT = "Identity_3"
 # Largest accepted |ONNX - TFLite| per output (landmarks are in pixels of the 256 px crop, scores
 # are logits); the measured figures go into the report.
 TOLERANCE = 0.05
@@ -119,6 +123,15 @@ def to_onnx(tflite: Path, onnx_path: Path, outputs: tuple[str, ...], provenance:
     onnx.save(model, str(onnx_path))
 
 
+def without_output(src: Path, dst: Path, output: str) -> None:
+    """The same graph without `output` and the nodes only it needs (same weights, same other outputs)."""
+    model = onnx.load(str(src))
+    keep = [o.name for o in model.graph.output if o.name != output]
+    cut = onnx.utils.Extractor(model).extract_model([i.name for i in model.graph.input], keep)
+    cut.graph.doc_string = model.graph.doc_string
+    onnx.save(cut, str(dst))
+
+
 def canonical_constants(graph: onnx.GraphProto) -> None:
     """Name and order the initializers by first use: tf2onnx numbers folded constants in an order
     that changes from run to run, while the node order does not."""
@@ -187,15 +200,21 @@ def main(src_dir: Path, out_dir: Path, report_path: Path) -> None:
             src = src_dir / file
             dense = Path(tmp) / f"{name}.tflite"
             replaced = densify(src, dense)
-            onnx_path = out_dir / f"{name}.onnx"
-            outputs = DETECTOR_OUTPUTS if name == "pose_detection" else LANDMARK_OUTPUTS
-            to_onnx(dense, onnx_path, outputs, f"converted by taiso from {file} of {package}")
-            diffs = compare(src, onnx_path)  # against the original, sparse file
-            report[name] = {"source": file, "densified_ops": replaced, "max_abs_diff": diffs}
-            worst = max(diffs.values())
-            print(f"{name}: {replaced} DENSIFY ops baked, max |onnx - tflite| = {worst:.2e}")
-            if worst > TOLERANCE:
-                raise SystemExit(f"{name}: ONNX differs from TFLite by {diffs} (> {TOLERANCE})")
+            provenance = f"converted by taiso from {file} of {package}"
+            if name == "pose_detection":
+                to_onnx(dense, out_dir / f"{name}.onnx", DETECTOR_OUTPUTS, provenance)
+                built = [name]
+            else:
+                to_onnx(dense, out_dir / f"{name}_heatmap.onnx", LANDMARK_OUTPUTS, provenance)
+                without_output(out_dir / f"{name}_heatmap.onnx", out_dir / f"{name}.onnx", HEATMAP_OUTPUT)
+                built = [f"{name}_heatmap", name]
+            for built_name in built:
+                diffs = compare(src, out_dir / f"{built_name}.onnx")  # against the original, sparse file
+                report[built_name] = {"source": file, "densified_ops": replaced, "max_abs_diff": diffs}
+                worst = max(diffs.values())
+                print(f"{built_name}: {replaced} DENSIFY ops baked, max |onnx - tflite| = {worst:.2e}")
+                if worst > TOLERANCE:
+                    raise SystemExit(f"{built_name}: ONNX differs from TFLite by {diffs} (> {TOLERANCE})")
     report_path.write_text(json.dumps(report, indent=2, sort_keys=True) + "\n")
 
 

@@ -129,6 +129,23 @@ def test_world_landmarks_on_real_frames():
         assert len(p.to_protocol().world) == 17
 
 
+def test_heatmap_refinement_loads_the_model_with_the_heatmap_and_moves_landmarks_a_little():
+    """The default model has no heatmap output (it would be computed for nothing); refinement
+    loads the file that has one and moves real landmarks, but not far (median under 10 % of the
+    torso; 7 % on this frame)."""
+    frame = frames(TWO_PEOPLE[0], 1)[0]
+    plain, refined = Detector(model="full"), Detector(model="full", refine_landmarks=True)
+    assert "Identity_3" not in [o.name for o in plain._landmarker.get_outputs()]
+    assert "Identity_3" in [o.name for o in refined._landmarker.get_outputs()]
+    a, b = plain.detect(frame), refined.detect(frame)
+    assert len(a) == len(b) == 2
+    for p in a:
+        q = min(b, key=lambda q: np.linalg.norm(q.keypoints[11:13, :2].mean(0) - p.keypoints[11:13, :2].mean(0)))
+        moved = np.linalg.norm(p.keypoints[:, :2] - q.keypoints[:, :2], axis=1)
+        torso = np.linalg.norm(p.keypoints[5:7, :2].mean(0) - p.keypoints[11:13, :2].mean(0))
+        assert moved.max() > 0 and np.median(moved) < 0.1 * torso
+
+
 def test_models_agree_on_real_frames():
     frame = frames(TWO_PEOPLE[0], 1)[0]
     found = {m: Detector(model=m).detect(frame) for m in ("lite", "full", "heavy")}

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import shutil
 
+import numpy as np
 import onnxruntime as ort
 import pytest
 
@@ -21,7 +22,7 @@ def empty_cache(tmp_path, monkeypatch):
 def test_checksums_cover_every_model_file():
     recorded = models.recorded_checksums()
     assert recorded["package"]["version"] == models.PACKAGE_VERSION
-    expected = {models.DETECTOR_FILE, *models.LANDMARK_FILES.values()}
+    expected = {models.DETECTOR_FILE, *models.LANDMARK_FILES.values(), *models.HEATMAP_FILES.values()}
     assert set(recorded["outputs"]) == expected
     assert all(len(h) == 64 for h in [recorded["package"]["sha256"], *recorded["outputs"].values()])
 
@@ -31,18 +32,26 @@ def test_built_models_are_intact_and_load():
     sess = ort.InferenceSession(str(models.model_path(models.DETECTOR_FILE)))
     assert [tuple(i.shape) for i in sess.get_inputs()] == [(1, 224, 224, 3)]
     assert [tuple(o.shape) for o in sess.get_outputs()] == [(1, 2254, 12), (1, 2254, 1)]
-    for file in models.LANDMARK_FILES.values():
+    for name, file in models.LANDMARK_FILES.items():
+        with_heatmap = ort.InferenceSession(str(models.model_path(models.HEATMAP_FILES[name])))
         sess = ort.InferenceSession(str(models.model_path(file)))
         assert [tuple(i.shape) for i in sess.get_inputs()] == [(1, 256, 256, 3)]
-        # landmarks, pose presence, heatmap, world landmarks
-        assert [tuple(o.shape) for o in sess.get_outputs()] == [(1, 195), (1, 1), (1, 64, 64, 39), (1, 117)]
-        assert [o.name for o in sess.get_outputs()] == ["Identity", "Identity_1", "Identity_3", "Identity_4"]
+        # landmarks, pose presence, heatmap, world landmarks; the default file lacks the heatmap
+        shapes = [tuple(o.shape) for o in with_heatmap.get_outputs()]
+        assert shapes == [(1, 195), (1, 1), (1, 64, 64, 39), (1, 117)]
+        assert [o.name for o in with_heatmap.get_outputs()] == ["Identity", "Identity_1", "Identity_3", "Identity_4"]
+        assert [o.name for o in sess.get_outputs()] == ["Identity", "Identity_1", "Identity_4"]
+        x = np.random.default_rng(0).uniform(0, 1, (1, 256, 256, 3)).astype(np.float32)
+        full = with_heatmap.run(None, {"input_1": x})
+        for got, want in zip(sess.run(None, {"input_1": x}), [full[0], full[1], full[3]], strict=True):
+            np.testing.assert_array_equal(got, want)  # the same graph, only the heatmap branch cut
 
 
 def test_onnx_matched_tflite_in_the_build():
     report = models.build_report()
     assert report is not None
-    assert set(report) == {"pose_detection", *(f"pose_landmark_{m}" for m in models.LANDMARK_FILES)}
+    landmark = [f"pose_landmark_{m}{suffix}" for m in models.LANDMARK_FILES for suffix in ("", "_heatmap")]
+    assert set(report) == {"pose_detection", *landmark}
     assert report["pose_detection"]["densified_ops"] > 0
     for entry in report.values():
         # Landmarks in pixels of the 256 px crop, scores as logits / probabilities.
