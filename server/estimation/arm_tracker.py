@@ -146,7 +146,7 @@ class ArmTracker:
 
 
 AXES_GAIN = 0.2  # per frame: the trunk axes' exponential smoothing (a time constant of ~5 frames)
-MAX_TILT_DEG = 60.0  # a trunk tilted further from the image's down is not used as the person's frame
+MAX_TILT_DEG = 90.0  # a trunk not pointing down in the image (level, or hips above shoulders) is not used
 SMOOTH_DT = 1.0 / 30.0  # the frame interval the smoothness weight is given for
 MAX_GAP_S = 0.5  # no smoothness term after a longer gap: the arm may be anywhere by then
 
@@ -171,7 +171,11 @@ def trunk_frames(axes: np.ndarray) -> np.ndarray:
     from where they face. So a camera that looks down at the person, or a person turned aside or
     with their back to it, keeps the arm model, its priors and its angles in the person's own
     axes. Identity where the trunk is unknown, the shoulder line is mostly along the trunk, or the
-    trunk is tilted more than MAX_TILT_DEG from the image's down (a glitch, or someone lying)."""
+    trunk does not point down at all (MAX_TILT_DEG: level, or hips above shoulders, a glitch for
+    people standing or sitting). A trunk leaning far but downwards is still the person's frame:
+    on the shared recording one person bends 45-64 degrees sideways in one camera, and there the
+    camera's axes (someone upright, facing it) put a raised arm across the midline, where the
+    shoulder limits refuse the 2D (elevation errors of 30-50 degrees under the old 60-degree cut)."""
     out = np.empty((len(axes), 3, 3))
     _frames(np.ascontiguousarray(axes, dtype=np.float64), np.cos(np.radians(MAX_TILT_DEG)), out)
     return out

@@ -104,3 +104,17 @@ def test_a_person_with_their_back_to_the_camera_is_measured_in_their_own_axes():
     with_frame, without = elevation_errors(cam, True, "arms_forward"), elevation_errors(cam, False, "arms_forward")
     assert np.mean(with_frame) < 6.0, np.mean(with_frame)
     assert np.mean(with_frame) < 0.6 * np.mean(without), (np.mean(with_frame), np.mean(without))
+
+
+def test_a_person_leaning_far_sideways_keeps_their_own_axes():
+    """Seen 65 degrees from upright (a deep side bend, or a phone on its side), the arm model
+    stays in the person's axes: a trunk cut off at 60 degrees fell back to the camera's, where a
+    raised arm crosses the midline and the shoulder limits refuse the 2D (issue 15: on the shared
+    recording, a person bending 45-64 degrees sideways in cam04)."""
+    level = looking_at(PERSON + [0.0, -0.3, -2.5])
+    a = np.radians(65.0)
+    roll = np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0.0, 0.0, 1.0]])
+    cam = Camera(rotation=roll @ level.rotation, translation=roll @ level.translation)
+    with_frame, without = elevation_errors(cam, True, "arms_up"), elevation_errors(cam, False, "arms_up")
+    assert np.mean(with_frame) < 6.0, np.mean(with_frame)
+    assert np.mean(with_frame) < 0.6 * np.mean(without), (np.mean(with_frame), np.mean(without))
