@@ -33,8 +33,11 @@ are scored on every visible frame and the estimator's row says so.
 category (labels swapped, 2D off by > 20 % of the arm, arm by the side < 30 deg, raised > 90 deg,
 in between), and the worst frames.
 
+--intrinsics adds the estimator given the file's intrinsics (perspective; a phone's stream declares
+none, so `taiso estimate` fits it orthographically), with real and, under --breakdown, perfect 2D.
+
 Usage: [TAISO_SHARED_DATA=.../shared/data] .venv/bin/python bench/real_monocular.py [--breakdown] [--seed N]
-    [--sweep [B,F,W ...]]  (the depth priors' weights jointly, on the same detections)
+    [--sweep [B,F,W ...]]  (the depth priors' weights jointly, on the same detections) [--intrinsics]
 """
 
 from __future__ import annotations
@@ -73,6 +76,7 @@ from server.protocol.stream import (
     FORMAT_VERSION,
     CameraInfo,
     FrameLine,
+    Intrinsics,
     PersonKeypoints,
     StreamHeader,
 )
@@ -88,6 +92,7 @@ VARIANTS = {
     "  without the pose model's trunk frame": EstimationOptions(trunk_frame=False),
     "  with length tolerance 0.1": EstimationOptions(ssga=SSGAConfig(length_tolerance=0.1)),
 }
+PERSPECTIVE = "  perspective, the file's intrinsics"  # --intrinsics: this row gets the file's K
 REPROJ_PX = 15.0
 UNKNOWN_PX = 40.0  # ~8 cm at the people's 2-4 m: the views disagree, the joint is unknown
 RECENT = 10  # frames (1/6 s) a joint's last position stays the reference for its label
@@ -189,11 +194,14 @@ def reference(found, ids, cams, cameras: tuple[str, ...] = CAMERAS) -> dict[int,
     return out
 
 
-def estimate(found: list[list], camera: str, options: EstimationOptions | None = None) -> tuple[dict, float]:
-    """(track id, frame) -> {joint index: xyz} of `tracking` records, and seconds spent."""
+def estimate(found: list[list], camera: str, options: EstimationOptions | None = None,
+             K: np.ndarray | None = None) -> tuple[dict, float]:  # fmt: skip
+    """(track id, frame) -> {joint index: xyz} of `tracking` records, and seconds spent; K: the
+    camera's intrinsics declared in the stream (perspective), None: none (as a phone's stream)."""
     h, w = 1920, 1088
+    intr = None if K is None else Intrinsics(fx=K[0, 0], fy=K[1, 1], cx=K[0, 2], cy=K[1, 2])
     header = StreamHeader(format=FORMAT_NAME, version=FORMAT_VERSION, fps=FPS,
-                          cameras=[CameraInfo(id=camera, width=w, height=h)])  # fmt: skip
+                          cameras=[CameraInfo(id=camera, width=w, height=h, intrinsics=intr)])  # fmt: skip
     est = StreamEstimator(header, replace(options or EstimationOptions(), seed=SEED))
     out = {}
     start = time.process_time()
@@ -319,6 +327,7 @@ def breakdown_rows(c, found_c, ids, ref3d, cams, est: dict) -> list[dict]:
                for f, people in enumerate(found_c)]  # fmt: skip
     est_perfect, _ = estimate(perfect, c)
     est_perfect_flat, _ = estimate(perfect, c, NO_WORLD)
+    est_perfect_persp = estimate(perfect, c, None, cam["K"])[0] if PERSPECTIVE in VARIANTS else {}
     rows = []
     for f, people in enumerate(found_c):
         for p in people:
@@ -350,6 +359,7 @@ def breakdown_rows(c, found_c, ids, ref3d, cams, est: dict) -> list[dict]:
                     ("taiso estimate", est),
                     ("taiso estimate, perfect 2D", est_perfect),
                     ("  perfect 2D, without pose-model depth", est_perfect_flat),
+                    ("  perfect 2D, perspective", est_perfect_persp),
                 ):
                     j3 = records.get((p.id, f))
                     if j3 and all(j in j3 for j in (s, e, w)):
@@ -373,7 +383,7 @@ def breakdown_rows(c, found_c, ids, ref3d, cams, est: dict) -> list[dict]:
 
 
 BREAKDOWN_METHODS = ("taiso estimate", "taiso estimate, perfect 2D", "  perfect 2D, without pose-model depth",
-                     "flat lift", "flat lift, perfect 2D", "blazepose world")  # fmt: skip
+                     "  perfect 2D, perspective", "flat lift", "flat lift, perfect 2D", "blazepose world")  # fmt: skip
 
 
 def print_breakdown(rows: list[dict]) -> None:
@@ -381,24 +391,25 @@ def print_breakdown(rows: list[dict]) -> None:
     for key in ("camera", "person", "category"):
         values = CATEGORIES if key == "category" else sorted({r[key] for r in rows})
         groups += [(f"{key} {v}", [r for r in rows if r[key] == v]) for v in values]
+    methods = [m for m in BREAKDOWN_METHODS if any(m in r for r in rows)]
     out = []
     for name, rs in groups:
         if not rs:
             continue
         line = [name, len(rs), f"{100 * len(rs) / len(rows):.0f}", float(np.median([r["2D off %"] for r in rs]))]
-        for m in BREAKDOWN_METHODS:
+        for m in methods:
             errs = [r[m] for r in rs if m in r]
             line.append(" / ".join(f"{np.mean([e[i] for e in errs]):.1f}" for i in (0, 1)) if errs else "n/a")
         out.append(line)
     print("where the error comes from: flexion / elevation MAE (deg) per group; 'perfect 2D' = the reference "
           "projected into the camera fed to the same estimator (what is left is the lifting error)")  # fmt: skip
-    print(table(out, ["group", "arm-frames", "% of frames", "2D off median % arm", *BREAKDOWN_METHODS]))
+    print(table(out, ["group", "arm-frames", "% of frames", "2D off median % arm", *methods]))
     total = sum(r["taiso estimate"][0] for r in rows)
     share = [[cat, f"{100 * sum(r['taiso estimate'][0] for r in rows if r['category'] == cat) / total:.0f}"]
              for cat in CATEGORIES]  # fmt: skip
     print(table(share, ["category", "% of the estimate's summed flexion error"]))
     depth = []
-    for m in BREAKDOWN_METHODS[:3] + BREAKDOWN_METHODS[-1:]:
+    for m in [m for m in methods if m not in ("flat lift", "flat lift, perfect 2D")]:
         rs = [r[m] for r in rows if m in r]
         upper, fore = (np.array([x[i] for x in rs]) for i in (2, 3))
         wrong = (upper == 0) | (fore == 0)
@@ -420,6 +431,17 @@ def print_breakdown(rows: list[dict]) -> None:
                  "error, perfect 2D"]))  # fmt: skip
 
 
+def variants(sweep: list[str] | None, intrinsics: bool) -> dict[str, EstimationOptions]:
+    """The estimator's rows: the ablation, or the depth priors' sweep; and the perspective row."""
+    out = VARIANTS
+    if sweep is not None:
+        out = {"taiso estimate": EstimationOptions()} | {
+            name: EstimationOptions(ssga=replace(SSGAConfig(), prior_behind=b, prior_frontal=f, prior_world=w))
+            for name, (b, f, w) in prior_sweep(sweep).items()
+        }
+    return out | {PERSPECTIVE: EstimationOptions()} if intrinsics else out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--breakdown", action="store_true",
@@ -429,14 +451,13 @@ def main() -> None:
     ap.add_argument("--sweep", nargs="*", metavar="B,F,W",
                     help="instead of the ablation rows, the depth priors' weights (prior_behind,prior_frontal,"
                     "prior_world) at these points, or with no points the grid of bench/common.py")  # fmt: skip
+    ap.add_argument("--intrinsics", action="store_true",
+                    help="also the estimator given the file's intrinsics (perspective); phones' streams "
+                    "declare none")  # fmt: skip
     args = ap.parse_args()
     global SEED, VARIANTS
     SEED = args.seed
-    if args.sweep is not None:
-        VARIANTS = {"taiso estimate": EstimationOptions()} | {
-            name: EstimationOptions(ssga=replace(SSGAConfig(), prior_behind=b, prior_frontal=f, prior_world=w))
-            for name, (b, f, w) in prior_sweep(args.sweep).items()
-        }
+    VARIANTS = variants(args.sweep, args.intrinsics)
     cv2.setNumThreads(1)
     cams = calibration()
     found = {}
@@ -449,7 +470,7 @@ def main() -> None:
     for c in CAMERAS:
         ests, secs = {}, 0.0
         for name, options in VARIANTS.items():
-            ests[name], spent = estimate(found[c], c, options)
+            ests[name], spent = estimate(found[c], c, options, cams[c]["K"] if name == PERSPECTIVE else None)
             secs = secs or spent
         acc, visible, tracked, delays, people = score_camera(c, found[c], ids, ref3d, cams, ests)
         if args.breakdown:
