@@ -63,7 +63,8 @@ class SSGAConfig:
     shoulder_limits: float = 3.0  # weight of the shoulder's limits per direction (arm_kernels); 0 disables
     prior_world: float = 0.05  # weight of the pose model's own depth (per px^2, arm_kernels) where given
     smoothness: float = SMOOTHNESS  # weight of the joint-angle change from the previous frame (arm_kernels)
-    length_tolerance: float = 0.0  # one view: share of a limb's length its image may be shorter freely (arm_kernels)
+    length_tolerance: float = 0.05  # one view: share of a limb's length its image may be shorter freely (arm_kernels;
+    # 0.05 since issue 15's third round: better on the real recording and the mocap, docs/estimation.md)
     guide_gain: float = 1.0  # beta_j of eq. 3.44 (same for every joint)
     reseed: float = 0.1  # share of the tracked population (its worst) drawn afresh every frame
 

@@ -1,4 +1,5 @@
-"""`SSGAConfig.length_tolerance` (one view, off by default): the projected segment may overshoot
+"""`SSGAConfig.length_tolerance` (one view; 0.05 by default since issue 15's third round, what it
+does to a whole stream is in test_trunk_frame.py): the projected segment may overshoot
 the observed one along its direction by up to tolerance x its length for free, so that a model
 limb longer than its image need not be pointed into depth; a shortfall and any miss across the
 segment count in full, and two views never get it."""

@@ -27,7 +27,12 @@ def track(opt, obs, frames=3):
     return best
 
 
-@pytest.mark.parametrize("make", [lambda: SSGA(seed=3), lambda: PSO(seed=3), lambda: LeastSquaresIK()])
+# The exact-fit tests run without the length tolerance (SSGAConfig's default since issue 15): with
+# it an image shorter than the limb is fitted by overshooting it, which this fitness counts.
+EXACT = SSGAConfig(length_tolerance=0.0)
+
+
+@pytest.mark.parametrize("make", [lambda: SSGA(EXACT, seed=3), lambda: PSO(seed=3), lambda: LeastSquaresIK()])
 def test_optimisers_fit_the_observed_joints(make):
     obs = ortho_obs()
     opt = make()
@@ -97,6 +102,6 @@ def test_perspective_projection_fits_too():
                          np.broadcast_to(np.eye(3), (4, 1, 3, 3)).copy(), trans[:, None], anchor[:, None],
                          np.tile([707.09, 707.09, 601.88, 601.88], (4, 1, 1)), np.array([PERSPECTIVE]))  # fmt: skip
     assert fitness(TRUTH[:, None], obs).max() < 1e-9
-    opt = SSGA(seed=2)
+    opt = SSGA(EXACT, seed=2)
     opt.start_near(TRUTH + np.random.default_rng(1).normal(0, 0.3, TRUTH.shape), np.ones(4, dtype=bool))
     assert (fitness(track(opt, obs)[:, None], obs) < 4.0).all()

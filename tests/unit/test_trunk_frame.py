@@ -5,6 +5,7 @@ axes, so the angles and the 3D arm follow the person and not the camera."""
 import numpy as np
 
 from server.estimation.arm_tracker import trunk_axes, trunk_frames
+from server.estimation.calibration import BodyCalibration
 from server.estimation.keypoints import JOINT
 from server.estimation.optimisers import SSGAConfig
 from server.estimation.pipeline import PersonPipeline, PipelineConfig
@@ -44,8 +45,10 @@ def estimated(cam: Camera, trunk_frame: bool, motion: str) -> tuple[np.ndarray, 
     truth = load_template(motion).angles
     r = render(truth, [cam], position=tuple(PERSON), noise_px=2.0, seed=2)
     world = landmarks(cam, r, 0.03, seed=3)
-    config = PipelineConfig(ssga=SSGAConfig(agents=100, iterations=250), trunk_frame=trunk_frame,
-                            intrinsics=(cam.fx, cam.fy, cam.cx, cam.cy))  # fmt: skip
+    # without the length tolerance (on by default since issue 15's third round): its own effect
+    # here, arms_forward under the camera looking down, is 11 -> 13.6 degrees, docs/estimation.md
+    ssga = SSGAConfig(agents=100, iterations=250, length_tolerance=0.0)
+    config = PipelineConfig(ssga=ssga, trunk_frame=trunk_frame, intrinsics=(cam.fx, cam.fy, cam.cx, cam.cy))
     pipe = PersonPipeline(config, seed=0)
     return truth, r, [pipe.push(k, i / 30, world[i]) for i, k in enumerate(r.keypoints[0])]
 
@@ -118,3 +121,36 @@ def test_a_person_leaning_far_sideways_keeps_their_own_axes():
     with_frame, without = elevation_errors(cam, True, "arms_up"), elevation_errors(cam, False, "arms_up")
     assert np.mean(with_frame) < 6.0, np.mean(with_frame)
     assert np.mean(with_frame) < 0.6 * np.mean(without), (np.mean(with_frame), np.mean(without))
+
+
+def test_the_default_tolerance_keeps_long_limbs_out_of_spurious_depth():
+    """Issue 15, round 3: the stream's limbs are a few % long (on the shared recording the upper arm
+    is 1.06x the reference per frame, upper quartile 1.15x), and without the tolerance a segment
+    in the body's plane seen from a camera looking down is tilted into depth to use up the excess.
+    Limbs 8 % long, one camera 1.2 m above the shoulders and 2.2 m in front, landmarks with 3 cm
+    noise: the default (0.05) against none."""
+    cam = looking_at(PERSON + [0.0, -1.2, -2.2])
+    down = cam.rotation @ np.array([0.0, 1.0, 0.0])
+    body, px_per_m = Body(), cam.fx / PERSON[2]
+
+    def elevation_error(tolerance: float, motion: str) -> float:
+        r = render(load_template(motion).angles, [cam], position=tuple(PERSON), noise_px=2.0, seed=2)
+        world = landmarks(cam, r, 0.03, seed=3)
+        ssga = SSGAConfig(agents=100, iterations=250, length_tolerance=tolerance)
+        pipe = PersonPipeline(PipelineConfig(ssga=ssga, intrinsics=(cam.fx, cam.fy, cam.cx, cam.cy)), seed=0)
+        long = 1.08 * px_per_m
+        pipe.calibrate_with(BodyCalibration(upper_arm=np.full(2, body.upper_arm * long),
+                                            forearm=np.full(2, body.forearm * long),
+                                            shoulder_width=body.shoulder_width * px_per_m, frames=30))  # fmt: skip
+        est = np.array([pipe.push(k, i / 30, world[i]).joints3d for i, k in enumerate(r.keypoints[0])])
+        upper = est[:, :, 1] - est[:, :, 0]
+        true_upper = (r.arms_world[:, :, 1] - r.arms_world[:, :, 0]) @ cam.rotation.T
+
+        def elevation(u: np.ndarray) -> np.ndarray:
+            return np.degrees(np.arccos(np.clip((u @ down) / np.linalg.norm(u, axis=-1), -1, 1)))
+
+        return float(np.mean(np.abs(elevation(upper) - elevation(true_upper))))
+
+    for motion in ("arms_side", "pose3"):
+        default, none = elevation_error(SSGAConfig().length_tolerance, motion), elevation_error(0.0, motion)
+        assert default < 0.7 * none, (motion, default, none)

@@ -32,8 +32,10 @@ def wrist_errors(truth_name: str, prior_world: float) -> np.ndarray:
     truth = load_template(truth_name).angles[::2]  # 15 frames/s: enough to see the mirror frames
     r = render(truth, [CAM], noise_px=2.0, seed=1)
     world = world17(r.arms_world, sd_m=0.03)
-    config = PipelineConfig(ssga=SSGAConfig(agents=100, iterations=300, prior_world=prior_world), intrinsics=K)
-    pipe = PersonPipeline(config, seed=0)
+    # the length tolerance off: it removes most of these mirror frames itself (p95 0.23 without
+    # the world prior), and this is the world prior's test
+    ssga = SSGAConfig(agents=100, iterations=300, prior_world=prior_world, length_tolerance=0.0)
+    pipe = PersonPipeline(PipelineConfig(ssga=ssga, intrinsics=K), seed=0)
     events = [pipe.push(k, i / 15, world[i]) for i, k in enumerate(r.keypoints[0])]
     est = np.array([e.joints3d for e in events]) / (CAM.fx / 2.0)  # pixels at 2 m -> metres
     rel = (est[:, :, 2] - est[:, :, 0]) - (r.arms_world[:, :, 2] - r.arms_world[:, :, 0])
