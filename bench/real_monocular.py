@@ -33,8 +33,8 @@ are scored on every visible frame and the estimator's row says so.
 category (labels swapped, 2D off by > 20 % of the arm, arm by the side < 30 deg, raised > 90 deg,
 in between), and the worst frames.
 
---intrinsics adds the estimator given the file's intrinsics (perspective; a phone's stream declares
-none, so `taiso estimate` fits it orthographically), with real and, under --breakdown, perfect 2D.
+--intrinsics adds the estimator given the file's intrinsics (a phone's stream declares none, so
+`taiso estimate` assumes a typical phone's focal length), with real and, under --breakdown, perfect 2D.
 
 Usage: [TAISO_SHARED_DATA=.../shared/data] .venv/bin/python bench/real_monocular.py [--breakdown] [--seed N]
     [--sweep [B,F,W ...]]  (the depth priors' weights jointly, on the same detections) [--intrinsics]
@@ -92,7 +92,7 @@ VARIANTS = {
     "  without the pose model's trunk frame": EstimationOptions(trunk_frame=False),
     "  with length tolerance 0.1": EstimationOptions(ssga=SSGAConfig(length_tolerance=0.1)),
 }
-PERSPECTIVE = "  perspective, the file's intrinsics"  # --intrinsics: this row gets the file's K
+PERSPECTIVE = "  given the file's intrinsics"  # --intrinsics: this row gets the file's K
 REPROJ_PX = 15.0
 UNKNOWN_PX = 40.0  # ~8 cm at the people's 2-4 m: the views disagree, the joint is unknown
 RECENT = 10  # frames (1/6 s) a joint's last position stays the reference for its label
@@ -359,7 +359,7 @@ def breakdown_rows(c, found_c, ids, ref3d, cams, est: dict) -> list[dict]:
                     ("taiso estimate", est),
                     ("taiso estimate, perfect 2D", est_perfect),
                     ("  perfect 2D, without pose-model depth", est_perfect_flat),
-                    ("  perfect 2D, perspective", est_perfect_persp),
+                    ("  perfect 2D, the file's intrinsics", est_perfect_persp),
                 ):
                     j3 = records.get((p.id, f))
                     if j3 and all(j in j3 for j in (s, e, w)):
@@ -383,7 +383,8 @@ def breakdown_rows(c, found_c, ids, ref3d, cams, est: dict) -> list[dict]:
 
 
 BREAKDOWN_METHODS = ("taiso estimate", "taiso estimate, perfect 2D", "  perfect 2D, without pose-model depth",
-                     "  perfect 2D, perspective", "flat lift", "flat lift, perfect 2D", "blazepose world")  # fmt: skip
+                     "  perfect 2D, the file's intrinsics", "flat lift", "flat lift, perfect 2D",
+                     "blazepose world")  # fmt: skip
 
 
 def print_breakdown(rows: list[dict]) -> None:
@@ -452,8 +453,8 @@ def main() -> None:
                     help="instead of the ablation rows, the depth priors' weights (prior_behind,prior_frontal,"
                     "prior_world) at these points, or with no points the grid of bench/common.py")  # fmt: skip
     ap.add_argument("--intrinsics", action="store_true",
-                    help="also the estimator given the file's intrinsics (perspective); phones' streams "
-                    "declare none")  # fmt: skip
+                    help="also the estimator given the file's intrinsics (phones' streams declare none: "
+                    "a typical phone's focal length is assumed)")  # fmt: skip
     args = ap.parse_args()
     global SEED, VARIANTS
     SEED = args.seed

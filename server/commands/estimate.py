@@ -24,7 +24,8 @@ def add_estimation_arguments(p: argparse.ArgumentParser) -> None:
         "--projection",
         choices=("auto", "orthographic", "perspective"),
         default="auto",
-        help="camera model: perspective when the stream has intrinsics (auto, the default)",
+        help="camera model: perspective, with the stream's intrinsics or else a typical phone's "
+        "(auto, the default); orthographic: the scaled orthographic fit",
     )
     p.add_argument(
         "--guide", metavar="TEMPLATE", choices=template_names(), help="follow this exercise template with DTW-SSGA"

@@ -94,6 +94,8 @@ class ArmTracker:
         else:
             trans, intr, mode = np.zeros((b, 1, 3)), np.zeros((b, 1, 4)), np.array([ORTHOGRAPHIC])
         self.frames = np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
+        if world is not None and isinstance(self.projection, Perspective):
+            world = np.asarray(world, dtype=float) @ self.ray_axes(shoulders).swapaxes(-1, -2)
         if world is not None and self.trunk_frame:
             # smoothed over frames (a landmark's few cm of noise would turn the axes by degrees)
             raw = trunk_axes(world)
@@ -107,6 +109,26 @@ class ArmTracker:
         if world is not None:
             obs.world, obs.world_ok = world_targets(world, lengths, np.repeat(self.frames, 2, axis=0))
         return obs, active, shoulders
+
+    def ray_axes(self, shoulders: np.ndarray) -> np.ndarray:
+        """(N, 3, 3) camera <- ray axes per person: the pose model's 3D landmarks come from a crop
+        and are in its axes, whose z is the viewing ray through the person, not the optical axis
+        (on the shared recording, turned onto the shoulders' ray, BlazePose's segments lie 12.0
+        degrees (median) from the four-camera reference's instead of 14.1). Identity where the
+        shoulders are unknown, and for an orthographic fit (it projects along its own z)."""
+        p = self.projection
+        if not isinstance(p, Perspective):
+            return np.broadcast_to(np.eye(3), (len(shoulders), 3, 3)).copy()
+        mid = shoulders.mean(axis=1)  # (N, 2) pixels, NaN where unknown
+        ray = np.stack([(mid[:, 0] - p.cx) / p.fx, (mid[:, 1] - p.cy) / p.fy, np.ones(len(mid))], -1)
+        ray /= np.linalg.norm(ray, axis=-1, keepdims=True)
+        out = np.broadcast_to(np.eye(3), (len(mid), 3, 3)).copy()
+        for i, (x, y, z) in enumerate(ray):
+            s = np.hypot(x, y)  # the sine of the ray's angle to the axis
+            if np.isfinite(z) and s > 1e-12:  # Rodrigues: the axis z -> ray, about (-y, x, 0) / s
+                k = np.array([[0.0, 0.0, x], [0.0, 0.0, y], [-x, -y, 0.0]])
+                out[i] += k + k @ k * ((1.0 - z) / (s * s))
+        return out
 
     def step(
         self,

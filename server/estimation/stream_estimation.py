@@ -17,6 +17,7 @@ import numpy as np
 from server.estimation.body_measures import BodyMeasures
 from server.estimation.keypoints import ARM_JOINTS, SIDES
 from server.estimation.multiview.estimate import MultiviewConfig, MultiviewIssue, MultiviewRecord, estimate_multiview
+from server.estimation.multiview.focal import FocalPrior
 from server.estimation.optimisers import SSGAConfig
 from server.estimation.pipeline import PersonPipeline, PipelineConfig, PoseEvent
 from server.estimation.poses import classify
@@ -42,6 +43,16 @@ class EstimationOptions:
     body: BodyMeasures | None = None  # the subject's measures: the scale of multi-camera self-calibration
     person: int | None = None  # the subject of multi-camera self-calibration; None: seen longest and largest
     trunk_frame: bool = True  # one camera: the person's axes from the pose model's trunk (ArmTracker)
+
+
+def phone_intrinsics(width: int, height: int) -> tuple[float, float, float, float]:
+    """A typical phone camera's (fx, fy, cx, cy) for an image that declares none: the focal
+    prior's centre (0.68 x the diagonal, `multiview.focal.FocalPrior`) at the image centre. A
+    pinhole model with it beats the orthographic one on the shared recording (issue 15, round 3):
+    the people there are 10-16 degrees off the optical axis, which an orthographic fit reads as
+    a tilt of every segment with depth."""
+    f = FocalPrior().focal(width, height)
+    return f, f, 0.5 * width, 0.5 * height
 
 
 def _round(a: np.ndarray, digits: int) -> list:
@@ -82,8 +93,11 @@ class StreamEstimator:
         if key not in self.pipelines:
             cam = self.cameras[camera]
             k = cam.intrinsics if self.options.projection in ("auto", "perspective") else None
+            intrinsics = (k.fx, k.fy, k.cx, k.cy) if k is not None else None
+            if intrinsics is None and self.options.projection == "auto":
+                intrinsics = phone_intrinsics(cam.width, cam.height)
             config = PipelineConfig(ssga=self.options.ssga, trunk_frame=self.options.trunk_frame,
-                                    intrinsics=(k.fx, k.fy, k.cx, k.cy) if k is not None else None)  # fmt: skip
+                                    intrinsics=intrinsics)  # fmt: skip
             seed = self.options.seed + 7919 * len(self.pipelines)
             self.pipelines[key] = PersonPipeline(config, seed=seed, template=self.options.template)
         return self.pipelines[key]
