@@ -94,6 +94,8 @@ class ArmTracker:
         else:
             trans, intr, mode = np.zeros((b, 1, 3)), np.zeros((b, 1, 4)), np.array([ORTHOGRAPHIC])
         self.frames = np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
+        if world is not None and isinstance(self.projection, Perspective):
+            world = np.asarray(world, dtype=float) @ self.ray_axes(shoulders).swapaxes(-1, -2)
         if world is not None and self.trunk_frame:
             # smoothed over frames (a landmark's few cm of noise would turn the axes by degrees)
             raw = trunk_axes(world)
@@ -107,6 +109,26 @@ class ArmTracker:
         if world is not None:
             obs.world, obs.world_ok = world_targets(world, lengths, np.repeat(self.frames, 2, axis=0))
         return obs, active, shoulders
+
+    def ray_axes(self, shoulders: np.ndarray) -> np.ndarray:
+        """(N, 3, 3) camera <- ray axes per person: the pose model's 3D landmarks come from a crop
+        and are in its axes, whose z is the viewing ray through the person, not the optical axis
+        (on the shared recording, turned onto the shoulders' ray, BlazePose's segments lie 12.0
+        degrees (median) from the four-camera reference's instead of 14.1). Identity where the
+        shoulders are unknown, and for an orthographic fit (it projects along its own z)."""
+        p = self.projection
+        if not isinstance(p, Perspective):
+            return np.broadcast_to(np.eye(3), (len(shoulders), 3, 3)).copy()
+        mid = shoulders.mean(axis=1)  # (N, 2) pixels, NaN where unknown
+        ray = np.stack([(mid[:, 0] - p.cx) / p.fx, (mid[:, 1] - p.cy) / p.fy, np.ones(len(mid))], -1)
+        ray /= np.linalg.norm(ray, axis=-1, keepdims=True)
+        out = np.broadcast_to(np.eye(3), (len(mid), 3, 3)).copy()
+        for i, (x, y, z) in enumerate(ray):
+            s = np.hypot(x, y)  # the sine of the ray's angle to the axis
+            if np.isfinite(z) and s > 1e-12:  # Rodrigues: the axis z -> ray, about (-y, x, 0) / s
+                k = np.array([[0.0, 0.0, x], [0.0, 0.0, y], [-x, -y, 0.0]])
+                out[i] += k + k @ k * ((1.0 - z) / (s * s))
+        return out
 
     def step(
         self,
@@ -146,7 +168,7 @@ class ArmTracker:
 
 
 AXES_GAIN = 0.2  # per frame: the trunk axes' exponential smoothing (a time constant of ~5 frames)
-MAX_TILT_DEG = 60.0  # a trunk tilted further from the image's down is not used as the person's frame
+MAX_TILT_DEG = 90.0  # a trunk not pointing down in the image (level, or hips above shoulders) is not used
 SMOOTH_DT = 1.0 / 30.0  # the frame interval the smoothness weight is given for
 MAX_GAP_S = 0.5  # no smoothness term after a longer gap: the arm may be anywhere by then
 
@@ -171,7 +193,11 @@ def trunk_frames(axes: np.ndarray) -> np.ndarray:
     from where they face. So a camera that looks down at the person, or a person turned aside or
     with their back to it, keeps the arm model, its priors and its angles in the person's own
     axes. Identity where the trunk is unknown, the shoulder line is mostly along the trunk, or the
-    trunk is tilted more than MAX_TILT_DEG from the image's down (a glitch, or someone lying)."""
+    trunk does not point down at all (MAX_TILT_DEG: level, or hips above shoulders, a glitch for
+    people standing or sitting). A trunk leaning far but downwards is still the person's frame:
+    on the shared recording one person bends 45-64 degrees sideways in one camera, and there the
+    camera's axes (someone upright, facing it) put a raised arm across the midline, where the
+    shoulder limits refuse the 2D (elevation errors of 30-50 degrees under the old 60-degree cut)."""
     out = np.empty((len(axes), 3, 3))
     _frames(np.ascontiguousarray(axes, dtype=np.float64), np.cos(np.radians(MAX_TILT_DEG)), out)
     return out
