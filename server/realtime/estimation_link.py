@@ -15,6 +15,7 @@ import numpy as np
 
 from server.estimation.body_measures import BodyMeasures
 from server.estimation.pipeline import REALTIME_SSGA, PersonPipeline, PipelineConfig
+from server.estimation.stream_estimation import phone_intrinsics
 from server.estimation.templates import list_templates
 from server.protocol.stream import CameraInfo
 
@@ -39,9 +40,11 @@ PipelineFactory = Callable[[str | None, int, CameraInfo], Pipeline]
 
 
 def realtime_pipeline(template: str | None, seed: int, camera: CameraInfo) -> Pipeline:
-    """A pipeline with the real-time optimiser budget; perspective when intrinsics are known."""
+    """A pipeline with the real-time optimiser budget and a pinhole camera: the phone's declared
+    intrinsics, else a typical phone's (as `taiso estimate` does; docs/estimation.md)."""
     k = camera.intrinsics
-    config = PipelineConfig(ssga=REALTIME_SSGA, intrinsics=None if k is None else (k.fx, k.fy, k.cx, k.cy))
+    intrinsics = phone_intrinsics(camera.width, camera.height) if k is None else (k.fx, k.fy, k.cx, k.cy)
+    config = PipelineConfig(ssga=REALTIME_SSGA, intrinsics=intrinsics)
     return PersonPipeline(config, seed=seed, template=template)
 
 

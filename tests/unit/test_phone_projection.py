@@ -13,7 +13,16 @@ from server.estimation.projection import Perspective
 from server.estimation.stream_estimation import EstimationOptions, StreamEstimator, phone_intrinsics
 from server.estimation.synthetic import Camera, render
 from server.estimation.templates import load_template
-from server.protocol.stream import FORMAT_NAME, FORMAT_VERSION, CameraInfo, FrameLine, PersonKeypoints, StreamHeader
+from server.protocol.stream import (
+    FORMAT_NAME,
+    FORMAT_VERSION,
+    CameraInfo,
+    FrameLine,
+    Intrinsics,
+    PersonKeypoints,
+    StreamHeader,
+)
+from server.realtime.estimation_link import realtime_pipeline
 
 W, H = 1080, 1920  # a portrait phone
 F = FocalPrior().focal(W, H)
@@ -70,3 +79,14 @@ def test_a_person_high_in_a_phones_frame_gets_their_upper_arms_right():
         assert auto < 6.0, (motion, auto, ortho)
         if motion == "arms_forward":  # segments with depth: the orthographic fit tilts them
             assert auto < 0.6 * ortho, (motion, auto, ortho)
+
+
+def test_the_live_server_uses_the_same_phone_camera():
+    """The server's pipelines (phones declare no intrinsics: a browser cannot read them) get the
+    pinhole camera `taiso estimate` uses, and a declared one wins."""
+    phone = realtime_pipeline(None, 0, CameraInfo(id="phone", width=W, height=H))
+    assert isinstance(phone.tracker.projection, Perspective)
+    assert phone.config.intrinsics == phone_intrinsics(W, H)
+    k = Intrinsics(fx=1700.0, fy=1700.0, cx=530.0, cy=950.0)
+    declared = realtime_pipeline(None, 0, CameraInfo(id="phone", width=W, height=H, intrinsics=k))
+    assert declared.config.intrinsics == (1700.0, 1700.0, 530.0, 950.0)
