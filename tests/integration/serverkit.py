@@ -65,6 +65,9 @@ def fresh_database(backend: str, tmp_dir: str) -> Iterator[str]:
             conn.execute(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
 
 
+START_TIMEOUT_S = 180.0
+
+
 class LiveServer:
     """`taiso serve`'s uvicorn configuration, run on a thread of the test process."""
 
@@ -72,15 +75,24 @@ class LiveServer:
         self, settings: Settings, pipeline_factory: PipelineFactory = realtime_pipeline, tls: tuple | None = None
     ):
         self.settings = settings
-        self.port = free_port()
+        # Bound here and handed to uvicorn: a port only looked up (free_port) could be taken by
+        # another test's socket before uvicorn binds it.
+        sock = socket.socket()
+        sock.bind(("127.0.0.1", 0))
+        self.port = sock.getsockname()[1]
         self.app = create_app(settings, pipeline_factory)
         self.server = make_server(self.app, settings, "127.0.0.1", self.port, "warning", tls)
-        self.thread = threading.Thread(target=self.server.run, daemon=True)
+        self.thread = threading.Thread(target=self.server.run, kwargs={"sockets": [sock]}, daemon=True)
         self.thread.start()
-        deadline = time.monotonic() + 30
+        # The server warms its estimator up before it starts; in a fresh clone that compiles the
+        # numba kernels (25 s on an idle machine, measured with an empty NUMBA_CACHE_DIR), longer
+        # beside a parallel test run: 30 s was once too short in one.
+        deadline = time.monotonic() + START_TIMEOUT_S
         while not self.server.started:
-            if not self.thread.is_alive() or time.monotonic() > deadline:
-                raise RuntimeError("the test server did not start")
+            if not self.thread.is_alive():
+                raise RuntimeError("the test server stopped while starting (see its log above)")
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"the test server did not start within {START_TIMEOUT_S:.0f} s")
             time.sleep(0.02)
         secure = "s" if tls else ""
         self.http = f"http{secure}://127.0.0.1:{self.port}"
