@@ -28,7 +28,7 @@ LANDMARK_FILES = {
     "heavy": "pose_landmark_heavy.onnx",
 }
 # The same models with their heatmap output, for heatmap refinement (the files above lack it: it
-# costs ~5 % of the model's time, computed whether read or not).
+# costs 5-9 % of the model's time, computed whether read or not).
 HEATMAP_FILES = {name: file.replace(".onnx", "_heatmap.onnx") for name, file in LANDMARK_FILES.items()}
 REPORT_FILE = "build-report.json"
 

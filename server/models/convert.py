@@ -9,7 +9,7 @@ imports nothing from the `server` package. Steps per model:
    write them back into the flatbuffer as constant buffers and drop the DENSIFY ops.
 2. `tf2onnx` converts the dense TFLite file to ONNX. A landmark model is written twice: with its
    heatmap output (`*_heatmap.onnx`, for heatmap refinement) and, cut from that graph, without it
-   (the default: onnxruntime computes every output a graph has, and the heatmap costs ~5 %).
+   (the default: onnxruntime computes every output a graph has, and the heatmap costs 5-9 %).
 3. Both files run on the same seeded inputs (LiteRT vs onnxruntime); the largest absolute difference
    per output is written to the report, and the build fails past a tolerance.
 
