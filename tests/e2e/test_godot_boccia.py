@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import re
 from pathlib import Path
 
@@ -56,6 +57,15 @@ def thrower_stream(path: Path, strength: float, aim_deg: float, seconds: float, 
     camera = Camera()
     header, frames = to_stream([render(np.concatenate(angles), [camera], noise_px=0.5, seed=seed)], [camera])
     write_stream(path, header, frames)
+
+
+def centimetres(metres: float) -> set[int]:
+    """What the display may print for a distance: the server sends metres to 0.1 mm, so a distance
+    can end in exactly half a centimetre (1.145 m), which Python rounds to even and Godot away
+    from zero, after a float parse that need not be Python's to the last bit (114 against 115
+    was seen once)."""
+    cm = metres * 100
+    return {math.floor(cm), math.ceil(cm)} if abs(cm % 1 - 0.5) < 1e-6 else {round(cm)}
 
 
 def test_the_display_follows_a_live_boccia_match(deployment: Deployment, tmp_path: Path) -> None:
@@ -112,13 +122,14 @@ def test_the_display_follows_a_live_boccia_match(deployment: Deployment, tmp_pat
     assert "End 1 of 1" in shown["end"]
     # the last throw's distance to the jack, in centimetres, as the server measured it
     measured = {
-        round(s["last_throw"]["distance_m"] * 100)
+        s["last_throw"]["distance_m"]
         for s in states
         if s.get("last_throw") and s["last_throw"].get("distance_m") is not None
     }
     assert measured, "no throw was measured"
-    for cm in measured:
-        assert any(f"{cm} cm from the jack" in text for text in shown["last_throw"]), (cm, shown["last_throw"])
+    for metres in measured:
+        texts = [f"{cm} cm from the jack" for cm in centimetres(metres)]
+        assert any(t in shown_text for t in texts for shown_text in shown["last_throw"]), (metres, shown["last_throw"])
     # the points: the end's and the match's totals, as the server scored them
     final = last["game_state"]
     totals = final["totals"]
