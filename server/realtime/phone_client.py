@@ -3,7 +3,9 @@
 
 One WebSocket per camera of the stream, all with the same join code (one player, several views).
 `speed` scales the stream's own timestamps (1 = real time); `lockstep` instead sends each frame
-only after the previous one was acknowledged, which loses nothing and is deterministic.
+only after the previous one was acknowledged, which loses nothing and is deterministic, and at
+most LOCKSTEP_MAX_PER_S frames a second: a server that acks faster than its own message-rate
+limit (100 a second by default) would otherwise close the socket (4008) mid-stream.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from server.protocol.messages import PROTOCOL_VERSION
 from server.protocol.stream import FrameLine, read_stream
 
 ACK_TIMEOUT_S = 30.0
+LOCKSTEP_MAX_PER_S = 80.0  # below the server's default ws_messages_per_s (100), which is per socket
 
 
 class ReplayError(RuntimeError):
@@ -152,11 +155,13 @@ async def _play(
             phones[cam.id] = await _join(url, code, cam.model_dump(exclude_none=True), player, report)
         start = time.perf_counter()
         t0 = stream.frames[0].t if stream.frames else 0.0
-        for line in stream.frames:
-            if not lockstep and speed > 0:
-                delay = (line.t - t0) / speed - (time.perf_counter() - start)
-                if delay > 0:
-                    await asyncio.sleep(delay)
+        for i, line in enumerate(stream.frames):
+            if lockstep:
+                delay = i / LOCKSTEP_MAX_PER_S - (time.perf_counter() - start)
+            else:
+                delay = (line.t - t0) / speed - (time.perf_counter() - start) if speed > 0 else 0.0
+            if delay > 0:
+                await asyncio.sleep(delay)
             await phones[line.camera].send(line, wait=lockstep)
         if leave:
             for phone in phones.values():

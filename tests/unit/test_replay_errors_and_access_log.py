@@ -7,12 +7,14 @@ import asyncio
 import json
 import logging
 import threading
+import time
 
 from fastapi import FastAPI
 from websockets.asyncio.server import serve
 
 from server.cli import main
 from server.commands.serve import make_server
+from server.realtime import phone_client
 from server.settings import Settings
 
 STREAM = "tests/data/streams/pose2_forward.jsonl"
@@ -72,3 +74,38 @@ def test_join_codes_are_blanked_in_the_access_log() -> None:
     assert all(f.filter(record) for f in logger.filters)
     line = record.getMessage()
     assert "482913" not in line and "/join?code=…&x=1" in line
+
+
+def test_lockstep_stays_under_the_servers_message_rate(monkeypatch) -> None:
+    """A server that acks at once still gets lockstep frames at no more than
+    LOCKSTEP_MAX_PER_S: above its own rate limit (100 a second by default) it closes the socket
+    (4008), which cut a seeded e2e replay off after 269 frames once the estimator got faster."""
+    monkeypatch.setattr(phone_client, "LOCKSTEP_MAX_PER_S", 40.0)
+    received: list[float] = []
+    loop = asyncio.new_event_loop()
+    ready = threading.Event()
+    port: list[int] = []
+
+    async def phone(ws) -> None:
+        await ws.recv()
+        await ws.send(json.dumps({"type": "welcome", "v": 1}))
+        async for raw in ws:
+            msg = json.loads(raw)
+            received.append(time.perf_counter())
+            await ws.send(json.dumps({"type": "ack", "ref": msg.get("id"), "dropped": []}))
+
+    async def run() -> None:
+        async with serve(phone, "127.0.0.1", 0) as server:
+            port.append(server.sockets[0].getsockname()[1])
+            ready.set()
+            await asyncio.Future()
+
+    threading.Thread(target=loop.run_until_complete, args=(run(),), daemon=True).start()
+    ready.wait(10)
+    url = f"ws://127.0.0.1:{port[0]}/ws/capture"
+    report = asyncio.run(phone_client.replay(STREAM, url, "123456", lockstep=True, leave=False))
+    assert report.sent == report.acked > 40
+    frames = received[: report.sent]
+    # frame i is sent no earlier than i / rate after the first: the rate is a floor on the
+    # spacing, which a slow machine can only widen
+    assert all(t - frames[0] >= i / 40.0 - 1e-3 for i, t in enumerate(frames))
