@@ -26,7 +26,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--speed", type=float, default=1.0, help="1 = real time, 4 = four times faster, 0 = as fast as possible"
     )
     pace.add_argument(
-        "--lockstep", action="store_true", help="send each frame after the previous one was acknowledged (no drops)"
+        "--lockstep",
+        action="store_true",
+        help="send each frame after the previous one was acknowledged (no drops), at most 80 a second "
+        "(under the server's message-rate limit)",
     )
     p.add_argument("--stay", action="store_true", help="do not send 'leave' at the end")
     p.set_defaults(func=run)
