@@ -41,7 +41,9 @@ START_POSTURE = np.array([[0.0, 0.0, 0.1, 0.05], [0.0, 0.0, -0.1, -0.05]])
 class PipelineConfig:
     ssga: SSGAConfig = field(default_factory=SSGAConfig)
     calibration_frames: int = 30  # 1 s at 30 fps of accepted T-pose frames
-    min_confidence: float = 0.3
+    # below this a keypoint is unseen; not the multi-view gate: one camera has no other view to
+    # repair an unsure arm, and fitting it beats holding its angles (docs/estimation.md)
+    min_confidence: float = 0.2
     intrinsics: tuple[float, float, float, float] | None = None  # fx, fy, cx, cy -> perspective
     trunk_frame: bool = True  # the arm model in the person's axes from the pose model's trunk, where given
 

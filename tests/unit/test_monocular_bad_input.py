@@ -107,3 +107,17 @@ def test_a_second_person_passing_behind_gets_their_own_track():
     passer = [r for r in records if r["person"] == 1]
     assert {r["status"] for r in passer[20:60]} == {"tracking"}
     assert {r["status"] for r in passer[60:]} == {"no_person"}
+
+
+def test_an_arm_the_detector_is_unsure_of_is_still_tracked():
+    """BlazePose gives a partly hidden or blurred arm a visibility of 0.2-0.3. Fitting it beats
+    holding its angles on the shared recording (issue 15, round 4: flexion 16.2 -> 15.9 deg,
+    elevation 8.5 -> 8.3 deg, seeds 0-2), so the one-camera gate is 0.2."""
+    motion = load_template("arms_up").angles
+    r = render(motion, [CAM], noise_px=2.0, seed=3)
+    kps = r.keypoints[0].copy()
+    kps[:, [7, 9], 2] = 0.25  # left elbow and wrist
+    events = feed(pipeline(), kps)
+    assert all(e.status == "tracking" for e in events)
+    raise_error = np.degrees(np.abs(np.array([e.angles[0, 2] for e in events]) - motion[:, 0, 2]))
+    assert raise_error.mean() < 10.0, raise_error.mean()  # held at the start posture: 100 deg
