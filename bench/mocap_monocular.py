@@ -51,6 +51,7 @@ from mocap_data import COCO, Clip, clips
 
 from server.estimation.calibration import BodyCalibration
 from server.estimation.optimisers import SSGAConfig
+from server.estimation.output_smoothing import smooth_records
 from server.estimation.stream_estimation import EstimationOptions, StreamEstimator
 from server.protocol.stream import (
     FORMAT_NAME,
@@ -163,17 +164,21 @@ def estimate(kp: np.ndarray, fps: float, options: EstimationOptions, fresh: bool
     names = {i: COCO[i] for s in ARM.values() for i in s}
     out = {}
     start = time.process_time()
-    for i, k in enumerate(kp):
-        if fresh:
-            for p in est.pipelines.values():
-                p.tracker.restart()
-                p.tracker.start = None
-        triples = [[None if not np.isfinite(v) else float(v) for v in row] for row in k]
-        line = FrameLine(camera="phone", t=i / fps, frame=i, people=[PersonKeypoints(id=0, keypoints=triples)])
-        for rec in est.frame(line):
-            if rec.get("status") == "tracking" and rec.get("joints3d"):
-                j = rec["joints3d"]
-                out[i] = {n: np.array(j[name], float) for n, name in names.items() if j.get(name)}
+
+    def records():
+        for i, k in enumerate(kp):
+            if fresh:
+                for p in est.pipelines.values():
+                    p.tracker.restart()
+                    p.tracker.start = None
+            triples = [[None if not np.isfinite(v) else float(v) for v in row] for row in k]
+            yield from est.frame(FrameLine(camera="phone", t=i / fps, frame=i,
+                                           people=[PersonKeypoints(id=0, keypoints=triples)]))  # fmt: skip
+
+    for rec in smooth_records(records(), est.options.smooth):  # as `taiso estimate`
+        if rec.get("status") == "tracking" and rec.get("joints3d"):
+            j = rec["joints3d"]
+            out[rec["frame"]] = {n: np.array(j[name], float) for n, name in names.items() if j.get(name)}
     return out, time.process_time() - start
 
 
@@ -257,6 +262,7 @@ def _cue(**changes) -> tuple[EstimationOptions, bool]:
 VARIANTS = {  # cue -> (options, fresh every frame); "oracle" = the mocap's limb lengths given
     "default (taiso estimate)": (EstimationOptions(), False),
     "oracle: the mocap's limb lengths given": (EstimationOptions(), "oracle"),
+    "no centred average of the output (--smooth 0)": (EstimationOptions(smooth=0.0), False),
     "no least-depth prior": _cue(prior_frontal=0.0),
     "no behind-the-body prior": _cue(prior_behind=0.0),
     "no shoulder limits per direction": _cue(shoulder_limits=0.0),

@@ -70,6 +70,7 @@ from detector_real import (
 from server.estimation.detector import Detector
 from server.estimation.multiview.triangulation import triangulate_views
 from server.estimation.optimisers import SSGAConfig
+from server.estimation.output_smoothing import smooth_records
 from server.estimation.stream_estimation import EstimationOptions, StreamEstimator
 from server.protocol.stream import (
     FORMAT_NAME,
@@ -90,6 +91,7 @@ VARIANTS = {
     "taiso estimate": EstimationOptions(),
     "  without pose-model depth": EstimationOptions(ssga=SSGAConfig(prior_world=0.0)),
     "  without the pose model's trunk frame": EstimationOptions(trunk_frame=False),
+    "  without the centred average (--smooth 0)": EstimationOptions(smooth=0.0),
     "  with length tolerance 0.1": EstimationOptions(ssga=SSGAConfig(length_tolerance=0.1)),
 }
 PERSPECTIVE = "  given the file's intrinsics"  # --intrinsics: this row gets the file's K
@@ -203,14 +205,14 @@ def estimate(found: list[list], camera: str, options: EstimationOptions | None =
     header = StreamHeader(format=FORMAT_NAME, version=FORMAT_VERSION, fps=FPS,
                           cameras=[CameraInfo(id=camera, width=w, height=h, intrinsics=intr)])  # fmt: skip
     est = StreamEstimator(header, replace(options or EstimationOptions(), seed=SEED))
+    lines = (FrameLine(camera=camera, t=i / FPS, frame=i, people=[p.to_protocol() for p in people])
+             for i, people in enumerate(found))  # fmt: skip
     out = {}
     start = time.process_time()
-    for i, people in enumerate(found):
-        line = FrameLine(camera=camera, t=i / FPS, frame=i, people=[p.to_protocol() for p in people])
-        for rec in est.frame(line):
-            if rec.get("status") == "tracking" and rec.get("joints3d"):
-                j = rec["joints3d"]
-                out[rec["person"], i] = {k: np.array(j[n], float) for k, n in NAMES.items() if j.get(n)}
+    for rec in smooth_records((rec for line in lines for rec in est.frame(line)), est.options.smooth):
+        if rec.get("status") == "tracking" and rec.get("joints3d"):
+            j = rec["joints3d"]
+            out[rec["person"], rec["frame"]] = {k: np.array(j[n], float) for k, n in NAMES.items() if j.get(n)}
     return out, time.process_time() - start
 
 
@@ -466,7 +468,7 @@ def main() -> None:
         found[c] = detect(read(MULTI / "videos" / f"{c}.mp4"))
     ids = identities(found, cams)
     ref3d = reference(found, ids, cams)
-    rows, cover, breakdown = [], [], []
+    rows, cover, breakdown, per_camera = [], [], [], []
     pooled = {m: collections.defaultdict(list) for m in (*VARIANTS, "flat lift", "blazepose world")}
     for c in CAMERAS:
         ests, secs = {}, 0.0
@@ -482,6 +484,9 @@ def main() -> None:
         for m, a in acc.items():
             for k, v in a.items():
                 pooled[m][k].extend(v)
+        per_camera.append([c, len(acc["flat lift"]["flex"]),
+                           *(" / ".join(f"{np.mean(acc[m][k]):.1f}" if acc[m][k] else "n/a" for k in ("flex", "elev"))
+                             for m in acc)])  # fmt: skip
     for m, a in pooled.items():
         if not a["elbow"]:
             rows.append([m, 0, *["n/a"] * 10])
@@ -507,6 +512,10 @@ def main() -> None:
                            "x world (same)"]))  # fmt: skip
     if not pooled["taiso estimate"]["elbow"]:
         print("taiso estimate gave no angles on any camera: baselines scored on every visible frame")
+    print()
+    print("per camera: elbow flexion / upper-arm elevation MAE, degrees (a camera that sees a person from the "
+          "side or behind gets the detector's worst 2D)")  # fmt: skip
+    print(table(per_camera, ["camera", "arm-frames", *pooled]))
     print()
     print("coverage of the one-camera estimate (frames where the camera saw the person)")
     print(table(cover, ["camera", "people", "visible person-frames", "with angles", "% with angles",

@@ -32,6 +32,13 @@ def add_estimation_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--seed", type=int, default=0, help="random seed (same input + seed = same output)")
     p.add_argument(
+        "--smooth",
+        type=float,
+        metavar="SECONDS",
+        help="one camera: average each frame's angles and joints with the person's frames this far "
+        "before and after it (default: 0.067, two frames either side at 30 fps; 0: off)",
+    )
+    p.add_argument(
         "--single-view",
         action="store_true",
         help="estimate every camera on its own even when the stream has two or more",
@@ -75,9 +82,12 @@ def options_from(args: argparse.Namespace) -> EstimationOptions:
             raise SystemExit(f"taiso: --height: {exc} (give metres, e.g. 1.62)") from None
     if args.person is not None and args.person < 0:
         raise SystemExit("taiso: --person must be 0 or more")
+    smooth = EstimationOptions.smooth if args.smooth is None else args.smooth
+    if not 0 <= smooth <= 1:
+        raise SystemExit("taiso: --smooth must be between 0 and 1 (seconds)")
     return EstimationOptions(ssga=SSGAConfig(agents=args.agents, iterations=args.iterations),
                              projection=args.projection, template=args.guide, seed=args.seed,
-                             body=body, person=args.person)  # fmt: skip
+                             body=body, person=args.person, smooth=smooth)  # fmt: skip
 
 
 class Progress:

@@ -19,6 +19,7 @@ from server.estimation.keypoints import ARM_JOINTS, SIDES
 from server.estimation.multiview.estimate import MultiviewConfig, MultiviewIssue, MultiviewRecord, estimate_multiview
 from server.estimation.multiview.focal import FocalPrior
 from server.estimation.optimisers import SSGAConfig
+from server.estimation.output_smoothing import DEFAULT_HALF_WINDOW, smooth_records
 from server.estimation.pipeline import PersonPipeline, PipelineConfig, PoseEvent
 from server.estimation.poses import classify
 from server.protocol.stream import (
@@ -43,6 +44,7 @@ class EstimationOptions:
     body: BodyMeasures | None = None  # the subject's measures: the scale of multi-camera self-calibration
     person: int | None = None  # the subject of multi-camera self-calibration; None: seen longest and largest
     trunk_frame: bool = True  # one camera: the person's axes from the pose model's trunk (ArmTracker)
+    smooth: float = DEFAULT_HALF_WINDOW  # one camera: seconds either side of the centred average (0: off)
 
 
 def phone_intrinsics(width: int, height: int) -> tuple[float, float, float, float]:
@@ -128,13 +130,18 @@ class StreamEstimator:
 def estimate_lines(
     header: StreamHeader, lines: Iterable[FrameLine | LineIssue], options: EstimationOptions | None = None
 ) -> Iterator[dict | LineIssue]:
-    """Records for every frame line; LineIssues are passed through for the caller to report."""
+    """Records for every frame line, each tracking record averaged over its window
+    (`output_smoothing`); LineIssues are passed through for the caller to report."""
     est = StreamEstimator(header, options)
-    for line in lines:
-        if isinstance(line, LineIssue):
-            yield line
-        else:
-            yield from est.frame(line)
+
+    def raw() -> Iterator[dict | LineIssue]:
+        for line in lines:
+            if isinstance(line, LineIssue):
+                yield line
+            else:
+                yield from est.frame(line)
+
+    yield from smooth_records(raw(), est.options.smooth)
 
 
 def multiview_record(item: MultiviewRecord) -> dict:

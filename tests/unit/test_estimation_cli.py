@@ -108,6 +108,21 @@ def test_missing_inputs_give_an_error_not_a_traceback(args):
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
 
 
+def test_smooth_averages_each_frame_with_its_neighbours_and_0_turns_it_off(tmp_path):
+    out = {}
+    for smooth in ("0", "0.1"):
+        out[smooth] = tmp_path / f"{smooth}.jsonl"
+        taiso("estimate", STREAMS / "pose2_forward.jsonl", "-o", out[smooth], "--smooth", smooth, *FAST)
+    raw, smooth = ([json.loads(line) for line in out[k].read_text().splitlines()] for k in ("0", "0.1"))
+    assert [(r["frame"], r["status"]) for r in raw] == [(r["frame"], r["status"]) for r in smooth]
+    i = next(i for i in range(3, len(raw) - 3) if all(r["status"] == "tracking" for r in raw[i - 3 : i + 4]))
+    near = [r for r in raw if r["status"] == "tracking" and abs(r["t"] - raw[i]["t"]) <= 0.1 + 1e-9]
+    expected = [sum(r["angles"]["left"][k] for r in near) / len(near) for k in range(4)]
+    assert smooth[i]["angles"]["left"] == pytest.approx(expected, abs=1e-4)
+    proc = taiso("estimate", STREAMS / "pose2_forward.jsonl", "--smooth", "-1", check=False)
+    assert proc.returncode != 0 and "--smooth" in proc.stderr and "Traceback" not in proc.stderr
+
+
 def test_every_command_has_help():
     for cmd in ("estimate", "score", "synth"):
         assert "usage: taiso " + cmd in taiso(cmd, "--help").stdout
