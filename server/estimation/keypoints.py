@@ -17,6 +17,8 @@ NUM_JOINTS = len(COCO17)
 SIDES = ("left", "right")
 # (shoulder, elbow, wrist) indices per side, in SIDES order.
 ARM_JOINTS = np.array([[5, 7, 9], [6, 8, 10]])
+# Each joint's mirror image (left <-> right): keypoints[MIRROR] exchanges every side's labels.
+MIRROR = np.array([JOINT[n.replace("left", "?").replace("right", "left").replace("?", "right")] for n in COCO17])
 
 DEFAULT_MIN_CONFIDENCE = 0.3
 

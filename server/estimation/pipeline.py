@@ -22,6 +22,7 @@ from server.estimation.arm_tracker import ArmTracker
 from server.estimation.body_measures import BodyMeasures
 from server.estimation.calibration import BodyCalibration, CalibrationError, TPoseCalibrator
 from server.estimation.dtw import OpenEndAligner, dtw
+from server.estimation.facing import FacingGuard, mirrored_sides
 from server.estimation.keypoints import NUM_JOINTS, Keypoints2D
 from server.estimation.optimisers import SSGA, SSGAConfig
 from server.estimation.poses import classify
@@ -44,6 +45,7 @@ class PipelineConfig:
     min_confidence: float = 0.3
     intrinsics: tuple[float, float, float, float] | None = None  # fx, fy, cx, cy -> perspective
     trunk_frame: bool = True  # the arm model in the person's axes from the pose model's trunk, where given
+    facing_guard: bool = True  # left/right labels mirrored back where the facing flips faster than a turn
 
 
 @dataclass
@@ -77,6 +79,7 @@ class PersonPipeline:
         self.tracker = ArmTracker(1, SSGA(c.ssga, seed=seed), projection, start=START_POSTURE,
                                   trunk_frame=c.trunk_frame)  # fmt: skip
         self.calibrator = TPoseCalibrator(c.calibration_frames)
+        self.facing = FacingGuard(c.min_confidence) if c.facing_guard else None
         self.calibration: BodyCalibration | None = None  # a held T-pose (or one given)
         self.stream_body = StreamBody(body)
         self.template: Template | None = load_template(template) if template else None
@@ -121,6 +124,8 @@ class PersonPipeline:
         self.calibrator = TPoseCalibrator(self.config.calibration_frames)
         self.stream_body.reset()
         self.tracker.restart()
+        if self.facing is not None:
+            self.facing.reset()
 
     def _steps(self, t: float) -> int:
         """Template frames spanned by the time since the last estimated frame."""
@@ -148,6 +153,8 @@ class PersonPipeline:
             problem = "out_of_order"
         if problem is not None:
             return PoseEvent(t, "bad_input", progress, problem=problem)
+        if self.facing is not None and self.facing.check(keypoints, t):  # the model's front/back flip
+            keypoints, world = mirrored_sides(keypoints, world)
         kp = Keypoints2D.from_triples(keypoints, self.config.min_confidence)
         seen = np.concatenate([kp.xy, kp.confidence[:, None]], -1)
         if not kp.visible[[5, 6]].any():

@@ -43,6 +43,7 @@ class EstimationOptions:
     body: BodyMeasures | None = None  # the subject's measures: the scale of multi-camera self-calibration
     person: int | None = None  # the subject of multi-camera self-calibration; None: seen longest and largest
     trunk_frame: bool = True  # one camera: the person's axes from the pose model's trunk (ArmTracker)
+    facing_guard: bool = True  # one camera: mirror back the pose model's too-fast front/back flips (facing.py)
 
 
 def phone_intrinsics(width: int, height: int) -> tuple[float, float, float, float]:
@@ -97,7 +98,7 @@ class StreamEstimator:
             if intrinsics is None and self.options.projection == "auto":
                 intrinsics = phone_intrinsics(cam.width, cam.height)
             config = PipelineConfig(ssga=self.options.ssga, trunk_frame=self.options.trunk_frame,
-                                    intrinsics=intrinsics)  # fmt: skip
+                                    intrinsics=intrinsics, facing_guard=self.options.facing_guard)  # fmt: skip
             seed = self.options.seed + 7919 * len(self.pipelines)
             self.pipelines[key] = PersonPipeline(config, seed=seed, template=self.options.template)
         return self.pipelines[key]
