@@ -85,12 +85,14 @@ FPS = 60.0
 SEED = 0  # the estimator's (--seed)
 MIN_CONF = 0.5
 # The estimator as `taiso estimate` runs it, and without the pose model's depth prior or its trunk
-# frame (the arm model in the camera's axes instead of the person's; ablation).
+# frame (the arm model in the camera's axes instead of the person's), or without the facing guard
+# (the pose model's front/back flips kept as it gives them: server/estimation/facing.py; ablation).
 VARIANTS = {
     "taiso estimate": EstimationOptions(),
     "  without pose-model depth": EstimationOptions(ssga=SSGAConfig(prior_world=0.0)),
     "  without the pose model's trunk frame": EstimationOptions(trunk_frame=False),
     "  with length tolerance 0.1": EstimationOptions(ssga=SSGAConfig(length_tolerance=0.1)),
+    "  without the facing guard": EstimationOptions(facing_guard=False),
 }
 PERSPECTIVE = "  given the file's intrinsics"  # --intrinsics: this row gets the file's K
 REPROJ_PX = 15.0
