@@ -1,21 +1,23 @@
 """One camera's left/right repair: a person's facing changes no faster than they can turn.
 
 Seen from behind, the pose model sometimes takes the front-facing reading of the same image:
-every left/right pair exchanged (and its 3D landmarks' depth turned with them), for a few frames
-and back. On the shared recording (cam03, a person with their back to the camera, frames 61-99)
-its labels flip that way five times within 0.3 s, and each flip is gradual (the shoulder points
-slide across each other over 2-4 frames), so the detector's frame-to-frame swap test
-(`detector._swapped`) does not see it. The image alone cannot say which reading is right, but
-time can: to turn from back to front a person passes through side-on, their shoulders and hips
-narrowing to a line in the image, at a few hundred degrees a second at most. The model's flip
-goes from clearly one way to clearly the other in 33-67 ms.
+every left/right pair exchanged (and its 3D landmarks' depth turned with them). On the shared
+recording a person with their back to cam03 is read facing it in frames 64-72 and from 79 to the
+end, and each flip is gradual (the shoulder points slide across each other over 2-4 frames), so
+the detector's frame-to-frame swap test (`detector._swapped`) takes it for a turn. The image
+alone cannot say which reading is right, but time can: to turn round, a person passes through
+side-on, shoulders and hips narrowing to a line in the image, at a few hundred degrees a second
+at most. The model's flips go from clearly one way to clearly the other in 17-67 ms.
 
 So each track keeps the side it faces (`facing`: the signed width of the shoulders and hips
-across the trunk, + towards the camera) and takes the other only after it has been unclear (side-
-on, or not measurable) for MIN_TURN_S: a frame clearly facing the other way sooner is the model's
-flip and is mirrored back (`mirrored_sides`). A mirrored stretch ends when the model comes back,
-or after MAX_MIRROR_S, when its labels are taken as they come (the track's start may have been
-the wrong one). Unclear frames keep the previous frame's choice.
+across the trunk, + towards the camera), and takes the other only after it has been unclear
+(side-on, or not measurable) for MIN_TURN_S: a frame clearly facing the other way sooner is the
+model's flip and is mirrored back (`mirrored_sides`). A track's first side counts once seen
+clearly in CONFIRM_FRAMES frames (on sports2d's demo a new track's one clear frame was the wrong
+reading). A mirrored stretch ends when the model comes back, or after MAX_MIRROR_S, when its
+labels are taken as they come (the track's start may have been the wrong one). Side-on frames
+are left as the model labels them: which arm is the nearer one is the model's call there (on the
+demo a person turning side-on is labelled right again by the model while still side-on).
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from server.estimation.keypoints import DEFAULT_MIN_CONFIDENCE, MIRROR
 CLEAR_FACING = 0.2  # |facing| below this is side-on (facing the camera or away: about 0.4-0.7)
 MIN_TURN_S = 0.2  # a half turn spends at least this long side-on below ~240 degrees a second
 MAX_MIRROR_S = 1.0  # a stretch of the other facing this long is taken as the model gives it
+CONFIRM_FRAMES = 2  # clear frames of one side, none of the other between, that set a track's first side
 TRUNK = [5, 6, 11, 12]  # shoulders and hips
 
 
@@ -70,14 +73,20 @@ class FacingGuard:
     def reset(self) -> None:
         self.side = 0.0  # the output's facing: +1 the camera, -1 away, 0 not known yet
         self.clear_t = -math.inf  # when the output last clearly faced `side`
-        self.mirror = False  # the last frame's choice
+        self.mirror = False  # the last clear frame's choice
         self.since = math.inf  # when the current mirrored stretch began
+        self.first = (0.0, 0)  # before the first side is set: the side seen last and its clear frames
 
     def check(self, keypoints: np.ndarray, t: float) -> bool:
         f = facing(keypoints, self.min_confidence)
-        if math.isnan(f) or abs(f) < CLEAR_FACING:
-            return self.mirror
+        if math.isnan(f) or abs(f) < CLEAR_FACING:  # side-on: which arm is nearer is the model's call
+            return False
         raw = math.copysign(1.0, f)
+        if self.side == 0:
+            seen = self.first[1] + 1 if self.first[0] == raw else 1
+            self.first = (raw, seen)
+            if seen < CONFIRM_FRAMES:
+                return False
         if self.side == 0 or raw == self.side:
             mirror = False
         else:  # clearly the other way: mirrored back if too soon for a turn, unless stuck

@@ -53,6 +53,14 @@ def test_a_flip_faster_than_a_turn_is_mirrored_back():
     assert [i for i, m in enumerate(mirrored) if m] == list(range(20, 32))
 
 
+def test_one_wrong_frame_at_a_track_start_does_not_set_the_facing():
+    # sports2d's demo: a new track's one clear frame labelled the back-view way, then the person
+    # faces the camera; trusting that frame mirrored the next second (30 frames) wrongly
+    kps, _ = back_view(60, range(1, 60))
+    guard = FacingGuard()
+    assert not any(guard.check(k, i / FPS) for i, k in enumerate(kps))
+
+
 def test_a_real_turn_is_followed():
     # the person turns from facing the camera to their back to it at 120 degrees a second
     frames = int(1.5 * FPS)
