@@ -61,6 +61,17 @@ def test_one_wrong_frame_at_a_track_start_does_not_set_the_facing():
     assert not any(guard.check(k, i / FPS) for i, k in enumerate(kps))
 
 
+def test_side_on_frames_are_left_as_the_model_labels_them():
+    # sports2d's demo: after a flip the person turns side-on, where the model labels the near
+    # arm right again; keeping the flip's mirror there put it on the wrong side
+    front = render(np.repeat(POSTURE[None], 40, 0), [Camera()]).keypoints[0]
+    flip = front[:20][:, MIRROR]
+    side = render(np.repeat(POSTURE[None], 30, 0), [second_view(90.0)]).keypoints[0]
+    guard = FacingGuard()
+    mirrored = [guard.check(k, i / FPS) for i, k in enumerate(np.concatenate([front, flip, side]))]
+    assert all(mirrored[40:60]) and not any(mirrored[60:])
+
+
 def test_a_real_turn_is_followed():
     # the person turns from facing the camera to their back to it at 120 degrees a second
     frames = int(1.5 * FPS)
