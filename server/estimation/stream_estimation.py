@@ -45,6 +45,7 @@ class EstimationOptions:
     person: int | None = None  # the subject of multi-camera self-calibration; None: seen longest and largest
     trunk_frame: bool = True  # one camera: the person's axes from the pose model's trunk (ArmTracker)
     smooth: float = DEFAULT_HALF_WINDOW  # one camera: seconds either side of the centred average (0: off)
+    facing_guard: bool = True  # one camera: mirror back the pose model's too-fast front/back flips (facing.py)
 
 
 def phone_intrinsics(width: int, height: int) -> tuple[float, float, float, float]:
@@ -99,7 +100,7 @@ class StreamEstimator:
             if intrinsics is None and self.options.projection == "auto":
                 intrinsics = phone_intrinsics(cam.width, cam.height)
             config = PipelineConfig(ssga=self.options.ssga, trunk_frame=self.options.trunk_frame,
-                                    intrinsics=intrinsics)  # fmt: skip
+                                    intrinsics=intrinsics, facing_guard=self.options.facing_guard)  # fmt: skip
             seed = self.options.seed + 7919 * len(self.pipelines)
             self.pipelines[key] = PersonPipeline(config, seed=seed, template=self.options.template)
         return self.pipelines[key]
