@@ -105,10 +105,9 @@ def test_the_pipeline_keeps_the_arms_on_their_sides_through_a_flip():
     kps, clean = back_view(90, range(40, 55))
     cam = behind()
     config = PipelineConfig(ssga=FAST, intrinsics=(cam.fx, cam.fy, cam.cx, cam.cy))
-    events = [PersonPipeline(config, seed=1)]
-    events = [events[0].push(k, i / FPS) for i, k in enumerate(kps)]
-    reference = [PersonPipeline(config, seed=1)]
-    reference = [reference[0].push(k, i / FPS) for i, k in enumerate(clean)]
+    flipped, unflipped = PersonPipeline(config, seed=1), PersonPipeline(config, seed=1)
+    events = [flipped.push(k, i / FPS) for i, k in enumerate(kps)]
+    reference = [unflipped.push(k, i / FPS) for i, k in enumerate(clean)]
     # the left arm hangs (elevation ~0), the right one is raised: the flipped frames must agree
     for i in range(40, 55):
         err = np.degrees(np.abs(events[i].angles - reference[i].angles)).max()
