@@ -36,8 +36,12 @@ in between), and the worst frames.
 --intrinsics adds the estimator given the file's intrinsics (a phone's stream declares none, so
 `taiso estimate` assumes a typical phone's focal length), with real and, under --breakdown, perfect 2D.
 
+--recording singleperson scores Pose2Sim's single-person demo instead (a second real recording
+by the same four cameras, fetched once from PyPI: bench/pose2sim_demo.py).
+
 Usage: [TAISO_SHARED_DATA=.../shared/data] .venv/bin/python bench/real_monocular.py [--breakdown] [--seed N]
     [--sweep [B,F,W ...]]  (the depth priors' weights jointly, on the same detections) [--intrinsics]
+    [--recording multiperson|singleperson]
 """
 
 from __future__ import annotations
@@ -66,6 +70,7 @@ from detector_real import (
     read,
     undistort,
 )
+from pose2sim_demo import single_person
 
 from server.estimation.detector import Detector
 from server.estimation.multiview.triangulation import triangulate_views
@@ -84,6 +89,7 @@ from server.protocol.stream import (
 
 FPS = 60.0
 SEED = 0  # the estimator's (--seed)
+SIZES: dict[str, tuple[int, int]] = {}  # camera -> (height, width) of its video
 MIN_CONF = 0.5
 # The estimator as `taiso estimate` runs it, and without the pose model's depth prior or its trunk
 # frame (the arm model in the camera's axes instead of the person's), or without the facing guard
@@ -202,7 +208,7 @@ def estimate(found: list[list], camera: str, options: EstimationOptions | None =
              K: np.ndarray | None = None) -> tuple[dict, float]:  # fmt: skip
     """(track id, frame) -> {joint index: xyz} of `tracking` records, and seconds spent; K: the
     camera's intrinsics declared in the stream (perspective), None: none (as a phone's stream)."""
-    h, w = 1920, 1088
+    h, w = SIZES.get(camera, (1920, 1088))
     intr = None if K is None else Intrinsics(fx=K[0, 0], fy=K[1, 1], cx=K[0, 2], cy=K[1, 2])
     header = StreamHeader(format=FORMAT_NAME, version=FORMAT_VERSION, fps=FPS,
                           cameras=[CameraInfo(id=camera, width=w, height=h, intrinsics=intr)])  # fmt: skip
@@ -459,15 +465,21 @@ def main() -> None:
     ap.add_argument("--intrinsics", action="store_true",
                     help="also the estimator given the file's intrinsics (phones' streams declare none: "
                     "a typical phone's focal length is assumed)")  # fmt: skip
+    ap.add_argument("--recording", choices=("multiperson", "singleperson"), default="multiperson",
+                    help="the shared two-person recording (default), or Pose2Sim's single-person demo from its "
+                    "PyPI wheel (the same four cameras; bench/pose2sim_demo.py fetches it once)")  # fmt: skip
     args = ap.parse_args()
     global SEED, VARIANTS
     SEED = args.seed
     VARIANTS = variants(args.sweep, args.intrinsics)
     cv2.setNumThreads(1)
     cams = calibration()
+    videos = single_person() if args.recording == "singleperson" else MULTI / "videos"
     found = {}
     for c in CAMERAS:
-        found[c] = detect(read(MULTI / "videos" / f"{c}.mp4"))
+        frames = read(videos / f"{c}.mp4")
+        SIZES[c] = frames[0].shape[:2]
+        found[c] = detect(frames)
     ids = identities(found, cams)
     ref3d = reference(found, ids, cams)
     rows, cover, breakdown, per_camera = [], [], [], []
@@ -507,7 +519,7 @@ def main() -> None:
             ok = isinstance(r[2], float) and isinstance(ref[2], float)
             ratios.append(" / ".join(f"{r[i] / ref[i]:.2f}" for i in (2, 4, 6, 7)) if ok else "n/a")
         out_rows.append([*r[:8], *ratios])
-    print("pose2sim_multiperson, 4 cameras x 100 frames, each camera alone against the 4-camera "
+    print(f"pose2sim {args.recording}, 4 cameras x 100 frames, each camera alone against the 4-camera "
           "triangulation (arm-vector errors, % of arm length; angles in degrees)")  # fmt: skip
     print(table(out_rows, ["method", "arm-frames", "elbow med %", "elbow p95 %", "wrist med %", "wrist p95 %",
                            "elbow flexion MAE", "elevation MAE", "x flat (elbow, wrist med, flex, elev)",
