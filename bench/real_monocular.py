@@ -75,8 +75,7 @@ from pose2sim_demo import single_person
 from server.estimation.detector import Detector
 from server.estimation.multiview.triangulation import triangulate_views
 from server.estimation.optimisers import SSGAConfig
-from server.estimation.output_smoothing import smooth_records
-from server.estimation.stream_estimation import EstimationOptions, StreamEstimator
+from server.estimation.stream_estimation import EstimationOptions, estimate_lines
 from server.protocol.stream import (
     FORMAT_NAME,
     FORMAT_VERSION,
@@ -212,13 +211,12 @@ def estimate(found: list[list], camera: str, options: EstimationOptions | None =
     intr = None if K is None else Intrinsics(fx=K[0, 0], fy=K[1, 1], cx=K[0, 2], cy=K[1, 2])
     header = StreamHeader(format=FORMAT_NAME, version=FORMAT_VERSION, fps=FPS,
                           cameras=[CameraInfo(id=camera, width=w, height=h, intrinsics=intr)])  # fmt: skip
-    est = StreamEstimator(header, replace(options or EstimationOptions(), seed=SEED))
     lines = (FrameLine(camera=camera, t=i / FPS, frame=i, people=[p.to_protocol() for p in people])
              for i, people in enumerate(found))  # fmt: skip
     out = {}
     start = time.process_time()
-    for rec in smooth_records((rec for line in lines for rec in est.frame(line)), est.options.smooth):
-        if rec.get("status") == "tracking" and rec.get("joints3d"):
+    for rec in estimate_lines(header, lines, replace(options or EstimationOptions(), seed=SEED)):
+        if isinstance(rec, dict) and rec.get("status") == "tracking" and rec.get("joints3d"):
             j = rec["joints3d"]
             out[rec["person"], rec["frame"]] = {k: np.array(j[n], float) for k, n in NAMES.items() if j.get(n)}
     return out, time.process_time() - start

@@ -50,11 +50,11 @@ def smooth_records(items: Iterable, half_window: float = DEFAULT_HALF_WINDOW) ->
     latest: dict[str, float] = {}  # camera -> the newest t seen
     pending: deque[tuple[object, tuple | None, _Sample | None]] = deque()
 
-    def ready(item, key, sample) -> bool:
+    def ready(key, sample) -> bool:
         if sample is None:
             return True
         end = sample.t + half_window
-        return latest[item["camera"]] > end or max(latest.values()) > end + QUIET_S
+        return latest[key[0]] > end or max(latest.values()) > end + QUIET_S
 
     for item in items:
         key = sample = None
@@ -71,7 +71,7 @@ def smooth_records(items: Iterable, half_window: float = DEFAULT_HALF_WINDOW) ->
             else:
                 lane.tracking = False
         pending.append((item, key, sample))
-        while pending and ready(*pending[0]):
+        while pending and ready(*pending[0][1:]):
             yield _release(*pending.popleft(), lanes, half_window)
     while pending:
         yield _release(*pending.popleft(), lanes, half_window)
