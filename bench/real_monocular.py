@@ -87,6 +87,9 @@ from server.protocol.stream import (
 )
 
 FPS = 60.0
+FIRST = "taiso estimate"  # the estimator as shipped: the row the coverage and the facing split are of
+FACING = {"facing the camera or side-on": False, "facing_away": True}
+BASELINES = ("flat lift", "blazepose world")
 SEED = 0  # the estimator's (--seed)
 SIZES: dict[str, tuple[int, int]] = {}  # camera -> (height, width) of its video
 MIN_CONF = 0.5
@@ -204,22 +207,25 @@ def reference(found, ids, cams, cameras: tuple[str, ...] = CAMERAS) -> dict[int,
 
 
 def estimate(found: list[list], camera: str, options: EstimationOptions | None = None,
-             K: np.ndarray | None = None) -> tuple[dict, float]:  # fmt: skip
-    """(track id, frame) -> {joint index: xyz} of `tracking` records, and seconds spent; K: the
-    camera's intrinsics declared in the stream (perspective), None: none (as a phone's stream)."""
+             K: np.ndarray | None = None) -> tuple[dict, float, set]:  # fmt: skip
+    """(track id, frame) -> {joint index: xyz} of `tracking` records, seconds spent, and the
+    (track id, frame) of records flagged `facing_away`; K: the camera's intrinsics declared in
+    the stream (perspective), None: none (as a phone's stream)."""
     h, w = SIZES.get(camera, (1920, 1088))
     intr = None if K is None else Intrinsics(fx=K[0, 0], fy=K[1, 1], cx=K[0, 2], cy=K[1, 2])
     header = StreamHeader(format=FORMAT_NAME, version=FORMAT_VERSION, fps=FPS,
                           cameras=[CameraInfo(id=camera, width=w, height=h, intrinsics=intr)])  # fmt: skip
     lines = (FrameLine(camera=camera, t=i / FPS, frame=i, people=[p.to_protocol() for p in people])
              for i, people in enumerate(found))  # fmt: skip
-    out = {}
+    out, away = {}, set()
     start = time.process_time()
     for rec in estimate_lines(header, lines, replace(options or EstimationOptions(), seed=SEED)):
         if isinstance(rec, dict) and rec.get("status") == "tracking" and rec.get("joints3d"):
             j = rec["joints3d"]
             out[rec["person"], rec["frame"]] = {k: np.array(j[n], float) for k, n in NAMES.items() if j.get(n)}
-    return out, time.process_time() - start
+            if rec.get("problem") == "facing_away":
+                away.add((rec["person"], rec["frame"]))
+    return out, time.process_time() - start, away
 
 
 def angle(a: np.ndarray, b: np.ndarray) -> float:
@@ -238,7 +244,7 @@ def score_camera(c, found_c, ids, ref3d, cams, ests: dict[str, dict]):
         for side, (s, e, w) in ARM.items():
             arm_len[g, side] = np.nanmedian(np.linalg.norm(X[:, e] - X[:, s], axis=-1)
                                             + np.linalg.norm(X[:, w] - X[:, e], axis=-1))  # fmt: skip
-    methods = (*ests, "flat lift", "blazepose world")
+    methods = (*ests, *BASELINES)
     acc = {m: collections.defaultdict(list) for m in methods}
     visible, tracked, first_seen, first_angles = 0, 0, {}, {}
     any_est = bool(est)
@@ -283,6 +289,23 @@ def score_camera(c, found_c, ids, ref3d, cams, ests: dict[str, dict]):
                     a["elev"].append(abs(angle(v[e], down) - angle(truth[e], down)))
     delays = [(first_angles[g] - first_seen[g]) / FPS for g in first_angles]
     return acc, visible, tracked, delays, len(first_seen)
+
+
+def split_by_facing(into: dict, c, found_c, ids, ref3d, cams, est: dict, away: set) -> None:
+    """Adds the camera's errors of `est` and the baselines, split by the records' facing flag."""
+    for key, flag in FACING.items():
+        part = {k: v for k, v in est.items() if (k in away) == flag}
+        if part:
+            for m, a in score_camera(c, found_c, ids, ref3d, cams, {FIRST: part})[0].items():
+                for k, v in a.items():
+                    into[key][m][k].extend(v)
+
+
+def print_facing(by_facing: dict) -> None:
+    print("by the records' facing: `facing_away` (the person's back to the camera, after the facing guard) or not")
+    rows = [[key, len(a[FIRST]["flex"]), *(f"{np.mean(a[m]['flex']):.2f} / {np.mean(a[m]['elev']):.2f}" for m in a)]
+            for key, a in by_facing.items() if a[FIRST]["flex"]]  # fmt: skip
+    print(table(rows, ["records", "arm-frames", f"{FIRST}: flexion / elevation MAE", *BASELINES]))
 
 
 # --breakdown: where the error comes from ------------------------------------------------------
@@ -333,8 +356,8 @@ def breakdown_rows(c, found_c, ids, ref3d, cams, est: dict) -> list[dict]:
     f_px = 0.5 * (cam["K"][0, 0] + cam["K"][1, 1])
     perfect = [[_Projected(p, ref3d[ids[c][p.id]][f], cam) for p in people if ids[c].get(p.id) in ref3d]
                for f, people in enumerate(found_c)]  # fmt: skip
-    est_perfect, _ = estimate(perfect, c)
-    est_perfect_flat, _ = estimate(perfect, c, NO_WORLD)
+    est_perfect = estimate(perfect, c)[0]
+    est_perfect_flat = estimate(perfect, c, NO_WORLD)[0]
     est_perfect_persp = estimate(perfect, c, None, cam["K"])[0] if PERSPECTIVE in VARIANTS else {}
     rows = []
     for f, people in enumerate(found_c):
@@ -481,15 +504,18 @@ def main() -> None:
     ids = identities(found, cams)
     ref3d = reference(found, ids, cams)
     rows, cover, breakdown, per_camera = [], [], [], []
-    pooled = {m: collections.defaultdict(list) for m in (*VARIANTS, "flat lift", "blazepose world")}
+    pooled = {m: collections.defaultdict(list) for m in (*VARIANTS, *BASELINES)}
+    by_facing = {key: {m: collections.defaultdict(list) for m in (FIRST, *BASELINES)} for key in FACING}
     for c in CAMERAS:
-        ests, secs = {}, 0.0
+        ests, secs, away = {}, 0.0, set()
         for name, options in VARIANTS.items():
-            ests[name], spent = estimate(found[c], c, options, cams[c]["K"] if name == PERSPECTIVE else None)
-            secs = secs or spent
+            ests[name], spent, flagged = estimate(found[c], c, options, cams[c]["K"] if name == PERSPECTIVE else None)
+            if name == FIRST:
+                secs, away = spent, flagged
         acc, visible, tracked, delays, people = score_camera(c, found[c], ids, ref3d, cams, ests)
+        split_by_facing(by_facing, c, found[c], ids, ref3d, cams, ests[FIRST], away)
         if args.breakdown:
-            breakdown += breakdown_rows(c, found[c], ids, ref3d, cams, ests["taiso estimate"])
+            breakdown += breakdown_rows(c, found[c], ids, ref3d, cams, ests[FIRST])
         first = f"{max(delays):.2f} s" if delays else "never"
         cover.append([c, people, visible, tracked, 100 * tracked / max(visible, 1), first,
                       f"{1000 * secs / max(visible, 1):.1f}"])  # fmt: skip
@@ -512,7 +538,7 @@ def main() -> None:
     out_rows = []
     for r in rows:
         ratios = []
-        for b in ("flat lift", "blazepose world"):
+        for b in BASELINES:
             ref = base[b]
             ok = isinstance(r[2], float) and isinstance(ref[2], float)
             ratios.append(" / ".join(f"{r[i] / ref[i]:.2f}" for i in (2, 4, 6, 7)) if ok else "n/a")
@@ -522,7 +548,7 @@ def main() -> None:
     print(table(out_rows, ["method", "arm-frames", "elbow med %", "elbow p95 %", "wrist med %", "wrist p95 %",
                            "elbow flexion MAE", "elevation MAE", "x flat (elbow, wrist med, flex, elev)",
                            "x world (same)"]))  # fmt: skip
-    if not pooled["taiso estimate"]["elbow"]:
+    if not pooled[FIRST]["elbow"]:
         print("taiso estimate gave no angles on any camera: baselines scored on every visible frame")
     print()
     print("per camera: elbow flexion / upper-arm elevation MAE, degrees (a camera that sees a person from the "
@@ -534,6 +560,8 @@ def main() -> None:
                         "time to first angles (worst person)", "estimate CPU ms per person-frame"]))  # fmt: skip
     print("targets (issue 15): angles in >= 90 % of visible frames within 1 s; elbow flexion MAE <= 10 deg, "
           "elevation MAE <= 6 deg")  # fmt: skip
+    print()
+    print_facing(by_facing)
     if args.breakdown:
         print()
         print_breakdown(breakdown)

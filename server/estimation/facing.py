@@ -51,6 +51,14 @@ def facing(keypoints: np.ndarray, min_confidence: float = DEFAULT_MIN_CONFIDENCE
     return float(across[0] * down[1] - across[1] * down[0]) / length2
 
 
+def faces_away(keypoints: np.ndarray, min_confidence: float = DEFAULT_MIN_CONFIDENCE) -> bool:
+    """Whether the person clearly shows the camera their back (`facing` at most -CLEAR_FACING).
+    One camera is least sure then (an arm in front of the body is hidden by the trunk, and the
+    pose model reads the back worst: issue 15's recordings, docs/estimation.md), so the records
+    say so and the phone asks the player to face it."""
+    return bool(facing(keypoints, min_confidence) <= -CLEAR_FACING)
+
+
 def mirrored_sides(keypoints: np.ndarray, world: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:
     """Keypoints and the pose model's 3D landmarks with left and right exchanged; the landmarks'
     depth turned too (about the hips, their origin), since the model's front-facing reading of

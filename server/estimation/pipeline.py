@@ -22,7 +22,7 @@ from server.estimation.arm_tracker import ArmTracker
 from server.estimation.body_measures import BodyMeasures
 from server.estimation.calibration import BodyCalibration, CalibrationError, TPoseCalibrator
 from server.estimation.dtw import OpenEndAligner, dtw
-from server.estimation.facing import FacingGuard, mirrored_sides
+from server.estimation.facing import FacingGuard, faces_away, mirrored_sides
 from server.estimation.keypoints import NUM_JOINTS, Keypoints2D
 from server.estimation.optimisers import SSGA, SSGAConfig
 from server.estimation.poses import classify
@@ -186,8 +186,10 @@ class PersonPipeline:
         self.trajectory.append(angles)
         self.times.append(t)
         pose, confidence, _ = classify(angles)
-        missing = None if frame.estimated[0].all() else "arm_not_visible"
-        return PoseEvent(t, "tracking", 1.0, angles, frame.joints3d[0], pose, confidence, missing, seen, source)
+        problem = None if frame.estimated[0].all() else "arm_not_visible"
+        if problem is None and faces_away(keypoints, self.config.min_confidence):
+            problem = "facing_away"  # after the facing guard: the person's back, not the model's flip
+        return PoseEvent(t, "tracking", 1.0, angles, frame.joints3d[0], pose, confidence, problem, seen, source)
 
     def score(self, template: str) -> float:
         """DTW between the trajectory so far and a template (lower is better)."""

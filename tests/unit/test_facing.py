@@ -112,3 +112,18 @@ def test_the_pipeline_keeps_the_arms_on_their_sides_through_a_flip():
     for i in range(40, 55):
         err = np.degrees(np.abs(events[i].angles - reference[i].angles)).max()
         assert err < 10, (i, err)
+
+
+def test_a_person_with_their_back_to_the_camera_is_told_so():
+    # issue 15: back views are where one camera is least sure (an arm in front of the body is
+    # hidden by the trunk); the records say so, and the phone asks the player to face it
+    kps, _ = back_view(30, range(10, 16))  # the model's flip, mirrored back, is still a back view
+    cam = behind()
+    config = PipelineConfig(ssga=FAST, intrinsics=(cam.fx, cam.fy, cam.cx, cam.cy))
+    pipe = PersonPipeline(config, seed=1)
+    events = [pipe.push(k, i / FPS) for i, k in enumerate(kps)]
+    assert all(e.status == "tracking" and e.problem == "facing_away" for e in events)
+    ahead = Camera()
+    front = render(np.repeat(POSTURE[None], 30, 0), [ahead], noise_px=1.0, seed=0).keypoints[0]
+    pipe = PersonPipeline(PipelineConfig(ssga=FAST, intrinsics=(ahead.fx, ahead.fy, ahead.cx, ahead.cy)), seed=1)
+    assert all(pipe.push(k, i / FPS).problem is None for i, k in enumerate(front))
