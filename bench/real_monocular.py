@@ -23,7 +23,8 @@ camera's frame:
 - each against two baselines on the same frames: "flat" (every joint at the shoulder's depth: the
   2D keypoints lifted to z = 0) and BlazePose's own world landmarks (the stream's `world`);
 - coverage: share of the frames where the camera saw the person (confirmed track) that got
-  angles, and the time from the first such frame to the first angles.
+  angles, and the time from the first such frame to the first angles;
+- the same angles split by the records' `facing_away` flag (the person's back to the camera).
 When the estimator gives no angles at all (e.g. it waits for a T-pose nobody holds), the baselines
 are scored on every visible frame and the estimator's row says so.
 
