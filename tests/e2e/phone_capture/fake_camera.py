@@ -9,6 +9,7 @@ Y4M: a text header, then per frame `FRAME\\n` and the Y, U, V planes (4:2:0).
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from pathlib import Path
 
 import cv2
@@ -49,7 +50,9 @@ def back_view_y4m() -> Path:
     return video_y4m(BACK_VIEW_VIDEO, "back-view", HEIGHT, 640)
 
 
-def video_y4m(source: Path, name: str, width: int, height: int, crop=None) -> Path:
+def video_y4m(
+    source: Path, name: str, width: int, height: int, crop: Callable[[np.ndarray], np.ndarray] | None = None
+) -> Path:
     """`source` at FPS and width x height (after `crop` of each picture, if given), as a Y4M in the
     cache, made on first use."""
     out = cache_dir() / f"{name}-{width}x{height}-{FPS}fps.y4m"
