@@ -109,24 +109,35 @@ class Progress:
             print(file=sys.stderr)
 
 
+MOSTLY_BACKS = 0.5  # share of the records with angles that are of people's backs, above which stderr says so
+
+
 class AngleCheck:
     """Counts the records with angles and the most common reason of those without: a stream that
-    gives no angles at all is a failure, said on stderr (a silent exit 0 looked like success)."""
+    gives no angles at all is a failure, said on stderr (a silent exit 0 looked like success).
+    A stream whose angles are mostly of people's backs says so too: one camera is least sure of
+    those (docs/estimation.md, issue 15 round 5), and a researcher should know before trusting them."""
 
     def __init__(self, on_record) -> None:
         self.on_record = on_record
         self.with_angles = 0
+        self.facing_away = 0
         self.reasons: Counter[str] = Counter()
 
     def __call__(self, rec: dict) -> None:
         if "angles" in rec:
             self.with_angles += 1
+            self.facing_away += rec.get("problem") == "facing_away"
         else:
             self.reasons[f"{rec.get('status')}/{rec.get('problem', '-')}"] += 1
         self.on_record(rec)
 
     def verdict(self, stream: Path) -> int:
         if self.with_angles:
+            if self.facing_away >= MOSTLY_BACKS * self.with_angles:
+                print(f"taiso: {stream}: {self.facing_away} of {self.with_angles} records with angles show a person "
+                      "with their back to the camera (problem facing_away); one camera is least sure of those "
+                      "angles: film people from the front", file=sys.stderr)  # fmt: skip
             return 0
         if not self.reasons:
             print(f"taiso: {stream}: no angles: the stream has no frames with people", file=sys.stderr)

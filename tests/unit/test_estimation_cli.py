@@ -126,3 +126,26 @@ def test_smooth_averages_each_frame_with_its_neighbours_and_0_turns_it_off(tmp_p
 def test_every_command_has_help():
     for cmd in ("estimate", "score", "synth"):
         assert "usage: taiso " + cmd in taiso(cmd, "--help").stdout
+
+
+def test_a_recording_of_peoples_backs_says_so_on_stderr(tmp_path):
+    # issue 15: one camera is least sure from behind; a researcher's recording filmed that way
+    # is told, and still estimated (exit 0)
+    from server.estimation.keypoints import MIRROR
+
+    lines = STREAMS.joinpath("pose2_forward.jsonl").read_text().splitlines()
+    back = [lines[0]]
+    for line in lines[1:]:
+        frame = json.loads(line)
+        for person in frame["people"]:  # the labels of a back view: the left shoulder on the image's left
+            person["keypoints"] = [person["keypoints"][i] for i in MIRROR]
+            person.pop("world", None)
+        back.append(json.dumps(frame))
+    stream = tmp_path / "back.jsonl"
+    stream.write_text("\n".join(back) + "\n")
+    proc = taiso("estimate", stream, "-o", tmp_path / "back_out.jsonl", *FAST)
+    records = [json.loads(line) for line in (tmp_path / "back_out.jsonl").read_text().splitlines()]
+    assert any(r.get("problem") == "facing_away" for r in records)
+    assert "back to the camera" in proc.stderr
+    front = taiso("estimate", STREAMS / "pose2_forward.jsonl", "-o", tmp_path / "front_out.jsonl", *FAST)
+    assert "back to the camera" not in front.stderr
