@@ -29,6 +29,7 @@ import numpy as np
 from server.estimation.keypoints import DEFAULT_MIN_CONFIDENCE, MIRROR
 
 CLEAR_FACING = 0.2  # |facing| below this is side-on (facing the camera or away: about 0.4-0.7)
+# (a frame at most -CLEAR_FACING after the guard is the person's back: `facing_away`, pipeline.py)
 MIN_TURN_S = 0.2  # a half turn spends at least this long side-on below ~240 degrees a second
 MAX_MIRROR_S = 1.0  # a stretch of the other facing this long is taken as the model gives it
 CONFIRM_FRAMES = 2  # clear frames of one side, none of the other between, that set a track's first side
@@ -51,14 +52,6 @@ def facing(keypoints: np.ndarray, min_confidence: float = DEFAULT_MIN_CONFIDENCE
     return float(across[0] * down[1] - across[1] * down[0]) / length2
 
 
-def faces_away(keypoints: np.ndarray, min_confidence: float = DEFAULT_MIN_CONFIDENCE) -> bool:
-    """Whether the person clearly shows the camera their back (`facing` at most -CLEAR_FACING).
-    One camera is least sure then (an arm in front of the body is hidden by the trunk, and the
-    pose model reads the back worst: issue 15's recordings, docs/estimation.md), so the records
-    say so and the phone asks the player to face it."""
-    return bool(facing(keypoints, min_confidence) <= -CLEAR_FACING)
-
-
 def mirrored_sides(keypoints: np.ndarray, world: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:
     """Keypoints and the pose model's 3D landmarks with left and right exchanged; the landmarks'
     depth turned too (about the hips, their origin), since the model's front-facing reading of
@@ -72,10 +65,10 @@ def mirrored_sides(keypoints: np.ndarray, world: np.ndarray | None) -> tuple[np.
 
 
 class FacingGuard:
-    """One track's facing over time; `check(keypoints, t)` says whether to mirror this frame."""
+    """One track's facing over time; `check(f, t)` says whether to mirror this frame, given its
+    `facing` f (mirroring turns f to -f: the pipeline then reads a back view from the result)."""
 
-    def __init__(self, min_confidence: float = DEFAULT_MIN_CONFIDENCE):
-        self.min_confidence = min_confidence
+    def __init__(self) -> None:
         self.reset()
 
     def reset(self) -> None:
@@ -85,8 +78,7 @@ class FacingGuard:
         self.since = math.inf  # when the current mirrored stretch began
         self.first = (0.0, 0)  # before the first side is set: the side seen last and its clear frames
 
-    def check(self, keypoints: np.ndarray, t: float) -> bool:
-        f = facing(keypoints, self.min_confidence)
+    def check(self, f: float, t: float) -> bool:
         if math.isnan(f) or abs(f) < CLEAR_FACING:  # side-on: which arm is nearer is the model's call
             return False
         raw = math.copysign(1.0, f)

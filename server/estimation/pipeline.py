@@ -22,7 +22,7 @@ from server.estimation.arm_tracker import ArmTracker
 from server.estimation.body_measures import BodyMeasures
 from server.estimation.calibration import BodyCalibration, CalibrationError, TPoseCalibrator
 from server.estimation.dtw import OpenEndAligner, dtw
-from server.estimation.facing import FacingGuard, faces_away, mirrored_sides
+from server.estimation.facing import CLEAR_FACING, FacingGuard, facing, mirrored_sides
 from server.estimation.keypoints import NUM_JOINTS, Keypoints2D
 from server.estimation.optimisers import SSGA, SSGAConfig
 from server.estimation.poses import classify
@@ -81,7 +81,7 @@ class PersonPipeline:
         self.tracker = ArmTracker(1, SSGA(c.ssga, seed=seed), projection, start=START_POSTURE,
                                   trunk_frame=c.trunk_frame)  # fmt: skip
         self.calibrator = TPoseCalibrator(c.calibration_frames)
-        self.facing = FacingGuard(c.min_confidence) if c.facing_guard else None
+        self.facing_guard = FacingGuard() if c.facing_guard else None
         self.calibration: BodyCalibration | None = None  # a held T-pose (or one given)
         self.stream_body = StreamBody(body)
         self.template: Template | None = load_template(template) if template else None
@@ -126,8 +126,8 @@ class PersonPipeline:
         self.calibrator = TPoseCalibrator(self.config.calibration_frames)
         self.stream_body.reset()
         self.tracker.restart()
-        if self.facing is not None:
-            self.facing.reset()
+        if self.facing_guard is not None:
+            self.facing_guard.reset()
 
     def _steps(self, t: float) -> int:
         """Template frames spanned by the time since the last estimated frame."""
@@ -155,8 +155,10 @@ class PersonPipeline:
             problem = "out_of_order"
         if problem is not None:
             return PoseEvent(t, "bad_input", progress, problem=problem)
-        if self.facing is not None and self.facing.check(keypoints, t):  # the model's front/back flip
+        faces = facing(keypoints, self.config.min_confidence)
+        if self.facing_guard is not None and self.facing_guard.check(faces, t):  # the model's front/back flip
             keypoints, world = mirrored_sides(keypoints, world)
+            faces = -faces
         kp = Keypoints2D.from_triples(keypoints, self.config.min_confidence)
         seen = np.concatenate([kp.xy, kp.confidence[:, None]], -1)
         if not kp.visible[[5, 6]].any():
@@ -187,8 +189,10 @@ class PersonPipeline:
         self.times.append(t)
         pose, confidence, _ = classify(angles)
         problem = None if frame.estimated[0].all() else "arm_not_visible"
-        if problem is None and faces_away(keypoints, self.config.min_confidence):
-            problem = "facing_away"  # after the facing guard: the person's back, not the model's flip
+        if problem is None and faces <= -CLEAR_FACING:
+            # the person's back (after the guard, not the model's flip): one camera is least sure
+            # of the angles there (docs/estimation.md, issue 15 round 5); the phone asks them to turn
+            problem = "facing_away"
         return PoseEvent(t, "tracking", 1.0, angles, frame.joints3d[0], pose, confidence, problem, seen, source)
 
     def score(self, template: str) -> float:

@@ -49,7 +49,7 @@ def test_facing_is_positive_towards_the_camera_and_negative_from_behind():
 def test_a_flip_faster_than_a_turn_is_mirrored_back():
     kps, _ = back_view(60, range(20, 32))
     guard = FacingGuard()
-    mirrored = [guard.check(k, i / FPS) for i, k in enumerate(kps)]
+    mirrored = [guard.check(facing(k), i / FPS) for i, k in enumerate(kps)]
     assert [i for i, m in enumerate(mirrored) if m] == list(range(20, 32))
 
 
@@ -58,7 +58,7 @@ def test_one_wrong_frame_at_a_track_start_does_not_set_the_facing():
     # faces the camera; trusting that frame mirrored the next second (30 frames) wrongly
     kps, _ = back_view(60, range(1, 60))
     guard = FacingGuard()
-    assert not any(guard.check(k, i / FPS) for i, k in enumerate(kps))
+    assert not any(guard.check(facing(k), i / FPS) for i, k in enumerate(kps))
 
 
 def test_side_on_frames_are_left_as_the_model_labels_them():
@@ -68,7 +68,7 @@ def test_side_on_frames_are_left_as_the_model_labels_them():
     flip = front[:20][:, MIRROR]
     side = render(np.repeat(POSTURE[None], 30, 0), [second_view(90.0)]).keypoints[0]
     guard = FacingGuard()
-    mirrored = [guard.check(k, i / FPS) for i, k in enumerate(np.concatenate([front, flip, side]))]
+    mirrored = [guard.check(facing(k), i / FPS) for i, k in enumerate(np.concatenate([front, flip, side]))]
     assert all(mirrored[40:60]) and not any(mirrored[60:])
 
 
@@ -77,7 +77,7 @@ def test_a_real_turn_is_followed():
     frames = int(1.5 * FPS)
     kps = np.array([render(POSTURE[None], [second_view(120.0 * i / FPS)]).keypoints[0, 0] for i in range(frames)])
     guard = FacingGuard()
-    assert not any(guard.check(k, i / FPS) for i, k in enumerate(kps))
+    assert not any(guard.check(facing(k), i / FPS) for i, k in enumerate(kps))
     assert facing(kps[0]) > 0.3 and facing(kps[-1]) < -0.3
 
 
@@ -85,7 +85,7 @@ def test_a_long_stretch_of_the_other_facing_is_taken_as_it_comes():
     # the model may be right and the track's start wrong: past MAX_MIRROR_S the labels are kept
     kps, _ = back_view(150, range(20, 150))
     guard = FacingGuard()
-    mirrored = np.array([guard.check(k, i / FPS) for i, k in enumerate(kps)])
+    mirrored = np.array([guard.check(facing(k), i / FPS) for i, k in enumerate(kps)])
     assert mirrored[20:60].all() and not mirrored[100:].any()
 
 

@@ -2,7 +2,7 @@
 // keypoints), draws the preview with the skeleton, guides placement and the T-pose calibration,
 // keeps the screen awake, and stops everything when it ends.
 import { t } from "./i18n.js";
-import { adviceFromFeedback, adviceFromKeypoints, faceThePhone } from "./placement.js";
+import { adviceFromFeedback, adviceFromKeypoints, faceThePhone, facesAway } from "./placement.js";
 import { drawCover, SentPictures } from "./picture.js";
 import { PoseOnPhone } from "./pose_on_phone.js";
 import { PROTOCOL_VERSION } from "./protocol.js";
@@ -229,9 +229,8 @@ export class CaptureSession {
     } else {
       ui.phaseTitle.textContent = t("ready.title");
       const done = this.feedback && this.feedback.repetitions;
-      const away = this.feedback && this.feedback.problem === "facing_away";
       ui.phaseText.textContent = (this.feedback && this.feedback.status === "no_person"
-        ? t("placement.no_person") : t(away ? "placement.face_the_phone" : "ready.text"))
+        ? t("placement.no_person") : t(facesAway(this.feedback) ? "placement.face_the_phone" : "ready.text"))
         + (done ? ` ${t("result.count", { n: done, match: Math.round(this.feedback.match ?? 0) })}` : "");
       ui.next.textContent = t("ready.finish");
     }

@@ -24,12 +24,16 @@ export function adviceFromFeedback(feedback) {
   if (feedback.status === "no_person") return "no_person";
   if (feedback.status === "bad_input") return "waiting";
   if (feedback.problem === "arm_joints_missing") return "step_back";
-  if (feedback.problem === "facing_away") return "face_the_phone";
+  if (facesAway(feedback)) return "face_the_phone";
   return "good";
 }
 
 // The server reads the player's facing after repairing the pose model's front/back flips, which
 // the phone's own keypoints still contain: a back to the phone is taken from its feedback.
+export function facesAway(feedback) {
+  return Boolean(feedback && feedback.problem === "facing_away");
+}
+
 export function faceThePhone(advice, feedback) {
-  return advice === "good" && feedback && feedback.problem === "facing_away" ? "face_the_phone" : advice;
+  return advice === "good" && facesAway(feedback) ? "face_the_phone" : advice;
 }
