@@ -10,7 +10,6 @@ Calib.toml, converted from it, serves both; `single_person()` checks that before
 
 from __future__ import annotations
 
-import hashlib
 import os
 import subprocess
 import sys
@@ -22,10 +21,6 @@ from detector_real import CAMERAS, MULTI
 CACHE = Path(os.environ.get("TAISO_POSE2SIM_CACHE", Path.home() / ".cache" / "taiso" / "pose2sim"))
 SPEC, WHEEL = "pose2sim==0.10.49", "pose2sim-0.10.49-py3-none-any.whl"
 DEMO = "Pose2Sim/Demo_SinglePerson"
-
-
-def _digest(data: bytes) -> str:
-    return hashlib.sha256(data).hexdigest()
 
 
 def single_person() -> Path:
@@ -40,7 +35,7 @@ def single_person() -> Path:
             for c in CAMERAS:
                 (videos / f"{c}.mp4").write_bytes(wheel.read(f"{DEMO}/videos/{c}.mp4"))
             calib.write_bytes(wheel.read(f"{DEMO}/calibration/Calib.qca.txt"))
-    if _digest(calib.read_bytes()) != _digest((MULTI / "calibration" / "Calib.qca.txt").read_bytes()):
+    if calib.read_bytes() != (MULTI / "calibration" / "Calib.qca.txt").read_bytes():
         raise SystemExit(f"{calib}: not the shared recording's calibration; the shared Calib.toml does not apply")
     return videos
 
